@@ -1,0 +1,35 @@
+# mrta: every target that needs the environment builds it first, so a fresh clone needs only `make <target>`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.DEFAULT_GOAL := help
+.PHONY: help install test lint bench clean
+
+help: ## Show this help
+	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	# torch first, pinned: the local CPU build, never the multi-GB CUDA one.
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
+
+test: $(STAMP) ## Run the test suite (sets everything up from nothing)
+	$(BIN)/pytest -q -n 2
+
+lint: $(STAMP) ## Check the code with ruff
+	$(BIN)/ruff check mrta tests
+	$(BIN)/ruff format --check mrta tests
+
+bench: $(STAMP) ## Print simulator speed against the targets
+	$(BIN)/mrta bench
+
+clean: ## Remove the environment and caches
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis build *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,150 @@
+"""The ``mrta`` command line: generate, run, evaluate, bench."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from mrta.execution import ExecutionModel, USLDuration
+from mrta.instance import InstanceError
+
+
+def _model_options(parser: argparse.ArgumentParser) -> None:
+    d, u = ExecutionModel(), USLDuration()
+    g = parser.add_argument_group("execution model (defaults: the project's profile, see README)")
+    g.add_argument("--alpha", type=float, default=u.alpha, help="USL contention (default %(default)s)")
+    g.add_argument("--beta", type=float, default=u.beta, help="USL crosstalk (default %(default)s)")
+    g.add_argument("--noise-std", type=float, default=d.noise_std, help="the paper's mu (default %(default)s)")
+    g.add_argument("--transfer-time", type=float, default=d.transfer_time, help="between groups (default %(default)s)")
+    g.add_argument("--depot-transfer-time", type=float, default=d.depot_transfer_time,
+                   help="from the depot (default %(default)s)")
+    g.add_argument("--release", choices=["robot", "coalition"], default=d.release,
+                   help="when robots are freed (default %(default)s)")
+    g.add_argument("--congestion-spread", type=float, default=d.congestion_spread,
+                   help="log-std of the hidden per-task congestion factor (default %(default)s)")
+
+
+def _model(args: argparse.Namespace) -> ExecutionModel:
+    return ExecutionModel(
+        duration=USLDuration(args.alpha, args.beta),
+        noise_std=args.noise_std,
+        transfer_time=args.transfer_time,
+        depot_transfer_time=args.depot_transfer_time,
+        release=args.release,
+        congestion_spread=args.congestion_spread,
+    )
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from mrta.generate import GeneratorConfig, generate_instance
+    from mrta.instance import save_instance
+
+    config = GeneratorConfig(edge_probability=args.edge_probability)
+    instance = generate_instance(args.robots, args.groups, args.seed, config)
+    save_instance(instance, args.out)
+    print(f"wrote {args.out}: {instance.num_robots} robots, {instance.num_groups} groups, {instance.num_tasks} tasks")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from mrta.evaluate import run_episode
+    from mrta.instance import load_instance
+    from mrta.schedulers import make_scheduler
+
+    instance = load_instance(args.instance)
+    scheduler = make_scheduler(args.method)
+    result, times = run_episode(instance, scheduler, _model(args), seed=args.seed)
+    print(f"method              {args.method}")
+    print(f"average completion  {result.average_completion:.1f}")
+    print(f"makespan            {result.makespan:.1f}")
+    print(f"decisions           {result.decisions}")
+    print(f"mean decision time  {times.mean() * 1e3:.3f} ms")
+    if args.gantt:
+        from mrta.plots import gantt, save_figure
+
+        title = f"{args.method}: average completion {result.average_completion:.0f}"
+        save_figure(gantt(result.schedule, instance.num_robots, title=title), args.gantt)
+        print(f"wrote {args.gantt}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from mrta.evaluate import evaluate, summarize, write_csv
+    from mrta.generate import instance_set
+    from mrta.instance import load_instance
+
+    if args.instance:
+        instances = [load_instance(p) for p in args.instance]
+    else:
+        instances = instance_set(args.set, args.robots, args.groups, args.instances)
+    rows = evaluate(args.methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
+    print(f"{'method':<14}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
+    for s in summarize(rows):
+        print(f"{s.method:<14}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
+              f"{s.mean_decision_ms:>13.3f}")
+    if args.out:
+        write_csv(rows, args.out)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from mrta.bench import main as bench_main
+
+    return bench_main(repeats=args.repeats)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mrta.generate import GeneratorConfig
+    from mrta.schedulers import SCHEDULERS
+
+    parser = argparse.ArgumentParser(prog="mrta", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("generate", help="write a random instance in the paper's setting")
+    p.add_argument("--robots", type=int, required=True)
+    p.add_argument("--groups", type=int, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--edge-probability", type=float, default=GeneratorConfig().edge_probability)
+    p.add_argument("--out", required=True, help="instance file to write (JSON)")
+    p.set_defaults(func=_generate)
+
+    p = sub.add_parser("run", help="schedule one instance with one method")
+    p.add_argument("--instance", required=True, help="instance file (JSON)")
+    p.add_argument("--method", choices=sorted(SCHEDULERS), default="mininterfere")
+    p.add_argument("--seed", type=int, default=0, help="seed of the execution noise")
+    p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file")
+    _model_options(p)
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("evaluate", help="compare methods on instance files or a named instance set")
+    p.add_argument("--methods", nargs="+", choices=sorted(SCHEDULERS), default=sorted(SCHEDULERS))
+    p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
+    p.add_argument("--set", choices=["test", "validation"], default="test")
+    p.add_argument("--robots", type=int, default=5)
+    p.add_argument("--groups", type=int, default=5)
+    p.add_argument("--instances", type=int, default=50)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
+    _model_options(p)
+    p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("bench", help="simulator speed against the project's targets")
+    p.add_argument("--repeats", type=int, default=30)
+    p.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (InstanceError, ValueError, OSError) as exc:
+        print(f"mrta: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

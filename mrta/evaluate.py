@@ -1,0 +1,200 @@
+"""Evaluation harness: schedulers on fixed instance sets with common random numbers.
+
+Every method sees the same instances and, for a given ``(instance, seed)``, the
+same execution-noise stream: the environment is reset with the seed
+``(seed, instance_index)``, whatever the method. A scheduler's own randomness
+(Random's choices, a sampled policy) comes from the separate seed
+``(seed, instance_index, 1)``, so it never shifts the noise.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from scipy import stats
+
+from mrta.execution import ExecutionModel
+from mrta.instance import Instance
+from mrta.io import atomic_write_text
+from mrta.schedulers import Scheduler, make_scheduler
+from mrta.sim import EpisodeResult, MRTAEnv
+
+SchedulerFactory = Callable[[], Scheduler]
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One row of the tidy results table."""
+
+    method: str
+    robots: int
+    groups: int
+    instance: int
+    seed: int
+    average_completion: float
+    makespan: float
+    decisions: int
+    mean_decision_ms: float
+
+
+def run_episode(
+    instance: Instance,
+    scheduler: Scheduler,
+    model: ExecutionModel | None = None,
+    seed: int | Sequence[int] | None = 0,
+    scheduler_seed: int | Sequence[int] | None = None,
+    record_schedule: bool = True,
+) -> tuple[EpisodeResult, np.ndarray]:
+    """Run one episode; return its result and the wall time of every decision, in seconds."""
+    env = MRTAEnv(instance, model, record_schedule=record_schedule)
+    scheduler.reset(instance, scheduler_seed if scheduler_seed is not None else seed)
+    obs, _ = env.reset(seed=seed)
+    decision_times = []
+    clock = time.perf_counter
+    done = False
+    while not done:
+        start = clock()
+        action = scheduler.act(obs)
+        decision_times.append(clock() - start)
+        obs, _, done, _, _ = env.step(action)
+    return env.result(), np.array(decision_times)
+
+
+def _resolve(method: str | SchedulerFactory) -> SchedulerFactory:
+    return (lambda: make_scheduler(method)) if isinstance(method, str) else method
+
+
+def _run_jobs(
+    job: tuple[str, str | SchedulerFactory, list[tuple[int, Instance]], Sequence[int], ExecutionModel],
+) -> list[EpisodeRecord]:
+    name, method, indexed, seeds, model = job
+    factory = _resolve(method)
+    scheduler = factory()
+    rows = []
+    for index, instance in indexed:
+        for seed in seeds:
+            result, times = run_episode(
+                instance, scheduler, model, (seed, index), (seed, index, 1), record_schedule=False
+            )
+            rows.append(
+                EpisodeRecord(
+                    method=name,
+                    robots=instance.num_robots,
+                    groups=instance.num_groups,
+                    instance=index,
+                    seed=seed,
+                    average_completion=result.average_completion,
+                    makespan=result.makespan,
+                    decisions=result.decisions,
+                    mean_decision_ms=float(times.mean() * 1e3),
+                )
+            )
+    return rows
+
+
+def evaluate(
+    methods: Sequence[str] | Mapping[str, str | SchedulerFactory],
+    instances: Sequence[Instance],
+    model: ExecutionModel | None = None,
+    seeds: Sequence[int] = (0,),
+    workers: int | None = None,
+) -> list[EpisodeRecord]:
+    """Run every method on every instance and seed; rows come back in a fixed order.
+
+    ``methods`` are registry names, or a mapping ``label -> name or factory`` (a
+    factory must be picklable when ``workers > 1``). ``workers`` defaults to the
+    number of cores. Instance ``i`` keeps index ``i`` in the table.
+    """
+    model = model if model is not None else ExecutionModel()
+    named = dict(methods) if isinstance(methods, Mapping) else {m: m for m in methods}
+    workers = workers or os.cpu_count() or 1
+    indexed = list(enumerate(instances))
+    chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))
+    jobs = [
+        (name, method, indexed[c::chunks], tuple(seeds), model)
+        for name, method in named.items()
+        for c in range(chunks)
+    ]
+    if workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+            batches = list(pool.map(_run_jobs, jobs))
+    else:
+        batches = [_run_jobs(j) for j in jobs]
+    order = {name: i for i, name in enumerate(named)}
+    rows = [row for batch in batches for row in batch]
+    return sorted(rows, key=lambda r: (order[r.method], r.robots, r.groups, r.instance, r.seed))
+
+
+def to_csv(rows: Iterable[EpisodeRecord]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow([f.name for f in fields(EpisodeRecord)])
+    for row in rows:
+        writer.writerow(asdict(row).values())
+    return out.getvalue()
+
+
+def write_csv(rows: Iterable[EpisodeRecord], path: str | os.PathLike) -> None:
+    """Write the tidy table atomically."""
+    atomic_write_text(path, to_csv(rows))
+
+
+def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
+    """Mean and the half-width of its Student-t confidence interval (0 for one value)."""
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) < 2:
+        return float(x.mean()), 0.0
+    half = stats.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+    return float(x.mean()), float(half)
+
+
+@dataclass(frozen=True)
+class Summary:
+    method: str
+    robots: int
+    groups: int
+    episodes: int
+    mean: float
+    ci95: float
+    std: float
+    mean_decision_ms: float
+
+
+def summarize(rows: Sequence[EpisodeRecord]) -> list[Summary]:
+    """Mean, std and 95% CI of the average completion time per (method, robots, groups)."""
+    keys = list(dict.fromkeys((r.method, r.robots, r.groups) for r in rows))
+    out = []
+    for key in keys:
+        sel = [r for r in rows if (r.method, r.robots, r.groups) == key]
+        values = [r.average_completion for r in sel]
+        mean, half = mean_ci(values)
+        out.append(
+            Summary(
+                *key,
+                episodes=len(sel),
+                mean=mean,
+                ci95=half,
+                std=float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
+                mean_decision_ms=float(np.mean([r.mean_decision_ms for r in sel])),
+            )
+        )
+    return out
+
+
+def paired_difference(rows: Sequence[EpisodeRecord], method: str, reference: str) -> tuple[float, float]:
+    """Mean and 95% CI half-width of ``method - reference`` over the episodes both ran
+    (the same instance and seed: common random numbers make the pairing meaningful)."""
+    a = {(r.robots, r.groups, r.instance, r.seed): r.average_completion for r in rows if r.method == method}
+    b = {(r.robots, r.groups, r.instance, r.seed): r.average_completion for r in rows if r.method == reference}
+    common = sorted(set(a) & set(b))
+    if not common:
+        raise ValueError(f"no episodes shared by {method!r} and {reference!r}")
+    return mean_ci([a[k] - b[k] for k in common])

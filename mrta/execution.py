@@ -1,0 +1,139 @@
+"""The execution model: how long a coalition takes, with congestion, noise and transfers.
+
+The paper says only that each robot of coalition ``C`` on task ``t`` takes a time
+drawn from ``N(delta(d_t, |C|), mu)`` (its eq. 9), where ``delta`` is a
+deterministic estimate that may *rise* with ``|C|`` when robots congest. It does
+not give ``delta``, ``mu``, the release of robots or the transfer from the
+depot. Every one of these is a parameter here; the defaults are the project's
+documented choices (see the README and the calibration notebook).
+
+Duration law (pluggable, :class:`DurationModel`). The default is the universal
+scalability law (Gunther), a standard model of contention and coherency delay
+in parallel work::
+
+    delta(d, k) = d / (rate * k) * (1 + c * alpha * (k - 1) + c * beta * k * (k - 1))
+
+``alpha`` is contention (serial fraction), ``beta`` crosstalk between robots;
+for ``beta > 0`` the time first falls, reaches its minimum near
+``k* = sqrt((1 - alpha) / beta)``, then rises: congestion. ``c`` is a per-task
+congestion factor, the "characteristics of the task itself" that the paper says
+the scheduler cannot know: drawn per task at reset, lognormal with mean one and
+log-standard deviation ``congestion_spread``, and never shown to schedulers.
+Schedulers see the nominal law (``c = 1``).
+
+Noise. ``noise_std`` is the paper's ``mu``, read as a standard deviation in time
+units, the same for every task. The draw is a normal *truncated* below at
+``min_time_fraction * delta`` (so every time is positive), sampled exactly by the
+inverse CDF from a uniform number. The uniforms are drawn per (task, coalition
+slot) at reset, which gives common random numbers across schedulers: the same
+task and slot get the same uniform whatever the coalition size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+Release = Literal["robot", "coalition"]
+DEPOT = -1
+"""Location of a robot before its first task."""
+
+
+@runtime_checkable
+class DurationModel(Protocol):
+    """``delta``: the mean time each robot of a ``k``-robot coalition spends on a task."""
+
+    def mean_time(self, workload: float, k: int, congestion: float = 1.0) -> float:
+        """Mean per-robot time for ``workload`` with ``k`` robots and task factor ``congestion``."""
+        ...
+
+
+@dataclass(frozen=True)
+class USLDuration:
+    """Universal scalability law: ``d / (rate k) * (1 + c alpha (k-1) + c beta k (k-1))``."""
+
+    alpha: float = 0.1
+    """Contention: the share of the work that does not parallelize."""
+    beta: float = 0.05
+    """Crosstalk: the pairwise interference that makes large coalitions slower."""
+    rate: float = 1.0
+    """Workload one robot completes per time unit."""
+
+    def __post_init__(self) -> None:
+        if self.alpha < 0 or self.beta < 0 or self.rate <= 0:
+            raise ValueError("USLDuration needs alpha >= 0, beta >= 0 and rate > 0")
+
+    def mean_time(self, workload: float, k: int, congestion: float = 1.0) -> float:
+        penalty = 1.0 + congestion * (self.alpha * (k - 1) + self.beta * k * (k - 1))
+        return workload / (self.rate * k) * penalty
+
+    def best_coalition_size(self) -> float:
+        """The real-valued ``k`` that minimises the per-task time (``inf`` without crosstalk)."""
+        return float(np.sqrt((1.0 - self.alpha) / self.beta)) if self.beta > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class ExecutionModel:
+    """Every parameter of execution that the paper leaves open, in one place."""
+
+    duration: DurationModel = field(default_factory=USLDuration)
+    """``delta(d, k)``: the coalition's mean per-robot time (default: the USL)."""
+    noise_std: float = 500.0
+    """The paper's ``mu``: standard deviation of each robot's time, in time units."""
+    transfer_time: float = 1000.0
+    """Travel time between tasks of different groups (paper: 1000)."""
+    depot_transfer_time: float = 0.0
+    """Travel time from the depot to a robot's first task (not given by the paper)."""
+    release: Release = "robot"
+    """``robot``: a robot is free when its own part ends (the paper's wording);
+    ``coalition``: all robots of a task are freed together when it completes."""
+    congestion_spread: float = 0.0
+    """Log-standard deviation of the hidden per-task congestion factor (0: every task nominal)."""
+    min_time_fraction: float = 0.05
+    """Lower truncation point of the noisy time, as a fraction of its mean."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.duration, DurationModel):
+            raise TypeError("duration must provide mean_time(workload, k, congestion)")
+        for name in ("noise_std", "transfer_time", "depot_transfer_time", "congestion_spread"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be finite and non-negative")
+        if self.release not in ("robot", "coalition"):
+            raise ValueError(f"release must be 'robot' or 'coalition', not {self.release!r}")
+        if not 0.0 < self.min_time_fraction < 1.0:
+            raise ValueError("min_time_fraction must lie in (0, 1)")
+
+    def nominal_time(self, workload: float, k: int) -> float:
+        """The scheduler-visible estimate ``delta(d, k)`` (no hidden factor, no noise)."""
+        return self.duration.mean_time(workload, k, 1.0)
+
+    def transfer(self, origin: int, group: int) -> float:
+        """Travel time from location ``origin`` (a group, or :data:`DEPOT`) to a task of ``group``."""
+        if origin == group:
+            return 0.0
+        return self.depot_transfer_time if origin == DEPOT else self.transfer_time
+
+    def transfer_times(self, origins: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        """:meth:`transfer`, broadcast over arrays of origins and destination groups."""
+        away = np.where(origins == DEPOT, self.depot_transfer_time, self.transfer_time)
+        return np.where(origins == groups, 0.0, away)
+
+    def sample_congestion(self, rng: np.random.Generator, num_tasks: int) -> np.ndarray:
+        """Hidden per-task congestion factors, lognormal with mean one."""
+        if self.congestion_spread == 0.0:
+            return np.ones(num_tasks)
+        s = self.congestion_spread
+        return np.exp(s * rng.standard_normal(num_tasks) - 0.5 * s * s)
+
+    def robot_times(self, mean: float, uniforms: np.ndarray) -> np.ndarray:
+        """Each robot's time: ``N(mean, noise_std)`` truncated below at ``min_time_fraction * mean``,
+        by inverse CDF of the given uniforms (one per robot)."""
+        if self.noise_std == 0.0:
+            return np.full(uniforms.shape, mean)
+        floor = self.min_time_fraction * mean
+        low = ndtr((floor - mean) / self.noise_std)
+        times = mean + self.noise_std * ndtri(low + uniforms * (1.0 - low))
+        return np.maximum(times, floor)

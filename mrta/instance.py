@@ -1,0 +1,326 @@
+"""Problem instances: robots and task groups whose tasks form DAGs.
+
+An :class:`Instance` is ``num_robots`` homogeneous robots and a tuple of
+:class:`TaskGroup`. A group is a list of task workloads and precedence edges
+``(u, v)``: task ``u`` must complete before task ``v`` may start. Both classes
+are immutable and validated on construction; nothing is silently repaired.
+
+The JSON file format (version 1)::
+
+    {
+      "format": "mrta-instance",
+      "version": 1,
+      "robots": 2,
+      "groups": [
+        {"workloads": [3000, 1000, 2000], "edges": [[0, 1], [0, 2]]},
+        {"workloads": [5000], "edges": []}
+      ],
+      "name": "optional free text"
+    }
+
+Tasks are numbered from 0 within their group. A group may also carry an
+optional ``"name"``. Any other key is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from mrta.io import atomic_write_text
+
+FORMAT_NAME = "mrta-instance"
+FORMAT_VERSION = 1
+
+
+class InstanceError(ValueError):
+    """An instance (or instance file) is invalid; the message names the problem and where."""
+
+
+def _find_cycle(num_tasks: int, successors: Sequence[Sequence[int]]) -> list[int] | None:
+    """Return the tasks of one directed cycle (first task repeated at the end), or None."""
+    white, grey, black = 0, 1, 2
+    colour = [white] * num_tasks
+    parent = [-1] * num_tasks
+    for root in range(num_tasks):
+        if colour[root] != white:
+            continue
+        stack = [(root, iter(successors[root]))]
+        colour[root] = grey
+        while stack:
+            node, children = stack[-1]
+            for child in children:
+                if colour[child] == white:
+                    colour[child] = grey
+                    parent[child] = node
+                    stack.append((child, iter(successors[child])))
+                    break
+                if colour[child] == grey:
+                    cycle = [node]
+                    while cycle[-1] != child:
+                        cycle.append(parent[cycle[-1]])
+                    cycle.reverse()
+                    return cycle + [child]
+            else:
+                colour[node] = black
+                stack.pop()
+    return None
+
+
+@dataclass(frozen=True)
+class TaskGroup:
+    """One task group: a DAG of tasks with workloads.
+
+    Args:
+        workloads: the workload of each task (positive and finite).
+        edges: precedence pairs ``(u, v)``, meaning ``u`` completes before ``v`` starts.
+        name: optional label.
+    """
+
+    workloads: tuple[float, ...]
+    edges: tuple[tuple[int, int], ...] = ()
+    name: str = ""
+    _where: str = field(default="group", repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "workloads", tuple(float(w) for w in self.workloads))
+        object.__setattr__(self, "edges", tuple((int(u), int(v)) for u, v in self.edges))
+        where = self._where
+        if not self.workloads:
+            raise InstanceError(f"{where}: empty task group (it needs at least one task)")
+        for i, w in enumerate(self.workloads):
+            if not math.isfinite(w):
+                raise InstanceError(f"{where}, task {i}: workload {w} is not finite")
+            if w <= 0:
+                raise InstanceError(f"{where}, task {i}: workload {w} is not positive")
+        n = len(self.workloads)
+        seen: set[tuple[int, int]] = set()
+        for u, v in self.edges:
+            for end in (u, v):
+                if not 0 <= end < n:
+                    raise InstanceError(
+                        f"{where}: edge ({u}, {v}) names unknown task {end} (tasks are 0..{n - 1})"
+                    )
+            if u == v:
+                raise InstanceError(f"{where}: self-loop on task {u}")
+            if (u, v) in seen:
+                raise InstanceError(f"{where}: duplicate edge ({u}, {v})")
+            seen.add((u, v))
+        cycle = _find_cycle(n, self.successors)
+        if cycle is not None:
+            path = " -> ".join(str(t) for t in cycle)
+            raise InstanceError(f"{where}: precedence cycle through tasks {path}")
+
+    @property
+    def num_tasks(self) -> int:
+        return len(self.workloads)
+
+    @cached_property
+    def successors(self) -> tuple[tuple[int, ...], ...]:
+        out: list[list[int]] = [[] for _ in self.workloads]
+        for u, v in self.edges:
+            out[u].append(v)
+        return tuple(tuple(s) for s in out)
+
+    @cached_property
+    def predecessors(self) -> tuple[tuple[int, ...], ...]:
+        out: list[list[int]] = [[] for _ in self.workloads]
+        for u, v in self.edges:
+            out[v].append(u)
+        return tuple(tuple(p) for p in out)
+
+    @cached_property
+    def topological_order(self) -> tuple[int, ...]:
+        """Kahn's order, smallest ready task first (deterministic)."""
+        import heapq
+
+        indegree = [len(p) for p in self.predecessors]
+        ready = [t for t, d in enumerate(indegree) if d == 0]
+        heapq.heapify(ready)
+        order: list[int] = []
+        while ready:
+            t = heapq.heappop(ready)
+            order.append(t)
+            for s in self.successors[t]:
+                indegree[s] -= 1
+                if indegree[s] == 0:
+                    heapq.heappush(ready, s)
+        return tuple(order)
+
+    @cached_property
+    def levels(self) -> tuple[int, ...]:
+        """Number of edges on the longest path from each task to a sink (sinks are level 0)."""
+        level = [0] * self.num_tasks
+        for t in reversed(self.topological_order):
+            if self.successors[t]:
+                level[t] = 1 + max(level[s] for s in self.successors[t])
+        return tuple(level)
+
+    @cached_property
+    def total_workload(self) -> float:
+        return float(sum(self.workloads))
+
+    def to_dict(self) -> dict:
+        out: dict = {"workloads": list(self.workloads), "edges": [list(e) for e in self.edges]}
+        if self.name:
+            out["name"] = self.name
+        return out
+
+
+@dataclass(frozen=True)
+class Instance:
+    """``num_robots`` homogeneous robots and the task groups they must complete."""
+
+    num_robots: int
+    groups: tuple[TaskGroup, ...]
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "groups", tuple(self.groups))
+        if isinstance(self.num_robots, bool) or not isinstance(self.num_robots, (int, np.integer)):
+            raise InstanceError(f"robots: expected an integer, got {self.num_robots!r}")
+        object.__setattr__(self, "num_robots", int(self.num_robots))
+        if self.num_robots < 1:
+            raise InstanceError(f"robots: {self.num_robots} robots (at least one is needed)")
+        if not self.groups:
+            raise InstanceError("groups: an instance needs at least one task group")
+
+    @property
+    def num_groups(self) -> int:
+        return len(self.groups)
+
+    @cached_property
+    def group_offsets(self) -> np.ndarray:
+        """``offsets[g]`` is the global id of group g's task 0; ``offsets[-1]`` the task count."""
+        return np.concatenate([[0], np.cumsum([g.num_tasks for g in self.groups])]).astype(np.int64)
+
+    @property
+    def num_tasks(self) -> int:
+        return int(self.group_offsets[-1])
+
+    @cached_property
+    def task_group(self) -> np.ndarray:
+        """Group index of every task, by global task id."""
+        return np.repeat(np.arange(self.num_groups), [g.num_tasks for g in self.groups])
+
+    @cached_property
+    def workloads(self) -> np.ndarray:
+        """Workload of every task, by global task id."""
+        return np.array([w for g in self.groups for w in g.workloads], dtype=np.float64)
+
+    @cached_property
+    def edge_index(self) -> np.ndarray:
+        """All precedence edges in global task ids, shape ``(2, E)``."""
+        pairs = [
+            (int(off) + u, int(off) + v)
+            for off, g in zip(self.group_offsets, self.groups)
+            for u, v in g.edges
+        ]
+        return np.array(pairs, dtype=np.int64).reshape(-1, 2).T
+
+    def to_dict(self) -> dict:
+        out: dict = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "robots": self.num_robots,
+            "groups": [g.to_dict() for g in self.groups],
+        }
+        if self.name:
+            out["name"] = self.name
+        return out
+
+    @classmethod
+    def from_dict(cls, data: object, where: str = "instance") -> Instance:
+        return instance_from_dict(data, where)
+
+
+_INSTANCE_KEYS = {"format", "version", "robots", "groups", "name"}
+_GROUP_KEYS = {"workloads", "edges", "name"}
+
+
+def _require_keys(data: dict, required: Iterable[str], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise InstanceError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}")
+    for key in required:
+        if key not in data:
+            raise InstanceError(f"{where}: missing field {key!r}")
+
+
+def _number(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InstanceError(f"{where}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _group_from_dict(data: object, where: str) -> TaskGroup:
+    if not isinstance(data, dict):
+        raise InstanceError(f"{where}: expected an object, got {type(data).__name__}")
+    _require_keys(data, ["workloads"], _GROUP_KEYS, where)
+    workloads = data["workloads"]
+    if not isinstance(workloads, list):
+        raise InstanceError(f"{where}: 'workloads' must be a list")
+    values = [_number(w, f"{where}, task {i}") for i, w in enumerate(workloads)]
+    edges = data.get("edges", [])
+    if not isinstance(edges, list):
+        raise InstanceError(f"{where}: 'edges' must be a list of [u, v] pairs")
+    pairs = []
+    for e in edges:
+        if (
+            not isinstance(e, list)
+            or len(e) != 2
+            or not all(isinstance(x, int) and not isinstance(x, bool) for x in e)
+        ):
+            raise InstanceError(f"{where}: edge {e!r} is not a pair of task indices [u, v]")
+        pairs.append((e[0], e[1]))
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise InstanceError(f"{where}: 'name' must be a string")
+    return TaskGroup(tuple(values), tuple(pairs), name, _where=where)
+
+
+def instance_from_dict(data: object, where: str = "instance") -> Instance:
+    """Build and validate an instance from its JSON object."""
+    if not isinstance(data, dict):
+        raise InstanceError(f"{where}: expected a JSON object, got {type(data).__name__}")
+    _require_keys(data, ["format", "version", "robots", "groups"], _INSTANCE_KEYS, where)
+    if data["format"] != FORMAT_NAME:
+        raise InstanceError(f"{where}: format is {data['format']!r}, expected {FORMAT_NAME!r}")
+    if data["version"] != FORMAT_VERSION:
+        raise InstanceError(
+            f"{where}: unsupported version {data['version']!r} (this library reads {FORMAT_VERSION})"
+        )
+    groups = data["groups"]
+    if not isinstance(groups, list):
+        raise InstanceError(f"{where}: 'groups' must be a list")
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise InstanceError(f"{where}: 'name' must be a string")
+    parsed = tuple(_group_from_dict(g, f"{where}: group {i}") for i, g in enumerate(groups))
+    return Instance(data["robots"], parsed, name)
+
+
+def load_instance(path: str | os.PathLike) -> Instance:
+    """Read and validate an instance file; errors name the file and the problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InstanceError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InstanceError(f"{path}: not valid JSON ({exc})") from exc
+    return instance_from_dict(data, where=str(path))
+
+
+def save_instance(instance: Instance, path: str | os.PathLike) -> None:
+    """Write an instance file atomically."""
+    atomic_write_text(path, json.dumps(instance.to_dict(), indent=1) + "\n")

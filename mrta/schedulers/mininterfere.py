@@ -1,0 +1,24 @@
+"""MinInterfere of Zhang and Parker, restricted to executable tasks as the paper does.
+
+It starts as many executable tasks as possible as soon as possible, spreading the
+free robots evenly: with ``F`` free robots and ``E`` executable tasks, the task
+chosen gets ``ceil(F / E)`` robots. Called repeatedly within one decision epoch
+this splits the robots as evenly as integers allow (shares differ by at most one,
+larger shares first) and, when ``E >= F``, starts ``F`` tasks with one robot each.
+Tasks are taken largest workload first, ties by lower id: the paper does not give
+an order, and longest-first keeps the big tasks from becoming stragglers.
+"""
+
+from __future__ import annotations
+
+from mrta.schedulers.base import Scheduler
+from mrta.sim import Assign, Observation
+
+
+class MinInterfere(Scheduler):
+    name = "mininterfere"
+
+    def act(self, obs: Observation) -> Assign:
+        tasks = obs.executable
+        task = int(tasks[int(obs.instance.workloads[tasks].argmax())])
+        return Assign(task, -(-obs.num_free // len(tasks)))

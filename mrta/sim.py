@@ -1,0 +1,337 @@
+"""The event-driven simulator of the paper's MDP, with a Gymnasium-style interface.
+
+Time advances from event to event; an event is one robot finishing its part of a
+task. At each timestamp every event that shares it is applied first; then, while
+a robot is free and a task is executable, the scheduler is asked for an action
+(a *decision epoch*; several decisions may share one time).
+
+A task is executable when all its predecessors are complete and it has not been
+assigned. It is assigned once, to a coalition fixed at assignment: each robot
+travels (0 within its current group, ``transfer_time`` from another group,
+``depot_transfer_time`` from the depot), then works for its own noisy time. The
+task completes when the last robot of its coalition finishes. Robots are
+released per ``ExecutionModel.release``.
+
+Two action levels: :class:`Assign` ``(task, k robots)`` and the paper's
+:class:`SetParallelism` ``(task, p)``, where ``p`` caps the robots busy in the
+task's group: it assigns ``min(free, p - busy_in_group)`` robots. Robots already at
+the task's group are taken first, then the rest by transfer time, ties by id.
+
+Reward (paper eq. 1): after each decision, ``-(integral of the number of
+unfinished groups)`` over the simulated time until the next decision (or the end),
+so the undiscounted return is minus the sum of the groups' completion times.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from mrta.execution import DEPOT, ExecutionModel
+from mrta.instance import Instance
+
+WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
+"""Task states, as stored in :attr:`Observation.task_state`."""
+
+
+@dataclass(frozen=True, slots=True)
+class Assign:
+    """Give ``robots`` free robots to executable task ``task`` (a global task id)."""
+
+    task: int
+    robots: int
+
+
+@dataclass(frozen=True, slots=True)
+class SetParallelism:
+    """The paper's action ``(t, p)``: start ``task`` with up to ``limit`` robots busy in its group."""
+
+    task: int
+    limit: int
+
+
+Action = Assign | SetParallelism
+
+
+class SchedulePart(NamedTuple):
+    """One robot's part of one task."""
+
+    robot: int
+    task: int
+    group: int
+    transfer_start: float
+    work_start: float
+    end: float
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What a scheduler sees at a decision epoch. Arrays are indexed by global task id
+    (see :attr:`Instance.group_offsets`) or by group; they are copies, safe to keep."""
+
+    time: float
+    instance: Instance
+    model: ExecutionModel
+    """The execution model; schedulers may use only its nominal parts (``nominal_time``, ``transfer``)."""
+    task_state: np.ndarray
+    """``WAITING``, ``EXECUTABLE``, ``RUNNING`` or ``DONE`` per task."""
+    robots_on_task: np.ndarray
+    """Robots currently travelling to or working on each task (the paper's ``q``)."""
+    task_start: np.ndarray
+    """Assignment time per task (``nan`` before)."""
+    task_expected_end: np.ndarray
+    """Nominal end estimate of assigned tasks (actual end once done; ``nan`` before)."""
+    group_busy: np.ndarray
+    """Robots currently engaged on each group's tasks."""
+    free_robots: np.ndarray
+    """Ids of the free robots, ascending."""
+    free_robot_location: np.ndarray
+    """Location (group, or ``-1`` for the depot) of each free robot."""
+
+    @property
+    def num_free(self) -> int:
+        return len(self.free_robots)
+
+    @cached_property
+    def executable(self) -> np.ndarray:
+        """Global ids of the executable tasks, ascending."""
+        return np.flatnonzero(self.task_state == EXECUTABLE)
+
+    @cached_property
+    def group_done(self) -> np.ndarray:
+        done = self.task_state == DONE
+        return np.logical_and.reduceat(done, self.instance.group_offsets[:-1])
+
+    @cached_property
+    def remaining_workload(self) -> np.ndarray:
+        """The paper's ``w1``: the full workload before a task starts, 0 once done, and while it
+        runs the workload times the nominal fraction of its time still ahead (at least 0)."""
+        workload = self.instance.workloads
+        out = np.where(self.task_state == DONE, 0.0, workload)
+        running = self.task_state == RUNNING
+        if running.any():
+            span = self.task_expected_end[running] - self.task_start[running]
+            left = 1.0 - (self.time - self.task_start[running]) / span
+            out[running] = workload[running] * np.clip(left, 0.0, 1.0)
+        return out
+
+    def task_features(self) -> np.ndarray:
+        """The paper's node features ``x = (w1, w2, q)``, unscaled, shape ``(num_tasks, 3)``."""
+        return np.stack(
+            [self.remaining_workload, self.instance.workloads, self.robots_on_task.astype(np.float64)],
+            axis=1,
+        )
+
+    def robots_for_limit(self, task: int, limit: int) -> int:
+        """How many robots ``SetParallelism(task, limit)`` would assign."""
+        busy = int(self.group_busy[self.instance.task_group[task]])
+        return max(0, min(self.num_free, limit - busy))
+
+    def limit_mask(self, group: int) -> np.ndarray:
+        """Feasible ``p`` for a task of ``group``: ``mask[p - 1]`` for ``p = 1..num_robots``."""
+        p = np.arange(1, self.instance.num_robots + 1)
+        return p > self.group_busy[group]
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one episode."""
+
+    group_completion: np.ndarray
+    schedule: list[SchedulePart] = field(repr=False)
+    decisions: int
+
+    @property
+    def average_completion(self) -> float:
+        """The paper's objective: mean completion time of the task groups."""
+        return float(self.group_completion.mean())
+
+    @property
+    def makespan(self) -> float:
+        return float(self.group_completion.max())
+
+
+class MRTAEnv:
+    """The simulator as an environment: ``reset(seed) -> (obs, info)``, ``step(a) -> (obs, r, term, trunc, info)``.
+
+    Every random draw of an episode (hidden congestion factors, then one uniform per
+    task and coalition slot for the execution noise) comes from a generator seeded
+    at :meth:`reset`, before any action: the same seed gives every scheduler the
+    same draws (common random numbers).
+    """
+
+    def __init__(self, instance: Instance, model: ExecutionModel | None = None, record_schedule: bool = True):
+        self.instance = instance
+        self.model = model if model is not None else ExecutionModel()
+        self.record_schedule = record_schedule
+        self._successors = [
+            [int(off) + s for s in succ] for off, g in zip(instance.group_offsets, instance.groups) for succ in g.successors
+        ]
+        self._num_preds = np.array([len(p) for g in instance.groups for p in g.predecessors], dtype=np.int64)
+        self._task_group = instance.task_group.tolist()
+        self._workloads = instance.workloads.tolist()
+        self._group_size = [g.num_tasks for g in instance.groups]
+        self._started = False
+
+    # ----------------------------------------------------------------- episode
+    def reset(self, seed: int | None = None) -> tuple[Observation, dict[str, Any]]:
+        inst, model = self.instance, self.model
+        rng = np.random.default_rng(seed)
+        n, m = inst.num_tasks, inst.num_robots
+        self._congestion = model.sample_congestion(rng, n)
+        self._uniforms = rng.random((n, m))
+
+        self.time = 0.0
+        self._state = np.where(self._num_preds == 0, EXECUTABLE, WAITING).astype(np.int8)
+        self._pending_preds = self._num_preds.copy()
+        self._robots_on_task = np.zeros(n, dtype=np.int64)
+        self._parts_left = [0] * n
+        self._coalition: list[list[int]] = [[] for _ in range(n)]
+        self._task_start = np.full(n, np.nan)
+        self._task_expected_end = np.full(n, np.nan)
+        self._group_busy = np.zeros(inst.num_groups, dtype=np.int64)
+        self._group_tasks_left = list(self._group_size)
+        self._group_completion = np.full(inst.num_groups, np.nan)
+        self._unfinished_groups = inst.num_groups
+        self._location = [DEPOT] * m
+        self._free = list(range(m))
+        self._events: list[tuple[float, int, int, int]] = []
+        self._seq = 0
+        self._cost_since_decision = 0.0
+        self.decisions = 0
+        self.schedule: list[SchedulePart] = []
+        self._started = True
+        return self._observation(), {"time": self.time}
+
+    def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        if self.done:
+            raise RuntimeError("the episode is over; call reset()")
+        task, k = self._resolve(action)
+        self._assign(task, k)
+        self.decisions += 1
+        self._advance_to_decision()
+        reward = -self._cost_since_decision
+        self._cost_since_decision = 0.0
+        info: dict[str, Any] = {"time": self.time}
+        if self.done:
+            info["average_completion"] = float(self._group_completion.mean())
+            info["makespan"] = float(self._group_completion.max())
+        return self._observation(), reward, self.done, False, info
+
+    @property
+    def done(self) -> bool:
+        return self._unfinished_groups == 0
+
+    def result(self) -> EpisodeResult:
+        if not self.done:
+            raise RuntimeError("the episode is not over")
+        return EpisodeResult(self._group_completion.copy(), list(self.schedule), self.decisions)
+
+    # ---------------------------------------------------------------- actions
+    def _resolve(self, action: Action) -> tuple[int, int]:
+        task = int(action.task)
+        if not 0 <= task < self.instance.num_tasks or self._state[task] != EXECUTABLE:
+            raise ValueError(f"task {task} is not executable now")
+        free = len(self._free)
+        if isinstance(action, Assign):
+            k = int(action.robots)
+            if not 1 <= k <= free:
+                raise ValueError(f"cannot assign {k} robots: {free} are free")
+            return task, k
+        if isinstance(action, SetParallelism):
+            limit = int(action.limit)
+            if not 1 <= limit <= self.instance.num_robots:
+                raise ValueError(f"parallelism limit {limit} is outside 1..{self.instance.num_robots}")
+            k = min(free, limit - int(self._group_busy[self._task_group[task]]))
+            if k < 1:
+                raise ValueError(f"parallelism limit {limit} assigns no robot to task {task}")
+            return task, k
+        raise TypeError(f"unknown action {action!r}")
+
+    def _assign(self, task: int, k: int) -> None:
+        model, now, group = self.model, self.time, self._task_group[task]
+        transfer = model.transfer
+        self._free.sort(key=lambda r: (transfer(self._location[r], group), r))
+        chosen, self._free = self._free[:k], self._free[k:]
+        workload = self._workloads[task]
+        mean = model.duration.mean_time(workload, k, float(self._congestion[task]))
+        times = model.robot_times(mean, self._uniforms[task, :k]).tolist()
+        longest_transfer = 0.0
+        for robot, work in zip(chosen, times):
+            travel = transfer(self._location[robot], group)
+            longest_transfer = max(longest_transfer, travel)
+            end = now + travel + work
+            heapq.heappush(self._events, (end, self._seq, robot, task))
+            self._seq += 1
+            self._location[robot] = group
+            if self.record_schedule:
+                self.schedule.append(SchedulePart(robot, task, group, now, now + travel, end))
+        self._state[task] = RUNNING
+        self._robots_on_task[task] = k
+        self._parts_left[task] = k
+        self._coalition[task] = chosen
+        self._group_busy[group] += k
+        self._task_start[task] = now
+        self._task_expected_end[task] = now + longest_transfer + model.nominal_time(workload, k)
+
+    # ----------------------------------------------------------------- events
+    def _advance_to_decision(self) -> None:
+        """Apply events until a robot is free while a task is executable, or the episode ends."""
+        while not self.done and not (self._free and self._any_executable()):
+            t = self._events[0][0]
+            self._cost_since_decision += (t - self.time) * self._unfinished_groups
+            self.time = t
+            while self._events and self._events[0][0] == t:
+                _, _, robot, task = heapq.heappop(self._events)
+                self._finish_part(robot, task)
+
+    def _any_executable(self) -> bool:
+        return bool((self._state == EXECUTABLE).any())
+
+    def _finish_part(self, robot: int, task: int) -> None:
+        group = self._task_group[task]
+        self._parts_left[task] -= 1
+        coalition_release = self.model.release == "coalition"
+        if not coalition_release:
+            self._release([robot], task, group)
+        if self._parts_left[task] > 0:
+            return
+        if coalition_release:
+            self._release(self._coalition[task], task, group)
+        self._state[task] = DONE
+        self._task_expected_end[task] = self.time
+        for succ in self._successors[task]:
+            self._pending_preds[succ] -= 1
+            if self._pending_preds[succ] == 0:
+                self._state[succ] = EXECUTABLE
+        self._group_tasks_left[group] -= 1
+        if self._group_tasks_left[group] == 0:
+            self._group_completion[group] = self.time
+            self._unfinished_groups -= 1
+
+    def _release(self, robots: list[int], task: int, group: int) -> None:
+        for robot in robots:
+            self._free.append(robot)
+        self._robots_on_task[task] -= len(robots)
+        self._group_busy[group] -= len(robots)
+
+    def _observation(self) -> Observation:
+        free = sorted(self._free)
+        return Observation(
+            time=self.time,
+            instance=self.instance,
+            model=self.model,
+            task_state=self._state.copy(),
+            robots_on_task=self._robots_on_task.copy(),
+            task_start=self._task_start.copy(),
+            task_expected_end=self._task_expected_end.copy(),
+            group_busy=self._group_busy.copy(),
+            free_robots=np.array(free, dtype=np.int64),
+            free_robot_location=np.array([self._location[r] for r in free], dtype=np.int64),
+        )
