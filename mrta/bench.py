@@ -51,8 +51,10 @@ def time_episodes(bench: EpisodeBenchmark, repeats: int) -> tuple[float, float]:
 
 
 def main(repeats: int = 30) -> int:
-    print(f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
-          f"{repeats} episodes each (medians)")
+    print(
+        f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+        f"{repeats} episodes each (medians)"
+    )
     print(f"{'benchmark':<46}{'ms/episode':>12}{'target':>9}{'ms/decision':>13}  verdict")
     for bench in SIMULATOR_BENCHMARKS:
         episode, per_decision = time_episodes(bench, repeats)

@@ -17,12 +17,21 @@ def _model_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--beta", type=float, default=u.beta, help="USL crosstalk (default %(default)s)")
     g.add_argument("--noise-std", type=float, default=d.noise_std, help="the paper's mu (default %(default)s)")
     g.add_argument("--transfer-time", type=float, default=d.transfer_time, help="between groups (default %(default)s)")
-    g.add_argument("--depot-transfer-time", type=float, default=d.depot_transfer_time,
-                   help="from the depot (default %(default)s)")
-    g.add_argument("--release", choices=["robot", "coalition"], default=d.release,
-                   help="when robots are freed (default %(default)s)")
-    g.add_argument("--congestion-spread", type=float, default=d.congestion_spread,
-                   help="log-std of the hidden per-task congestion factor (default %(default)s)")
+    g.add_argument(
+        "--depot-transfer-time", type=float, default=d.depot_transfer_time, help="from the depot (default %(default)s)"
+    )
+    g.add_argument(
+        "--release",
+        choices=["robot", "coalition"],
+        default=d.release,
+        help="when robots are freed (default %(default)s)",
+    )
+    g.add_argument(
+        "--congestion-spread",
+        type=float,
+        default=d.congestion_spread,
+        help="log-std of the hidden per-task congestion factor (default %(default)s)",
+    )
 
 
 def _model(args: argparse.Namespace) -> ExecutionModel:
@@ -81,8 +90,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     rows = evaluate(args.methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
     print(f"{'method':<14}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
     for s in summarize(rows):
-        print(f"{s.method:<14}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
-              f"{s.mean_decision_ms:>13.3f}")
+        print(
+            f"{s.method:<14}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
+            f"{s.mean_decision_ms:>13.3f}"
+        )
     if args.out:
         write_csv(rows, args.out)
         print(f"wrote {args.out}")

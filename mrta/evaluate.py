@@ -119,9 +119,7 @@ def evaluate(
     indexed = list(enumerate(instances))
     chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))
     jobs = [
-        (name, method, indexed[c::chunks], tuple(seeds), model)
-        for name, method in named.items()
-        for c in range(chunks)
+        (name, method, indexed[c::chunks], tuple(seeds), model) for name, method in named.items() for c in range(chunks)
     ]
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:

@@ -90,7 +90,7 @@ def generate_group(rng: np.random.Generator, config: GeneratorConfig = Generator
     rank = np.empty(n, dtype=np.int64)
     rank[order] = np.arange(n)
     upper = np.triu(rng.random((n, n)) < config.edge_probability, k=1)
-    edges = [(int(order[i]), int(order[j])) for i, j in zip(*np.nonzero(upper))]
+    edges = [(int(order[i]), int(order[j])) for i, j in zip(*np.nonzero(upper), strict=True)]
     while True:
         comp = _weak_components(n, edges)
         roots = sorted(set(comp), key=lambda r: min(rank[t] for t in range(n) if comp[t] == r))
@@ -126,10 +126,7 @@ def instance_set(
 ) -> list[Instance]:
     """The named, fixed evaluation set at one scale."""
     base = INSTANCE_SETS[kind]
-    return [
-        generate_instance(num_robots, num_groups, (base, num_robots, num_groups, i), config)
-        for i in range(size)
-    ]
+    return [generate_instance(num_robots, num_groups, (base, num_robots, num_groups, i), config) for i in range(size)]
 
 
 def training_stream(

@@ -105,9 +105,7 @@ class TaskGroup:
         for u, v in self.edges:
             for end in (u, v):
                 if not 0 <= end < n:
-                    raise InstanceError(
-                        f"{where}: edge ({u}, {v}) names unknown task {end} (tasks are 0..{n - 1})"
-                    )
+                    raise InstanceError(f"{where}: edge ({u}, {v}) names unknown task {end} (tasks are 0..{n - 1})")
             if u == v:
                 raise InstanceError(f"{where}: self-loop on task {u}")
             if (u, v) in seen:
@@ -220,7 +218,7 @@ class Instance:
         """All precedence edges in global task ids, shape ``(2, E)``."""
         pairs = [
             (int(off) + u, int(off) + v)
-            for off, g in zip(self.group_offsets, self.groups)
+            for off, g in zip(self.group_offsets[:-1], self.groups, strict=True)
             for u, v in g.edges
         ]
         return np.array(pairs, dtype=np.int64).reshape(-1, 2).T
@@ -273,11 +271,7 @@ def _group_from_dict(data: object, where: str) -> TaskGroup:
         raise InstanceError(f"{where}: 'edges' must be a list of [u, v] pairs")
     pairs = []
     for e in edges:
-        if (
-            not isinstance(e, list)
-            or len(e) != 2
-            or not all(isinstance(x, int) and not isinstance(x, bool) for x in e)
-        ):
+        if not isinstance(e, list) or len(e) != 2 or not all(isinstance(x, int) and not isinstance(x, bool) for x in e):
             raise InstanceError(f"{where}: edge {e!r} is not a pair of task indices [u, v]")
         pairs.append((e[0], e[1]))
     name = data.get("name", "")
@@ -294,9 +288,7 @@ def instance_from_dict(data: object, where: str = "instance") -> Instance:
     if data["format"] != FORMAT_NAME:
         raise InstanceError(f"{where}: format is {data['format']!r}, expected {FORMAT_NAME!r}")
     if data["version"] != FORMAT_VERSION:
-        raise InstanceError(
-            f"{where}: unsupported version {data['version']!r} (this library reads {FORMAT_VERSION})"
-        )
+        raise InstanceError(f"{where}: unsupported version {data['version']!r} (this library reads {FORMAT_VERSION})")
     groups = data["groups"]
     if not isinstance(groups, list):
         raise InstanceError(f"{where}: 'groups' must be a list")

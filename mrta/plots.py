@@ -27,10 +27,20 @@ def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = N
     for p in schedule:
         colour = cmap(p.group % 20)
         if p.work_start > p.transfer_start:
-            ax.barh(p.robot, p.work_start - p.transfer_start, left=p.transfer_start, height=0.8,
-                    color=colour, alpha=0.3, hatch="//", edgecolor="grey", linewidth=0.3)
-        ax.barh(p.robot, p.end - p.work_start, left=p.work_start, height=0.8,
-                color=colour, edgecolor="black", linewidth=0.3)
+            ax.barh(
+                p.robot,
+                p.work_start - p.transfer_start,
+                left=p.transfer_start,
+                height=0.8,
+                color=colour,
+                alpha=0.3,
+                hatch="//",
+                edgecolor="grey",
+                linewidth=0.3,
+            )
+        ax.barh(
+            p.robot, p.end - p.work_start, left=p.work_start, height=0.8, color=colour, edgecolor="black", linewidth=0.3
+        )
     ax.set_yticks(range(num_robots))
     ax.set_yticklabels([f"robot {r}" for r in range(num_robots)])
     ax.invert_yaxis()

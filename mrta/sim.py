@@ -169,7 +169,9 @@ class MRTAEnv:
         self.model = model if model is not None else ExecutionModel()
         self.record_schedule = record_schedule
         self._successors = [
-            [int(off) + s for s in succ] for off, g in zip(instance.group_offsets, instance.groups) for succ in g.successors
+            [int(off) + s for s in succ]
+            for off, g in zip(instance.group_offsets[:-1], instance.groups, strict=True)
+            for succ in g.successors
         ]
         self._num_preds = np.array([len(p) for g in instance.groups for p in g.predecessors], dtype=np.int64)
         self._task_group = instance.task_group.tolist()
@@ -263,7 +265,7 @@ class MRTAEnv:
         mean = model.duration.mean_time(workload, k, float(self._congestion[task]))
         times = model.robot_times(mean, self._uniforms[task, :k]).tolist()
         longest_transfer = 0.0
-        for robot, work in zip(chosen, times):
+        for robot, work in zip(chosen, times, strict=True):
             travel = transfer(self._location[robot], group)
             longest_transfer = max(longest_transfer, travel)
             end = now + travel + work

@@ -1,0 +1,82 @@
+import json
+import subprocess
+import sys
+
+from mrta.cli import main
+from mrta.instance import load_instance
+
+
+def test_generate_then_run_with_gantt(tmp_path, capsys):
+    inst = tmp_path / "inst.json"
+    assert main(["generate", "--robots", "3", "--groups", "2", "--seed", "0", "--out", str(inst)]) == 0
+    assert load_instance(inst).num_robots == 3
+    chart = tmp_path / "gantt.png"
+    assert main(["run", "--instance", str(inst), "--method", "gch", "--seed", "1", "--gantt", str(chart)]) == 0
+    out = capsys.readouterr().out
+    assert "average completion" in out and "makespan" in out
+    assert chart.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_prints_the_same_numbers_for_the_same_seed(tmp_path, capsys):
+    inst = tmp_path / "inst.json"
+    main(["generate", "--robots", "3", "--groups", "3", "--out", str(inst)])
+    capsys.readouterr()
+    outputs = []
+    for _ in range(2):
+        main(["run", "--instance", str(inst), "--method", "random", "--seed", "4", "--release", "coalition"])
+        outputs.append([line for line in capsys.readouterr().out.splitlines() if "time" not in line])
+    assert outputs[0] == outputs[1]
+
+
+def test_evaluate_writes_a_table(tmp_path, capsys):
+    out = tmp_path / "rows.csv"
+    code = main(
+        [
+            "evaluate",
+            "--methods",
+            "random",
+            "mininterfere",
+            "--robots",
+            "3",
+            "--groups",
+            "3",
+            "--instances",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    assert "mininterfere" in capsys.readouterr().out
+    assert len(out.read_text().splitlines()) == 1 + 2 * 2
+
+
+def test_invalid_instance_is_a_clear_error_without_traceback(tmp_path):
+    bad = tmp_path / "cyclic.json"
+    bad.write_text(
+        json.dumps(
+            {
+                "format": "mrta-instance",
+                "version": 1,
+                "robots": 2,
+                "groups": [{"workloads": [1, 2], "edges": [[0, 1], [1, 0]]}],
+            }
+        )
+    )
+    proc = subprocess.run(
+        [sys.executable, "-m", "mrta.cli", "run", "--instance", str(bad)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert "precedence cycle through tasks 0 -> 1 -> 0" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_zero_robots_and_missing_file(tmp_path, capsys):
+    bad = tmp_path / "none.json"
+    bad.write_text(json.dumps({"format": "mrta-instance", "version": 1, "robots": 0, "groups": [{"workloads": [1]}]}))
+    assert main(["run", "--instance", str(bad)]) == 2
+    assert "0 robots" in capsys.readouterr().err
+    assert main(["run", "--instance", str(tmp_path / "nope.json")]) == 2
+    assert "cannot read" in capsys.readouterr().err

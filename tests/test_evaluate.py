@@ -1,0 +1,90 @@
+import csv
+
+import numpy as np
+import pytest
+
+from mrta.evaluate import evaluate, mean_ci, paired_difference, run_episode, summarize, write_csv
+from mrta.execution import ExecutionModel
+from mrta.generate import instance_set
+from mrta.schedulers import make_scheduler
+
+INSTANCES = instance_set("test", 4, 4, 4)
+MODEL = ExecutionModel(noise_std=500.0)
+
+
+def test_rows_cover_every_method_instance_and_seed():
+    rows = evaluate(["random", "mininterfere"], INSTANCES, MODEL, seeds=(0, 1), workers=1)
+    assert len(rows) == 2 * 4 * 2
+    assert [r.method for r in rows[:8]] == ["random"] * 8
+    assert {(r.instance, r.seed) for r in rows} == {(i, s) for i in range(4) for s in (0, 1)}
+    assert all(r.decisions == INSTANCES[r.instance].num_tasks for r in rows)
+
+
+def test_parallel_and_serial_runs_agree():
+    serial = evaluate(["random", "gch"], INSTANCES, MODEL, seeds=(3,), workers=1)
+    parallel = evaluate(["random", "gch"], INSTANCES, MODEL, seeds=(3,), workers=2)
+    key = lambda r: (r.method, r.instance, r.seed, r.average_completion, r.makespan)  # noqa: E731
+    assert [key(r) for r in serial] == [key(r) for r in parallel]
+
+
+def test_common_random_numbers():
+    # The harness's episode (seed, index) is exactly the one run by hand with that seed.
+    rows = evaluate(["mininterfere"], INSTANCES, MODEL, seeds=(7,), workers=1)
+    by_hand, _ = run_episode(INSTANCES[2], make_scheduler("mininterfere"), MODEL, seed=(7, 2))
+    assert rows[2].average_completion == by_hand.average_completion
+    # The noise depends on (seed, task, coalition slot) only: wherever two methods gave a task the same number
+    # of robots, its robots took the same times, whatever else the methods did.
+    runs = [
+        run_episode(INSTANCES[0], make_scheduler(m), MODEL, seed=(0, 0), scheduler_seed=s)[0]
+        for m, s in [("random", 1), ("random", 2), ("gch", 0), ("mininterfere", 0)]
+    ]
+    durations = [_durations_by_task(r) for r in runs]
+    shared = 0
+    for a in durations:
+        for b in durations:
+            for task in a:
+                if len(a[task]) == len(b[task]):
+                    np.testing.assert_allclose(a[task], b[task], rtol=1e-12)
+                    shared += 1
+    assert shared > len(durations) * len(durations[0])
+
+
+def _durations_by_task(result):
+    out = {}
+    for p in result.schedule:
+        out.setdefault(p.task, []).append(p.end - p.work_start)
+    return {t: sorted(v) for t, v in out.items()}
+
+
+def test_csv_and_summary(tmp_path):
+    rows = evaluate(["random", "mininterfere"], INSTANCES, MODEL, seeds=(0,), workers=1)
+    path = tmp_path / "rows.csv"
+    write_csv(rows, path)
+    with path.open() as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(rows)
+    assert set(table[0]) >= {
+        "method",
+        "robots",
+        "groups",
+        "instance",
+        "seed",
+        "average_completion",
+        "makespan",
+        "decisions",
+        "mean_decision_ms",
+    }
+    summary = summarize(rows)
+    assert [s.method for s in summary] == ["random", "mininterfere"]
+    mini = [r.average_completion for r in rows if r.method == "mininterfere"]
+    assert summary[1].mean == pytest.approx(np.mean(mini)) and summary[1].episodes == 4
+    diff, half = paired_difference(rows, "random", "mininterfere")
+    rand = [r.average_completion for r in rows if r.method == "random"]
+    assert diff == pytest.approx(np.mean(rand) - np.mean(mini)) and half > 0
+
+
+def test_mean_ci_matches_student_t():
+    mean, half = mean_ci([1.0, 2.0, 3.0, 4.0])
+    assert mean == 2.5
+    assert half == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
+    assert mean_ci([5.0]) == (5.0, 0.0)

@@ -1,0 +1,69 @@
+import numpy as np
+import pytest
+
+from mrta.execution import DEPOT, ExecutionModel, USLDuration
+
+
+def test_usl_falls_then_rises():
+    law = USLDuration(alpha=0.1, beta=0.05)
+    times = [law.mean_time(1000.0, k) for k in range(1, 21)]
+    best = int(np.argmin(times)) + 1
+    assert times[0] == 1000.0
+    assert 1 < best < 20
+    assert abs(best - law.best_coalition_size()) <= 1
+    assert times[-1] > times[best - 1]
+
+
+def test_usl_without_congestion_is_linear_speedup():
+    law = USLDuration(alpha=0.0, beta=0.0)
+    assert law.mean_time(1200.0, 4) == 300.0
+    assert law.best_coalition_size() == float("inf")
+
+
+def test_hidden_congestion_scales_the_penalty_only():
+    law = USLDuration(alpha=0.1, beta=0.05)
+    assert law.mean_time(1000.0, 1, congestion=3.0) == 1000.0
+    assert law.mean_time(1000.0, 4, congestion=2.0) > law.mean_time(1000.0, 4)
+
+
+def test_congestion_factors_have_mean_one():
+    model = ExecutionModel(congestion_spread=0.5)
+    factors = model.sample_congestion(np.random.default_rng(0), 200_000)
+    assert factors.min() > 0
+    assert abs(factors.mean() - 1.0) < 0.01
+    assert np.all(ExecutionModel().sample_congestion(np.random.default_rng(0), 5) == 1.0)
+
+
+def test_robot_times_are_a_truncated_normal():
+    model = ExecutionModel(noise_std=300.0)
+    u = np.random.default_rng(0).random(200_000)
+    times = model.robot_times(5000.0, u)
+    assert abs(times.mean() - 5000.0) < 5.0
+    assert abs(times.std() - 300.0) < 5.0
+    wide = ExecutionModel(noise_std=50_000.0).robot_times(1000.0, u)
+    assert wide.min() >= 0.05 * 1000.0
+    assert np.median(wide) > 1000.0  # the mass below the floor is re-spread above it, not piled on it
+
+
+def test_robot_times_are_monotone_in_the_uniform():
+    model = ExecutionModel(noise_std=300.0)
+    u = np.linspace(0.01, 0.99, 50)
+    assert np.all(np.diff(model.robot_times(2000.0, u)) > 0)
+
+
+def test_transfer():
+    model = ExecutionModel(transfer_time=1000.0, depot_transfer_time=250.0)
+    assert model.transfer(3, 3) == 0.0
+    assert model.transfer(2, 3) == 1000.0
+    assert model.transfer(DEPOT, 3) == 250.0
+    origins = np.array([3, 2, DEPOT])
+    assert model.transfer_times(origins, np.array(3)).tolist() == [0.0, 1000.0, 250.0]
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"noise_std": -1.0}, {"transfer_time": float("nan")}, {"release": "group"}, {"min_time_fraction": 0.0}],
+)
+def test_bad_parameters_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        ExecutionModel(**kwargs)
