@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench clean
+.PHONY: help install test lint bench reproduce clean
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -29,6 +29,11 @@ lint: $(STAMP) ## Check the code with ruff
 
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
+
+reproduce: $(STAMP) ## Regenerate Tables I, II and Figure 4 (not built yet: says so and fails)
+	@echo "make reproduce: the learned scheduler and the reproduction notebooks are not built yet;"
+	@echo "nothing is regenerated. Baselines can be compared today with: $(BIN)/mrta evaluate --help"
+	@exit 1
 
 clean: ## Remove the environment and caches
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis build *.egg-info

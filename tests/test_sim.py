@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import Scripted
 
+from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
 from mrta.instance import Instance, TaskGroup
 from mrta.sim import DONE, EXECUTABLE, RUNNING, WAITING, Assign, MRTAEnv, SchedulePart, SetParallelism
@@ -63,6 +64,28 @@ def test_hand_computed_coalition_release():
     assert times == [0.0, 0.0, 2000.0, 4000.0]
     assert rewards == [0.0, -4000.0, -2000.0, -1000.0]
     assert SchedulePart(0, E, 0, 4000.0, 4000.0, 5000.0) in result.schedule
+
+
+@pytest.mark.parametrize("release", ["robot", "coalition"])
+def test_hand_computed_three_tasks_under_mininterfere(release):
+    # Group 0: A(1000); group 1: B(1000) -> C(2000); two robots. t=0: A -> robot 0, B -> robot 1 (tie on workload,
+    # lower id first). t=1000: both free; C gets both: robot 1 is there (works 1000..2000), robot 0 travels 1000
+    # then works 2000..3000. Nothing waits on the early robot, so both semantics give the same times.
+    from mrta.schedulers import MinInterfere
+
+    inst = Instance(2, (TaskGroup((1000.0,)), TaskGroup((1000.0, 2000.0), ((0, 1),))))
+    model = ExecutionModel(release=release, **EXACT)
+    result, _ = run_episode(inst, MinInterfere(), model, seed=0)
+    assert result.group_completion.tolist() == [1000.0, 3000.0]
+    assert result.average_completion == 2000.0 and result.makespan == 3000.0
+    assert sorted(result.schedule) == sorted(
+        [
+            SchedulePart(0, 0, 0, 0.0, 0.0, 1000.0),
+            SchedulePart(1, 1, 1, 0.0, 0.0, 1000.0),
+            SchedulePart(1, 2, 1, 1000.0, 1000.0, 2000.0),
+            SchedulePart(0, 2, 1, 1000.0, 2000.0, 3000.0),
+        ]
+    )
 
 
 def test_depot_transfer_and_congestion():
