@@ -1,0 +1,194 @@
+"""The hierarchical-attention GNN of the paper (Section IV-C), as PyG layers.
+
+Three levels: :class:`TaskAttentionConv` embeds each task from its successors
+(eq. 2, 3), and :class:`AttentionPooling` summarises tasks into group embeddings
+(eq. 4, 5) and, applied again, groups into one global embedding.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+from torch_geometric.nn import MessagePassing
+from torch_geometric.nn.inits import glorot
+from torch_geometric.utils import scatter, softmax
+
+NUM_HIDDEN_LAYERS = 3
+"""Every MLP of the paper has three hidden layers."""
+
+
+def mlp(
+    in_channels: int, hidden_channels: int, out_channels: int, num_hidden: int = NUM_HIDDEN_LAYERS
+) -> nn.Sequential:
+    """``num_hidden`` hidden ReLU layers of width ``hidden_channels``, a plain linear output."""
+    widths = [in_channels] + [hidden_channels] * num_hidden
+    layers: list[nn.Module] = []
+    for a, b in zip(widths[:-1], widths[1:], strict=True):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    layers.append(nn.Linear(widths[-1], out_channels))
+    return nn.Sequential(*layers)
+
+
+def _reset(module: nn.Module) -> None:
+    for layer in module.modules():
+        if isinstance(layer, nn.Linear):
+            layer.reset_parameters()
+
+
+class TaskAttentionConv(MessagePassing):
+    r"""Task embeddings from successors, level by level from the sinks (paper eq. 2 and 3).
+
+    .. math::
+        \mathbf{s}_v = \mathrm{MLP}_3(\mathbf{x}_v), \qquad
+        \mathbf{h}_v = \mathrm{MLP}_1\Big(\sum_{u \in S(v)} \alpha_{uv}\,
+                       \mathrm{MLP}_2(\mathbf{h}_u)\Big) + \mathbf{s}_v,
+
+    .. math::
+        \alpha_{uv} = \operatorname{softmax}_{u \in S(v)}
+        \Big(\mathrm{LeakyReLU}\big(\mathbf{a}^\top [\mathbf{h}_u \,\Vert\, \mathbf{s}_v]\big)\Big),
+
+    where :math:`S(v)` are the successors of task :math:`v`. A sink has no
+    successors, so :math:`\mathbf{h}_v = \mathbf{s}_v`. Messages flow from
+    successors to predecessors; a node at level :math:`\ell` (longest path to a
+    sink) needs all successors done first, so there is one :meth:`propagate` per
+    level, each over the whole batch of graphs.
+
+    Args:
+        in_channels: size of the node features :math:`\mathbf{x}`.
+        out_channels: size of the task embeddings :math:`\mathbf{h}`.
+        hidden_channels: width of the MLPs' hidden layers (default ``out_channels``).
+        negative_slope: LeakyReLU slope of the attention (paper: 0.2).
+
+    Shapes:
+        - **input:** node features :math:`(N, F_{in})`, precedence edges
+          :math:`(2, E)` as ``(predecessor, successor)``, levels :math:`(N,)`.
+        - **output:** task embeddings :math:`(N, F_{out})`; with
+          ``return_attention_weights=True`` also ``(edge_index, alpha)`` with
+          the successor-to-predecessor edges and their :math:`(E,)` weights.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        hidden_channels: int | None = None,
+        negative_slope: float = 0.2,
+    ):
+        super().__init__(aggr="add", node_dim=0)
+        self.in_channels = in_channels
+        self.out_channels = out_channels
+        self.hidden_channels = hidden_channels or out_channels
+        self.negative_slope = negative_slope
+        self.mlp_self = mlp(in_channels, self.hidden_channels, out_channels)  # MLP_3
+        self.mlp_message = mlp(out_channels, self.hidden_channels, out_channels)  # MLP_2
+        self.mlp_update = mlp(out_channels, self.hidden_channels, out_channels)  # MLP_1
+        self.att_successor = nn.Parameter(torch.empty(1, out_channels))
+        self.att_self = nn.Parameter(torch.empty(1, out_channels))
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        super().reset_parameters()
+        for module in (self.mlp_self, self.mlp_message, self.mlp_update):
+            _reset(module)
+        glorot(self.att_successor)
+        glorot(self.att_self)
+
+    def forward(
+        self,
+        x: Tensor,
+        edge_index: Tensor,
+        level: Tensor,
+        return_attention_weights: bool = False,
+    ) -> Tensor | tuple[Tensor, tuple[Tensor, Tensor]]:
+        own = self.mlp_self(x)
+        h = own
+        # Messages go successor -> predecessor: source j = successor u, target i = task v.
+        flow = edge_index.flip(0)
+        edge_level = level[flow[1]]
+        weights = torch.zeros(flow.size(1), device=x.device, dtype=x.dtype)
+        size = (x.size(0), x.size(0))
+        max_level = int(level.max()) if level.numel() else 0
+        for current in range(1, max_level + 1):
+            on_level = edge_level == current
+            edges = flow[:, on_level]
+            alpha = self.edge_updater(edges, h=h, own=own, size=size)
+            aggregated = self.propagate(edges, h=h, alpha=alpha, size=size)
+            nodes = level == current
+            h = h.clone()
+            h[nodes] = self.mlp_update(aggregated[nodes]) + own[nodes]
+            weights[on_level] = alpha
+        if return_attention_weights:
+            return h, (flow, weights)
+        return h
+
+    def edge_update(self, h_j: Tensor, own_i: Tensor, index: Tensor, ptr: Tensor | None, size_i: int | None) -> Tensor:
+        score = (h_j * self.att_successor).sum(-1) + (own_i * self.att_self).sum(-1)
+        return softmax(F.leaky_relu(score, self.negative_slope), index, ptr, size_i)
+
+    def message(self, h_j: Tensor, alpha: Tensor) -> Tensor:
+        return alpha.unsqueeze(-1) * self.mlp_message(h_j)
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}({self.in_channels}, {self.out_channels})"
+
+
+class AttentionPooling(nn.Module):
+    r"""Attention pooling of members into their set (paper eq. 4 and 5).
+
+    .. math::
+        \mathbf{y}_i = \mathrm{MLP}_4\Big(\sum_{u \in G(i)} \beta_u\, \mathrm{MLP}_5(\mathbf{h}_u)\Big),
+        \qquad
+        \beta_u = \operatorname{softmax}_{u \in G(i)}
+        \big(\mathrm{LeakyReLU}(\mathbf{a}_{DAG}^\top \mathbf{h}_u)\big).
+
+    Used twice: tasks into task-group embeddings (``index`` = group of each task),
+    and group embeddings into the global embedding (``index`` = graph of each group).
+
+    Args:
+        in_channels: size of the member embeddings.
+        out_channels: size of the pooled embedding.
+        hidden_channels: width of the MLPs' hidden layers (default ``out_channels``).
+        negative_slope: LeakyReLU slope of the attention (paper: 0.2).
+
+    Shapes:
+        - **input:** members :math:`(M, F_{in})`, ``index`` :math:`(M,)` with values
+          in ``0..num_sets-1``.
+        - **output:** :math:`(\text{num\_sets}, F_{out})`; with
+          ``return_attention_weights=True`` also :math:`\beta` of shape :math:`(M,)`.
+          A set without members gets ``MLP_4(0)``.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        hidden_channels: int | None = None,
+        negative_slope: float = 0.2,
+    ):
+        super().__init__()
+        self.in_channels = in_channels
+        self.out_channels = out_channels
+        self.hidden_channels = hidden_channels or out_channels
+        self.negative_slope = negative_slope
+        self.mlp_member = mlp(in_channels, self.hidden_channels, out_channels)  # MLP_5
+        self.mlp_out = mlp(out_channels, self.hidden_channels, out_channels)  # MLP_4
+        self.att = nn.Parameter(torch.empty(1, in_channels))  # a_DAG
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        _reset(self.mlp_member)
+        _reset(self.mlp_out)
+        glorot(self.att)
+
+    def forward(
+        self, x: Tensor, index: Tensor, num_sets: int, return_attention_weights: bool = False
+    ) -> Tensor | tuple[Tensor, Tensor]:
+        score = F.leaky_relu((x * self.att).sum(-1), self.negative_slope)
+        beta = softmax(score, index, num_nodes=num_sets)
+        pooled = scatter(beta.unsqueeze(-1) * self.mlp_member(x), index, dim=0, dim_size=num_sets, reduce="sum")
+        out = self.mlp_out(pooled)
+        return (out, beta) if return_attention_weights else out
+
+    def __repr__(self) -> str:
+        return f"{self.__class__.__name__}({self.in_channels}, {self.out_channels})"

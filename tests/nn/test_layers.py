@@ -1,0 +1,93 @@
+import torch
+import torch.nn.functional as F
+from torch_geometric.data import Batch, Data
+from torch_geometric.utils import scatter
+
+from mrta.nn import AttentionPooling, TaskAttentionConv
+
+torch.manual_seed(0)
+
+# A diamond 0 -> {1, 2} -> 3 and a chain 0 -> 1.
+DIAMOND = Data(
+    x=torch.randn(4, 3), edge_index=torch.tensor([[0, 0, 1, 2], [1, 2, 3, 3]]), level=torch.tensor([2, 1, 1, 0])
+)
+CHAIN = Data(x=torch.randn(2, 3), edge_index=torch.tensor([[0], [1]]), level=torch.tensor([1, 0]))
+
+
+def test_shapes_and_attention_sums_to_one_per_task():
+    conv = TaskAttentionConv(3, 16, hidden_channels=8)
+    h, (flow, alpha) = conv(DIAMOND.x, DIAMOND.edge_index, DIAMOND.level, return_attention_weights=True)
+    assert h.shape == (4, 16)
+    assert flow.shape == (2, 4) and alpha.shape == (4,)
+    totals = scatter(alpha, flow[1], dim=0, dim_size=4, reduce="sum")
+    torch.testing.assert_close(totals, torch.tensor([1.0, 1.0, 1.0, 0.0]))  # the sink receives nothing
+
+
+def test_sink_embedding_is_mlp3_of_its_features():
+    conv = TaskAttentionConv(3, 8)
+    h = conv(DIAMOND.x, DIAMOND.edge_index, DIAMOND.level)
+    torch.testing.assert_close(h[3], conv.mlp_self(DIAMOND.x[3]))
+    single = conv(DIAMOND.x[:1], torch.empty(2, 0, dtype=torch.long), torch.tensor([0]))
+    torch.testing.assert_close(single[0], conv.mlp_self(DIAMOND.x[0]))
+
+
+def test_matches_equations_2_and_3_by_hand():
+    conv = TaskAttentionConv(3, 8)
+    x, level = DIAMOND.x, DIAMOND.level
+    h = conv(x, DIAMOND.edge_index, level)
+    own = conv.mlp_self(x)
+
+    def embed(v, successors):
+        scores = torch.stack(
+            [F.leaky_relu(conv.att_successor[0] @ h[u] + conv.att_self[0] @ own[v], 0.2) for u in successors]
+        )
+        alpha = torch.softmax(scores, 0)
+        message = sum(a * conv.mlp_message(h[u]) for a, u in zip(alpha, successors, strict=True))
+        return conv.mlp_update(message) + own[v]
+
+    torch.testing.assert_close(h[1], embed(1, [3]))
+    torch.testing.assert_close(h[2], embed(2, [3]))
+    torch.testing.assert_close(h[0], embed(0, [1, 2]))
+
+
+def test_batched_graphs_equal_graphs_one_at_a_time():
+    conv = TaskAttentionConv(3, 8)
+    pool = AttentionPooling(8, 8)
+    batch = Batch.from_data_list([DIAMOND, CHAIN])
+    h = conv(batch.x, batch.edge_index, batch.level)
+    y = pool(h, batch.batch, 2)
+    for i, graph in enumerate([DIAMOND, CHAIN]):
+        alone = conv(graph.x, graph.edge_index, graph.level)
+        torch.testing.assert_close(h[batch.batch == i], alone)
+        torch.testing.assert_close(y[i], pool(alone, torch.zeros(len(alone), dtype=torch.long), 1)[0])
+
+
+def test_pooling_weights_sum_to_one_per_set_and_match_equation_4():
+    pool = AttentionPooling(5, 6, hidden_channels=4)
+    members = torch.randn(5, 5)
+    index = torch.tensor([0, 0, 2, 2, 2])  # set 1 is empty
+    y, beta = pool(members, index, 3, return_attention_weights=True)
+    assert y.shape == (3, 6) and beta.shape == (5,)
+    torch.testing.assert_close(scatter(beta, index, dim=0, dim_size=3, reduce="sum"), torch.tensor([1.0, 0.0, 1.0]))
+    torch.testing.assert_close(y[1], pool.mlp_out(torch.zeros(6)))
+    scores = F.leaky_relu(members[:2] @ pool.att[0], 0.2)
+    expected = pool.mlp_out((torch.softmax(scores, 0).unsqueeze(-1) * pool.mlp_member(members[:2])).sum(0))
+    torch.testing.assert_close(y[0], expected)
+
+
+def test_gradients_reach_every_parameter_and_reset_changes_them():
+    conv = TaskAttentionConv(3, 8)
+    pool = AttentionPooling(8, 8)
+    y = pool(conv(DIAMOND.x, DIAMOND.edge_index, DIAMOND.level), torch.zeros(4, dtype=torch.long), 1)
+    y.sum().backward()
+    for name, p in [*conv.named_parameters(), *pool.named_parameters()]:
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+    before = conv.att_self.detach().clone()
+    conv.reset_parameters()
+    assert not torch.equal(before, conv.att_self)
+
+
+def test_every_mlp_has_three_hidden_layers():
+    conv = TaskAttentionConv(3, 8, hidden_channels=5)
+    linear = [m for m in conv.mlp_self if isinstance(m, torch.nn.Linear)]
+    assert len(linear) == 4 and [m.out_features for m in linear] == [5, 5, 5, 8]
