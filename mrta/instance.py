@@ -214,6 +214,11 @@ class Instance:
         return np.array([w for g in self.groups for w in g.workloads], dtype=np.float64)
 
     @cached_property
+    def task_levels(self) -> np.ndarray:
+        """Level (longest path to a sink) of every task, by global task id."""
+        return np.array([lv for g in self.groups for lv in g.levels], dtype=np.int64)
+
+    @cached_property
     def edge_index(self) -> np.ndarray:
         """All precedence edges in global task ids, shape ``(2, E)``."""
         pairs = [

@@ -1,0 +1,69 @@
+"""Observation -> PyG graph: the state the policy network reads.
+
+Only unfinished tasks enter the graph. The unfinished tasks of a DAG are closed
+under successors (a task cannot start before its predecessors end), so every
+kept task keeps all its successors and its level (longest path to a sink) is the
+one computed once per instance: levels never need recomputing as tasks finish.
+Finished groups vanish with their tasks, as in the paper's state transition.
+
+Node features are the paper's ``(w1, w2, q)`` divided by fixed constants:
+workloads by :data:`WORKLOAD_SCALE` (the paper's largest workload, so they lie in
+``[0, 1]`` for its instances) and robot counts by :data:`ROBOT_SCALE`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch_geometric.data import Batch, Data
+
+from mrta.sim import DONE, EXECUTABLE, Observation
+
+WORKLOAD_SCALE = 10_000.0
+ROBOT_SCALE = 10.0
+
+
+class SchedulingState(Data):
+    """One observation as a graph. Task-level fields: ``x``, ``level``, ``task_group``
+    (index into this graph's unfinished groups), ``executable``, ``task_id`` (global id
+    in the instance). Group-level fields: ``group_busy``, ``group_id``. Graph-level:
+    ``num_robots``, ``free_robots``."""
+
+    def __inc__(self, key: str, value, *args, **kwargs):
+        if key == "task_group":
+            return int(self.group_busy.numel())
+        if key in ("task_id", "group_id"):
+            return 0
+        return super().__inc__(key, value, *args, **kwargs)
+
+
+def encode(obs: Observation) -> SchedulingState:
+    """The graph of one observation's unfinished tasks."""
+    inst = obs.instance
+    keep = obs.task_state != DONE
+    kept = np.flatnonzero(keep)
+    new_id = np.cumsum(keep) - 1
+    edges = inst.edge_index
+    edges = new_id[edges[:, keep[edges[0]] & keep[edges[1]]]]
+    open_groups = np.flatnonzero(~obs.group_done)
+    task_group = np.searchsorted(open_groups, inst.task_group[kept])
+    scale = np.array([WORKLOAD_SCALE, WORKLOAD_SCALE, ROBOT_SCALE])
+    features = obs.task_features()[kept] / scale
+    return SchedulingState(
+        x=torch.from_numpy(features.astype(np.float32)),
+        edge_index=torch.from_numpy(edges.reshape(2, -1)),
+        level=torch.from_numpy(inst.task_levels[kept]),
+        task_group=torch.from_numpy(task_group),
+        executable=torch.from_numpy(obs.task_state[kept] == EXECUTABLE),
+        task_id=torch.from_numpy(kept),
+        group_busy=torch.from_numpy(obs.group_busy[open_groups]),
+        group_id=torch.from_numpy(open_groups),
+        num_robots=torch.tensor([inst.num_robots]),
+        free_robots=torch.tensor([obs.num_free]),
+        num_nodes=len(kept),
+    )
+
+
+def collate(states: list[SchedulingState]) -> Batch:
+    """Many observations as one batch; ``group_busy_batch`` maps each group to its graph."""
+    return Batch.from_data_list(states, follow_batch=["group_busy"])

@@ -1,0 +1,158 @@
+"""The two-headed policy network (paper Section IV-D) and its scheduler.
+
+Task head (eq. 6, 7): ``lambda_v = MLP_6(h_v, y_i, z)``, a softmax over the
+executable tasks of each graph. Robot head (eq. 8): ``eta_p = MLP_7(y_i, z, p)``
+for ``p = 1..m`` and the chosen task's group ``i``, a softmax over the feasible
+``p`` (those that would assign at least one robot: ``p > busy_in_group``).
+Infeasible choices get ``-inf`` logits, so they have probability zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+from torch.distributions import Categorical
+from torch_geometric.data import Batch
+from torch_geometric.utils import to_dense_batch
+
+from mrta.instance import Instance
+from mrta.nn.encode import ROBOT_SCALE, collate, encode
+from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp
+from mrta.schedulers.base import Scheduler
+from mrta.sim import Observation, SetParallelism
+
+NUM_FEATURES = 3
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Sizes of the policy network."""
+
+    embed_channels: int = 32
+    """Size of the task, group and global embeddings."""
+    hidden_channels: int = 32
+    """Width of every MLP's three hidden layers."""
+
+
+@dataclass
+class PolicyOutput:
+    """Masked logits of both heads for a batch of states."""
+
+    task_logits: Tensor
+    """``(B, max_tasks)``: ``-inf`` for padding and for tasks that are not executable."""
+    limit_logits: Tensor
+    """``(num_groups_in_batch, max_robots)``: logit of ``p = 1..max_robots`` per group, ``-inf`` where infeasible."""
+
+
+@dataclass
+class Decision:
+    """Choices for a batch of states, as indices into it, with their log-probabilities."""
+
+    task_node: Tensor
+    """``(B,)`` node index of the chosen task in the batch."""
+    limit: Tensor
+    """``(B,)`` chosen ``p`` (1-based)."""
+    log_prob: Tensor
+    """``(B,)`` ``log pi(task) + log pi(p | task)``."""
+    entropy: Tensor
+    """``(B,)`` entropy of the task head plus that of the robot head for the chosen group."""
+
+
+class SchedulingPolicy(nn.Module):
+    """GNN encoder (task, group, global levels) with the task head and the robot head."""
+
+    def __init__(self, config: PolicyConfig = PolicyConfig()):
+        super().__init__()
+        self.config = config
+        e, h = config.embed_channels, config.hidden_channels
+        self.task_conv = TaskAttentionConv(NUM_FEATURES, e, h)
+        self.group_pool = AttentionPooling(e, e, h)
+        self.global_pool = AttentionPooling(e, e, h)
+        self.task_head = mlp(3 * e, h, 1)  # MLP_6
+        self.robot_head = mlp(2 * e + 1, h, 1)  # MLP_7
+
+    def reset_parameters(self) -> None:
+        for module in (self.task_conv, self.group_pool, self.global_pool):
+            module.reset_parameters()
+        for head in (self.task_head, self.robot_head):
+            for layer in head:
+                if isinstance(layer, nn.Linear):
+                    layer.reset_parameters()
+
+    def forward(self, batch: Batch) -> PolicyOutput:
+        num_graphs = batch.num_graphs
+        num_groups = batch.group_busy.numel()
+        group_graph = batch.group_busy_batch
+        h = self.task_conv(batch.x, batch.edge_index, batch.level)
+        y = self.group_pool(h, batch.task_group, num_groups)
+        z = self.global_pool(y, group_graph, num_graphs)
+
+        group = batch.task_group
+        task_score = self.task_head(torch.cat([h, y[group], z[batch.batch]], dim=-1)).squeeze(-1)
+        task_score = task_score.masked_fill(~batch.executable, float("-inf"))
+        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=num_graphs)
+
+        max_robots = int(batch.num_robots.max())
+        p = torch.arange(1, max_robots + 1, device=h.device)
+        p_feature = (p.to(h.dtype) / ROBOT_SCALE).expand(num_groups, max_robots).unsqueeze(-1)
+        context = torch.cat([y, z[group_graph]], dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
+        limit_score = self.robot_head(torch.cat([context, p_feature], dim=-1)).squeeze(-1)
+        feasible = (p > batch.group_busy.unsqueeze(-1)) & (p <= batch.num_robots[group_graph].unsqueeze(-1))
+        limit_logits = limit_score.masked_fill(~feasible, float("-inf"))
+        return PolicyOutput(task_logits, limit_logits)
+
+    def decide(
+        self,
+        batch: Batch,
+        greedy: bool = False,
+        generator: torch.Generator | None = None,
+        task_choice: Tensor | None = None,
+        limit_choice: Tensor | None = None,
+    ) -> Decision:
+        """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state."""
+        out = self(batch)
+        task_dist = Categorical(logits=out.task_logits)
+        if task_choice is None:
+            if greedy:
+                task_choice = out.task_logits.argmax(-1)
+            else:
+                task_choice = torch.multinomial(task_dist.probs, 1, generator=generator).squeeze(-1)
+        node = batch.ptr[:-1] + task_choice
+        group = batch.task_group[node]
+        limit_logits = out.limit_logits[group]
+        limit_dist = Categorical(logits=limit_logits)
+        if limit_choice is None:
+            if greedy:
+                limit_choice = limit_logits.argmax(-1) + 1
+            else:
+                limit_choice = torch.multinomial(limit_dist.probs, 1, generator=generator).squeeze(-1) + 1
+        log_prob = task_dist.log_prob(task_choice) + limit_dist.log_prob(limit_choice - 1)
+        entropy = task_dist.entropy() + limit_dist.entropy()
+        return Decision(node, limit_choice, log_prob, entropy)
+
+
+def _int_seed(seed: int | tuple[int, ...] | None) -> int:
+    return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0] >> 1)
+
+
+class PolicyScheduler(Scheduler):
+    """The learned policy behind the scheduler interface: greedy or sampled decoding."""
+
+    def __init__(self, policy: SchedulingPolicy, greedy: bool = True, name: str = "policy"):
+        self.policy = policy.eval()
+        self.greedy = greedy
+        self.name = name
+        self._generator = torch.Generator().manual_seed(0)
+
+    def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
+        self._generator = torch.Generator().manual_seed(_int_seed(seed))
+
+    @torch.no_grad()
+    def act(self, obs: Observation) -> SetParallelism:
+        batch = collate([encode(obs)])
+        decision = self.policy.decide(batch, greedy=self.greedy, generator=self._generator)
+        node = int(decision.task_node[0])
+        return SetParallelism(int(batch.task_id[node]), int(decision.limit[0]))

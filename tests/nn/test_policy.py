@@ -1,0 +1,95 @@
+import numpy as np
+import torch
+from conftest import RandomParallelism
+
+from mrta.evaluate import evaluate, run_episode
+from mrta.execution import ExecutionModel
+from mrta.generate import generate_instance
+from mrta.nn.encode import ROBOT_SCALE, WORKLOAD_SCALE, collate, encode
+from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+from mrta.sim import DONE, MRTAEnv
+
+torch.manual_seed(0)
+POLICY = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16))
+
+
+def visited_observations(robots=4, groups=3, seed=0, model=None):
+    """Observations along an episode driven by a random (task, p) scheduler."""
+    instance = generate_instance(robots, groups, seed)
+    env = MRTAEnv(instance, model)
+    scheduler = RandomParallelism()
+    scheduler.reset(instance, seed)
+    obs, _ = env.reset(seed=seed)
+    seen, done = [], False
+    while not done:
+        seen.append(obs)
+        obs, _, done, _, _ = env.step(scheduler.act(obs))
+    return seen
+
+
+def test_encoding_keeps_unfinished_tasks_with_scaled_features():
+    obs = visited_observations()[5]
+    state = encode(obs)
+    kept = np.flatnonzero(obs.task_state != DONE)
+    assert state.task_id.tolist() == kept.tolist()
+    expected = obs.task_features()[kept] / np.array([WORKLOAD_SCALE, WORKLOAD_SCALE, ROBOT_SCALE])
+    np.testing.assert_allclose(state.x.numpy(), expected, rtol=1e-6)
+    assert state.executable.sum() == len(obs.executable)
+    assert state.edge_index.numel() > 0 and int(state.edge_index.max()) < len(kept)
+    # Levels of kept tasks are their instance levels: successors of unfinished tasks are unfinished.
+    assert state.level.tolist() == obs.instance.task_levels[kept].tolist()
+
+
+def test_policy_never_chooses_outside_its_masks():
+    generator = torch.Generator().manual_seed(0)
+    for seed in range(4):
+        model = ExecutionModel(release="coalition" if seed % 2 else "robot")
+        for obs in visited_observations(robots=5, groups=4, seed=seed, model=model):
+            batch = collate([encode(obs)] * 8)
+            with torch.no_grad():
+                decision = POLICY.decide(batch, generator=generator)
+            for node, p in zip(decision.task_node.tolist(), decision.limit.tolist(), strict=True):
+                task = int(batch.task_id[node])
+                assert task in obs.executable
+                assert 1 <= p <= obs.instance.num_robots
+                assert obs.robots_for_limit(task, p) >= 1
+            assert torch.isfinite(decision.log_prob).all()
+
+
+def test_batched_logits_equal_one_state_at_a_time():
+    states = [encode(o) for o in visited_observations(robots=3, groups=3)[:6]]
+    batch = collate(states)
+    with torch.no_grad():
+        together = POLICY(batch)
+        for i, state in enumerate(states):
+            alone = POLICY(collate([state]))
+            n = alone.task_logits.size(1)
+            torch.testing.assert_close(together.task_logits[i, :n], alone.task_logits[0])
+            groups = batch.group_busy_batch == i
+            torch.testing.assert_close(together.limit_logits[groups], alone.limit_logits)
+
+
+def test_rescoring_given_choices_reproduces_log_probs():
+    batch = collate([encode(o) for o in visited_observations()[:5]])
+    generator = torch.Generator().manual_seed(3)
+    with torch.no_grad():
+        sampled = POLICY.decide(batch, generator=generator)
+    rescored = POLICY.decide(batch, task_choice=sampled.task_node - batch.ptr[:-1], limit_choice=sampled.limit)
+    torch.testing.assert_close(rescored.log_prob, sampled.log_prob)
+    rescored.log_prob.sum().backward()
+    assert all(p.grad is not None for p in POLICY.parameters())
+    POLICY.zero_grad()
+
+
+def test_scheduler_decoding_is_reproducible_and_plugs_into_the_harness():
+    instance = generate_instance(4, 3, 1)
+    greedy = [run_episode(instance, PolicyScheduler(POLICY), seed=0)[0].schedule for _ in range(2)]
+    assert greedy[0] == greedy[1]
+    sampled = [
+        run_episode(instance, PolicyScheduler(POLICY, greedy=False), seed=0, scheduler_seed=s)[0].schedule
+        for s in (1, 1, 2)
+    ]
+    assert sampled[0] == sampled[1] and sampled[0] != sampled[2]
+    rows = evaluate({"policy": lambda: PolicyScheduler(POLICY), "gch": "gch"}, [instance], workers=1)
+    assert [r.method for r in rows] == ["policy", "gch"]
+    assert rows[0].decisions == instance.num_tasks
