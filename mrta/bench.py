@@ -50,6 +50,41 @@ def time_episodes(bench: EpisodeBenchmark, repeats: int) -> tuple[float, float]:
     return statistics.median(episode_ms), statistics.median(decision_ms)
 
 
+@dataclass(frozen=True)
+class DecisionBenchmark:
+    label: str
+    robots: int
+    groups: int
+    target_ms: float
+
+
+DECISION_BENCHMARKS = (
+    DecisionBenchmark("policy decision 20x20", 20, 20, 1.5),
+    DecisionBenchmark("policy decision 20 robots x 80 groups", 20, 80, 3.0),
+)
+
+
+def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[float, float]:
+    """Median time of one policy decision and of one MinInterfere decision (ms), on the same episodes, one thread.
+
+    The network's weights do not change its cost, so a freshly initialised policy is timed."""
+    import torch
+
+    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    policy = PolicyScheduler(SchedulingPolicy())
+    baseline = make_scheduler("mininterfere")
+    instances = instance_set("test", bench.robots, bench.groups, episodes)
+    run_episode(instances[0], policy, seed=0, record_schedule=False)  # warm-up
+    policy_ms, baseline_ms = [], []
+    for i, instance in enumerate(instances):
+        policy_ms.extend(run_episode(instance, policy, seed=i, record_schedule=False)[1] * 1e3)
+        baseline_ms.extend(run_episode(instance, baseline, seed=i, record_schedule=False)[1] * 1e3)
+    return statistics.median(policy_ms), statistics.median(baseline_ms)
+
+
 def main(repeats: int = 30) -> int:
     print(
         f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
@@ -61,4 +96,14 @@ def main(repeats: int = 30) -> int:
         target = f"{bench.target_ms:.0f}" if bench.target_ms else "-"
         verdict = "" if bench.target_ms is None else ("meets target" if episode <= bench.target_ms else "MISSES target")
         print(f"{bench.label:<46}{episode:>12.2f}{target:>9}{per_decision:>13.4f}  {verdict}")
+    print()
+    print(f"{'benchmark':<46}{'ms/decision':>12}{'target':>9}{'MinInterfere':>13}{'ratio':>7}  verdict")
+    for bench in DECISION_BENCHMARKS:
+        policy_ms, baseline_ms = time_policy_decisions(bench, episodes=max(2, repeats // 10))
+        verdict = "meets target" if policy_ms <= bench.target_ms else "MISSES target"
+        print(
+            f"{bench.label:<46}{policy_ms:>12.3f}{bench.target_ms:>9.1f}{baseline_ms:>13.4f}"
+            f"{policy_ms / baseline_ms:>7.0f}  {verdict}"
+        )
+    print("(the paper: 5.9 ms per decision for its policy and 1.8 ms for MinInterfere at 20x20, i9-9900k + RTX 3090)")
     return 0
