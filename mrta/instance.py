@@ -120,19 +120,19 @@ class TaskGroup:
     def num_tasks(self) -> int:
         return len(self.workloads)
 
-    @cached_property
-    def successors(self) -> tuple[tuple[int, ...], ...]:
+    def _adjacency(self, forward: bool) -> tuple[tuple[int, ...], ...]:
         out: list[list[int]] = [[] for _ in self.workloads]
         for u, v in self.edges:
-            out[u].append(v)
-        return tuple(tuple(s) for s in out)
+            (out[u].append(v) if forward else out[v].append(u))
+        return tuple(tuple(a) for a in out)
+
+    @cached_property
+    def successors(self) -> tuple[tuple[int, ...], ...]:
+        return self._adjacency(forward=True)
 
     @cached_property
     def predecessors(self) -> tuple[tuple[int, ...], ...]:
-        out: list[list[int]] = [[] for _ in self.workloads]
-        for u, v in self.edges:
-            out[v].append(u)
-        return tuple(tuple(p) for p in out)
+        return self._adjacency(forward=False)
 
     @cached_property
     def topological_order(self) -> tuple[int, ...]:

@@ -30,7 +30,8 @@ def mlp(
     return nn.Sequential(*layers)
 
 
-def _reset(module: nn.Module) -> None:
+def reset_linear_layers(module: nn.Module) -> None:
+    """Re-initialise every ``nn.Linear`` inside ``module``."""
     for layer in module.modules():
         if isinstance(layer, nn.Linear):
             layer.reset_parameters()
@@ -90,7 +91,7 @@ class TaskAttentionConv(MessagePassing):
     def reset_parameters(self) -> None:
         super().reset_parameters()
         for module in (self.mlp_self, self.mlp_message, self.mlp_update):
-            _reset(module)
+            reset_linear_layers(module)
         glorot(self.att_successor)
         glorot(self.att_self)
 
@@ -177,8 +178,8 @@ class AttentionPooling(nn.Module):
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
-        _reset(self.mlp_member)
-        _reset(self.mlp_out)
+        reset_linear_layers(self.mlp_member)
+        reset_linear_layers(self.mlp_out)
         glorot(self.att)
 
     def forward(

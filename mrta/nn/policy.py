@@ -20,7 +20,7 @@ from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
 from mrta.nn.encode import ROBOT_SCALE, collate, encode
-from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp
+from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 from mrta.schedulers.base import Scheduler
 from mrta.sim import Observation, SetParallelism
 
@@ -77,10 +77,8 @@ class SchedulingPolicy(nn.Module):
     def reset_parameters(self) -> None:
         for module in (self.task_conv, self.group_pool, self.global_pool):
             module.reset_parameters()
-        for head in (self.task_head, self.robot_head):
-            for layer in head:
-                if isinstance(layer, nn.Linear):
-                    layer.reset_parameters()
+        reset_linear_layers(self.task_head)
+        reset_linear_layers(self.robot_head)
 
     def forward(self, batch: Batch) -> PolicyOutput:
         num_graphs = batch.num_graphs
