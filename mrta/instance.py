@@ -123,7 +123,8 @@ class TaskGroup:
     def _adjacency(self, forward: bool) -> tuple[tuple[int, ...], ...]:
         out: list[list[int]] = [[] for _ in self.workloads]
         for u, v in self.edges:
-            (out[u].append(v) if forward else out[v].append(u))
+            head, tail = (u, v) if forward else (v, u)
+            out[head].append(tail)
         return tuple(tuple(a) for a in out)
 
     @cached_property
