@@ -94,11 +94,15 @@ class ExecutionModel:
     """Log-standard deviation of the hidden per-task congestion factor (0: every task nominal)."""
     min_time_fraction: float = 0.05
     """Lower truncation point of the noisy time, as a fraction of its mean."""
+    decision_interval: float = 0.0
+    """0: the scheduler is asked as soon as a robot is free and a task executable (event-driven).
+    ``> 0``: it is asked only at multiples of this period (periodic replanning); robots freed in
+    between wait for the next tick."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.duration, DurationModel):
             raise TypeError("duration must provide mean_time(workload, k, congestion)")
-        for name in ("noise_std", "transfer_time", "depot_transfer_time", "congestion_spread"):
+        for name in ("noise_std", "transfer_time", "depot_transfer_time", "congestion_spread", "decision_interval"):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
                 raise ValueError(f"{name} must be finite and non-negative")
         if self.release not in ("robot", "coalition"):

@@ -25,6 +25,7 @@ so the undiscounted return is minus the sum of the groups' completion times.
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
@@ -284,14 +285,26 @@ class MRTAEnv:
 
     # ----------------------------------------------------------------- events
     def _advance_to_decision(self) -> None:
-        """Apply events until a robot is free while a task is executable, or the episode ends."""
-        while not self.done and not (self._free and self._any_executable()):
+        """Apply events until a robot is free while a task is executable (at a decision tick,
+        when ``decision_interval > 0``), or the episode ends."""
+        interval = self.model.decision_interval
+        while not self.done:
+            if self._free and self._any_executable():
+                if interval == 0.0:
+                    return
+                tick = math.ceil(self.time / interval - 1e-9) * interval
+                if not self._events or self._events[0][0] > tick:
+                    self._move_clock(tick)
+                    return
             t = self._events[0][0]
-            self._cost_since_decision += (t - self.time) * self._unfinished_groups
-            self.time = t
+            self._move_clock(t)
             while self._events and self._events[0][0] == t:
                 _, _, robot, task = heapq.heappop(self._events)
                 self._finish_part(robot, task)
+
+    def _move_clock(self, t: float) -> None:
+        self._cost_since_decision += (t - self.time) * self._unfinished_groups
+        self.time = t
 
     def _any_executable(self) -> bool:
         return bool((self._state == EXECUTABLE).any())

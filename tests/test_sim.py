@@ -169,3 +169,22 @@ def test_simultaneous_events_are_applied_before_deciding():
     env, scripted, _, _ = play(inst, ExecutionModel(**EXACT), [Assign(0, 1), Assign(1, 1), Assign(2, 2)])
     assert scripted.seen[2].time == 1000.0 and scripted.seen[2].num_free == 2
     assert env.result().group_completion.tolist() == [1500.0]
+
+
+def test_periodic_decisions_wait_for_the_next_tick():
+    # decision_interval=1500: robot 0 frees at 2000 (A done) but is only asked at 3000; C's robot frees at 2000 too.
+    model = ExecutionModel(decision_interval=1500.0, release="robot", **EXACT)
+    env, scripted, rewards, times = play(TINY, model, [Assign(A, 1), Assign(C, 1), Assign(B, 2), Assign(E, 1)])
+    assert times == [0.0, 0.0, 3000.0, 4500.0]
+    # B: robot 0 works 3000..4000, robot 1 travels to 4000 and works to 5000; robot 0 waits for the 4500 tick.
+    assert env.result().group_completion.tolist() == [5500.0, 2000.0]
+    assert sum(rewards) == -(5500.0 + 2000.0)
+    assert scripted.seen[2].num_free == 2
+
+
+def test_events_on_a_tick_are_applied_before_deciding():
+    # Both 1000-tasks end exactly on the 1000 tick: the decision there sees both robots free.
+    inst = Instance(2, (TaskGroup((1000.0, 1000.0, 1000.0), ((0, 2), (1, 2))),))
+    model = ExecutionModel(decision_interval=1000.0, **EXACT)
+    _, scripted, _, times = play(inst, model, [Assign(0, 1), Assign(1, 1), Assign(2, 2)])
+    assert times == [0.0, 0.0, 1000.0] and scripted.seen[2].num_free == 2

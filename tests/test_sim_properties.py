@@ -23,6 +23,7 @@ models = st.builds(
     depot_transfer_time=st.sampled_from([0.0, 700.0]),
     release=st.sampled_from(["robot", "coalition"]),
     congestion_spread=st.sampled_from([0.0, 0.5]),
+    decision_interval=st.sampled_from([0.0, 0.0, 750.0]),
 )
 cases = st.tuples(
     st.integers(1, 6),  # robots
