@@ -100,6 +100,25 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    from mrta.calibrate import calibrate, write_result
+
+    result = calibrate(
+        grid_instances=args.grid_instances,
+        refine_instances=args.refine_instances,
+        max_evaluations=args.max_evaluations,
+        workers=args.workers,
+    )
+    write_result(result, args.out)
+    best = result.best
+    print(f"best loss (RMS log ratio over 12 cells): {best.loss:.4f}")
+    print(f"profile: {best.profile}")
+    for method, errors in best.relative_errors().items():
+        print(f"  {method:<13}" + "  ".join(f"{100 * e:+6.1f}%" for e in errors))
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     from mrta.bench import main as bench_main
 
@@ -141,6 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
     _model_options(p)
     p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
+    p.add_argument("--grid-instances", type=int, default=10, help="instances per scale in the grid stage")
+    p.add_argument("--refine-instances", type=int, default=50, help="instances per scale in the Nelder-Mead stage")
+    p.add_argument("--max-evaluations", type=int, default=120, help="Nelder-Mead budget")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--out", default="results/calibration.json")
+    p.set_defaults(func=_calibrate)
 
     p = sub.add_parser("bench", help="simulator speed against the project's targets")
     p.add_argument("--repeats", type=int, default=30)
