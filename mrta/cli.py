@@ -62,9 +62,16 @@ def _run(args: argparse.Namespace) -> int:
     from mrta.schedulers import make_scheduler
 
     instance = load_instance(args.instance)
-    scheduler = make_scheduler(args.method)
+    if args.checkpoint:
+        from mrta.nn.policy import PolicyScheduler
+        from mrta.train import load_policy
+
+        policy, _ = load_policy(args.checkpoint)
+        scheduler = PolicyScheduler(policy, greedy=not args.sample, name=f"policy ({args.checkpoint})")
+    else:
+        scheduler = make_scheduler(args.method)
     result, times = run_episode(instance, scheduler, _model(args), seed=args.seed)
-    print(f"method              {args.method}")
+    print(f"method              {scheduler.name}")
     print(f"average completion  {result.average_completion:.1f}")
     print(f"makespan            {result.makespan:.1f}")
     print(f"decisions           {result.decisions}")
@@ -72,7 +79,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.gantt:
         from mrta.plots import gantt, save_figure
 
-        title = f"{args.method}: average completion {result.average_completion:.0f}"
+        title = f"{scheduler.name}: average completion {result.average_completion:.0f}"
         save_figure(gantt(result.schedule, instance.num_robots, title=title), args.gantt)
         print(f"wrote {args.gantt}")
     return 0
@@ -97,6 +104,27 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.out:
         write_csv(rows, args.out)
         print(f"wrote {args.out}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from mrta.execution import model_to_dict
+    from mrta.nn.policy import PolicyConfig
+    from mrta.train import TrainConfig, train
+
+    config = TrainConfig(
+        robots=args.robots,
+        groups=args.groups,
+        iterations=args.iterations,
+        rollouts=args.rollouts,
+        validate_every=args.validate_every,
+        seed=args.seed,
+        policy=PolicyConfig(args.embed, args.hidden),
+        model=model_to_dict(_model(args)),
+    )
+    state = train(config, args.out, resume=args.resume)
+    print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
+    print(f"wrote {args.out}")
     return 0
 
 
@@ -143,6 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="schedule one instance with one method")
     p.add_argument("--instance", required=True, help="instance file (JSON)")
     p.add_argument("--method", choices=sorted(SCHEDULERS), default="mininterfere")
+    p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of --method")
+    p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
     p.add_argument("--seed", type=int, default=0, help="seed of the execution noise")
     p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file")
     _model_options(p)
@@ -160,6 +190,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
     _model_options(p)
     p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("train", help="train the policy with REINFORCE (checkpoints every iteration)")
+    p.add_argument("--robots", type=int, required=True)
+    p.add_argument("--groups", type=int, required=True)
+    p.add_argument("--iterations", type=int, default=1000)
+    p.add_argument("--rollouts", type=int, default=8, help="episodes per iteration (the baseline's sample)")
+    p.add_argument("--validate-every", type=int, default=25)
+    p.add_argument("--embed", type=int, default=32, help="embedding size")
+    p.add_argument("--hidden", type=int, default=32, help="hidden width of every MLP")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="checkpoint file; its log (.csv) and config (.config.json) go beside")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
+    _model_options(p)
+    p.set_defaults(func=_train)
 
     p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
     p.add_argument("--grid-instances", type=int, default=10, help="instances per scale in the grid stage")

@@ -141,3 +141,17 @@ class ExecutionModel:
         low = ndtr((floor - mean) / self.noise_std)
         times = mean + self.noise_std * ndtri(low + uniforms * (1.0 - low))
         return np.maximum(times, floor)
+
+
+def model_to_dict(model: ExecutionModel) -> dict:
+    """A JSON-able description of a model whose duration law is the USL."""
+    if not isinstance(model.duration, USLDuration):
+        raise TypeError("only models with a USLDuration law can be written out")
+    out = {f: getattr(model, f) for f in model.__dataclass_fields__ if f != "duration"}
+    out["duration"] = {"alpha": model.duration.alpha, "beta": model.duration.beta, "rate": model.duration.rate}
+    return out
+
+
+def model_from_dict(data: dict) -> ExecutionModel:
+    data = dict(data)
+    return ExecutionModel(duration=USLDuration(**data.pop("duration")), **data)

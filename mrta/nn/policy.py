@@ -57,8 +57,20 @@ class Decision:
     """``(B,)`` chosen ``p`` (1-based)."""
     log_prob: Tensor
     """``(B,)`` ``log pi(task) + log pi(p | task)``."""
-    entropy: Tensor
-    """``(B,)`` entropy of the task head plus that of the robot head for the chosen group."""
+    task_entropy: Tensor
+    """``(B,)`` entropy of the task head."""
+    limit_entropy: Tensor
+    """``(B,)`` entropy of the robot head for the chosen task's group."""
+    num_tasks: Tensor
+    """``(B,)`` number of executable tasks (choices of the task head)."""
+    num_limits: Tensor
+    """``(B,)`` number of feasible ``p`` for the chosen group (choices of the robot head)."""
+
+    def normalized_entropy(self) -> Tensor:
+        """Each head's entropy divided by the log of its number of choices (heads with one choice count 0)."""
+        task = self.task_entropy / torch.log(self.num_tasks.clamp(min=2).to(self.task_entropy.dtype))
+        limit = self.limit_entropy / torch.log(self.num_limits.clamp(min=2).to(self.limit_entropy.dtype))
+        return task + limit
 
 
 class SchedulingPolicy(nn.Module):
@@ -128,8 +140,15 @@ class SchedulingPolicy(nn.Module):
             else:
                 limit_choice = torch.multinomial(limit_dist.probs, 1, generator=generator).squeeze(-1) + 1
         log_prob = task_dist.log_prob(task_choice) + limit_dist.log_prob(limit_choice - 1)
-        entropy = task_dist.entropy() + limit_dist.entropy()
-        return Decision(node, limit_choice, log_prob, entropy)
+        return Decision(
+            task_node=node,
+            limit=limit_choice,
+            log_prob=log_prob,
+            task_entropy=task_dist.entropy(),
+            limit_entropy=limit_dist.entropy(),
+            num_tasks=torch.isfinite(out.task_logits).sum(-1),
+            num_limits=torch.isfinite(limit_logits).sum(-1),
+        )
 
 
 def _int_seed(seed: int | tuple[int, ...] | None) -> int:

@@ -1,0 +1,356 @@
+"""REINFORCE training of the scheduling policy (paper Section IV-E), readable top to bottom.
+
+Each iteration draws a fresh instance from a seeded stream, runs ``rollouts``
+episodes of it in lockstep (one batched forward per step, no gradients), and
+updates the policy with REINFORCE:
+
+* **Return**: the undiscounted reward-to-go of eq. 1 (minus the group-time integral
+  still ahead). Every episode of an instance makes exactly one decision per task,
+  so the rollouts align step by step.
+* **Baseline**: the mean reward-to-go of the ``rollouts`` episodes at the same
+  step. All rollouts of an iteration share one noise seed (common random numbers),
+  so the advantage measures the policy's choices, not the noise. Advantages are
+  divided by their standard deviation over the iteration.
+* **Entropy bonus**: each head's entropy over log(number of its choices), weighted
+  by a coefficient that decays linearly from ``entropy_start`` to ``entropy_end``.
+* **Update**: Adam at the paper's learning rate 1e-3, gradient norm clipped; the
+  loss re-scores every stored state of the iteration in one batched pass.
+
+Every random draw derives from ``seed`` and the iteration number (instance, noise,
+sampling), so ``--resume`` continues exactly as an uninterrupted run would. The
+greedy policy is validated every ``validate_every`` iterations on a fixed
+validation set (disjoint from the test sets); the best weights are kept.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import pickle
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from mrta.evaluate import evaluate
+from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
+from mrta.generate import TRAINING_SEED, generate_instance, instance_set
+from mrta.instance import Instance
+from mrta.io import atomic_write_bytes, atomic_write_text
+from mrta.nn.encode import SchedulingState, collate, encode
+from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+from mrta.sim import MRTAEnv, SetParallelism
+
+CHECKPOINT_FORMAT = "mrta-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run depends on; stored in its checkpoint."""
+
+    robots: int = 5
+    """Robots per training instance."""
+    groups: int = 5
+    """Task groups per training instance."""
+    iterations: int = 1000
+    """Policy updates (the paper: 12000 per scale)."""
+    rollouts: int = 8
+    """Episodes of the same instance per iteration; their mean is the baseline."""
+    learning_rate: float = 1e-3
+    """Adam's learning rate (the paper's value)."""
+    entropy_start: float = 0.05
+    """Weight of the normalized entropy bonus at the first iteration."""
+    entropy_end: float = 0.001
+    """Weight of the entropy bonus after ``entropy_decay_iterations``."""
+    entropy_decay_iterations: int = 500
+    """Iterations over which the entropy weight decays linearly."""
+    max_grad_norm: float = 1.0
+    """Gradient-norm clipping threshold."""
+    validate_every: int = 25
+    """Iterations between greedy validations (and best-checkpoint updates)."""
+    validation_instances: int = 10
+    """Size of the fixed validation set."""
+    seed: int = 0
+    """Seeds the initial weights, the instance stream, the noise and the sampling."""
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    """Network sizes."""
+    model: dict = field(default_factory=lambda: model_to_dict(ExecutionModel()))
+    """The execution model trained on (as written by ``model_to_dict``)."""
+
+    def execution_model(self) -> ExecutionModel:
+        return model_from_dict(self.model)
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["policy"] = asdict(self.policy)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainConfig:
+        data = dict(data)
+        data["policy"] = PolicyConfig(**data["policy"])
+        return cls(**data)
+
+
+@dataclass
+class Rollouts:
+    """One iteration's experience: states, the choices made in them, and advantages."""
+
+    states: list[SchedulingState]
+    task_choice: torch.Tensor
+    limit_choice: torch.Tensor
+    advantage: torch.Tensor
+    episode_return: np.ndarray
+    average_completion: np.ndarray
+
+
+LOG_FIELDS = [
+    "iteration",
+    "train/mean_return",
+    "train/average_completion",
+    "train/entropy",
+    "train/entropy_weight",
+    "train/grad_norm",
+    "train/loss",
+    "validation/average_completion",
+    "time/seconds",
+    "time/env_steps_per_second",
+]
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence(list(parts)).generate_state(1, dtype=np.uint64)[0] >> 1)
+
+
+def training_instance(config: TrainConfig, iteration: int) -> Instance:
+    return generate_instance(config.robots, config.groups, (TRAINING_SEED, config.seed, iteration))
+
+
+def collect_rollouts(
+    policy: SchedulingPolicy,
+    instance: Instance,
+    model: ExecutionModel,
+    count: int,
+    noise_seed: int,
+    generator: torch.Generator,
+) -> Rollouts:
+    """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step."""
+    envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
+    obs = [env.reset(seed=noise_seed)[0] for env in envs]
+    states: list[list[SchedulingState]] = [[] for _ in envs]
+    tasks: list[list[int]] = [[] for _ in envs]
+    limits: list[list[int]] = [[] for _ in envs]
+    rewards: list[list[float]] = [[] for _ in envs]
+    active = list(range(count))
+    while active:
+        encoded = [encode(obs[i]) for i in active]
+        batch = collate(encoded)
+        with torch.no_grad():
+            decision = policy.decide(batch, generator=generator)
+        dense = (decision.task_node - batch.ptr[:-1]).tolist()
+        for slot, i in enumerate(active):
+            node, limit = int(decision.task_node[slot]), int(decision.limit[slot])
+            obs[i], reward, _, _, _ = envs[i].step(SetParallelism(int(batch.task_id[node]), limit))
+            states[i].append(encoded[slot])
+            tasks[i].append(dense[slot])
+            limits[i].append(limit)
+            rewards[i].append(reward)
+        active = [i for i in active if not envs[i].done]
+
+    to_go = [np.cumsum(r[::-1])[::-1] for r in rewards]
+    steps = len(to_go[0])
+    if any(len(g) != steps for g in to_go):
+        raise RuntimeError("rollouts of one instance must make the same number of decisions")
+    returns = np.stack(to_go)  # (count, steps)
+    advantage = returns - returns.mean(axis=0, keepdims=True)
+    advantage = advantage / (advantage.std() + 1e-8)
+    return Rollouts(
+        states=[s for per_env in states for s in per_env],
+        task_choice=torch.tensor([t for per_env in tasks for t in per_env]),
+        limit_choice=torch.tensor([p for per_env in limits for p in per_env]),
+        advantage=torch.from_numpy(advantage.reshape(-1).astype(np.float32)),
+        episode_return=returns[:, 0],
+        average_completion=np.array([env.result().average_completion for env in envs]),
+    )
+
+
+def entropy_weight(config: TrainConfig, iteration: int) -> float:
+    frac = min(1.0, iteration / max(1, config.entropy_decay_iterations))
+    return config.entropy_start + frac * (config.entropy_end - config.entropy_start)
+
+
+def validate(policy: SchedulingPolicy, config: TrainConfig, instances: list[Instance]) -> float:
+    """Mean average completion time of the greedy policy on the validation set (noise seed 0)."""
+    rows = evaluate({"policy": lambda: PolicyScheduler(policy)}, instances, config.execution_model(), workers=1)
+    return float(np.mean([r.average_completion for r in rows]))
+
+
+@dataclass
+class TrainingState:
+    """Everything needed to continue a run exactly."""
+
+    config: TrainConfig
+    policy: SchedulingPolicy
+    optimizer: torch.optim.Optimizer
+    iteration: int = 0
+    best_validation: float = float("inf")
+    best_policy: dict = field(default_factory=dict)
+    log: list[dict] = field(default_factory=list)
+
+    @classmethod
+    def fresh(cls, config: TrainConfig) -> TrainingState:
+        torch.manual_seed(config.seed)  # the one global draw: the initial weights
+        policy = SchedulingPolicy(config.policy)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
+        return cls(config, policy, optimizer, best_policy=_copy_state(policy))
+
+    def save(self, path: str | Path) -> None:
+        buffer = io.BytesIO()
+        torch.save(
+            {
+                "format": CHECKPOINT_FORMAT,
+                "version": CHECKPOINT_VERSION,
+                "config": self.config.to_dict(),
+                "iteration": self.iteration,
+                "policy": self.policy.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "best_validation": self.best_validation,
+                "best_policy": self.best_policy,
+                "log": self.log,
+            },
+            buffer,
+        )
+        atomic_write_bytes(path, buffer.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path) -> TrainingState:
+        data = _read_checkpoint(path)
+        config = TrainConfig.from_dict(data["config"])
+        policy = SchedulingPolicy(config.policy)
+        policy.load_state_dict(data["policy"])
+        optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
+        optimizer.load_state_dict(data["optimizer"])
+        torch.set_rng_state(data["torch_rng"])
+        return cls(
+            config, policy, optimizer, data["iteration"], data["best_validation"], data["best_policy"], data["log"]
+        )
+
+
+def _copy_state(policy: SchedulingPolicy) -> dict:
+    return {k: v.detach().clone() for k, v in policy.state_dict().items()}
+
+
+def _read_checkpoint(path: str | Path) -> dict:
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
+        raise ValueError(f"{path}: cannot read checkpoint ({exc})") from exc
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path}: not an mrta checkpoint")
+    if data.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: unsupported checkpoint version {data.get('version')!r}")
+    return data
+
+
+def load_policy(path: str | Path) -> tuple[SchedulingPolicy, TrainConfig]:
+    """The best validated policy of a checkpoint, ready to schedule, and the config it was trained with."""
+    data = _read_checkpoint(path)
+    config = TrainConfig.from_dict(data["config"])
+    policy = SchedulingPolicy(config.policy)
+    policy.load_state_dict(data["best_policy"])
+    return policy.eval(), config
+
+
+def log_path(checkpoint: str | Path) -> Path:
+    return Path(checkpoint).with_suffix(".csv")
+
+
+def config_path(checkpoint: str | Path) -> Path:
+    return Path(checkpoint).with_suffix(".config.json")
+
+
+def _write_log(rows: list[dict], path: Path) -> None:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=LOG_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, out.getvalue())
+
+
+def train(
+    config: TrainConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after: int | None = None
+) -> TrainingState:
+    """Train (or, with ``resume``, continue training) and checkpoint to ``out`` after every iteration.
+
+    ``stop_after`` ends this call after that many iterations (the run stays resumable)."""
+    out = Path(out)
+    if resume and out.exists():
+        state = TrainingState.load(out)
+        state.config.iterations = config.iterations  # a resumed run may be extended
+    else:
+        state = TrainingState.fresh(config)
+    config = state.config
+    atomic_write_text(config_path(out), json.dumps(config.to_dict(), indent=1) + "\n")
+    model = config.execution_model()
+    validation_set = instance_set("validation", config.robots, config.groups, config.validation_instances)
+    end = config.iterations if stop_after is None else min(config.iterations, state.iteration + stop_after)
+
+    bar = tqdm(
+        range(state.iteration, end),
+        initial=state.iteration,
+        total=config.iterations,
+        disable=not progress,
+        desc=f"train {config.robots}x{config.groups}",
+    )
+    for iteration in bar:
+        started = time.perf_counter()
+        generator = torch.Generator().manual_seed(_seed(config.seed, iteration, 1))
+        instance = training_instance(config, iteration)
+        rollouts = collect_rollouts(
+            state.policy, instance, model, config.rollouts, _seed(config.seed, iteration, 2), generator
+        )
+
+        decision = state.policy.decide(
+            collate(rollouts.states), task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice
+        )
+        weight = entropy_weight(config, iteration)
+        entropy = decision.normalized_entropy().mean()
+        loss = -(rollouts.advantage * decision.log_prob).mean() - weight * entropy
+        state.optimizer.zero_grad()
+        loss.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
+        state.optimizer.step()
+        state.iteration = iteration + 1
+
+        validation = ""
+        if state.iteration % config.validate_every == 0 or state.iteration == config.iterations:
+            score = validate(state.policy, config, validation_set)
+            validation = score
+            if score < state.best_validation:
+                state.best_validation = score
+                state.best_policy = _copy_state(state.policy)
+        seconds = time.perf_counter() - started
+        state.log.append(
+            {
+                "iteration": state.iteration,
+                "train/mean_return": float(rollouts.episode_return.mean()),
+                "train/average_completion": float(rollouts.average_completion.mean()),
+                "train/entropy": float(entropy.detach()),
+                "train/entropy_weight": weight,
+                "train/grad_norm": float(grad_norm),
+                "train/loss": float(loss.detach()),
+                "validation/average_completion": validation,
+                "time/seconds": seconds,
+                "time/env_steps_per_second": len(rollouts.states) / seconds,
+            }
+        )
+        state.save(out)
+        _write_log(state.log, log_path(out))
+        bar.set_postfix(train=f"{rollouts.average_completion.mean():.0f}", best=f"{state.best_validation:.0f}")
+    return state

@@ -1,0 +1,89 @@
+import csv
+
+import pytest
+import torch
+
+from mrta.cli import main
+from mrta.train import TrainConfig, TrainingState, config_path, load_policy, log_path, train
+
+TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
+
+
+def weights(state: TrainingState) -> dict:
+    return {k: v.clone() for k, v in state.policy.state_dict().items()}
+
+
+def test_tiny_run_writes_checkpoint_log_and_config(tmp_path):
+    out = tmp_path / "3x3.pt"
+    state = train(TrainConfig(iterations=4, **TINY), out, progress=False)
+    assert state.iteration == 4 and out.exists() and config_path(out).exists()
+    with log_path(out).open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(r["iteration"]) for r in rows] == [1, 2, 3, 4]
+    assert rows[1]["validation/average_completion"] and not rows[0]["validation/average_completion"]
+    assert float(rows[0]["time/env_steps_per_second"]) > 0
+    assert state.best_validation == min(float(r["validation/average_completion"]) for r in rows[1::2])
+    policy, config = load_policy(out)
+    assert config.robots == 3
+    for k, v in policy.state_dict().items():
+        assert torch.equal(v, state.best_policy[k])
+
+
+def test_training_changes_the_weights(tmp_path):
+    before = TrainingState.fresh(TrainConfig(**TINY))
+    after = train(TrainConfig(iterations=2, **TINY), tmp_path / "a.pt", progress=False)
+    assert any(not torch.equal(before.policy.state_dict()[k], v) for k, v in weights(after).items())
+
+
+def test_resume_continues_exactly(tmp_path):
+    straight = train(TrainConfig(iterations=4, **TINY), tmp_path / "straight.pt", progress=False)
+    split = tmp_path / "split.pt"
+    train(TrainConfig(iterations=4, **TINY), split, progress=False, stop_after=2)
+    assert TrainingState.load(split).iteration == 2
+    resumed = train(TrainConfig(iterations=4, **TINY), split, resume=True, progress=False)
+    for k, v in weights(straight).items():
+        assert torch.equal(v, weights(resumed)[k]), k
+    drop_time = lambda rows: [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]  # noqa: E731
+    assert drop_time(straight.log) == drop_time(resumed.log)
+
+
+def test_bad_checkpoint_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="bad.pt: cannot read checkpoint"):
+        load_policy(bad)
+    torch.save({"format": "other"}, bad)
+    with pytest.raises(ValueError, match="not an mrta checkpoint"):
+        load_policy(bad)
+
+
+def test_cli_trains_resumes_and_schedules_a_user_instance(tmp_path, capsys):
+    out = tmp_path / "cli.pt"
+    args = [
+        "train",
+        "--robots",
+        "3",
+        "--groups",
+        "2",
+        "--iterations",
+        "2",
+        "--rollouts",
+        "2",
+        "--validate-every",
+        "1",
+        "--embed",
+        "8",
+        "--hidden",
+        "8",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 0
+    args[args.index("--iterations") + 1] = "3"
+    assert main(args + ["--resume"]) == 0
+    assert "3 iterations" in capsys.readouterr().out
+    inst = tmp_path / "inst.json"
+    main(["generate", "--robots", "4", "--groups", "3", "--out", str(inst)])
+    assert main(["run", "--instance", str(inst), "--checkpoint", str(out), "--gantt", str(tmp_path / "g.png")]) == 0
+    assert "policy" in capsys.readouterr().out
+    assert main(["run", "--instance", str(inst), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
