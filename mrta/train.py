@@ -15,6 +15,10 @@ updates the policy with REINFORCE:
   by a coefficient that decays linearly from ``entropy_start`` to ``entropy_end``.
 * **Update**: Adam at the paper's learning rate 1e-3, gradient norm clipped; the
   loss re-scores every stored state of the iteration in one batched pass.
+* **Warm start** (an addition to the paper, off by default): the first
+  ``imitation_iterations`` iterations clone a heuristic's decisions by maximum
+  likelihood, written as the paper's ``(task, p)`` actions; REINFORCE and its
+  entropy schedule start after them.
 
 Every random draw derives from ``seed`` and the iteration number (instance, noise,
 sampling), so ``--resume`` continues exactly as an uninterrupted run would. The
@@ -75,6 +79,11 @@ class TrainConfig:
     """Iterations between greedy validations (and best-checkpoint updates)."""
     validation_instances: int = 10
     """Size of the fixed validation set."""
+    imitation_iterations: int = 0
+    """Warm start: the first iterations clone ``imitation_expert`` (cross-entropy on its (task, p))
+    instead of REINFORCE. 0 gives the paper's pure REINFORCE."""
+    imitation_expert: str = "mininterfere"
+    """The heuristic cloned during the warm start."""
     seed: int = 0
     """Seeds the initial weights, the instance stream, the noise and the sampling."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
@@ -111,6 +120,7 @@ class Rollouts:
 
 LOG_FIELDS = [
     "iteration",
+    "train/phase",
     "train/mean_return",
     "train/average_completion",
     "train/entropy",
@@ -176,6 +186,37 @@ def collect_rollouts(
         advantage=torch.from_numpy(advantage.reshape(-1).astype(np.float32)),
         episode_return=returns[:, 0],
         average_completion=np.array([env.result().average_completion for env in envs]),
+    )
+
+
+def expert_demonstrations(
+    expert_name: str, instance: Instance, model: ExecutionModel, count: int, noise_seed: int
+) -> Rollouts:
+    """``count`` episodes of a heuristic, its ``Assign(task, k)`` written as the paper's ``(task, p = busy + k)``."""
+    from mrta.schedulers import make_scheduler
+
+    states, tasks, limits, completion = [], [], [], []
+    for episode in range(count):
+        expert = make_scheduler(expert_name)
+        expert.reset(instance, (noise_seed, episode))
+        env = MRTAEnv(instance, model, record_schedule=False)
+        obs, _ = env.reset(seed=(noise_seed, episode))
+        done = False
+        while not done:
+            action = expert.act(obs)
+            state = encode(obs)
+            states.append(state)
+            tasks.append(int(np.searchsorted(state.task_id.numpy(), action.task)))
+            limits.append(int(obs.group_busy[instance.task_group[action.task]]) + action.robots)
+            obs, _, done, _, _ = env.step(action)
+        completion.append(env.result().average_completion)
+    return Rollouts(
+        states=states,
+        task_choice=torch.tensor(tasks),
+        limit_choice=torch.tensor(limits),
+        advantage=torch.ones(len(states)),
+        episode_return=-np.array(completion) * instance.num_groups,
+        average_completion=np.array(completion),
     )
 
 
@@ -312,16 +353,23 @@ def train(
         started = time.perf_counter()
         generator = torch.Generator().manual_seed(_seed(config.seed, iteration, 1))
         instance = training_instance(config, iteration)
-        rollouts = collect_rollouts(
-            state.policy, instance, model, config.rollouts, _seed(config.seed, iteration, 2), generator
-        )
+        noise_seed = _seed(config.seed, iteration, 2)
+        imitating = iteration < config.imitation_iterations
+        if imitating:
+            rollouts = expert_demonstrations(config.imitation_expert, instance, model, config.rollouts, noise_seed)
+        else:
+            rollouts = collect_rollouts(state.policy, instance, model, config.rollouts, noise_seed, generator)
 
         decision = state.policy.decide(
             collate(rollouts.states), task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice
         )
-        weight = entropy_weight(config, iteration)
         entropy = decision.normalized_entropy().mean()
-        loss = -(rollouts.advantage * decision.log_prob).mean() - weight * entropy
+        if imitating:  # behaviour cloning: maximise the likelihood of the expert's actions
+            weight = 0.0
+            loss = -decision.log_prob.mean()
+        else:  # REINFORCE with the per-step mean baseline and the entropy bonus
+            weight = entropy_weight(config, iteration - config.imitation_iterations)
+            loss = -(rollouts.advantage * decision.log_prob).mean() - weight * entropy
         state.optimizer.zero_grad()
         loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
@@ -339,6 +387,7 @@ def train(
         state.log.append(
             {
                 "iteration": state.iteration,
+                "train/phase": "imitation" if imitating else "reinforce",
                 "train/mean_return": float(rollouts.episode_return.mean()),
                 "train/average_completion": float(rollouts.average_completion.mean()),
                 "train/entropy": float(entropy.detach()),

@@ -87,3 +87,50 @@ def test_cli_trains_resumes_and_schedules_a_user_instance(tmp_path, capsys):
     assert main(["run", "--instance", str(inst), "--checkpoint", str(out), "--gantt", str(tmp_path / "g.png")]) == 0
     assert "policy" in capsys.readouterr().out
     assert main(["run", "--instance", str(inst), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
+
+
+def test_expert_actions_become_equivalent_parallelism_actions():
+    from mrta.execution import ExecutionModel
+    from mrta.generate import generate_instance
+    from mrta.nn.encode import collate
+    from mrta.train import expert_demonstrations
+
+    instance = generate_instance(4, 3, 5)
+    demo = expert_demonstrations("mininterfere", instance, ExecutionModel(), 2, noise_seed=1)
+    assert len(demo.states) == 2 * instance.num_tasks
+    batch = collate(demo.states)
+    chosen = batch.task_id[batch.ptr[:-1] + demo.task_choice]
+    assert bool(batch.executable[batch.ptr[:-1] + demo.task_choice].all())
+    # Replaying (task, p) reproduces the expert's episode exactly.
+    from mrta.evaluate import run_episode
+    from mrta.schedulers import make_scheduler
+    from mrta.sim import SetParallelism
+    from conftest import Scripted
+
+    n = instance.num_tasks
+    actions = [SetParallelism(int(t), int(p)) for t, p in zip(chosen[:n], demo.limit_choice[:n], strict=True)]
+    replay, _ = run_episode(instance, Scripted(actions), ExecutionModel(), seed=(1, 0))
+    expert, _ = run_episode(instance, make_scheduler("mininterfere"), ExecutionModel(), seed=(1, 0))
+    assert replay.schedule == expert.schedule
+
+
+def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):
+    from mrta.execution import ExecutionModel
+    from mrta.nn.encode import collate
+    from mrta.train import expert_demonstrations, training_instance
+
+    config = TrainConfig(iterations=6, imitation_iterations=6, **TINY)
+    demo = expert_demonstrations("mininterfere", training_instance(config, 99), ExecutionModel(), 2, noise_seed=7)
+
+    def likelihood(policy):
+        with torch.no_grad():
+            return float(
+                policy.decide(
+                    collate(demo.states), task_choice=demo.task_choice, limit_choice=demo.limit_choice
+                ).log_prob.mean()
+            )
+
+    before = likelihood(TrainingState.fresh(config).policy)
+    state = train(config, tmp_path / "bc.pt", progress=False)
+    assert likelihood(state.policy) > before
+    assert {row["train/phase"] for row in state.log} == {"imitation"}
