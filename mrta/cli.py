@@ -11,10 +11,12 @@ from mrta.instance import InstanceError
 
 
 def _model_options(parser: argparse.ArgumentParser) -> None:
-    d, u = ExecutionModel(), USLDuration()
-    g = parser.add_argument_group("execution model (defaults: the project's profile, see README)")
+    d = ExecutionModel()
+    u = d.duration
+    g = parser.add_argument_group("execution model (defaults: the calibrated profile, see README)")
     g.add_argument("--alpha", type=float, default=u.alpha, help="USL contention (default %(default)s)")
     g.add_argument("--beta", type=float, default=u.beta, help="USL crosstalk (default %(default)s)")
+    g.add_argument("--rate", type=float, default=u.rate, help="workload per robot per time unit (default %(default)s)")
     g.add_argument("--noise-std", type=float, default=d.noise_std, help="the paper's mu (default %(default)s)")
     g.add_argument("--transfer-time", type=float, default=d.transfer_time, help="between groups (default %(default)s)")
     g.add_argument(
@@ -27,6 +29,12 @@ def _model_options(parser: argparse.ArgumentParser) -> None:
         help="when robots are freed (default %(default)s)",
     )
     g.add_argument(
+        "--decision-interval",
+        type=float,
+        default=d.decision_interval,
+        help="period of the decision epochs, 0 for event-driven (default %(default)s)",
+    )
+    g.add_argument(
         "--congestion-spread",
         type=float,
         default=d.congestion_spread,
@@ -36,12 +44,13 @@ def _model_options(parser: argparse.ArgumentParser) -> None:
 
 def _model(args: argparse.Namespace) -> ExecutionModel:
     return ExecutionModel(
-        duration=USLDuration(args.alpha, args.beta),
+        duration=USLDuration(args.alpha, args.beta, args.rate),
         noise_std=args.noise_std,
         transfer_time=args.transfer_time,
         depot_transfer_time=args.depot_transfer_time,
         release=args.release,
         congestion_spread=args.congestion_spread,
+        decision_interval=args.decision_interval,
     )
 
 

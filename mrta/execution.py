@@ -31,7 +31,7 @@ task and slot get the same uniform whatever the coalition size.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -55,9 +55,9 @@ class DurationModel(Protocol):
 class USLDuration:
     """Universal scalability law: ``d / (rate k) * (1 + c alpha (k-1) + c beta k (k-1))``."""
 
-    alpha: float = 0.1
+    alpha: float = 0.0
     """Contention: the share of the work that does not parallelize."""
-    beta: float = 0.05
+    beta: float = 0.0
     """Crosstalk: the pairwise interference that makes large coalitions slower."""
     rate: float = 1.0
     """Workload one robot completes per time unit."""
@@ -75,17 +75,26 @@ class USLDuration:
         return float(np.sqrt((1.0 - self.alpha) / self.beta)) if self.beta > 0 else float("inf")
 
 
+CALIBRATED_DURATION = USLDuration(alpha=0.0, beta=0.0512, rate=0.937)
+"""The duration law fitted to the paper's Table I baselines (``mrta calibrate``; see the README)."""
+
+
 @dataclass(frozen=True)
 class ExecutionModel:
-    """Every parameter of execution that the paper leaves open, in one place."""
+    """Every parameter of execution that the paper leaves open, in one place.
 
-    duration: DurationModel = field(default_factory=USLDuration)
-    """``delta(d, k)``: the coalition's mean per-robot time (default: the USL)."""
-    noise_std: float = 500.0
+    The defaults are the profile fitted to the paper's Table I baseline columns
+    (``mrta calibrate``, rounded to three or four significant digits), except
+    ``transfer_time``, which the paper states, and ``congestion_spread`` and
+    ``min_time_fraction``, which the paper's numbers cannot identify."""
+
+    duration: DurationModel = CALIBRATED_DURATION
+    """``delta(d, k)``: the coalition's mean per-robot time (default: the calibrated USL)."""
+    noise_std: float = 1961.0
     """The paper's ``mu``: standard deviation of each robot's time, in time units."""
     transfer_time: float = 1000.0
     """Travel time between tasks of different groups (paper: 1000)."""
-    depot_transfer_time: float = 0.0
+    depot_transfer_time: float = 539.0
     """Travel time from the depot to a robot's first task (not given by the paper)."""
     release: Release = "robot"
     """``robot``: a robot is free when its own part ends (the paper's wording);
@@ -94,7 +103,7 @@ class ExecutionModel:
     """Log-standard deviation of the hidden per-task congestion factor (0: every task nominal)."""
     min_time_fraction: float = 0.05
     """Lower truncation point of the noisy time, as a fraction of its mean."""
-    decision_interval: float = 0.0
+    decision_interval: float = 972.0
     """0: the scheduler is asked as soon as a robot is free and a task executable (event-driven).
     ``> 0``: it is asked only at multiples of this period (periodic replanning); robots freed in
     between wait for the next tick."""

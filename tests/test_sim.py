@@ -12,7 +12,10 @@ from mrta.sim import DONE, EXECUTABLE, RUNNING, WAITING, Assign, MRTAEnv, Schedu
 # Group 0: A(2000) -> B(2000), A -> E(1000); group 1: C(2000). Global ids: A=0, B=1, E=2, C=3.
 TINY = Instance(2, (TaskGroup((2000.0, 2000.0, 1000.0), ((0, 1), (0, 2))), TaskGroup((2000.0,))))
 A, B, E, C = 0, 1, 2, 3
-EXACT = dict(duration=USLDuration(0.0, 0.0), noise_std=0.0, transfer_time=1000.0, depot_transfer_time=0.0)
+# Deterministic, linear speed-up, event-driven: times can be computed by hand.
+EXACT = dict(
+    duration=USLDuration(0.0, 0.0), noise_std=0.0, transfer_time=1000.0, depot_transfer_time=0.0, decision_interval=0.0
+)
 
 
 def play(instance, model, actions, seed=0):
@@ -91,7 +94,7 @@ def test_hand_computed_three_tasks_under_mininterfere(release):
 def test_depot_transfer_and_congestion():
     # One robot pair on a single 4000 task, USL alpha=0.5: each robot takes 4000/2 * 1.5 = 3000, after 500 travel.
     inst = Instance(2, (TaskGroup((4000.0,)),))
-    model = ExecutionModel(duration=USLDuration(0.5, 0.0), noise_std=0.0, depot_transfer_time=500.0)
+    model = ExecutionModel(**{**EXACT, "duration": USLDuration(0.5, 0.0), "depot_transfer_time": 500.0})
     env, _, rewards, _ = play(inst, model, [Assign(0, 2)])
     assert env.result().group_completion.tolist() == [3500.0]
     assert rewards == [-3500.0]
@@ -173,7 +176,7 @@ def test_simultaneous_events_are_applied_before_deciding():
 
 def test_periodic_decisions_wait_for_the_next_tick():
     # decision_interval=1500: robot 0 frees at 2000 (A done) but is only asked at 3000; C's robot frees at 2000 too.
-    model = ExecutionModel(decision_interval=1500.0, release="robot", **EXACT)
+    model = ExecutionModel(**{**EXACT, "decision_interval": 1500.0, "release": "robot"})
     env, scripted, rewards, times = play(TINY, model, [Assign(A, 1), Assign(C, 1), Assign(B, 2), Assign(E, 1)])
     assert times == [0.0, 0.0, 3000.0, 4500.0]
     # B: robot 0 works 3000..4000, robot 1 travels to 4000 and works to 5000; robot 0 waits for the 4500 tick.
@@ -185,6 +188,6 @@ def test_periodic_decisions_wait_for_the_next_tick():
 def test_events_on_a_tick_are_applied_before_deciding():
     # Both 1000-tasks end exactly on the 1000 tick: the decision there sees both robots free.
     inst = Instance(2, (TaskGroup((1000.0, 1000.0, 1000.0), ((0, 2), (1, 2))),))
-    model = ExecutionModel(decision_interval=1000.0, **EXACT)
+    model = ExecutionModel(**{**EXACT, "decision_interval": 1000.0})
     _, scripted, _, times = play(inst, model, [Assign(0, 1), Assign(1, 1), Assign(2, 2)])
     assert times == [0.0, 0.0, 1000.0] and scripted.seen[2].num_free == 2

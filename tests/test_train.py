@@ -2,9 +2,25 @@ import csv
 
 import pytest
 import torch
+from conftest import Scripted
 
 from mrta.cli import main
-from mrta.train import TrainConfig, TrainingState, config_path, load_policy, log_path, train
+from mrta.evaluate import run_episode
+from mrta.execution import ExecutionModel
+from mrta.generate import generate_instance
+from mrta.nn.encode import collate
+from mrta.schedulers import make_scheduler
+from mrta.sim import SetParallelism
+from mrta.train import (
+    TrainConfig,
+    TrainingState,
+    config_path,
+    expert_demonstrations,
+    load_policy,
+    log_path,
+    train,
+    training_instance,
+)
 
 TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
 
@@ -90,10 +106,6 @@ def test_cli_trains_resumes_and_schedules_a_user_instance(tmp_path, capsys):
 
 
 def test_expert_actions_become_equivalent_parallelism_actions():
-    from mrta.execution import ExecutionModel
-    from mrta.generate import generate_instance
-    from mrta.nn.encode import collate
-    from mrta.train import expert_demonstrations
 
     instance = generate_instance(4, 3, 5)
     demo = expert_demonstrations("mininterfere", instance, ExecutionModel(), 2, noise_seed=1)
@@ -102,10 +114,6 @@ def test_expert_actions_become_equivalent_parallelism_actions():
     chosen = batch.task_id[batch.ptr[:-1] + demo.task_choice]
     assert bool(batch.executable[batch.ptr[:-1] + demo.task_choice].all())
     # Replaying (task, p) reproduces the expert's episode exactly.
-    from mrta.evaluate import run_episode
-    from mrta.schedulers import make_scheduler
-    from mrta.sim import SetParallelism
-    from conftest import Scripted
 
     n = instance.num_tasks
     actions = [SetParallelism(int(t), int(p)) for t, p in zip(chosen[:n], demo.limit_choice[:n], strict=True)]
@@ -115,9 +123,6 @@ def test_expert_actions_become_equivalent_parallelism_actions():
 
 
 def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):
-    from mrta.execution import ExecutionModel
-    from mrta.nn.encode import collate
-    from mrta.train import expert_demonstrations, training_instance
 
     config = TrainConfig(iterations=6, imitation_iterations=6, **TINY)
     demo = expert_demonstrations("mininterfere", training_instance(config, 99), ExecutionModel(), 2, noise_seed=7)

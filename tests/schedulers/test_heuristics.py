@@ -1,4 +1,5 @@
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ from mrta.instance import Instance, TaskGroup
 from mrta.schedulers import GreedyConstructive, MinInterfere, RandomScheduler, make_scheduler
 from mrta.sim import Assign, MRTAEnv
 
-EXACT = ExecutionModel(duration=USLDuration(0.0, 0.0), noise_std=0.0)
+EXACT = ExecutionModel(duration=USLDuration(0.0, 0.0), noise_std=0.0, depot_transfer_time=0.0, decision_interval=0.0)
 
 
 def first_observation(instance, model=EXACT):
@@ -66,7 +67,7 @@ def test_gch_prefers_the_smallest_increase_of_the_objective():
     # Group 0 has a long task running (expected end 10000); its short executable task fits inside it
     # (increase 0), while a fresh group's task would add its whole end time.
     inst = Instance(2, (TaskGroup((10000.0, 1000.0)), TaskGroup((500.0,))))
-    env = MRTAEnv(inst, ExecutionModel(duration=USLDuration(0.0, 0.0), noise_std=0.0, transfer_time=1000.0))
+    env = MRTAEnv(inst, replace(EXACT, transfer_time=1000.0))
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(Assign(0, 1))
     action = GreedyConstructive().act(obs)
@@ -84,11 +85,11 @@ def test_gch_counts_travel_time():
     # at t=100. Task 2: end 1100, increase 1100 - 100 = 1000. Task 0: end 100 + 1000 travel + 800 = 1900, all of
     # it an increase; without the travel it would be 900 and win.
     inst = Instance(1, (TaskGroup((800.0,)), TaskGroup((100.0, 1000.0), ((0, 1),))))
-    env = MRTAEnv(inst, ExecutionModel(duration=USLDuration(0.0, 0.0), noise_std=0.0, transfer_time=1000.0))
+    env = MRTAEnv(inst, replace(EXACT, transfer_time=1000.0))
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(Assign(1, 1))
     assert GreedyConstructive().act(obs) == Assign(2, 1)
-    no_travel = ExecutionModel(duration=USLDuration(0.0, 0.0), noise_std=0.0, transfer_time=0.0)
+    no_travel = replace(EXACT, transfer_time=0.0)
     env = MRTAEnv(inst, no_travel)
     env.reset(seed=0)
     obs, *_ = env.step(Assign(1, 1))
