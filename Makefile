@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench reproduce clean
+.PHONY: help install test lint bench train reproduce clean
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -29,6 +29,16 @@ lint: $(STAMP) ## Check the code with ruff
 
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
+
+# The shipped checkpoints: warm start (clone MinInterfere) then REINFORCE, resumable at any point.
+TRAIN_FLAGS := --imitation-iterations 40 --validate-every 20 --resume
+CHECKPOINTS := results/checkpoints
+
+train: $(STAMP) ## Train (or continue) the 5x5, 10x10, 15x15 and 20x20 checkpoints in results/checkpoints
+	$(BIN)/mrta train --robots 5 --groups 5 --iterations 400 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/5x5.pt
+	$(BIN)/mrta train --robots 10 --groups 10 --iterations 400 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/10x10.pt
+	$(BIN)/mrta train --robots 15 --groups 15 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/15x15.pt
+	$(BIN)/mrta train --robots 20 --groups 20 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/20x20.pt
 
 reproduce: $(STAMP) ## Regenerate Tables I, II and Figure 4 (not built yet: says so and fails)
 	@echo "make reproduce: the learned scheduler and the reproduction notebooks are not built yet;"

@@ -127,6 +127,8 @@ def _train(args: argparse.Namespace) -> int:
         iterations=args.iterations,
         rollouts=args.rollouts,
         validate_every=args.validate_every,
+        imitation_iterations=args.imitation_iterations,
+        imitation_expert=args.imitation_expert,
         seed=args.seed,
         policy=PolicyConfig(args.embed, args.hidden),
         model=model_to_dict(_model(args)),
@@ -206,6 +208,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=1000)
     p.add_argument("--rollouts", type=int, default=8, help="episodes per iteration (the baseline's sample)")
     p.add_argument("--validate-every", type=int, default=25)
+    p.add_argument(
+        "--imitation-iterations",
+        type=int,
+        default=0,
+        help="warm start: clone --imitation-expert for this many iterations first (default: pure REINFORCE)",
+    )
+    p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS), default="mininterfere")
     p.add_argument("--embed", type=int, default=32, help="embedding size")
     p.add_argument("--hidden", type=int, default=32, help="hidden width of every MLP")
     p.add_argument("--seed", type=int, default=0)
