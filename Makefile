@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train reproduce clean
+.PHONY: help install test lint bench train reproduce clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -20,8 +20,9 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
 
-test: $(STAMP) ## Run the test suite (sets everything up from nothing)
+test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everything up from nothing)
 	$(BIN)/pytest -q -n 2
+	$(MAKE) --no-print-directory reproduce QUICK=1
 
 lint: $(STAMP) ## Check the code with ruff
 	$(BIN)/ruff check mrta tests
@@ -40,11 +41,33 @@ train: $(STAMP) ## Train (or continue) the 5x5, 10x10, 15x15 and 20x20 checkpoin
 	$(BIN)/mrta train --robots 15 --groups 15 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/15x15.pt
 	$(BIN)/mrta train --robots 20 --groups 20 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/20x20.pt
 
-reproduce: $(STAMP) ## Regenerate Tables I, II and Figure 4 (not built yet: says so and fails)
-	@echo "make reproduce: the learned scheduler and the reproduction notebooks are not built yet;"
-	@echo "nothing is regenerated. Baselines can be compared today with: $(BIN)/mrta evaluate --help"
-	@exit 1
+# Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
+NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))
+QUICK   ?= 0
+RETRAIN ?= 0
+ifeq ($(QUICK),1)
+OUT    := .quick
+PARAMS := -p quick True
+else
+OUT    := results
+PARAMS := -p quick False -p instances 50 -y 'groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80]'
+endif
+ifeq ($(RETRAIN),1)
+PARAMS += -p retrain True
+endif
+EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
+
+reproduce: $(EXECUTED) ## Regenerate calibration, Tables I and II and Figure 4 into results/ (QUICK=1: tiny run; RETRAIN=1: train first)
+	@echo "done: $(OUT)/"
+
+$(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
+	@mkdir -p $(OUT)
+	@echo "==> $< -> $@"
+	@$(BIN)/papermill --cwd . --no-progress-bar $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log 2>&1 \
+		|| { tail -40 $(OUT)/.$*.log; exit 1; }
+
+FORCE:
 
 clean: ## Remove the environment and caches
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis build *.egg-info
+	rm -rf $(VENV) .quick .pytest_cache .ruff_cache .hypothesis build *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

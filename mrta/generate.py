@@ -40,8 +40,6 @@ TRAINING_SEED = 2022_0003
 """Seed of the default stream of training instances."""
 
 INSTANCE_SETS: dict[str, int] = {"test": TEST_SEED, "validation": VALIDATION_SEED}
-PAPER_SCALES: tuple[tuple[int, int], ...] = ((5, 5), (10, 10), (15, 15), (20, 20))
-"""The (robots, groups) scales of Table I."""
 
 
 @dataclass(frozen=True)

@@ -61,3 +61,100 @@ def save_figure(ax: Axes, path: str | os.PathLike) -> None:
     fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
     plt.close(fig)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def calibration_fit(
+    means: dict[str, list[float]], reported: dict[str, tuple[float, ...]], scales: Sequence[str], ax: Axes | None = None
+) -> Axes:
+    """Simulated (bars) against reported (markers) baseline means per scale."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4))
+    width = 0.8 / len(means)
+    for i, (method, values) in enumerate(means.items()):
+        x = [j + (i - (len(means) - 1) / 2) * width for j in range(len(scales))]
+        ax.bar(x, values, width=width, alpha=0.6, label=f"{method} (simulated)", color=f"C{i}")
+        ax.plot(x, reported[method], "k_", markersize=18, markeredgewidth=2)
+    ax.plot([], [], "k_", markersize=12, markeredgewidth=2, label="paper (Table I)")
+    ax.set_xticks(range(len(scales)))
+    ax.set_xticklabels(scales)
+    ax.set_ylabel("average group completion time")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def loss_landscape(points, x: str, y: str, ax: Axes | None = None) -> Axes:
+    """Best loss over every other parameter, on the grid of two parameters."""
+    import numpy as np
+
+    xs = sorted({getattr(p.profile, x) for p in points})
+    ys = sorted({getattr(p.profile, y) for p in points})
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for p in points:
+        i, j = ys.index(getattr(p.profile, y)), xs.index(getattr(p.profile, x))
+        grid[i, j] = np.nanmin([grid[i, j], p.loss])
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    image = ax.imshow(grid, origin="lower", cmap="viridis_r", aspect="auto")
+    ax.set_xticks(range(len(xs)))
+    ax.set_xticklabels([f"{v:g}" for v in xs])
+    ax.set_yticks(range(len(ys)))
+    ax.set_yticklabels([f"{v:g}" for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=7, color="white")
+    ax.figure.colorbar(image, ax=ax, label="RMS log error (best over other parameters)")
+    return ax
+
+
+def training_curves(logs: dict[str, list[dict]], references: dict[str, dict[str, float]] | None = None, axes=None):
+    """Per scale: training episodes' average completion (smoothed) and greedy validation, with baselines."""
+    import numpy as np
+
+    if axes is None:
+        _, axes = plt.subplots(1, len(logs), figsize=(4 * len(logs), 3.5), squeeze=False)
+        axes = axes[0]
+    for ax, (scale, rows) in zip(axes, logs.items(), strict=True):
+        it = np.array([int(r["iteration"]) for r in rows])
+        train = np.array([float(r["train/average_completion"]) for r in rows])
+        window = max(1, len(train) // 20)
+        smooth = np.convolve(train, np.ones(window) / window, mode="valid")
+        ax.plot(it[window - 1 :], smooth, label="training episodes (moving mean)", alpha=0.7)
+        val = [
+            (int(r["iteration"]), float(r["validation/average_completion"]))
+            for r in rows
+            if r["validation/average_completion"] not in ("", None)
+        ]
+        if val:
+            ax.plot(*zip(*val, strict=True), "o-", label="greedy, validation set")
+        imitation = [int(r["iteration"]) for r in rows if r.get("train/phase") == "imitation"]
+        if imitation:
+            ax.axvspan(0, max(imitation), color="grey", alpha=0.15, label="imitation warm start")
+        for k, (method, value) in enumerate((references or {}).get(scale, {}).items()):
+            ax.axhline(value, ls="--", color=f"C{k + 2}", label=f"{method}, validation set")
+        ax.set_title(scale)
+        ax.set_xlabel("iteration")
+    axes[0].set_ylabel("average group completion time")
+    axes[0].legend(fontsize="x-small")
+    return axes
+
+
+def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
+    """Mean average completion time against the number of groups, with 95% CI bands."""
+    import numpy as np
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    groups = np.array([row["groups"] for row in summary])
+    for k, method in enumerate(methods):
+        if f"{method}_mean" not in summary[0]:
+            continue
+        mean = np.array([row[f"{method}_mean"] for row in summary])
+        half = np.array([row[f"{method}_ci95"] for row in summary])
+        ax.plot(groups, mean, "o-", color=f"C{k}", label=labels.get(method, method))
+        ax.fill_between(groups, mean - half, mean + half, color=f"C{k}", alpha=0.2)
+    ax.set_xlabel("task groups (20 robots)")
+    ax.set_ylabel("average group completion time")
+    ax.legend()
+    return ax

@@ -1,0 +1,265 @@
+"""The paper's experiments: Table I, Table II and Figure 4, as functions the notebooks call.
+
+Every method runs on the same fixed test instances with the same noise seeds
+(common random numbers, see :mod:`mrta.evaluate`). The learned policy is loaded
+from a checkpoint and decoded greedily.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import platform
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+from mrta import paper
+from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.execution import ExecutionModel
+from mrta.generate import instance_set
+from mrta.io import atomic_write_text
+from mrta.schedulers import Scheduler
+
+POLICY = "policy"
+"""The learned policy's method label in every table."""
+
+
+def _checkpoint_scheduler(path: str, greedy: bool = True) -> Scheduler:
+    import torch
+
+    from mrta.nn.policy import PolicyScheduler
+    from mrta.train import load_policy
+
+    torch.set_num_threads(1)  # one process per core already
+    policy, _ = load_policy(path)
+    return PolicyScheduler(policy, greedy=greedy, name=POLICY)
+
+
+def policy_factory(checkpoint: str | os.PathLike, greedy: bool = True):
+    """A picklable factory of the checkpoint's policy, for the harness's worker processes."""
+    return partial(_checkpoint_scheduler, str(checkpoint), greedy)
+
+
+def run_scales(
+    scales: Sequence[tuple[int, int]],
+    checkpoints: Mapping[tuple[int, int], str | os.PathLike | None],
+    instances: int = 50,
+    seeds: Sequence[int] = (0,),
+    model: ExecutionModel | None = None,
+    workers: int | None = None,
+) -> list[EpisodeRecord]:
+    """The baselines and, where a checkpoint is given for the scale, the policy, on each scale's test set."""
+    rows: list[EpisodeRecord] = []
+    for scale in scales:
+        methods: dict = {m: m for m in paper.BASELINES}
+        checkpoint = checkpoints.get(scale)
+        if checkpoint is not None:
+            methods[POLICY] = policy_factory(checkpoint)
+        rows += evaluate(methods, instance_set("test", *scale, size=instances), model, seeds=seeds, workers=workers)
+    return rows
+
+
+@dataclass(frozen=True)
+class Table1Row:
+    """One scale of Table I: per method mean and 95% CI, the paper's number, and the improvement."""
+
+    scale: str
+    episodes: int
+    """Episodes per method (instances x seeds)."""
+    means: dict[str, float]
+    ci95: dict[str, float]
+    reported: dict[str, float]
+    best_baseline: str
+    improvement: float | None
+    """``1 - policy / best baseline`` (ours); ``None`` without a policy."""
+    improvement_ci95: float | None
+    """Half-width of the 95% CI of the paired per-instance improvement."""
+    reported_improvement: float
+    """The same from the paper's Table I (its "Ours" against its best baseline)."""
+
+
+def table1(rows: Sequence[EpisodeRecord]) -> list[Table1Row]:
+    out = []
+    for robots, groups in dict.fromkeys((r.robots, r.groups) for r in rows):
+        sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
+        summary = {s.method: s for s in summarize(sel)}
+        baselines = [m for m in paper.BASELINES if m in summary]
+        best = min(baselines, key=lambda m: summary[m].mean)
+        index = paper.SCALES.index((robots, groups)) if (robots, groups) in paper.SCALES else None
+        reported = {}
+        if index is not None:
+            reported = {m: paper.TABLE1_AVERAGE_COMPLETION[m][index] for m in (*paper.BASELINES, "ours")}
+        improvement = half = None
+        if POLICY in summary:
+            diff, diff_half = paired_difference(sel, POLICY, best)
+            improvement = -diff / summary[best].mean
+            half = diff_half / summary[best].mean
+        reported_improvement = float("nan")
+        if reported:
+            reported_improvement = 1 - reported["ours"] / min(reported[m] for m in paper.BASELINES)
+        out.append(
+            Table1Row(
+                scale=f"{robots}x{groups}",
+                episodes=summary[best].episodes,
+                means={m: s.mean for m, s in summary.items()},
+                ci95={m: s.ci95 for m, s in summary.items()},
+                reported=reported,
+                best_baseline=best,
+                improvement=improvement,
+                improvement_ci95=half,
+                reported_improvement=reported_improvement,
+            )
+        )
+    return out
+
+
+def _method_order(rows: Sequence[Table1Row]) -> list[str]:
+    methods = list(paper.BASELINES)
+    if any(POLICY in r.means for r in rows):
+        methods.append(POLICY)
+    return methods
+
+
+def table1_csv(rows: Sequence[Table1Row]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    methods = _method_order(rows)
+    writer.writerow(
+        ["scale"]
+        + [f"{m}_{k}" for m in methods for k in ("mean", "ci95", "paper")]
+        + ["best_baseline", "improvement", "improvement_ci95", "paper_improvement"]
+    )
+    paper_name = {POLICY: "ours"}
+    for r in rows:
+        cells = [r.scale]
+        for m in methods:
+            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.reported.get(paper_name.get(m, m), "")]
+        cells += [
+            r.best_baseline,
+            "" if r.improvement is None else r.improvement,
+            "" if r.improvement_ci95 is None else r.improvement_ci95,
+            r.reported_improvement,
+        ]
+        writer.writerow(cells)
+    return out.getvalue()
+
+
+LABELS = {"random": "Random", "gch": "GCH", "mininterfere": "MinInterfere", POLICY: "Policy (ours)"}
+
+
+def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
+    methods = _method_order(rows)
+    head = "| scale | " + " | ".join(LABELS[m] for m in methods) + " | improvement over best baseline |"
+    lines = [head, "|" + "---|" * (len(methods) + 2)]
+    paper_name = {POLICY: "ours"}
+    for r in rows:
+        cells = []
+        for m in methods:
+            if m not in r.means:
+                cells.append("-")
+                continue
+            reported = r.reported.get(paper_name.get(m, m))
+            cells.append(
+                f"{r.means[m]:.0f} ± {r.ci95[m]:.0f} (paper {reported:.0f})"
+                if reported
+                else f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
+            )
+        if r.improvement is None:
+            imp = f"- (paper {100 * r.reported_improvement:.1f}%)"
+        else:
+            imp = (
+                f"{100 * r.improvement:+.1f}% ± {100 * r.improvement_ci95:.1f} vs {LABELS[r.best_baseline]} "
+                f"(paper {100 * r.reported_improvement:+.1f}%)"
+            )
+        lines.append(f"| {r.scale} | " + " | ".join(cells) + f" | {imp} |")
+    episodes = "/".join(str(e) for e in sorted({r.episodes for r in rows}))
+    note = (
+        f"Mean average task-group completion time over the {episodes} test episodes of each scale, ± the half-width "
+        "of its 95% CI; the paper's number in brackets. Improvement: paired per-instance difference to the "
+        "best baseline (common random numbers), with its 95% CI. The policy is decoded greedily."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def hardware() -> str:
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    return f"{cpu}, {os.cpu_count()} cores, CPU only (torch {torch.__version__}, 1 thread per process)"
+
+
+def table2_markdown(rows: Sequence[EpisodeRecord], command: str) -> str:
+    """Mean decision time per task, per method and scale, beside the paper's."""
+    scales = list(dict.fromkeys((r.robots, r.groups) for r in rows))
+    methods = [m for m in (*paper.BASELINES, POLICY) if any(r.method == m for r in rows)]
+    lines = ["| scale | " + " | ".join(LABELS[m] for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
+    paper_name = {POLICY: "ours"}
+    for scale in scales:
+        cells = []
+        for m in methods:
+            values = [r.mean_decision_ms for r in rows if (r.robots, r.groups) == scale and r.method == m]
+            if not values:
+                cells.append("-")
+                continue
+            mean, half = mean_ci(values)
+            reported = ""
+            if scale in paper.SCALES:
+                reported = f" (paper {paper.TABLE2_DECISION_MS[paper_name.get(m, m)][paper.SCALES.index(scale)]})"
+            cells.append(f"{mean:.3f} ± {half:.3f}{reported}")
+        lines.append(f"| {scale[0]}x{scale[1]} | " + " | ".join(cells) + " |")
+    note = (
+        f"Mean wall time of one decision in ms (± 95% CI over instances), measured around every `act` call. "
+        f"Here: {hardware()}. Paper: {paper.TABLE2_HARDWARE}."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def table2_csv(rows: Sequence[EpisodeRecord]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["scale", "method", "mean_decision_ms", "ci95", "paper_ms", "hardware"])
+    paper_name = {POLICY: "ours"}
+    for s in summarize(rows):
+        values = [r.mean_decision_ms for r in rows if (r.method, r.robots, r.groups) == (s.method, s.robots, s.groups)]
+        mean, half = mean_ci(values)
+        reported = ""
+        if (s.robots, s.groups) in paper.SCALES:
+            reported = paper.TABLE2_DECISION_MS[paper_name.get(s.method, s.method)][
+                paper.SCALES.index((s.robots, s.groups))
+            ]
+        writer.writerow([f"{s.robots}x{s.groups}", s.method, mean, half, reported, hardware()])
+    return out.getvalue()
+
+
+def figure4_summary(rows: Sequence[EpisodeRecord]) -> list[dict]:
+    """Per number of groups and method: mean, 95% CI, and the policy's paired difference to the best baseline."""
+    out = []
+    for groups in sorted({r.groups for r in rows}):
+        sel = [r for r in rows if r.groups == groups]
+        summary = {s.method: s for s in summarize(sel)}
+        best = min((m for m in paper.BASELINES if m in summary), key=lambda m: summary[m].mean)
+        row = {"robots": sel[0].robots, "groups": groups, "best_baseline": best}
+        for m, s in summary.items():
+            row[f"{m}_mean"], row[f"{m}_ci95"] = s.mean, s.ci95
+        if POLICY in summary:
+            diff, half = paired_difference(sel, POLICY, best)
+            row["policy_minus_best"], row["policy_minus_best_ci95"] = diff, half
+        out.append(row)
+    return out
+
+
+def dicts_to_csv(rows: Sequence[dict]) -> str:
+    out = io.StringIO()
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    writer = csv.DictWriter(out, fieldnames=keys, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
+
+
+def write(path: str | os.PathLike, text: str) -> Path:
+    atomic_write_text(path, text)
+    return Path(path)
