@@ -13,6 +13,8 @@ workloads by :data:`WORKLOAD_SCALE` (the paper's largest workload, so they lie i
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 from torch_geometric.data import Batch, Data
@@ -64,6 +66,60 @@ def encode(obs: Observation) -> SchedulingState:
     )
 
 
-def collate(states: list[SchedulingState]) -> Batch:
-    """Many observations as one batch; ``group_busy_batch`` maps each group to its graph."""
-    return Batch.from_data_list(states, follow_batch=["group_busy"])
+class GraphBatch(NamedTuple):
+    """Several states as one graph, the view the policy network reads (task-, group- and graph-level tensors)."""
+
+    x: torch.Tensor
+    edge_index: torch.Tensor
+    level: torch.Tensor
+    task_group: torch.Tensor
+    """Index of each task's group among all groups of the batch."""
+    executable: torch.Tensor
+    task_id: torch.Tensor
+    group_busy: torch.Tensor
+    num_robots: torch.Tensor
+    batch: torch.Tensor
+    """Graph of each task."""
+    ptr: torch.Tensor
+    """Offsets of each graph's tasks, ``(num_graphs + 1,)``."""
+    group_graph: torch.Tensor
+    """Graph of each group."""
+    num_graphs: int
+
+
+def collate(states: list[SchedulingState]) -> GraphBatch:
+    """Many observations as one batch, through PyG's ``Batch``."""
+    b = Batch.from_data_list(states, follow_batch=["group_busy"])
+    return GraphBatch(
+        b.x,
+        b.edge_index,
+        b.level,
+        b.task_group,
+        b.executable,
+        b.task_id,
+        b.group_busy,
+        b.num_robots,
+        b.batch,
+        b.ptr,
+        b.group_busy_batch,
+        b.num_graphs,
+    )
+
+
+def single(state: SchedulingState) -> GraphBatch:
+    """One observation as a batch of one, without the generic collation (the per-decision path)."""
+    n, g = state.num_nodes, state.group_busy.numel()
+    return GraphBatch(
+        state.x,
+        state.edge_index,
+        state.level,
+        state.task_group,
+        state.executable,
+        state.task_id,
+        state.group_busy,
+        state.num_robots,
+        torch.zeros(n, dtype=torch.long),
+        torch.tensor([0, n]),
+        torch.zeros(g, dtype=torch.long),
+        1,
+    )

@@ -18,16 +18,28 @@ NUM_HIDDEN_LAYERS = 3
 """Every MLP of the paper has three hidden layers."""
 
 
-def mlp(
-    in_channels: int, hidden_channels: int, out_channels: int, num_hidden: int = NUM_HIDDEN_LAYERS
-) -> nn.Sequential:
+class MLP(nn.Sequential):
+    """``Linear -> ReLU`` hidden layers and a plain linear output, as an ``nn.Sequential``.
+
+    Its forward calls the linear maps directly instead of dispatching through every
+    child module: the same result, a fraction of the per-call overhead that dominates
+    small graphs."""
+
+    def forward(self, x: Tensor) -> Tensor:
+        linears = [m for m in self if isinstance(m, nn.Linear)]
+        for layer in linears[:-1]:
+            x = torch.relu(F.linear(x, layer.weight, layer.bias))
+        return F.linear(x, linears[-1].weight, linears[-1].bias)
+
+
+def mlp(in_channels: int, hidden_channels: int, out_channels: int, num_hidden: int = NUM_HIDDEN_LAYERS) -> MLP:
     """``num_hidden`` hidden ReLU layers of width ``hidden_channels``, a plain linear output."""
     widths = [in_channels] + [hidden_channels] * num_hidden
     layers: list[nn.Module] = []
     for a, b in zip(widths[:-1], widths[1:], strict=True):
         layers += [nn.Linear(a, b), nn.ReLU()]
     layers.append(nn.Linear(widths[-1], out_channels))
-    return nn.Sequential(*layers)
+    return MLP(*layers)
 
 
 def reset_linear_layers(module: nn.Module) -> None:
@@ -103,29 +115,31 @@ class TaskAttentionConv(MessagePassing):
         return_attention_weights: bool = False,
     ) -> Tensor | tuple[Tensor, tuple[Tensor, Tensor]]:
         own = self.mlp_self(x)
+        own_score = (own * self.att_self).sum(-1)  # a^T [h_u || s_v] splits into two dot products
         h = own
         # Messages go successor -> predecessor: source j = successor u, target i = task v.
         flow = edge_index.flip(0)
         edge_level = level[flow[1]]
-        weights = torch.zeros(flow.size(1), device=x.device, dtype=x.dtype)
+        weights = x.new_zeros(flow.size(1)) if return_attention_weights else None
         size = (x.size(0), x.size(0))
         max_level = int(level.max()) if level.numel() else 0
         for current in range(1, max_level + 1):
             on_level = edge_level == current
             edges = flow[:, on_level]
-            alpha = self.edge_updater(edges, h=h, own=own, size=size)
+            alpha = self.attention(h, own_score, edges, x.size(0))
             aggregated = self.propagate(edges, h=h, alpha=alpha, size=size)
-            nodes = level == current
-            h = h.clone()
-            h[nodes] = self.mlp_update(aggregated[nodes]) + own[nodes]
-            weights[on_level] = alpha
-        if return_attention_weights:
+            nodes = (level == current).nonzero().squeeze(-1)
+            h = h.index_copy(0, nodes, self.mlp_update(aggregated[nodes]) + own[nodes])
+            if weights is not None:
+                weights[on_level] = alpha
+        if weights is not None:
             return h, (flow, weights)
         return h
 
-    def edge_update(self, h_j: Tensor, own_i: Tensor, index: Tensor, ptr: Tensor | None, size_i: int | None) -> Tensor:
-        score = (h_j * self.att_successor).sum(-1) + (own_i * self.att_self).sum(-1)
-        return softmax(F.leaky_relu(score, self.negative_slope), index, ptr, size_i)
+    def attention(self, h: Tensor, own_score: Tensor, edges: Tensor, num_nodes: int) -> Tensor:
+        """alpha_uv of eq. 3 on the given successor -> task edges, normalised over each task's successors."""
+        score = (h[edges[0]] * self.att_successor).sum(-1) + own_score[edges[1]]
+        return softmax(F.leaky_relu(score, self.negative_slope), edges[1], num_nodes=num_nodes)
 
     def message(self, h_j: Tensor, alpha: Tensor) -> Tensor:
         return alpha.unsqueeze(-1) * self.mlp_message(h_j)

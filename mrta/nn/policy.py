@@ -15,11 +15,10 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 from torch.distributions import Categorical
-from torch_geometric.data import Batch
 from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
-from mrta.nn.encode import ROBOT_SCALE, collate, encode
+from mrta.nn.encode import ROBOT_SCALE, GraphBatch, encode, single
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 from mrta.schedulers.base import Scheduler
 from mrta.sim import Observation, SetParallelism
@@ -92,10 +91,10 @@ class SchedulingPolicy(nn.Module):
         reset_linear_layers(self.task_head)
         reset_linear_layers(self.robot_head)
 
-    def forward(self, batch: Batch) -> PolicyOutput:
+    def forward(self, batch: GraphBatch) -> PolicyOutput:
         num_graphs = batch.num_graphs
         num_groups = batch.group_busy.numel()
-        group_graph = batch.group_busy_batch
+        group_graph = batch.group_graph
         h = self.task_conv(batch.x, batch.edge_index, batch.level)
         y = self.group_pool(h, batch.task_group, num_groups)
         z = self.global_pool(y, group_graph, num_graphs)
@@ -116,7 +115,7 @@ class SchedulingPolicy(nn.Module):
 
     def decide(
         self,
-        batch: Batch,
+        batch: GraphBatch,
         greedy: bool = False,
         generator: torch.Generator | None = None,
         task_choice: Tensor | None = None,
@@ -124,7 +123,7 @@ class SchedulingPolicy(nn.Module):
     ) -> Decision:
         """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state."""
         out = self(batch)
-        task_dist = Categorical(logits=out.task_logits)
+        task_dist = Categorical(logits=out.task_logits, validate_args=False)
         if task_choice is None:
             if greedy:
                 task_choice = out.task_logits.argmax(-1)
@@ -133,7 +132,7 @@ class SchedulingPolicy(nn.Module):
         node = batch.ptr[:-1] + task_choice
         group = batch.task_group[node]
         limit_logits = out.limit_logits[group]
-        limit_dist = Categorical(logits=limit_logits)
+        limit_dist = Categorical(logits=limit_logits, validate_args=False)
         if limit_choice is None:
             if greedy:
                 limit_choice = limit_logits.argmax(-1) + 1
@@ -167,9 +166,9 @@ class PolicyScheduler(Scheduler):
     def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
         self._generator = torch.Generator().manual_seed(_int_seed(seed))
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
-        batch = collate([encode(obs)])
+        batch = single(encode(obs))
         decision = self.policy.decide(batch, greedy=self.greedy, generator=self._generator)
         node = int(decision.task_node[0])
         return SetParallelism(int(batch.task_id[node]), int(decision.limit[0]))

@@ -5,7 +5,7 @@ from conftest import RandomParallelism
 from mrta.evaluate import evaluate, run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
-from mrta.nn.encode import ROBOT_SCALE, WORKLOAD_SCALE, collate, encode
+from mrta.nn.encode import ROBOT_SCALE, WORKLOAD_SCALE, collate, encode, single
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
 from mrta.sim import DONE, MRTAEnv
 
@@ -65,8 +65,17 @@ def test_batched_logits_equal_one_state_at_a_time():
             alone = POLICY(collate([state]))
             n = alone.task_logits.size(1)
             torch.testing.assert_close(together.task_logits[i, :n], alone.task_logits[0])
-            groups = batch.group_busy_batch == i
+            groups = batch.group_graph == i
             torch.testing.assert_close(together.limit_logits[groups], alone.limit_logits)
+
+
+def test_single_state_batch_equals_the_collated_one():
+    for obs in visited_observations()[::4]:
+        state = encode(obs)
+        with torch.no_grad():
+            a, b = POLICY(single(state)), POLICY(collate([state]))
+        torch.testing.assert_close(a.task_logits, b.task_logits)
+        torch.testing.assert_close(a.limit_logits, b.limit_logits)
 
 
 def test_rescoring_given_choices_reproduces_log_probs():
