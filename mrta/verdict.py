@@ -1,0 +1,198 @@
+"""The verdict on each claim of the paper, computed from the result files.
+
+Each claim has a stated criterion; the verdict says *reproduced* or *not
+reproduced* with the measured numbers. Nothing here is typed by hand: it is all
+read from ``table1.csv``, ``table2.csv``, ``figure4.csv`` and ``calibration.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from mrta import paper
+
+FLAT_TOLERANCE = 0.15
+"""C2: a method is flat when its largest mean over the four scales is within 15% of its smallest."""
+SCALE_STABLE_RATIO = 1.5
+"""C3: decision time "changes little" when 20x20 takes at most 1.5 times as long as 5x5."""
+SMALL_MULTIPLE = 10.0
+"""C3: "a small multiple" of the heuristics' decision time means at most 10 times the slowest heuristic."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    key: str
+    statement: str
+    reproduced: bool
+    evidence: str
+
+
+def _read_csv(path: Path) -> list[dict]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def claim_c1(table1: list[dict]) -> Claim:
+    lines, ok = [], bool(table1)
+    for row in table1:
+        if not row.get("policy_mean"):
+            ok = False
+            lines.append(f"{row['scale']}: no policy checkpoint")
+            continue
+        policy = float(row["policy_mean"])
+        beaten = [m for m in paper.BASELINES if policy < float(row[f"{m}_mean"])]
+        imp, half = float(row["improvement"]), float(row["improvement_ci95"])
+        significant = imp - half > 0
+        ok &= len(beaten) == len(paper.BASELINES) and significant
+        lines.append(
+            f"{row['scale']}: policy {policy:.0f} vs best baseline {row['best_baseline']} "
+            f"{float(row[row['best_baseline'] + '_mean']):.0f}: {100 * imp:+.1f}% ± {100 * half:.1f} "
+            f"(paper {100 * float(row['paper_improvement']):+.1f}%)"
+            + ("" if significant else ", CI includes zero or worse")
+        )
+    return Claim("C1", "The learned policy beats all three baselines at every scale (Table I).", ok, "; ".join(lines))
+
+
+def claim_c2(table1: list[dict]) -> Claim:
+    means = {m: [float(r[f"{m}_mean"]) for r in table1] for m in paper.BASELINES}
+    increasing = {m: all(b > a for a, b in zip(v, v[1:], strict=False)) for m, v in means.items()}
+    spread = {m: max(v) / min(v) - 1 for m, v in means.items()}
+    ok = increasing["random"] and increasing["gch"] and spread["mininterfere"] <= FLAT_TOLERANCE
+    evidence = "; ".join(
+        f"{m}: {' -> '.join(f'{x:.0f}' for x in v)} ({'rising' if increasing[m] else 'not monotone'}, "
+        f"spread {100 * spread[m]:.0f}%)"
+        for m, v in means.items()
+    )
+    return Claim(
+        "C2",
+        "Random and GCH degrade as the scale grows while MinInterfere stays flat "
+        f"(criterion: Random and GCH rise at every step; MinInterfere within {100 * FLAT_TOLERANCE:.0f}%).",
+        ok,
+        evidence,
+    )
+
+
+def claim_c3(table2: list[dict]) -> Claim:
+    ms = {(r["method"], r["scale"]): float(r["mean_decision_ms"]) for r in table2}
+    scales = [f"{m}x{n}" for m, n in paper.SCALES]
+    if not all(("policy", s) in ms for s in scales):
+        return Claim(
+            "C3",
+            "The policy's decision time changes little with scale and is a small multiple of the heuristics'.",
+            False,
+            "no policy timing at every scale",
+        )
+    policy = [ms[("policy", s)] for s in scales]
+    growth = policy[-1] / policy[0]
+    slowest = max(ms[(m, "20x20")] for m in paper.BASELINES)
+    multiple = policy[-1] / slowest
+    stable, small = growth <= SCALE_STABLE_RATIO, multiple <= SMALL_MULTIPLE
+    evidence = (
+        f"policy {' / '.join(f'{x:.2f}' for x in policy)} ms at 5x5..20x20 (20x20 / 5x5 = {growth:.2f}; "
+        f"paper 5.9 / 5.0 = 1.18): {'stable' if stable else 'not stable'}; at 20x20 it is {multiple:.0f}x the "
+        f"slowest heuristic ({slowest:.3f} ms; paper 5.9 / 1.9 = 3.1x): "
+        f"{'a small multiple' if small else 'not a small multiple, because the heuristics here take microseconds'}"
+    )
+    return Claim(
+        "C3",
+        "The policy's decision time changes little with scale (criterion: 20x20 within "
+        f"{SCALE_STABLE_RATIO}x of 5x5) and is a small multiple (at most {SMALL_MULTIPLE:.0f}x) of the "
+        "heuristics' (Table II).",
+        stable and small,
+        evidence,
+    )
+
+
+def claim_c4(figure4: list[dict]) -> Claim:
+    if not figure4 or "policy_minus_best" not in figure4[0]:
+        return Claim(
+            "C4",
+            "The 20x20 policy stays better than the best baseline from 25 to 80 groups (Figure 4).",
+            False,
+            "no policy results",
+        )
+    lost = [r for r in figure4 if float(r["policy_minus_best"]) + float(r["policy_minus_best_ci95"]) >= 0]
+    worst = max(figure4, key=lambda r: float(r["policy_minus_best"]) / float(r[f"{r['best_baseline']}_mean"]))
+    rel = float(worst["policy_minus_best"]) / float(worst[f"{worst['best_baseline']}_mean"])
+    evidence = (
+        f"better with a 95% CI excluding zero at {len(figure4) - len(lost)} of {len(figure4)} sizes"
+        + (f"; not at {', '.join(r['groups'] for r in lost)} groups" if lost else "")
+        + f"; weakest point {worst['groups']} groups: {100 * rel:+.1f}% vs {worst['best_baseline']}"
+    )
+    return Claim(
+        "C4",
+        "The 20x20 policy stays better than the best baseline from 25 to 80 groups (Figure 4; "
+        "criterion: paired 95% CI below zero at every size).",
+        not lost,
+        evidence,
+    )
+
+
+def claims(results: Path) -> list[Claim]:
+    table1 = _read_csv(results / "table1.csv")
+    return [
+        claim_c1(table1),
+        claim_c2(table1),
+        claim_c3(_read_csv(results / "table2.csv")),
+        claim_c4(_read_csv(results / "figure4.csv")),
+    ]
+
+
+def calibration_summary(results: Path) -> str:
+    data = json.loads((results / "calibration.json").read_text())
+    best = data["best"]
+    profile = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in best["profile"].items())
+    cells = "; ".join(
+        f"{m}: " + " / ".join(f"{100 * e:+.1f}%" for e in errors) for m, errors in best["relative_errors"].items()
+    )
+    return (
+        f"Best fit (RMS log ratio {best['loss']:.4f} over the 12 baseline cells of Table I): {profile}. "
+        f"Relative error per cell (5x5 / 10x10 / 15x15 / 20x20): {cells}."
+    )
+
+
+def markdown(results: Path, command: str) -> str:
+    lines = [
+        "# Results: the verdict on the paper's claims",
+        "",
+        f"Generated by `{command}` from the files in this folder.",
+        "",
+    ]
+    for claim in claims(results):
+        status = "reproduced" if claim.reproduced else "not reproduced"
+        lines += [f"- **{claim.key}, {status}.** {claim.statement} {claim.evidence}.", ""]
+    lines += ["## Calibration", "", calibration_summary(results), ""]
+    for name in ("table1.md", "table2.md"):
+        if (results / name).exists():
+            lines += [f"## {'Table I' if name == 'table1.md' else 'Table II'}", "", (results / name).read_text(), ""]
+    if (results / "figure4.png").exists():
+        lines += ["## Figure 4", "", "![Figure 4](figure4.png)", ""]
+    return "\n".join(lines)
+
+
+README_BEGIN = "<!-- results:begin -->"
+README_END = "<!-- results:end -->"
+
+
+def update_readme(readme: Path, block: str) -> None:
+    """Replace the generated block of the project README (between the two markers) with ``block``."""
+    text = readme.read_text()
+    pattern = re.compile(re.escape(README_BEGIN) + ".*?" + re.escape(README_END), re.S)
+    if not pattern.search(text):
+        raise ValueError(f"{readme}: no {README_BEGIN} ... {README_END} block to update")
+    from mrta.io import atomic_write_text
+
+    atomic_write_text(readme, pattern.sub(lambda _: f"{README_BEGIN}\n{block}\n{README_END}", text))
+
+
+def headline(results: Path) -> str:
+    """The README's first-screen summary: Table I and one line per claim."""
+    parts = [(results / "table1.md").read_text(), ""]
+    for claim in claims(results):
+        parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}")
+    parts += ["", "Details, Table II, Figure 4 and the calibration: [results/README.md](results/README.md)."]
+    return "\n".join(parts)

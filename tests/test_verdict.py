@@ -1,0 +1,78 @@
+import csv
+
+import pytest
+
+from mrta import verdict
+
+
+def write_csv(path, rows):
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def table1_row(scale, random, gch, mini, policy, improvement, half):
+    return {
+        "scale": scale,
+        "random_mean": random,
+        "gch_mean": gch,
+        "mininterfere_mean": mini,
+        "policy_mean": policy,
+        "best_baseline": "mininterfere",
+        "improvement": improvement,
+        "improvement_ci95": half,
+        "paper_improvement": 0.04,
+    }
+
+
+def test_c1_and_c2_follow_their_criteria():
+    good = [
+        table1_row(s, 60000 + 10000 * i, 55000 + 9000 * i, 50000 + 500 * i, 48000, 0.04, 0.01)
+        for i, s in enumerate(["5x5", "10x10", "15x15", "20x20"])
+    ]
+    assert verdict.claim_c1(good).reproduced and verdict.claim_c2(good).reproduced
+    not_significant = [dict(r, improvement_ci95=0.05) for r in good]
+    assert not verdict.claim_c1(not_significant).reproduced
+    rising_mini = [dict(r, mininterfere_mean=40000 + 5000 * i) for i, r in enumerate(good)]
+    assert not verdict.claim_c2(rising_mini).reproduced
+    assert "spread" in verdict.claim_c2(rising_mini).evidence
+
+
+def test_c3_compares_growth_and_multiple():
+    rows = [
+        {"scale": f"{m}x{m}", "method": method, "mean_decision_ms": ms}
+        for m in (5, 10, 15, 20)
+        for method, ms in [("random", 1.0), ("gch", 1.2), ("mininterfere", 1.1), ("policy", 4.0 + m / 20)]
+    ]
+    assert verdict.claim_c3(rows).reproduced
+    fast_heuristics = [dict(r, mean_decision_ms=0.01) if r["method"] != "policy" else r for r in rows]
+    claim = verdict.claim_c3(fast_heuristics)
+    assert not claim.reproduced and "microseconds" in claim.evidence
+
+
+def test_c4_needs_every_size(tmp_path):
+    rows = [
+        {
+            "groups": str(g),
+            "best_baseline": "mininterfere",
+            "mininterfere_mean": 60000.0,
+            "policy_minus_best": -1000.0,
+            "policy_minus_best_ci95": 500.0,
+        }
+        for g in (25, 30)
+    ]
+    assert verdict.claim_c4(rows).reproduced
+    rows[1]["policy_minus_best_ci95"] = 2000.0
+    claim = verdict.claim_c4(rows)
+    assert not claim.reproduced and "not at 30 groups" in claim.evidence
+
+
+def test_readme_block_is_replaced_between_markers(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{verdict.README_BEGIN}\nold\n{verdict.README_END}\nrest\n")
+    verdict.update_readme(readme, "new table")
+    assert readme.read_text() == f"intro\n{verdict.README_BEGIN}\nnew table\n{verdict.README_END}\nrest\n"
+    readme.write_text("no markers")
+    with pytest.raises(ValueError, match="no <!-- results:begin -->"):
+        verdict.update_readme(readme, "x")
