@@ -155,7 +155,27 @@ def calibration_summary(results: Path) -> str:
     )
 
 
-def markdown(results: Path, command: str) -> str:
+def training_summary(checkpoints: Path) -> str:
+    """One line per shipped checkpoint: iterations, phases and training time, read from its log."""
+    lines = []
+    for m, n in paper.SCALES:
+        log = checkpoints / f"{m}x{n}.csv"
+        if not log.exists():
+            lines.append(f"- {m}x{n}: no checkpoint")
+            continue
+        rows = _read_csv(log)
+        hours = sum(float(r["time/seconds"]) for r in rows) / 3600
+        imitation = sum(r.get("train/phase") == "imitation" for r in rows)
+        validated = [float(r["validation/average_completion"]) for r in rows if r["validation/average_completion"]]
+        lines.append(
+            f"- {m}x{n}: {len(rows)} iterations ({imitation} imitation, {len(rows) - imitation} REINFORCE; "
+            f"the paper: {paper.TRAINING_ITERATIONS} REINFORCE), {hours:.2f} h on this machine's CPU, "
+            f"best greedy validation {min(validated):.0f}"
+        )
+    return "\n".join(lines)
+
+
+def markdown(results: Path, command: str, checkpoints: Path) -> str:
     lines = [
         "# Results: the verdict on the paper's claims",
         "",
@@ -166,6 +186,7 @@ def markdown(results: Path, command: str) -> str:
         status = "reproduced" if claim.reproduced else "not reproduced"
         lines += [f"- **{claim.key}, {status}.** {claim.statement} {claim.evidence}.", ""]
     lines += ["## Calibration", "", calibration_summary(results), ""]
+    lines += ["## Training", "", training_summary(checkpoints), ""]
     for name in ("table1.md", "table2.md"):
         if (results / name).exists():
             lines += [f"## {'Table I' if name == 'table1.md' else 'Table II'}", "", (results / name).read_text(), ""]
@@ -189,10 +210,18 @@ def update_readme(readme: Path, block: str) -> None:
     atomic_write_text(readme, pattern.sub(lambda _: f"{README_BEGIN}\n{block}\n{README_END}", text))
 
 
-def headline(results: Path) -> str:
+def headline(results: Path, checkpoints: Path) -> str:
     """The README's first-screen summary: Table I and one line per claim."""
     parts = [(results / "table1.md").read_text(), ""]
     for claim in claims(results):
         parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}")
-    parts += ["", "Details, Table II, Figure 4 and the calibration: [results/README.md](results/README.md)."]
+    parts += [
+        "",
+        f"Simulator calibration: {calibration_summary(results)}",
+        "",
+        "Checkpoints:",
+        training_summary(checkpoints),
+        "",
+        "Details, Table II, Figure 4 and the calibration: [results/README.md](results/README.md).",
+    ]
     return "\n".join(parts)
