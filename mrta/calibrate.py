@@ -28,7 +28,7 @@ from scipy.optimize import minimize
 
 from mrta import paper
 from mrta.evaluate import evaluate
-from mrta.execution import ExecutionModel, Release, USLDuration
+from mrta.execution import ExecutionModel, Release
 from mrta.generate import instance_set
 from mrta.io import atomic_write_text
 
@@ -46,13 +46,7 @@ class Profile:
     depot_transfer_time: float = 0.0
 
     def model(self) -> ExecutionModel:
-        return ExecutionModel(
-            duration=USLDuration(self.alpha, self.beta, self.rate),
-            noise_std=self.noise_std,
-            release=self.release,
-            decision_interval=self.decision_interval,
-            depot_transfer_time=self.depot_transfer_time,
-        )
+        return ExecutionModel.with_usl(**asdict(self))
 
 
 STEPS: dict[str, float] = {

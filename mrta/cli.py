@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from mrta.execution import ExecutionModel, USLDuration
+from mrta.execution import ExecutionModel
 from mrta.instance import InstanceError
 
 
@@ -43,8 +43,10 @@ def _model_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _model(args: argparse.Namespace) -> ExecutionModel:
-    return ExecutionModel(
-        duration=USLDuration(args.alpha, args.beta, args.rate),
+    return ExecutionModel.with_usl(
+        args.alpha,
+        args.beta,
+        args.rate,
         noise_std=args.noise_std,
         transfer_time=args.transfer_time,
         depot_transfer_time=args.depot_transfer_time,

@@ -119,6 +119,11 @@ class ExecutionModel:
         if not 0.0 < self.min_time_fraction < 1.0:
             raise ValueError("min_time_fraction must lie in (0, 1)")
 
+    @classmethod
+    def with_usl(cls, alpha: float, beta: float, rate: float = 1.0, **fields) -> ExecutionModel:
+        """A model whose duration law is ``USLDuration(alpha, beta, rate)``; other fields by name."""
+        return cls(duration=USLDuration(alpha, beta, rate), **fields)
+
     def nominal_time(self, workload: float, k: int) -> float:
         """The scheduler-visible estimate ``delta(d, k)`` (no hidden factor, no noise)."""
         return self.duration.mean_time(workload, k, 1.0)
@@ -163,4 +168,4 @@ def model_to_dict(model: ExecutionModel) -> dict:
 
 def model_from_dict(data: dict) -> ExecutionModel:
     data = dict(data)
-    return ExecutionModel(duration=USLDuration(**data.pop("duration")), **data)
+    return ExecutionModel.with_usl(**data.pop("duration"), **data)
