@@ -85,6 +85,26 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     return statistics.median(policy_ms), statistics.median(baseline_ms)
 
 
+def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[float, float]:
+    """Environment steps per second of whole REINFORCE iterations (rollouts and update), and seconds per
+    iteration, medians over ``iterations`` after a warm-up; the default threads (both cores)."""
+    import tempfile
+    from pathlib import Path
+
+    from mrta.train import TrainConfig, train
+
+    with tempfile.TemporaryDirectory() as folder:
+        config = TrainConfig(
+            robots=robots, groups=groups, iterations=iterations + 1, validate_every=10**9, validation_instances=1
+        )
+        state = train(config, Path(folder) / "bench.pt", progress=False)
+    rows = state.log[1:-1] or state.log[1:]  # the last iteration also validates; the first warms up
+    return (
+        statistics.median(r["time/env_steps_per_second"] for r in rows),
+        statistics.median(r["time/seconds"] for r in rows),
+    )
+
+
 def main(repeats: int = 30) -> int:
     print(
         f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
@@ -106,4 +126,7 @@ def main(repeats: int = 30) -> int:
             f"{policy_ms / baseline_ms:>7.0f}  {verdict}"
         )
     print("(the paper: 5.9 ms per decision for its policy and 1.8 ms for MinInterfere at 20x20, i9-9900k + RTX 3090)")
+    print()
+    steps, seconds = training_throughput(20, 20)
+    print(f"training 20x20 (8 rollouts, batched update): {steps:.0f} env steps/s, {seconds:.1f} s per iteration")
     return 0
