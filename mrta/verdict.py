@@ -214,7 +214,8 @@ def headline(results: Path, checkpoints: Path) -> str:
     """The README's first-screen summary: Table I and one line per claim."""
     parts = [(results / "table1.md").read_text(), ""]
     for claim in claims(results):
-        parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}")
+        why = "" if claim.reproduced else f" Measured: {claim.evidence}."
+        parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}{why}")
     parts += [
         "",
         f"Simulator calibration: {calibration_summary(results)}",
