@@ -329,8 +329,18 @@ def train(
 ) -> TrainingState:
     """Train (or, with ``resume``, continue training) and checkpoint to ``out`` after every iteration.
 
-    ``stop_after`` ends this call after that many iterations (the run stays resumable)."""
-    out = Path(out)
+    ``stop_after`` ends this call after that many iterations (the run stays resumable).
+    Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
+    pass otherwise sum in a thread-dependent order, and resumed runs would drift by rounding."""
+    previous = torch.are_deterministic_algorithms_enabled()
+    torch.use_deterministic_algorithms(True)
+    try:
+        return _train(config, Path(out), resume, progress, stop_after)
+    finally:
+        torch.use_deterministic_algorithms(previous)
+
+
+def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_after: int | None) -> TrainingState:
     if resume and out.exists():
         state = TrainingState.load(out)
         state.config.iterations = config.iterations  # a resumed run may be extended

@@ -25,8 +25,13 @@ class MLP(nn.Sequential):
     child module: the same result, a fraction of the per-call overhead that dominates
     small graphs."""
 
+    def __init__(self, *layers: nn.Module):
+        super().__init__(*layers)
+        # A plain attribute (not a registered submodule): the forward's list of linear maps.
+        self.__dict__["_linears"] = tuple(m for m in layers if isinstance(m, nn.Linear))
+
     def forward(self, x: Tensor) -> Tensor:
-        linears = [m for m in self if isinstance(m, nn.Linear)]
+        linears = self._linears
         for layer in linears[:-1]:
             x = torch.relu(F.linear(x, layer.weight, layer.bias))
         return F.linear(x, linears[-1].weight, linears[-1].bias)

@@ -91,27 +91,47 @@ class SchedulingPolicy(nn.Module):
         reset_linear_layers(self.task_head)
         reset_linear_layers(self.robot_head)
 
-    def forward(self, batch: GraphBatch) -> PolicyOutput:
-        num_graphs = batch.num_graphs
-        num_groups = batch.group_busy.numel()
-        group_graph = batch.group_graph
+    def embed(self, batch: GraphBatch) -> tuple[Tensor, Tensor, Tensor]:
+        """Task, group and global embeddings ``(h, y, z)``."""
         h = self.task_conv(batch.x, batch.edge_index, batch.level)
-        y = self.group_pool(h, batch.task_group, num_groups)
-        z = self.global_pool(y, group_graph, num_graphs)
+        y = self.group_pool(h, batch.task_group, batch.group_busy.numel())
+        z = self.global_pool(y, batch.group_graph, batch.num_graphs)
+        return h, y, z
 
-        group = batch.task_group
-        task_score = self.task_head(torch.cat([h, y[group], z[batch.batch]], dim=-1)).squeeze(-1)
-        task_score = task_score.masked_fill(~batch.executable, float("-inf"))
-        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=num_graphs)
+    def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
+        """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable."""
+        score = self.task_head(torch.cat([h, y[batch.task_group], z[batch.batch]], dim=-1)).squeeze(-1)
+        return score.masked_fill(~batch.executable, float("-inf"))
 
-        max_robots = int(batch.num_robots.max())
-        p = torch.arange(1, max_robots + 1, device=h.device)
-        p_feature = (p.to(h.dtype) / ROBOT_SCALE).expand(num_groups, max_robots).unsqueeze(-1)
-        context = torch.cat([y, z[group_graph]], dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
-        limit_score = self.robot_head(torch.cat([context, p_feature], dim=-1)).squeeze(-1)
-        feasible = (p > batch.group_busy.unsqueeze(-1)) & (p <= batch.num_robots[group_graph].unsqueeze(-1))
-        limit_logits = limit_score.masked_fill(~feasible, float("-inf"))
+    def limit_scores(self, y: Tensor, z: Tensor, busy: Tensor, num_robots: Tensor, max_robots: int) -> Tensor:
+        """``eta_p`` of eq. 8 for the given groups (``y``, their graph's ``z``, robots busy in them, robots in
+        their instance) and ``p = 1..max_robots``, ``-inf`` where ``p`` is infeasible."""
+        p = torch.arange(1, max_robots + 1, device=y.device)
+        p_feature = (p.to(y.dtype) / ROBOT_SCALE).expand(len(y), max_robots).unsqueeze(-1)
+        context = torch.cat([y, z], dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
+        score = self.robot_head(torch.cat([context, p_feature], dim=-1)).squeeze(-1)
+        feasible = (p > busy.unsqueeze(-1)) & (p <= num_robots.unsqueeze(-1))
+        return score.masked_fill(~feasible, float("-inf"))
+
+    def forward(self, batch: GraphBatch) -> PolicyOutput:
+        h, y, z = self.embed(batch)
+        task_score = self.task_scores(batch, h, y, z)
+        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
+        graph = batch.group_graph
+        limit_logits = self.limit_scores(
+            y, z[graph], batch.group_busy, batch.num_robots[graph], int(batch.num_robots.max())
+        )
         return PolicyOutput(task_logits, limit_logits)
+
+    def greedy_action(self, batch: GraphBatch) -> tuple[int, int]:
+        """The most likely ``(task node, p)`` of a one-graph batch, scoring only the chosen task's group."""
+        h, y, z = self.embed(batch)
+        node = int(self.task_scores(batch, h, y, z).argmax())
+        group = batch.task_group[node : node + 1]
+        limits = self.limit_scores(
+            y[group], z[:1], batch.group_busy[group], batch.num_robots[:1], int(batch.num_robots[0])
+        )
+        return node, int(limits.argmax()) + 1
 
     def decide(
         self,
@@ -169,6 +189,9 @@ class PolicyScheduler(Scheduler):
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
         batch = single(encode(obs))
-        decision = self.policy.decide(batch, greedy=self.greedy, generator=self._generator)
-        node = int(decision.task_node[0])
-        return SetParallelism(int(batch.task_id[node]), int(decision.limit[0]))
+        if self.greedy:
+            node, limit = self.policy.greedy_action(batch)
+        else:
+            decision = self.policy.decide(batch, generator=self._generator)
+            node, limit = int(decision.task_node[0]), int(decision.limit[0])
+        return SetParallelism(int(batch.task_id[node]), limit)

@@ -102,3 +102,12 @@ def test_scheduler_decoding_is_reproducible_and_plugs_into_the_harness():
     rows = evaluate({"policy": lambda: PolicyScheduler(POLICY), "gch": "gch"}, [instance], workers=1)
     assert [r.method for r in rows] == ["policy", "gch"]
     assert rows[0].decisions == instance.num_tasks
+
+
+def test_greedy_action_is_the_argmax_of_both_heads():
+    for obs in visited_observations(robots=5, groups=4, seed=2)[::3]:
+        batch = single(encode(obs))
+        with torch.no_grad():
+            node, limit = POLICY.greedy_action(batch)
+            decision = POLICY.decide(batch, greedy=True)
+        assert (node, limit) == (int(decision.task_node[0]), int(decision.limit[0]))
