@@ -27,6 +27,11 @@ POLICY = "policy"
 """The learned policy's method label in every table."""
 
 
+def paper_column(method: str) -> str:
+    """The paper's name for a method's column ("Ours" for the learned policy)."""
+    return "ours" if method == POLICY else method
+
+
 def _checkpoint_scheduler(path: str, greedy: bool = True) -> Scheduler:
     import torch
 
@@ -132,11 +137,10 @@ def table1_csv(rows: Sequence[Table1Row]) -> str:
         + [f"{m}_{k}" for m in methods for k in ("mean", "ci95", "paper")]
         + ["best_baseline", "improvement", "improvement_ci95", "paper_improvement"]
     )
-    paper_name = {POLICY: "ours"}
     for r in rows:
         cells = [r.scale]
         for m in methods:
-            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.reported.get(paper_name.get(m, m), "")]
+            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.reported.get(paper_column(m), "")]
         cells += [
             r.best_baseline,
             "" if r.improvement is None else r.improvement,
@@ -154,14 +158,13 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
     methods = _method_order(rows)
     head = "| scale | " + " | ".join(LABELS[m] for m in methods) + " | improvement over best baseline |"
     lines = [head, "|" + "---|" * (len(methods) + 2)]
-    paper_name = {POLICY: "ours"}
     for r in rows:
         cells = []
         for m in methods:
             if m not in r.means:
                 cells.append("-")
                 continue
-            reported = r.reported.get(paper_name.get(m, m))
+            reported = r.reported.get(paper_column(m))
             cells.append(
                 f"{r.means[m]:.0f} ± {r.ci95[m]:.0f} (paper {reported:.0f})"
                 if reported
@@ -196,7 +199,6 @@ def table2_markdown(rows: Sequence[EpisodeRecord], command: str) -> str:
     scales = list(dict.fromkeys((r.robots, r.groups) for r in rows))
     methods = [m for m in (*paper.BASELINES, POLICY) if any(r.method == m for r in rows)]
     lines = ["| scale | " + " | ".join(LABELS[m] for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
-    paper_name = {POLICY: "ours"}
     for scale in scales:
         cells = []
         for m in methods:
@@ -207,7 +209,7 @@ def table2_markdown(rows: Sequence[EpisodeRecord], command: str) -> str:
             mean, half = mean_ci(values)
             reported = ""
             if scale in paper.SCALES:
-                reported = f" (paper {paper.TABLE2_DECISION_MS[paper_name.get(m, m)][paper.SCALES.index(scale)]})"
+                reported = f" (paper {paper.TABLE2_DECISION_MS[paper_column(m)][paper.SCALES.index(scale)]})"
             cells.append(f"{mean:.3f} ± {half:.3f}{reported}")
         lines.append(f"| {scale[0]}x{scale[1]} | " + " | ".join(cells) + " |")
     note = (
@@ -221,15 +223,12 @@ def table2_csv(rows: Sequence[EpisodeRecord]) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["scale", "method", "mean_decision_ms", "ci95", "paper_ms", "hardware"])
-    paper_name = {POLICY: "ours"}
     for s in summarize(rows):
         values = [r.mean_decision_ms for r in rows if (r.method, r.robots, r.groups) == (s.method, s.robots, s.groups)]
         mean, half = mean_ci(values)
         reported = ""
         if (s.robots, s.groups) in paper.SCALES:
-            reported = paper.TABLE2_DECISION_MS[paper_name.get(s.method, s.method)][
-                paper.SCALES.index((s.robots, s.groups))
-            ]
+            reported = paper.TABLE2_DECISION_MS[paper_column(s.method)][paper.SCALES.index((s.robots, s.groups))]
         writer.writerow([f"{s.robots}x{s.groups}", s.method, mean, half, reported, hardware()])
     return out.getvalue()
 
