@@ -194,23 +194,33 @@ def hardware() -> str:
     return f"{cpu}, {os.cpu_count()} cores, CPU only (torch {torch.__version__}, 1 thread per process)"
 
 
+def decision_times(rows: Sequence[EpisodeRecord]) -> dict[tuple[str, tuple[int, int]], tuple[float, float, str]]:
+    """Per (method, scale): mean decision time in ms, its 95% CI half-width, and the paper's figure ("" if none)."""
+    out = {}
+    for s in summarize(rows):
+        scale = (s.robots, s.groups)
+        mean, half = mean_ci([r.mean_decision_ms for r in rows if (r.method, r.robots, r.groups) == (s.method, *scale)])
+        reported = ""
+        if scale in paper.SCALES:
+            reported = str(paper.TABLE2_DECISION_MS[paper_column(s.method)][paper.SCALES.index(scale)])
+        out[(s.method, scale)] = (mean, half, reported)
+    return out
+
+
 def table2_markdown(rows: Sequence[EpisodeRecord], command: str) -> str:
     """Mean decision time per task, per method and scale, beside the paper's."""
+    times = decision_times(rows)
     scales = list(dict.fromkeys((r.robots, r.groups) for r in rows))
     methods = [m for m in (*paper.BASELINES, POLICY) if any(r.method == m for r in rows)]
     lines = ["| scale | " + " | ".join(LABELS[m] for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
     for scale in scales:
         cells = []
         for m in methods:
-            values = [r.mean_decision_ms for r in rows if (r.robots, r.groups) == scale and r.method == m]
-            if not values:
+            if (m, scale) not in times:
                 cells.append("-")
                 continue
-            mean, half = mean_ci(values)
-            reported = ""
-            if scale in paper.SCALES:
-                reported = f" (paper {paper.TABLE2_DECISION_MS[paper_column(m)][paper.SCALES.index(scale)]})"
-            cells.append(f"{mean:.3f} ± {half:.3f}{reported}")
+            mean, half, reported = times[(m, scale)]
+            cells.append(f"{mean:.3f} ± {half:.3f}" + (f" (paper {reported})" if reported else ""))
         lines.append(f"| {scale[0]}x{scale[1]} | " + " | ".join(cells) + " |")
     note = (
         f"Mean wall time of one decision in ms (± 95% CI over instances), measured around every `act` call. "
@@ -223,13 +233,9 @@ def table2_csv(rows: Sequence[EpisodeRecord]) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["scale", "method", "mean_decision_ms", "ci95", "paper_ms", "hardware"])
-    for s in summarize(rows):
-        values = [r.mean_decision_ms for r in rows if (r.method, r.robots, r.groups) == (s.method, s.robots, s.groups)]
-        mean, half = mean_ci(values)
-        reported = ""
-        if (s.robots, s.groups) in paper.SCALES:
-            reported = paper.TABLE2_DECISION_MS[paper_column(s.method)][paper.SCALES.index((s.robots, s.groups))]
-        writer.writerow([f"{s.robots}x{s.groups}", s.method, mean, half, reported, hardware()])
+    where = hardware()
+    for (method, (robots, groups)), (mean, half, reported) in decision_times(rows).items():
+        writer.writerow([f"{robots}x{groups}", method, mean, half, reported, where])
     return out.getvalue()
 
 

@@ -127,11 +127,16 @@ def instance_set(
     return [generate_instance(num_robots, num_groups, (base, num_robots, num_groups, i), config) for i in range(size)]
 
 
-def training_stream(
-    num_robots: int, num_groups: int, seed: int = TRAINING_SEED, config: GeneratorConfig = GeneratorConfig()
-):
-    """An endless, seeded stream of fresh training instances (disjoint seeds from the evaluation sets)."""
+def training_instance(
+    num_robots: int, num_groups: int, index: int, seed: int = 0, config: GeneratorConfig = GeneratorConfig()
+) -> Instance:
+    """Instance ``index`` of the training stream of run ``seed`` (seeds disjoint from the evaluation sets)."""
+    return generate_instance(num_robots, num_groups, (TRAINING_SEED, seed, index), config)
+
+
+def training_stream(num_robots: int, num_groups: int, seed: int = 0, config: GeneratorConfig = GeneratorConfig()):
+    """The endless stream of :func:`training_instance` for run ``seed``."""
     i = 0
     while True:
-        yield generate_instance(num_robots, num_groups, (seed, num_robots, num_groups, i), config)
+        yield training_instance(num_robots, num_groups, i, seed, config)
         i += 1

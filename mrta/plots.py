@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # figures are written to files; no screen is assumed
 import matplotlib.pyplot as plt  # noqa: E402
@@ -84,8 +85,6 @@ def calibration_fit(
 
 def loss_landscape(points, x: str, y: str, ax: Axes | None = None) -> Axes:
     """Best loss over every other parameter, on the grid of two parameters."""
-    import numpy as np
-
     xs = sorted({getattr(p.profile, x) for p in points})
     ys = sorted({getattr(p.profile, y) for p in points})
     grid = np.full((len(ys), len(xs)), np.nan)
@@ -110,8 +109,6 @@ def loss_landscape(points, x: str, y: str, ax: Axes | None = None) -> Axes:
 
 def training_curves(logs: dict[str, list[dict]], references: dict[str, dict[str, float]] | None = None, axes=None):
     """Per scale: training episodes' average completion (smoothed) and greedy validation, with baselines."""
-    import numpy as np
-
     if axes is None:
         _, axes = plt.subplots(1, len(logs), figsize=(4 * len(logs), 3.5), squeeze=False)
         axes = axes[0]
@@ -142,8 +139,6 @@ def training_curves(logs: dict[str, list[dict]], references: dict[str, dict[str,
 
 def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
     """Mean average completion time against the number of groups, with 95% CI bands."""
-    import numpy as np
-
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     groups = np.array([row["groups"] for row in summary])

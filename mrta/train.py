@@ -40,9 +40,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from mrta import generate
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
-from mrta.generate import TRAINING_SEED, generate_instance, instance_set
+from mrta.generate import instance_set
 from mrta.instance import Instance
 from mrta.io import atomic_write_bytes, atomic_write_text
 from mrta.nn.encode import SchedulingState, collate, encode
@@ -138,7 +139,7 @@ def _seed(*parts: int) -> int:
 
 
 def training_instance(config: TrainConfig, iteration: int) -> Instance:
-    return generate_instance(config.robots, config.groups, (TRAINING_SEED, config.seed, iteration))
+    return generate.training_instance(config.robots, config.groups, iteration, config.seed)
 
 
 def collect_rollouts(
