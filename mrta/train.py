@@ -47,7 +47,7 @@ from mrta.generate import instance_set
 from mrta.instance import Instance
 from mrta.io import atomic_write_bytes, atomic_write_text
 from mrta.nn.encode import SchedulingState, collate, encode
-from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
 from mrta.sim import MRTAEnv, SetParallelism
 
 CHECKPOINT_FORMAT = "mrta-checkpoint"
@@ -158,11 +158,13 @@ def collect_rollouts(
     limits: list[list[int]] = [[] for _ in envs]
     rewards: list[list[float]] = [[] for _ in envs]
     active = list(range(count))
+    with torch.no_grad():
+        unstarted = UnstartedEmbeddings(policy, instance)  # the weights stay fixed during the rollouts
     while active:
         encoded = [encode(obs[i]) for i in active]
         batch = collate(encoded)
         with torch.no_grad():
-            decision = policy.decide(batch, generator=generator)
+            decision = policy.decide(unstarted.view(batch), generator=generator)
         dense = (decision.task_node - batch.ptr[:-1]).tolist()
         for slot, i in enumerate(active):
             node, limit = int(decision.task_node[slot]), int(decision.limit[slot])

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from torch_geometric.data import Batch, Data
 
+from mrta.instance import Instance
 from mrta.sim import DONE, EXECUTABLE, Observation
 
 WORKLOAD_SCALE = 10_000.0
@@ -49,10 +50,8 @@ def encode(obs: Observation) -> SchedulingState:
     edges = new_id[edges[:, keep[edges[0]] & keep[edges[1]]]]
     open_groups = np.flatnonzero(~obs.group_done)
     task_group = np.searchsorted(open_groups, inst.task_group[kept])
-    scale = np.array([WORKLOAD_SCALE, WORKLOAD_SCALE, ROBOT_SCALE])
-    features = obs.task_features()[kept] / scale
     return SchedulingState(
-        x=torch.from_numpy(features.astype(np.float32)),
+        x=scaled_features(obs.task_features()[kept]),
         edge_index=torch.from_numpy(edges.reshape(2, -1)),
         level=torch.from_numpy(inst.task_levels[kept]),
         task_group=torch.from_numpy(task_group),
@@ -64,6 +63,19 @@ def encode(obs: Observation) -> SchedulingState:
         free_robots=torch.tensor([obs.num_free]),
         num_nodes=len(kept),
     )
+
+
+def scaled_features(features: np.ndarray) -> torch.Tensor:
+    """Unscaled ``(w1, w2, q)`` rows as the network's input features."""
+    scale = np.array([WORKLOAD_SCALE, WORKLOAD_SCALE, ROBOT_SCALE])
+    return torch.from_numpy((features / scale).astype(np.float32))
+
+
+def initial_features(instance: Instance) -> torch.Tensor:
+    """The features of every task of ``instance`` before any starts, ``(num_tasks, 3)``: those of an
+    unstarted task, whatever the state, since only starting changes ``w1`` and ``q``."""
+    w = instance.workloads
+    return scaled_features(np.stack([w, w, np.zeros_like(w)], axis=1))
 
 
 class GraphBatch(NamedTuple):
@@ -85,6 +97,9 @@ class GraphBatch(NamedTuple):
     group_graph: torch.Tensor
     """Graph of each group."""
     num_graphs: int
+    known: torch.Tensor | None = None
+    """Embeddings of the level-0 tasks from an earlier pass (see :class:`TaskAttentionConv`); ``None``: the
+    level-0 tasks are the sinks."""
 
 
 def collate(states: list[SchedulingState]) -> GraphBatch:

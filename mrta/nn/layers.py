@@ -72,6 +72,13 @@ class TaskAttentionConv(MessagePassing):
     sink) needs all successors done first, so there is one :meth:`propagate` per
     level, each over the whole batch of graphs.
 
+    ``level`` may be any stratification in which every node lies above all its
+    successors. Its level-0 nodes take their embeddings from ``known`` when given
+    (default: they are sinks); a sink is always :math:`\mathbf{h} = \mathbf{s}`. Since
+    :math:`\mathbf{h}_v` depends only on the features of :math:`v` and its
+    descendants, embeddings from an earlier pass stay exact for every node whose
+    descendants are unchanged: marking those level 0 recomputes only the others.
+
     Args:
         in_channels: size of the node features :math:`\mathbf{x}`.
         out_channels: size of the task embeddings :math:`\mathbf{h}`.
@@ -80,7 +87,8 @@ class TaskAttentionConv(MessagePassing):
 
     Shapes:
         - **input:** node features :math:`(N, F_{in})`, precedence edges
-          :math:`(2, E)` as ``(predecessor, successor)``, levels :math:`(N,)`.
+          :math:`(2, E)` as ``(predecessor, successor)``, levels :math:`(N,)`,
+          optional ``known`` :math:`(N, F_{out})` (rows of level-0 nodes other than sinks are read).
         - **output:** task embeddings :math:`(N, F_{out})`; with
           ``return_attention_weights=True`` also ``(edge_index, alpha)`` with
           the successor-to-predecessor edges and their :math:`(E,)` weights.
@@ -117,11 +125,18 @@ class TaskAttentionConv(MessagePassing):
         x: Tensor,
         edge_index: Tensor,
         level: Tensor,
+        known: Tensor | None = None,
         return_attention_weights: bool = False,
     ) -> Tensor | tuple[Tensor, tuple[Tensor, Tensor]]:
         own = self.mlp_self(x)
         own_score = (own * self.att_self).sum(-1)  # a^T [h_u || s_v] splits into two dot products
-        h = own
+        if known is None:
+            h = own  # the sinks are level 0; rows above are replaced level by level
+        else:
+            sink = torch.ones(x.size(0), dtype=torch.bool, device=x.device)
+            sink[edge_index[0]] = False
+            h = torch.where(sink.unsqueeze(-1), own, known)
+            level = level.masked_fill(sink, 0)
         # Messages go successor -> predecessor: source j = successor u, target i = task v.
         flow = edge_index.flip(0)
         edge_level = level[flow[1]]

@@ -18,7 +18,7 @@ from torch.distributions import Categorical
 from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
-from mrta.nn.encode import ROBOT_SCALE, GraphBatch, encode, single
+from mrta.nn.encode import ROBOT_SCALE, GraphBatch, encode, initial_features, single
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 from mrta.schedulers.base import Scheduler
 from mrta.sim import Observation, SetParallelism
@@ -93,7 +93,7 @@ class SchedulingPolicy(nn.Module):
 
     def embed(self, batch: GraphBatch) -> tuple[Tensor, Tensor, Tensor]:
         """Task, group and global embeddings ``(h, y, z)``."""
-        h = self.task_conv(batch.x, batch.edge_index, batch.level)
+        h = self.task_conv(batch.x, batch.edge_index, batch.level, batch.known)
         y = self.group_pool(h, batch.task_group, batch.group_busy.numel())
         z = self.global_pool(y, batch.group_graph, batch.num_graphs)
         return h, y, z
@@ -170,6 +170,31 @@ class SchedulingPolicy(nn.Module):
         )
 
 
+class UnstartedEmbeddings:
+    """The task embeddings of one instance before any task starts, to encode its later states incrementally.
+
+    A task's embedding depends only on its features and its descendants' (see
+    :class:`TaskAttentionConv`). The descendants of an unstarted task are unstarted too (they
+    wait for it), and an unstarted task's features are those it had at the start, so its
+    embedding is the one computed here, once, for the whole instance. In any state only the
+    started, unfinished tasks differ; their successors are all unstarted, so one round of
+    message passing recomputes them. Valid while the policy's weights stay as they were."""
+
+    def __init__(self, policy: SchedulingPolicy, instance: Instance):
+        self.instance = instance
+        self.features = initial_features(instance)
+        edges = torch.from_numpy(np.ascontiguousarray(instance.edge_index))
+        self.embeddings = policy.task_conv(self.features, edges, torch.from_numpy(instance.task_levels))
+
+    def view(self, batch: GraphBatch) -> GraphBatch:
+        """``batch`` (states of this instance) with the unchanged tasks' embeddings known and the others at level 1."""
+        ids = batch.task_id
+        changed = (batch.x != self.features[ids]).any(-1)
+        if bool(changed[batch.edge_index[1]].any()):
+            return batch  # a changed task below an unfinished one: not a simulator state, so recompute everything
+        return batch._replace(level=changed.long(), known=self.embeddings[ids])
+
+
 def _int_seed(seed: int | tuple[int, ...] | None) -> int:
     return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0] >> 1)
 
@@ -182,13 +207,17 @@ class PolicyScheduler(Scheduler):
         self.greedy = greedy
         self.name = name
         self._generator = torch.Generator().manual_seed(0)
+        self._unstarted: UnstartedEmbeddings | None = None
 
     def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
         self._generator = torch.Generator().manual_seed(_int_seed(seed))
+        self._unstarted = None  # the weights may have changed since the last episode
 
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
-        batch = single(encode(obs))
+        if self._unstarted is None or self._unstarted.instance is not obs.instance:
+            self._unstarted = UnstartedEmbeddings(self.policy, obs.instance)
+        batch = self._unstarted.view(single(encode(obs)))
         if self.greedy:
             node, limit = self.policy.greedy_action(batch)
         else:

@@ -50,6 +50,24 @@ def test_matches_equations_2_and_3_by_hand():
     torch.testing.assert_close(h[0], embed(0, [1, 2]))
 
 
+def test_known_embeddings_recompute_only_the_changed_tasks():
+    conv = TaskAttentionConv(3, 8)
+    before = conv(DIAMOND.x, DIAMOND.edge_index, DIAMOND.level)
+    # Task 0 is a source and task 3 a sink: changing their features leaves every other task's descendants unchanged.
+    for changed in (0, 3):
+        x = DIAMOND.x.clone()
+        x[changed] += 1.0
+        level = torch.zeros(4, dtype=torch.long)
+        level[changed] = 1
+        full = conv(x, DIAMOND.edge_index, DIAMOND.level)
+        if changed == 3:  # the sink's predecessors are stale too
+            level = torch.tensor([3, 2, 2, 1])
+        incremental = conv(x, DIAMOND.edge_index, level, known=before)
+        torch.testing.assert_close(incremental, full)
+    # Rows of known level-0 tasks are taken as they are, whatever the features say.
+    assert torch.equal(conv(x, DIAMOND.edge_index, torch.zeros(4, dtype=torch.long), known=before)[:3], before[:3])
+
+
 def test_batched_graphs_equal_graphs_one_at_a_time():
     conv = TaskAttentionConv(3, 8)
     pool = AttentionPooling(8, 8)

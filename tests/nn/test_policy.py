@@ -6,7 +6,7 @@ from mrta.evaluate import evaluate, run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import ROBOT_SCALE, WORKLOAD_SCALE, collate, encode, single
-from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
 from mrta.sim import DONE, MRTAEnv
 
 torch.manual_seed(0)
@@ -111,3 +111,26 @@ def test_greedy_action_is_the_argmax_of_both_heads():
             node, limit = POLICY.greedy_action(batch)
             decision = POLICY.decide(batch, greedy=True)
         assert (node, limit) == (int(decision.task_node[0]), int(decision.limit[0]))
+
+
+def test_incremental_encoding_equals_the_full_pass_in_every_visited_state():
+    observations = visited_observations(robots=5, groups=4, seed=3, model=ExecutionModel(release="coalition"))
+    with torch.no_grad():
+        unstarted = UnstartedEmbeddings(POLICY, observations[0].instance)
+        for obs in observations:
+            batch = single(encode(obs))
+            view = unstarted.view(batch)
+            assert view.known is not None and int(view.level.max()) <= 1
+            for full, incremental in zip(POLICY.embed(batch), POLICY.embed(view), strict=True):
+                torch.testing.assert_close(incremental, full)
+            assert POLICY.greedy_action(view) == POLICY.greedy_action(batch)
+
+
+def test_incremental_view_falls_back_to_the_full_pass_when_a_changed_task_has_an_unfinished_predecessor():
+    obs = visited_observations()[0]
+    unstarted = UnstartedEmbeddings(POLICY, obs.instance)
+    batch = single(encode(obs))
+    sink = int(batch.edge_index[1, 0])
+    x = batch.x.clone()
+    x[sink, 2] = 0.5  # robots on a task whose predecessor has not finished
+    assert unstarted.view(batch._replace(x=x)).known is None
