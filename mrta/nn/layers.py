@@ -33,7 +33,7 @@ class MLP(nn.Sequential):
     def forward(self, x: Tensor) -> Tensor:
         linears = self._linears
         for layer in linears[:-1]:
-            x = torch.relu(F.linear(x, layer.weight, layer.bias))
+            x = F.linear(x, layer.weight, layer.bias).relu_()  # in place: linear's backward does not need its output
         return F.linear(x, linears[-1].weight, linears[-1].bias)
 
 
