@@ -31,15 +31,16 @@ lint: $(STAMP) ## Check the code with ruff
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
 
-# The shipped checkpoints: warm start (clone MinInterfere) then REINFORCE, resumable at any point.
-TRAIN_FLAGS := --imitation-iterations 40 --validate-every 20 --resume
+# The shipped checkpoints, from the presets in mrta/train.py (warm start by cloning MinInterfere, then
+# REINFORCE); resumable at any point.
 CHECKPOINTS := results/checkpoints
+SCALES := 5x5 10x10 15x15 20x20
 
 train: $(STAMP) ## Train (or continue) the 5x5, 10x10, 15x15 and 20x20 checkpoints in results/checkpoints
-	$(BIN)/mrta train --robots 5 --groups 5 --iterations 400 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/5x5.pt
-	$(BIN)/mrta train --robots 10 --groups 10 --iterations 400 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/10x10.pt
-	$(BIN)/mrta train --robots 15 --groups 15 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/15x15.pt
-	$(BIN)/mrta train --robots 20 --groups 20 --iterations 300 $(TRAIN_FLAGS) --out $(CHECKPOINTS)/20x20.pt
+	@for scale in $(SCALES); do \
+		echo "$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt"; \
+		$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt || exit 1; \
+	done
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 
 from mrta.execution import ExecutionModel
 from mrta.instance import InstanceError
@@ -118,23 +119,31 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+_TRAIN_OPTIONS = (
+    "robots",
+    "groups",
+    "iterations",
+    "rollouts",
+    "validate_every",
+    "imitation_iterations",
+    "imitation_expert",
+    "seed",
+)
+
+
 def _train(args: argparse.Namespace) -> int:
     from mrta.execution import model_to_dict
     from mrta.nn.policy import PolicyConfig
-    from mrta.train import TrainConfig, train
+    from mrta.train import PRESETS, TrainConfig, train
 
-    config = TrainConfig(
-        robots=args.robots,
-        groups=args.groups,
-        iterations=args.iterations,
-        rollouts=args.rollouts,
-        validate_every=args.validate_every,
-        imitation_iterations=args.imitation_iterations,
-        imitation_expert=args.imitation_expert,
-        seed=args.seed,
-        policy=PolicyConfig(args.embed, args.hidden),
-        model=model_to_dict(_model(args)),
-    )
+    if args.preset is not None and args.preset not in PRESETS:
+        raise ValueError(f"unknown preset {args.preset!r}; the presets are {', '.join(PRESETS)}")
+    if args.preset is None and (args.robots is None or args.groups is None):
+        raise ValueError("train needs --robots and --groups, or a --preset")
+    base = PRESETS[args.preset] if args.preset else TrainConfig()
+    given = {name: getattr(args, name) for name in _TRAIN_OPTIONS if getattr(args, name) is not None}
+    policy = PolicyConfig(args.embed or base.policy.embed_channels, args.hidden or base.policy.hidden_channels)
+    config = replace(base, **given, policy=policy, model=model_to_dict(_model(args)))
     state = train(config, args.out, resume=args.resume)
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
     print(f"wrote {args.out}")
@@ -204,22 +213,26 @@ def build_parser() -> argparse.ArgumentParser:
     _model_options(p)
     p.set_defaults(func=_evaluate)
 
-    p = sub.add_parser("train", help="train the policy with REINFORCE (checkpoints every iteration)")
-    p.add_argument("--robots", type=int, required=True)
-    p.add_argument("--groups", type=int, required=True)
-    p.add_argument("--iterations", type=int, default=1000)
-    p.add_argument("--rollouts", type=int, default=8, help="episodes per iteration (the baseline's sample)")
-    p.add_argument("--validate-every", type=int, default=25)
+    p = sub.add_parser(
+        "train",
+        help="train the policy with REINFORCE (checkpoints every iteration)",
+        description="Options left out take the --preset's value, or else mrta.train.TrainConfig's default.",
+    )
+    p.add_argument("--preset", help="the settings of a shipped checkpoint, named by its scale (e.g. 20x20)")
+    p.add_argument("--robots", type=int)
+    p.add_argument("--groups", type=int)
+    p.add_argument("--iterations", type=int)
+    p.add_argument("--rollouts", type=int, help="episodes per iteration (the baseline's sample)")
+    p.add_argument("--validate-every", type=int)
     p.add_argument(
         "--imitation-iterations",
         type=int,
-        default=0,
-        help="warm start: clone --imitation-expert for this many iterations first (default: pure REINFORCE)",
+        help="warm start: clone --imitation-expert for this many iterations first (default 0: pure REINFORCE)",
     )
-    p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS), default="mininterfere")
-    p.add_argument("--embed", type=int, default=32, help="embedding size")
-    p.add_argument("--hidden", type=int, default=32, help="hidden width of every MLP")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS))
+    p.add_argument("--embed", type=int, help="embedding size")
+    p.add_argument("--hidden", type=int, help="hidden width of every MLP")
+    p.add_argument("--seed", type=int)
     p.add_argument("--out", required=True, help="checkpoint file; its log (.csv) and config (.config.json) go beside")
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     _model_options(p)

@@ -107,6 +107,13 @@ class TrainConfig:
         return cls(**data)
 
 
+PRESETS: dict[str, TrainConfig] = {
+    f"{m}x{m}": TrainConfig(robots=m, groups=m, iterations=500, imitation_iterations=40, validate_every=20)
+    for m in (5, 10, 15, 20)
+}
+"""The settings of the checkpoints in ``results/checkpoints`` (``mrta train --preset 20x20``, ``make train``)."""
+
+
 @dataclass
 class Rollouts:
     """One iteration's experience: states, the choices made in them, and advantages."""
@@ -346,7 +353,7 @@ def train(
 def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_after: int | None) -> TrainingState:
     if resume and out.exists():
         state = TrainingState.load(out)
-        state.config.iterations = config.iterations  # a resumed run may be extended
+        state.config.iterations = max(config.iterations, state.iteration)  # a resumed run may be extended
     else:
         state = TrainingState.fresh(config)
     config = state.config

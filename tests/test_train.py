@@ -1,4 +1,5 @@
 import csv
+import json
 
 import pytest
 import torch
@@ -12,6 +13,7 @@ from mrta.nn.encode import collate
 from mrta.schedulers import make_scheduler
 from mrta.sim import SetParallelism
 from mrta.train import (
+    PRESETS,
     TrainConfig,
     TrainingState,
     config_path,
@@ -103,6 +105,21 @@ def test_cli_trains_resumes_and_schedules_a_user_instance(tmp_path, capsys):
     assert main(["run", "--instance", str(inst), "--checkpoint", str(out), "--gantt", str(tmp_path / "g.png")]) == 0
     assert "policy" in capsys.readouterr().out
     assert main(["run", "--instance", str(inst), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
+
+
+def test_cli_preset_gives_the_shipped_settings_and_options_override_them(tmp_path, capsys):
+    out = tmp_path / "preset.pt"
+    overrides = ["--iterations", "1", "--rollouts", "2", "--embed", "8", "--hidden", "8", "--out", str(out)]
+    assert main(["train", "--preset", "5x5", *overrides]) == 0
+    config = json.loads(out.with_suffix(".config.json").read_text())
+    shipped = PRESETS["5x5"]
+    assert (config["robots"], config["groups"]) == (shipped.robots, shipped.groups)
+    assert config["imitation_iterations"] == shipped.imitation_iterations
+    assert config["validate_every"] == shipped.validate_every
+    assert (config["iterations"], config["rollouts"], config["policy"]["embed_channels"]) == (1, 2, 8)
+    assert main(["train", "--iterations", "1", "--out", str(out)]) == 2
+    assert main(["train", "--preset", "7x7", "--out", str(out)]) == 2
+    assert "the presets are 5x5" in capsys.readouterr().err
 
 
 def test_expert_actions_become_equivalent_parallelism_actions():
