@@ -25,8 +25,8 @@ test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everyth
 	$(MAKE) --no-print-directory reproduce QUICK=1
 
 lint: $(STAMP) ## Check the code with ruff
-	$(BIN)/ruff check mrta tests
-	$(BIN)/ruff format --check mrta tests
+	$(BIN)/ruff check mrta tests notebooks
+	$(BIN)/ruff format --check mrta tests notebooks
 
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
