@@ -133,7 +133,6 @@ _TRAIN_OPTIONS = (
 
 def _train(args: argparse.Namespace) -> int:
     from mrta.execution import model_to_dict
-    from mrta.nn.policy import PolicyConfig
     from mrta.train import PRESETS, TrainConfig, train
 
     if args.preset is not None and args.preset not in PRESETS:
@@ -142,7 +141,12 @@ def _train(args: argparse.Namespace) -> int:
         raise ValueError("train needs --robots and --groups, or a --preset")
     base = PRESETS[args.preset] if args.preset else TrainConfig()
     given = {name: getattr(args, name) for name in _TRAIN_OPTIONS if getattr(args, name) is not None}
-    policy = PolicyConfig(args.embed or base.policy.embed_channels, args.hidden or base.policy.hidden_channels)
+    policy = replace(
+        base.policy,
+        embed_channels=args.embed or base.policy.embed_channels,
+        hidden_channels=args.hidden or base.policy.hidden_channels,
+        message_norm=base.policy.message_norm and not args.no_message_norm,
+    )
     config = replace(base, **given, policy=policy, model=model_to_dict(_model(args)))
     state = train(config, args.out, resume=args.resume)
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
@@ -232,6 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS))
     p.add_argument("--embed", type=int, help="embedding size")
     p.add_argument("--hidden", type=int, help="hidden width of every MLP")
+    p.add_argument(
+        "--no-message-norm",
+        action="store_true",
+        help="the paper's task level literally, without normalizing successors' embeddings (see README)",
+    )
     p.add_argument("--seed", type=int)
     p.add_argument("--out", required=True, help="checkpoint file; its log (.csv) and config (.config.json) go beside")
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")

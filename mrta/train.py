@@ -51,7 +51,7 @@ from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, Unst
 from mrta.sim import MRTAEnv, SetParallelism
 
 CHECKPOINT_FORMAT = "mrta-checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: the policy config has message_norm
 
 
 @dataclass
@@ -393,7 +393,8 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         state.optimizer.zero_grad()
         loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
-        state.optimizer.step()
+        if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
+            state.optimizer.step()
         state.iteration = iteration + 1
 
         validation = ""

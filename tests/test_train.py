@@ -53,6 +53,15 @@ def test_training_changes_the_weights(tmp_path):
     assert any(not torch.equal(before.policy.state_dict()[k], v) for k, v in weights(after).items())
 
 
+def test_an_overflowed_gradient_skips_the_update(tmp_path, monkeypatch):
+    before = TrainingState.fresh(TrainConfig(**TINY))
+    monkeypatch.setattr(torch.nn.utils, "clip_grad_norm_", lambda *args, **kwargs: torch.tensor(float("inf")))
+    after = train(TrainConfig(iterations=2, **TINY), tmp_path / "a.pt", progress=False)
+    for name, weight in before.policy.state_dict().items():
+        assert torch.equal(weight, after.policy.state_dict()[name]), name
+    assert [row["train/grad_norm"] for row in after.log] == [float("inf")] * 2
+
+
 def test_resume_continues_exactly(tmp_path):
     straight = train(TrainConfig(iterations=4, **TINY), tmp_path / "straight.pt", progress=False)
     split = tmp_path / "split.pt"

@@ -60,13 +60,18 @@ class TaskAttentionConv(MessagePassing):
     .. math::
         \mathbf{s}_v = \mathrm{MLP}_3(\mathbf{x}_v), \qquad
         \mathbf{h}_v = \mathrm{MLP}_1\Big(\sum_{u \in S(v)} \alpha_{uv}\,
-                       \mathrm{MLP}_2(\mathbf{h}_u)\Big) + \mathbf{s}_v,
+                       \mathrm{MLP}_2(\mathrm{LN}(\mathbf{h}_u))\Big) + \mathbf{s}_v,
 
     .. math::
         \alpha_{uv} = \operatorname{softmax}_{u \in S(v)}
         \Big(\mathrm{LeakyReLU}\big(\mathbf{a}^\top [\mathbf{h}_u \,\Vert\, \mathbf{s}_v]\big)\Big),
 
-    where :math:`S(v)` are the successors of task :math:`v`. A sink has no
+    where :math:`S(v)` are the successors of task :math:`v` and
+    :math:`\mathrm{LN}` a layer normalization without parameters. The paper's eq. 2
+    has no :math:`\mathrm{LN}` (``message_norm=False``); without it the embeddings
+    are a recursion through the DAG's depth and can grow geometrically with the
+    level, which makes REINFORCE's gradients overflow. With it a task's embedding
+    is bounded whatever the depth of its successors. A sink has no
     successors, so :math:`\mathbf{h}_v = \mathbf{s}_v`. Messages flow from
     successors to predecessors; a node at level :math:`\ell` (longest path to a
     sink) needs all successors done first, so there is one :meth:`propagate` per
@@ -84,6 +89,7 @@ class TaskAttentionConv(MessagePassing):
         out_channels: size of the task embeddings :math:`\mathbf{h}`.
         hidden_channels: width of the MLPs' hidden layers (default ``out_channels``).
         negative_slope: LeakyReLU slope of the attention (paper: 0.2).
+        message_norm: normalize the successors' embeddings before :math:`\mathrm{MLP}_2`.
 
     Shapes:
         - **input:** node features :math:`(N, F_{in})`, precedence edges
@@ -100,12 +106,14 @@ class TaskAttentionConv(MessagePassing):
         out_channels: int,
         hidden_channels: int | None = None,
         negative_slope: float = 0.2,
+        message_norm: bool = True,
     ):
         super().__init__(aggr="add", node_dim=0)
         self.in_channels = in_channels
         self.out_channels = out_channels
         self.hidden_channels = hidden_channels or out_channels
         self.negative_slope = negative_slope
+        self.message_norm = message_norm
         self.mlp_self = mlp(in_channels, self.hidden_channels, out_channels)  # MLP_3
         self.mlp_message = mlp(out_channels, self.hidden_channels, out_channels)  # MLP_2
         self.mlp_update = mlp(out_channels, self.hidden_channels, out_channels)  # MLP_1
@@ -162,6 +170,8 @@ class TaskAttentionConv(MessagePassing):
         return softmax(F.leaky_relu(score, self.negative_slope), edges[1], num_nodes=num_nodes)
 
     def message(self, h_j: Tensor, alpha: Tensor) -> Tensor:
+        if self.message_norm:
+            h_j = F.layer_norm(h_j, (self.out_channels,))
         return alpha.unsqueeze(-1) * self.mlp_message(h_j)
 
     def __repr__(self) -> str:

@@ -28,12 +28,15 @@ NUM_FEATURES = 3
 
 @dataclass(frozen=True)
 class PolicyConfig:
-    """Sizes of the policy network."""
+    """Sizes and options of the policy network."""
 
     embed_channels: int = 32
     """Size of the task, group and global embeddings."""
     hidden_channels: int = 32
     """Width of every MLP's three hidden layers."""
+    message_norm: bool = True
+    """Layer-normalize successors' embeddings before the task level's message MLP (an addition to the paper
+    that keeps embeddings bounded however deep the DAG; see :class:`TaskAttentionConv`)."""
 
 
 @dataclass
@@ -79,7 +82,7 @@ class SchedulingPolicy(nn.Module):
         super().__init__()
         self.config = config
         e, h = config.embed_channels, config.hidden_channels
-        self.task_conv = TaskAttentionConv(NUM_FEATURES, e, h)
+        self.task_conv = TaskAttentionConv(NUM_FEATURES, e, h, message_norm=config.message_norm)
         self.group_pool = AttentionPooling(e, e, h)
         self.global_pool = AttentionPooling(e, e, h)
         self.task_head = mlp(3 * e, h, 1)  # MLP_6

@@ -1,3 +1,4 @@
+import pytest
 import torch
 import torch.nn.functional as F
 from torch_geometric.data import Batch, Data
@@ -31,8 +32,9 @@ def test_sink_embedding_is_mlp3_of_its_features():
     torch.testing.assert_close(single[0], conv.mlp_self(DIAMOND.x[0]))
 
 
-def test_matches_equations_2_and_3_by_hand():
-    conv = TaskAttentionConv(3, 8)
+@pytest.mark.parametrize("message_norm", [True, False])
+def test_matches_equations_2_and_3_by_hand(message_norm):
+    conv = TaskAttentionConv(3, 8, message_norm=message_norm)
     x, level = DIAMOND.x, DIAMOND.level
     h = conv(x, DIAMOND.edge_index, level)
     own = conv.mlp_self(x)
@@ -42,7 +44,11 @@ def test_matches_equations_2_and_3_by_hand():
             [F.leaky_relu(conv.att_successor[0] @ h[u] + conv.att_self[0] @ own[v], 0.2) for u in successors]
         )
         alpha = torch.softmax(scores, 0)
-        message = sum(a * conv.mlp_message(h[u]) for a, u in zip(alpha, successors, strict=True))
+
+        def normalized(u):
+            return (h[u] - h[u].mean()) / torch.sqrt(h[u].var(unbiased=False) + 1e-5) if message_norm else h[u]
+
+        message = sum(a * conv.mlp_message(normalized(u)) for a, u in zip(alpha, successors, strict=True))
         return conv.mlp_update(message) + own[v]
 
     torch.testing.assert_close(h[1], embed(1, [3]))
@@ -66,6 +72,21 @@ def test_known_embeddings_recompute_only_the_changed_tasks():
         torch.testing.assert_close(incremental, full)
     # Rows of known level-0 tasks are taken as they are, whatever the features say.
     assert torch.equal(conv(x, DIAMOND.edge_index, torch.zeros(4, dtype=torch.long), known=before)[:3], before[:3])
+
+
+def test_normalized_messages_keep_embeddings_bounded_on_a_deep_chain():
+    torch.manual_seed(1)
+    depth = 40
+    chain = torch.stack([torch.arange(depth - 1, 0, -1), torch.arange(depth - 2, -1, -1)])  # depth-1 -> ... -> 0
+    level = torch.arange(depth)
+    x = torch.rand(depth, 3)
+    for message_norm, bounded in ((True, True), (False, False)):
+        conv = TaskAttentionConv(3, 8, message_norm=message_norm)
+        with torch.no_grad():
+            for layer in conv.mlp_update._linears + conv.mlp_message._linears:
+                layer.weight.mul_(3.0)  # a gain above one per level, as a diverging training run reaches
+            norms = conv(x, chain, level).norm(dim=-1)
+        assert bool(norms[-1] < 10 * norms[:5].max()) == bounded
 
 
 def test_batched_graphs_equal_graphs_one_at_a_time():
