@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 
 from mrta.execution import ExecutionModel
 from mrta.instance import InstanceError
@@ -119,18 +119,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-_TRAIN_OPTIONS = (
-    "robots",
-    "groups",
-    "iterations",
-    "rollouts",
-    "validate_every",
-    "imitation_iterations",
-    "imitation_expert",
-    "seed",
-)
-
-
 def _train(args: argparse.Namespace) -> int:
     from mrta.execution import model_to_dict
     from mrta.train import PRESETS, TrainConfig, train
@@ -140,7 +128,8 @@ def _train(args: argparse.Namespace) -> int:
     if args.preset is None and (args.robots is None or args.groups is None):
         raise ValueError("train needs --robots and --groups, or a --preset")
     base = PRESETS[args.preset] if args.preset else TrainConfig()
-    given = {name: getattr(args, name) for name in _TRAIN_OPTIONS if getattr(args, name) is not None}
+    # The TrainConfig fields that have a flag of their own name; the policy and the model come from their flags below.
+    given = {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}
     policy = replace(
         base.policy,
         embed_channels=args.embed or base.policy.embed_channels,
