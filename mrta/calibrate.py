@@ -20,7 +20,6 @@ import json
 import math
 import os
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
@@ -31,6 +30,7 @@ from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel, Release
 from mrta.generate import instance_set
 from mrta.io import atomic_write_text
+from mrta.parallel import parallel_map
 
 
 @dataclass(frozen=True)
@@ -125,11 +125,7 @@ def grid_search(
     profiles = [Profile(**dict(zip(names, values, strict=True))) for values in itertools.product(*grid.values())]
     workers = workers or os.cpu_count() or 1
     jobs = [(p, instances_per_scale) for p in profiles]
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            points = list(pool.map(_grid_point, jobs, chunksize=4))
-    else:
-        points = [_grid_point(j) for j in jobs]
+    points = parallel_map(_grid_point, jobs, workers, chunksize=4)
     return sorted(points, key=lambda p: p.loss)
 
 

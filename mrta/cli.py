@@ -1,62 +1,129 @@
-"""The ``mrta`` command line: generate, run, evaluate, bench."""
+"""The ``mrta`` command line: generate, run, evaluate, train, calibrate, bench.
+
+Every option is checked before anything runs or is written; a bad option, file or
+combination is one line on stderr naming it (exit status 2, no traceback). Ctrl-C
+or SIGTERM stops a command in one line that says what was kept (exit status 130).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import fields, replace
+from pathlib import Path
 
-from mrta.execution import ExecutionModel
-from mrta.instance import InstanceError
+from mrta.execution import ExecutionModel, USLDuration
+from mrta.instance import MAX_ROBOTS
 
 
-def _model_options(parser: argparse.ArgumentParser) -> None:
+class UsageError(ValueError):
+    """A bad option or combination of options; the message names the option."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``mrta run: error: argument --seed: ... (see mrta run --help)``."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# ------------------------------------------------------------------ option types
+def _integer(low: int, high: int | None = None) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            bound = f"at least {low}" if high is None else f"from {low} to {high}"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        return value
+
+    return parse
+
+
+def _number(low: float | None = None, strict: bool = False, high: float | None = None) -> Callable[[str], float]:
+    """A finite float, at least ``low`` (above it if ``strict``), at most ``high``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+        if low is not None and (value < low or (strict and value == low)):
+            raise argparse.ArgumentTypeError(f"must be {'above' if strict else 'at least'} {low:g}, got {text}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high:g}, got {text}")
+        return value
+
+    return parse
+
+
+COUNT = _integer(1)
+SEED = _integer(0)
+SCALE = _integer(1, MAX_ROBOTS)
+
+
+# ------------------------------------------------------------------ execution model options
+MODEL_OPTIONS: dict[str, tuple[str, Callable[[str], float]]] = {
+    "alpha": ("USL contention", _number(0.0)),
+    "beta": ("USL crosstalk", _number(0.0)),
+    "rate": ("workload per robot per time unit", _number(0.0, strict=True)),
+    "noise_std": ("the paper's mu", _number(0.0)),
+    "transfer_time": ("travel between groups", _number(0.0)),
+    "depot_transfer_time": ("travel from the depot", _number(0.0)),
+    "decision_interval": ("period of the decision epochs, 0 for event-driven", _number(0.0)),
+    "congestion_spread": ("log-std of the hidden per-task congestion factor", _number(0.0)),
+}
+"""The numeric execution-model options, by field (``alpha``, ``beta`` and ``rate`` are the USL's)."""
+USL_FIELDS = ("alpha", "beta", "rate")
+
+
+def _model_options(parser: argparse.ArgumentParser, base: str = "the calibrated profile") -> None:
     d = ExecutionModel()
-    u = d.duration
-    g = parser.add_argument_group("execution model (defaults: the calibrated profile, see README)")
-    g.add_argument("--alpha", type=float, default=u.alpha, help="USL contention (default %(default)s)")
-    g.add_argument("--beta", type=float, default=u.beta, help="USL crosstalk (default %(default)s)")
-    g.add_argument("--rate", type=float, default=u.rate, help="workload per robot per time unit (default %(default)s)")
-    g.add_argument("--noise-std", type=float, default=d.noise_std, help="the paper's mu (default %(default)s)")
-    g.add_argument("--transfer-time", type=float, default=d.transfer_time, help="between groups (default %(default)s)")
-    g.add_argument(
-        "--depot-transfer-time", type=float, default=d.depot_transfer_time, help="from the depot (default %(default)s)"
-    )
-    g.add_argument(
-        "--release",
-        choices=["robot", "coalition"],
-        default=d.release,
-        help="when robots are freed (default %(default)s)",
-    )
-    g.add_argument(
-        "--decision-interval",
-        type=float,
-        default=d.decision_interval,
-        help="period of the decision epochs, 0 for event-driven (default %(default)s)",
-    )
-    g.add_argument(
-        "--congestion-spread",
-        type=float,
-        default=d.congestion_spread,
-        help="log-std of the hidden per-task congestion factor (default %(default)s)",
-    )
+    defaults = {f: getattr(d.duration, f) if f in USL_FIELDS else getattr(d, f) for f in MODEL_OPTIONS}
+    g = parser.add_argument_group(f"execution model (left out: {base}, see README)")
+    for name, (meaning, kind) in MODEL_OPTIONS.items():
+        g.add_argument(f"--{name.replace('_', '-')}", type=kind, help=f"{meaning} (calibrated: {defaults[name]:g})")
+    g.add_argument("--release", choices=["robot", "coalition"], help=f"when robots are freed (calibrated: {d.release})")
 
 
-def _model(args: argparse.Namespace) -> ExecutionModel:
-    return ExecutionModel.with_usl(
-        args.alpha,
-        args.beta,
-        args.rate,
-        noise_std=args.noise_std,
-        transfer_time=args.transfer_time,
-        depot_transfer_time=args.depot_transfer_time,
-        release=args.release,
-        congestion_spread=args.congestion_spread,
-        decision_interval=args.decision_interval,
-    )
+def _model(args: argparse.Namespace, base: ExecutionModel | None = None) -> ExecutionModel:
+    """``base`` (default: the calibrated profile) with the model options that were given."""
+    base = base if base is not None else ExecutionModel()
+    given = {f: getattr(args, f) for f in (*MODEL_OPTIONS, "release") if getattr(args, f) is not None}
+    usl = {f: given.pop(f, getattr(base.duration, f)) for f in USL_FIELDS}
+    return replace(base, duration=USLDuration(**usl), **given)
 
 
+def _set_threads(threads: int) -> None:
+    """One intra-op thread by default: the graphs are tiny, and extra threads only contend on a busy machine."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def _check_image_path(option: str, path: str) -> None:
+    from matplotlib.figure import Figure
+
+    target = Path(path)
+    if target.is_dir():
+        raise UsageError(f"{option} {path}: is a directory; give an image file name such as gantt.png")
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = target.suffix.lstrip(".").lower()
+    if suffix not in formats:
+        raise UsageError(
+            f"{option} {path}: unsupported image format {target.suffix or '(no extension)'!r} "
+            f"(use one of {', '.join('.' + f for f in sorted(formats))})"
+        )
+
+
+# ------------------------------------------------------------------ commands
 def _generate(args: argparse.Namespace) -> int:
     from mrta.generate import GeneratorConfig, generate_instance
     from mrta.instance import save_instance
@@ -73,16 +140,24 @@ def _run(args: argparse.Namespace) -> int:
     from mrta.instance import load_instance
     from mrta.schedulers import make_scheduler
 
+    if args.checkpoint and args.method:
+        raise UsageError("--method and --checkpoint exclude each other (a checkpoint schedules with its policy)")
+    if args.sample and not args.checkpoint:
+        raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
+    if args.gantt:
+        _check_image_path("--gantt", args.gantt)
     instance = load_instance(args.instance)
+    model = _model(args)
     if args.checkpoint:
         from mrta.nn.policy import PolicyScheduler
         from mrta.train import load_policy
 
+        _set_threads(args.threads)
         policy, _ = load_policy(args.checkpoint)
         scheduler = PolicyScheduler(policy, greedy=not args.sample, name=f"policy ({args.checkpoint})")
     else:
-        scheduler = make_scheduler(args.method)
-    result, times = run_episode(instance, scheduler, _model(args), seed=args.seed)
+        scheduler = make_scheduler(args.method or "mininterfere")
+    result, times = run_episode(instance, scheduler, model, seed=args.seed)
     print(f"method              {scheduler.name}")
     print(f"average completion  {result.average_completion:.1f}")
     print(f"makespan            {result.makespan:.1f}")
@@ -102,10 +177,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     from mrta.generate import instance_set
     from mrta.instance import load_instance
 
+    duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
+    if duplicates:
+        raise UsageError(f"--seeds: {', '.join(map(str, duplicates))} given more than once (each seed is one episode)")
     if args.instance:
+        clashing = [f"--{n}" for n in ("robots", "groups", "instances", "set") if getattr(args, n) is not None]
+        if clashing:
+            raise UsageError(f"--instance excludes {', '.join(clashing)} (those choose a generated set)")
         instances = [load_instance(p) for p in args.instance]
     else:
-        instances = instance_set(args.set, args.robots, args.groups, args.instances)
+        instances = instance_set(args.set or "test", args.robots or 5, args.groups or 5, args.instances or 50)
     rows = evaluate(args.methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
     print(f"{'method':<14}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
     for s in summarize(rows):
@@ -119,27 +200,79 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _train(args: argparse.Namespace) -> int:
-    from mrta.execution import model_to_dict
-    from mrta.train import PRESETS, TrainConfig, train
+POLICY_OPTIONS = {"embed_channels": "embed", "hidden_channels": "hidden"}
+"""PolicyConfig fields whose train option has a shorter name."""
 
-    if args.preset is not None and args.preset not in PRESETS:
-        raise ValueError(f"unknown preset {args.preset!r}; the presets are {', '.join(PRESETS)}")
-    if args.preset is None and (args.robots is None or args.groups is None):
-        raise ValueError("train needs --robots and --groups, or a --preset")
-    base = PRESETS[args.preset] if args.preset else TrainConfig()
-    # The TrainConfig fields that have a flag of their own name; the policy and the model come from their flags below.
+
+def _option(field: str) -> str:
+    return "--" + POLICY_OPTIONS.get(field, field).replace("_", "-")
+
+
+def _train_config(args: argparse.Namespace, base):
+    """``base`` with every training, policy and model option that was given."""
+    from mrta.execution import model_from_dict, model_to_dict
+    from mrta.train import TrainConfig
+
     given = {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}
-    policy = replace(
-        base.policy,
-        embed_channels=args.embed or base.policy.embed_channels,
-        hidden_channels=args.hidden or base.policy.hidden_channels,
-        message_norm=base.policy.message_norm and not args.no_message_norm,
-    )
-    config = replace(base, **given, policy=policy, model=model_to_dict(_model(args)))
-    state = train(config, args.out, resume=args.resume)
+    policy = {f: getattr(args, o) for f, o in POLICY_OPTIONS.items() if getattr(args, o) is not None}
+    if args.no_message_norm:
+        policy["message_norm"] = False
+    model = model_to_dict(_model(args, model_from_dict(base.model)))
+    return replace(base, **given, policy=replace(base.policy, **policy), model=model)
+
+
+def _config_differences(wanted, stored) -> list[str]:
+    """The options on which a resumed run's wanted config departs from its checkpoint's (``iterations`` may)."""
+    out = []
+    for f in fields(stored):
+        if f.name == "iterations":
+            continue
+        a, b = getattr(wanted, f.name), getattr(stored, f.name)
+        if f.name == "policy":
+            out += [
+                f"{_option(p.name)} {getattr(a, p.name)} (checkpoint: {getattr(b, p.name)})"
+                for p in fields(b)
+                if getattr(a, p.name) != getattr(b, p.name)
+            ]
+        elif f.name == "model":
+            out += ["the execution-model options"] if a != b else []
+        elif a != b:
+            out.append(f"{_option(f.name)} {a} (checkpoint: {b})")
+    return out
+
+
+def _train(args: argparse.Namespace) -> int:
+    from mrta.train import PRESETS, ConfigError, TrainConfig, read_checkpoint, train
+
+    out = Path(args.out)
+    if args.preset is not None and args.preset not in PRESETS:
+        raise UsageError(f"--preset {args.preset!r}: unknown; the presets are {', '.join(PRESETS)}")
+    if args.resume and args.overwrite:
+        raise UsageError("--resume and --overwrite exclude each other")
+    if out.is_dir():
+        raise UsageError(f"--out {out}: is a directory; give a checkpoint file name such as run.pt")
+    if out.exists() and not (args.resume or args.overwrite):
+        raise UsageError(f"--out {out}: exists already; add --resume to continue it or --overwrite to replace it")
+    try:
+        if args.resume and out.exists():
+            _, stored = read_checkpoint(out)
+            config = _train_config(args, PRESETS[args.preset] if args.preset else stored)
+            differences = _config_differences(config, stored)
+            if differences:
+                raise UsageError(
+                    f"--resume {out}: {'; '.join(differences)}: a resumed run keeps its checkpoint's settings "
+                    "(only --iterations may extend it); drop these options or train to another --out"
+                )
+        else:
+            if args.preset is None and (args.robots is None or args.groups is None):
+                raise UsageError("train needs --robots and --groups, or a --preset (or --resume of an existing --out)")
+            config = _train_config(args, PRESETS[args.preset] if args.preset else TrainConfig())
+    except ConfigError as exc:
+        raise UsageError(f"{_option(exc.field)}: {exc.problem}") from None
+    _set_threads(args.threads)
+    state = train(config, out, resume=args.resume, overwrite=args.overwrite)
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
     return 0
 
 
@@ -168,95 +301,131 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(repeats=args.repeats)
 
 
+# What an interrupted command leaves behind, said in its one-line farewell.
+def _kept_nothing(args: argparse.Namespace) -> str:
+    out = getattr(args, "out", None)
+    return f"nothing was written ({out} is as it was)" if out else "nothing was written"
+
+
+def _kept_training(args: argparse.Namespace) -> str:
+    return (
+        f"{args.out} holds every completed iteration (written atomically after each one); "
+        f"continue with: mrta train --resume --out {args.out}"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from mrta import __version__
     from mrta.generate import GeneratorConfig
     from mrta.schedulers import SCHEDULERS
 
-    parser = argparse.ArgumentParser(prog="mrta", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="mrta", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"mrta {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def threads(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--threads", type=COUNT, default=1, help="torch intra-op threads (default %(default)s)")
 
     p = sub.add_parser("generate", help="write a random instance in the paper's setting")
-    p.add_argument("--robots", type=int, required=True)
-    p.add_argument("--groups", type=int, required=True)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--edge-probability", type=float, default=GeneratorConfig().edge_probability)
+    p.add_argument("--robots", type=SCALE, required=True)
+    p.add_argument("--groups", type=SCALE, required=True)
+    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--edge-probability", type=_number(0.0, high=1.0), default=GeneratorConfig().edge_probability)
     p.add_argument("--out", required=True, help="instance file to write (JSON)")
-    p.set_defaults(func=_generate)
+    p.set_defaults(func=_generate, kept=_kept_nothing)
 
     p = sub.add_parser("run", help="schedule one instance with one method")
     p.add_argument("--instance", required=True, help="instance file (JSON)")
-    p.add_argument("--method", choices=sorted(SCHEDULERS), default="mininterfere")
-    p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of --method")
+    p.add_argument("--method", choices=sorted(SCHEDULERS), help="a heuristic (default: mininterfere)")
+    p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of a --method")
     p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
-    p.add_argument("--seed", type=int, default=0, help="seed of the execution noise")
-    p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise")
+    p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")
+    threads(p)
     _model_options(p)
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, kept=_kept_nothing)
 
     p = sub.add_parser("evaluate", help="compare methods on instance files or a named instance set")
     p.add_argument("--methods", nargs="+", choices=sorted(SCHEDULERS), default=sorted(SCHEDULERS))
     p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
-    p.add_argument("--set", choices=["test", "validation"], default="test")
-    p.add_argument("--robots", type=int, default=5)
-    p.add_argument("--groups", type=int, default=5)
-    p.add_argument("--instances", type=int, default=50)
-    p.add_argument("--seeds", type=int, nargs="+", default=[0])
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--set", choices=["test", "validation"], help="the generated set (default test)")
+    p.add_argument("--robots", type=SCALE, help="robots of the generated set (default 5)")
+    p.add_argument("--groups", type=SCALE, help="groups of the generated set (default 5)")
+    p.add_argument("--instances", type=COUNT, help="size of the generated set (default 50)")
+    p.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="noise seeds, one episode per instance each")
+    p.add_argument("--workers", type=COUNT, default=None, help="processes (default: one per core)")
     p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
     _model_options(p)
-    p.set_defaults(func=_evaluate)
+    p.set_defaults(func=_evaluate, kept=_kept_nothing)
 
     p = sub.add_parser(
         "train",
         help="train the policy with REINFORCE (checkpoints every iteration)",
-        description="Options left out take the --preset's value, or else mrta.train.TrainConfig's default.",
+        description="Options left out take the --preset's value, the resumed checkpoint's, or else "
+        "mrta.train.TrainConfig's default.",
     )
     p.add_argument("--preset", help="the settings of a shipped checkpoint, named by its scale (e.g. 20x20)")
-    p.add_argument("--robots", type=int)
-    p.add_argument("--groups", type=int)
-    p.add_argument("--iterations", type=int)
-    p.add_argument("--rollouts", type=int, help="episodes per iteration (the baseline's sample)")
-    p.add_argument("--validate-every", type=int)
+    p.add_argument("--robots", type=SCALE)
+    p.add_argument("--groups", type=SCALE)
+    p.add_argument("--iterations", type=COUNT)
+    p.add_argument("--rollouts", type=_integer(2), help="episodes per iteration (the baseline's sample; at least 2)")
+    p.add_argument("--validate-every", type=COUNT)
     p.add_argument(
         "--imitation-iterations",
-        type=int,
+        type=_integer(0),
         help="warm start: clone --imitation-expert for this many iterations first (default 0: pure REINFORCE)",
     )
     p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS))
-    p.add_argument("--embed", type=int, help="embedding size")
-    p.add_argument("--hidden", type=int, help="hidden width of every MLP")
+    p.add_argument("--embed", type=COUNT, help="embedding size")
+    p.add_argument("--hidden", type=COUNT, help="hidden width of every MLP")
     p.add_argument(
         "--no-message-norm",
         action="store_true",
         help="the paper's task level literally, without normalizing successors' embeddings (see README)",
     )
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=SEED)
     p.add_argument("--out", required=True, help="checkpoint file; its log (.csv) and config (.config.json) go beside")
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
-    _model_options(p)
-    p.set_defaults(func=_train)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out with a new run")
+    threads(p)
+    _model_options(p, base="the preset's, the checkpoint's or the calibrated profile")
+    p.set_defaults(func=_train, kept=_kept_training)
 
     p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
-    p.add_argument("--grid-instances", type=int, default=10, help="instances per scale in the grid stage")
-    p.add_argument("--refine-instances", type=int, default=50, help="instances per scale in the Nelder-Mead stage")
-    p.add_argument("--max-evaluations", type=int, default=120, help="Nelder-Mead budget")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--grid-instances", type=COUNT, default=10, help="instances per scale in the grid stage")
+    p.add_argument("--refine-instances", type=COUNT, default=50, help="instances per scale in the Nelder-Mead stage")
+    p.add_argument("--max-evaluations", type=COUNT, default=120, help="Nelder-Mead budget")
+    p.add_argument("--workers", type=COUNT, default=None)
     p.add_argument("--out", default="results/calibration.json")
-    p.set_defaults(func=_calibrate)
+    p.set_defaults(func=_calibrate, kept=_kept_nothing)
 
     p = sub.add_parser("bench", help="simulator speed against the project's targets")
-    p.add_argument("--repeats", type=int, default=30)
-    p.set_defaults(func=_bench)
+    p.add_argument("--repeats", type=COUNT, default=30)
+    p.set_defaults(func=_bench, kept=_kept_nothing)
     return parser
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command like Ctrl-C: cleanly, with the same farewell
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
-    except (InstanceError, ValueError, OSError) as exc:
+    except KeyboardInterrupt:
+        print(f"mrta {args.command}: interrupted; {args.kept(args)}", file=sys.stderr)
+        return 130
+    except UsageError as exc:
+        print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:  # InstanceError and CheckpointError are ValueErrors
         print(f"mrta: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

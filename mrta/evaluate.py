@@ -15,7 +15,6 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -24,6 +23,7 @@ from scipy import stats
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.io import atomic_write_text
+from mrta.parallel import parallel_map
 from mrta.schedulers import Scheduler, make_scheduler
 from mrta.sim import EpisodeResult, MRTAEnv
 
@@ -121,11 +121,7 @@ def evaluate(
     jobs = [
         (name, method, indexed[c::chunks], tuple(seeds), model) for name, method in named.items() for c in range(chunks)
     ]
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            batches = list(pool.map(_run_jobs, jobs))
-    else:
-        batches = [_run_jobs(j) for j in jobs]
+    batches = parallel_map(_run_jobs, jobs, workers)
     order = {name: i for i, name in enumerate(named)}
     rows = [row for batch in batches for row in batch]
     return sorted(rows, key=lambda r: (order[r.method], r.robots, r.groups, r.instance, r.seed))

@@ -19,7 +19,14 @@ The JSON file format (version 1)::
     }
 
 Tasks are numbered from 0 within their group. A group may also carry an
-optional ``"name"``. Any other key is an error.
+optional ``"name"``. Any other key, a key given twice, or a value out of the
+limits below is an error naming the file and the key.
+
+Limits (far beyond the paper's 20 robots and workloads up to 10000, and small
+enough that every time stays exact to well under one unit in float64 and the
+simulator's per-(task, robot) arrays fit in memory): at most
+:data:`MAX_ROBOTS` robots, workloads at most :data:`MAX_WORKLOAD`, at most
+:data:`MAX_TASKS` tasks in all.
 """
 
 from __future__ import annotations
@@ -38,10 +45,60 @@ from mrta.io import atomic_write_text
 
 FORMAT_NAME = "mrta-instance"
 FORMAT_VERSION = 1
+MAX_ROBOTS = 10_000
+"""The most robots an instance may have."""
+MAX_WORKLOAD = 1e9
+"""The largest workload a task may have."""
+MAX_TASKS = 100_000
+"""The most tasks an instance may have, over all its groups."""
+MAX_FILE_BYTES = 64 * 2**20
+"""Instance files larger than this are refused before parsing."""
 
 
 class InstanceError(ValueError):
     """An instance (or instance file) is invalid; the message names the problem and where."""
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _workload(value: object, where: str) -> float:
+    """A workload as a float: a real number (not a bool, not a string), finite, positive, within the limit."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InstanceError(f"{where}: workload {value!r} is not a number")
+    if _is_integer(value) and abs(int(value)) > MAX_WORKLOAD:  # before float(): a huge int overflows it
+        raise InstanceError(f"{where}: workload {_short(value)} is above the limit {MAX_WORKLOAD:g}")
+    w = float(value)
+    if not math.isfinite(w):
+        raise InstanceError(f"{where}: workload {w} is not finite")
+    if w <= 0:
+        raise InstanceError(f"{where}: workload {w} is not positive")
+    if w > MAX_WORKLOAD:
+        raise InstanceError(f"{where}: workload {w:g} is above the limit {MAX_WORKLOAD:g}")
+    return w
+
+
+def _robots(value: object, where: str) -> int:
+    if not _is_integer(value):
+        raise InstanceError(f"{where}: expected an integer number of robots, got {_short(value)}")
+    if not 1 <= value <= MAX_ROBOTS:
+        raise InstanceError(f"{where}: {_short(value)} is out of range (an instance has 1 to {MAX_ROBOTS} robots)")
+    return int(value)
+
+
+def _edge(edge: object, where: str) -> tuple[int, int]:
+    if not isinstance(edge, (tuple, list)) or len(edge) != 2 or not all(_is_integer(x) for x in edge):
+        raise InstanceError(f"{where}: edge {_short(edge)} is not a pair of task indices (u, v)")
+    return int(edge[0]), int(edge[1])
+
+
+def _short(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a hostile value may be huge)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of about {int(value.bit_length() * 0.30103)} digits"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _find_cycle(num_tasks: int, successors: Sequence[Sequence[int]]) -> list[int] | None:
@@ -90,16 +147,18 @@ class TaskGroup:
     _where: str = field(default="group", repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "workloads", tuple(float(w) for w in self.workloads))
-        object.__setattr__(self, "edges", tuple((int(u), int(v)) for u, v in self.edges))
         where = self._where
+        for name in ("workloads", "edges"):
+            value = getattr(self, name)
+            if isinstance(value, (str, bytes, dict)) or not isinstance(value, Iterable):
+                raise InstanceError(f"{where}: {name} must be a sequence, got {type(value).__name__}")
+        workloads = tuple(_workload(w, f"{where}, task {i}") for i, w in enumerate(self.workloads))
+        object.__setattr__(self, "workloads", workloads)
+        object.__setattr__(self, "edges", tuple(_edge(e, where) for e in self.edges))
         if not self.workloads:
             raise InstanceError(f"{where}: empty task group (it needs at least one task)")
-        for i, w in enumerate(self.workloads):
-            if not math.isfinite(w):
-                raise InstanceError(f"{where}, task {i}: workload {w} is not finite")
-            if w <= 0:
-                raise InstanceError(f"{where}, task {i}: workload {w} is not positive")
+        if len(self.workloads) > MAX_TASKS:
+            raise InstanceError(f"{where}: {len(self.workloads)} tasks (at most {MAX_TASKS})")
         n = len(self.workloads)
         seen: set[tuple[int, int]] = set()
         for u, v in self.edges:
@@ -182,14 +241,18 @@ class Instance:
     name: str = ""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "num_robots", _robots(self.num_robots, "robots"))
+        if isinstance(self.groups, (str, bytes)) or not isinstance(self.groups, Iterable):
+            raise InstanceError(f"groups: expected a sequence of TaskGroup, got {type(self.groups).__name__}")
         object.__setattr__(self, "groups", tuple(self.groups))
-        if isinstance(self.num_robots, bool) or not isinstance(self.num_robots, (int, np.integer)):
-            raise InstanceError(f"robots: expected an integer, got {self.num_robots!r}")
-        object.__setattr__(self, "num_robots", int(self.num_robots))
-        if self.num_robots < 1:
-            raise InstanceError(f"robots: {self.num_robots} robots (at least one is needed)")
         if not self.groups:
             raise InstanceError("groups: an instance needs at least one task group")
+        for i, g in enumerate(self.groups):
+            if not isinstance(g, TaskGroup):
+                raise InstanceError(f"groups: group {i} is a {type(g).__name__}, not a TaskGroup")
+        total = sum(g.num_tasks for g in self.groups)
+        if total > MAX_TASKS:
+            raise InstanceError(f"groups: {total} tasks in all (at most {MAX_TASKS})")
 
     @property
     def num_groups(self) -> int:
@@ -258,12 +321,6 @@ def _require_keys(data: dict, required: Iterable[str], allowed: set[str], where:
             raise InstanceError(f"{where}: missing field {key!r}")
 
 
-def _number(value: object, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InstanceError(f"{where}: expected a number, got {value!r}")
-    return float(value)
-
-
 def _group_from_dict(data: object, where: str) -> TaskGroup:
     if not isinstance(data, dict):
         raise InstanceError(f"{where}: expected an object, got {type(data).__name__}")
@@ -271,19 +328,13 @@ def _group_from_dict(data: object, where: str) -> TaskGroup:
     workloads = data["workloads"]
     if not isinstance(workloads, list):
         raise InstanceError(f"{where}: 'workloads' must be a list")
-    values = [_number(w, f"{where}, task {i}") for i, w in enumerate(workloads)]
     edges = data.get("edges", [])
     if not isinstance(edges, list):
         raise InstanceError(f"{where}: 'edges' must be a list of [u, v] pairs")
-    pairs = []
-    for e in edges:
-        if not isinstance(e, list) or len(e) != 2 or not all(isinstance(x, int) and not isinstance(x, bool) for x in e):
-            raise InstanceError(f"{where}: edge {e!r} is not a pair of task indices [u, v]")
-        pairs.append((e[0], e[1]))
     name = data.get("name", "")
     if not isinstance(name, str):
         raise InstanceError(f"{where}: 'name' must be a string")
-    return TaskGroup(tuple(values), tuple(pairs), name, _where=where)
+    return TaskGroup(tuple(workloads), tuple(edges), name, _where=where)
 
 
 def instance_from_dict(data: object, where: str = "instance") -> Instance:
@@ -293,29 +344,65 @@ def instance_from_dict(data: object, where: str = "instance") -> Instance:
     _require_keys(data, ["format", "version", "robots", "groups"], _INSTANCE_KEYS, where)
     if data["format"] != FORMAT_NAME:
         raise InstanceError(f"{where}: format is {data['format']!r}, expected {FORMAT_NAME!r}")
-    if data["version"] != FORMAT_VERSION:
-        raise InstanceError(f"{where}: unsupported version {data['version']!r} (this library reads {FORMAT_VERSION})")
+    if not _is_integer(data["version"]) or data["version"] != FORMAT_VERSION:
+        raise InstanceError(
+            f"{where}: unsupported version {_short(data['version'])} (this library reads {FORMAT_VERSION})"
+        )
     groups = data["groups"]
     if not isinstance(groups, list):
         raise InstanceError(f"{where}: 'groups' must be a list")
     name = data.get("name", "")
     if not isinstance(name, str):
         raise InstanceError(f"{where}: 'name' must be a string")
+    _robots(data["robots"], f"{where}: robots")
+    if len(groups) > MAX_TASKS:
+        raise InstanceError(f"{where}: {len(groups)} groups (at most {MAX_TASKS} tasks in all)")
     parsed = tuple(_group_from_dict(g, f"{where}: group {i}") for i, g in enumerate(groups))
-    return Instance(data["robots"], parsed, name)
+    try:
+        return Instance(data["robots"], parsed, name)
+    except InstanceError as exc:
+        raise InstanceError(f"{where}: {exc}") from None
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """``object_pairs_hook`` that refuses a key given twice (``json`` would silently keep the last)."""
+    out: dict = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
+class _DuplicateKey(ValueError):
+    pass
 
 
 def load_instance(path: str | os.PathLike) -> Instance:
     """Read and validate an instance file; errors name the file and the problem."""
     path = Path(path)
     try:
-        text = path.read_text()
+        if path.is_dir():
+            raise InstanceError(f"{path}: is a directory, not an instance file")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise InstanceError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MiB; not read")
+        raw = path.read_bytes()
     except OSError as exc:
-        raise InstanceError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+        raise InstanceError(f"{path}: cannot read ({exc.strerror or exc})") from None
     try:
-        data = json.loads(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InstanceError(f"{path}: not UTF-8 text (an instance file is UTF-8 JSON)") from None
+    try:
+        data = json.loads(text, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:
+        raise InstanceError(f"{path}: key {exc.args[0]!r} is given more than once") from None
     except json.JSONDecodeError as exc:
-        raise InstanceError(f"{path}: not valid JSON ({exc})") from exc
+        raise InstanceError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise InstanceError(f"{path}: JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer literal of thousands of digits
+        raise InstanceError(f"{path}: not valid JSON ({exc})") from None
     return instance_from_dict(data, where=str(path))
 
 

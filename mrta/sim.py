@@ -39,12 +39,25 @@ WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
 """Task states, as stored in :attr:`Observation.task_state`."""
 
 
+def _index(value: object, what: str, smallest: int) -> int:
+    """``value`` as an int: an integer (Python or numpy), not a bool, a float or a string, at least ``smallest``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, got {type(value).__name__} {value!r}")
+    if value < smallest:
+        raise ValueError(f"{what} must be at least {smallest}, got {value}")
+    return int(value)
+
+
 @dataclass(frozen=True, slots=True)
 class Assign:
     """Give ``robots`` free robots to executable task ``task`` (a global task id)."""
 
     task: int
     robots: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "task", _index(self.task, "Assign.task", 0))
+        object.__setattr__(self, "robots", _index(self.robots, "Assign.robots", 1))
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +66,10 @@ class SetParallelism:
 
     task: int
     limit: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "task", _index(self.task, "SetParallelism.task", 0))
+        object.__setattr__(self, "limit", _index(self.limit, "SetParallelism.limit", 1))
 
 
 Action = Assign | SetParallelism
@@ -166,6 +183,10 @@ class MRTAEnv:
     """
 
     def __init__(self, instance: Instance, model: ExecutionModel | None = None, record_schedule: bool = True):
+        if not isinstance(instance, Instance):
+            raise TypeError(f"MRTAEnv needs an Instance, got {type(instance).__name__}")
+        if model is not None and not isinstance(model, ExecutionModel):
+            raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
         self.instance = instance
         self.model = model if model is not None else ExecutionModel()
         self.record_schedule = record_schedule
@@ -211,8 +232,9 @@ class MRTAEnv:
         return self._observation(), {"time": self.time}
 
     def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
+        self._require_reset("step()")
+        if not isinstance(action, (Assign, SetParallelism)):
+            raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
         if self.done:
             raise RuntimeError("the episode is over; call reset()")
         task, k = self._resolve(action)
@@ -227,11 +249,17 @@ class MRTAEnv:
             info["makespan"] = float(self._group_completion.max())
         return self._observation(), reward, self.done, False, info
 
+    def _require_reset(self, what: str) -> None:
+        if not self._started:
+            raise RuntimeError(f"call reset() before {what}")
+
     @property
     def done(self) -> bool:
+        self._require_reset("done")
         return self._unfinished_groups == 0
 
     def result(self) -> EpisodeResult:
+        self._require_reset("result()")
         if not self.done:
             raise RuntimeError("the episode is not over")
         return EpisodeResult(self._group_completion.copy(), list(self.schedule), self.decisions)
@@ -292,7 +320,7 @@ class MRTAEnv:
             if self._free and self._any_executable():
                 if interval == 0.0:
                     return
-                tick = math.ceil(self.time / interval - 1e-9) * interval
+                tick = self._next_tick(interval)
                 if not self._events or self._events[0][0] > tick:
                     self._move_clock(tick)
                     return
@@ -301,6 +329,16 @@ class MRTAEnv:
             while self._events and self._events[0][0] == t:
                 _, _, robot, task = heapq.heappop(self._events)
                 self._finish_part(robot, task)
+
+    def _next_tick(self, interval: float) -> float:
+        """The first decision tick at or after now. A time that is a tick up to the rounding of
+        ``time / interval`` counts as that tick (so the clock neither skips a period nor moves back);
+        otherwise the next multiple of ``interval``, never earlier than now."""
+        periods = self.time / interval
+        nearest = round(periods)
+        if abs(periods - nearest) <= 1e-12 * max(1.0, nearest):
+            return self.time
+        return max(self.time, math.ceil(periods) * interval)
 
     def _move_clock(self, t: float) -> None:
         self._cost_since_decision += (t - self.time) * self._unfinished_groups

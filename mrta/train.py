@@ -33,7 +33,7 @@ import io
 import json
 import pickle
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +52,32 @@ from mrta.sim import MRTAEnv, SetParallelism
 
 CHECKPOINT_FORMAT = "mrta-checkpoint"
 CHECKPOINT_VERSION = 2  # 2: the policy config has message_norm
+CHECKPOINT_KEYS = (
+    "format",
+    "version",
+    "config",
+    "iteration",
+    "policy",
+    "optimizer",
+    "torch_rng",
+    "best_validation",
+    "best_policy",
+    "log",
+)
+"""Every key a checkpoint holds; a file missing one is refused."""
+
+
+class ConfigError(ValueError):
+    """A training setting is invalid; ``field`` names it (the CLI turns it into its option)."""
+
+    def __init__(self, field: str, problem: str):
+        super().__init__(f"{field}: {problem}")
+        self.field = field
+        self.problem = problem
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file cannot be used; the message names the file and the problem."""
 
 
 @dataclass
@@ -92,6 +118,46 @@ class TrainConfig:
     model: dict = field(default_factory=lambda: model_to_dict(ExecutionModel()))
     """The execution model trained on (as written by ``model_to_dict``)."""
 
+    def __post_init__(self) -> None:
+        from mrta.schedulers import SCHEDULERS
+
+        at_least = {
+            "robots": 1,
+            "groups": 1,
+            "iterations": 1,
+            "rollouts": 2,  # the baseline is the mean of the others: one rollout has no advantage
+            "entropy_decay_iterations": 0,
+            "validate_every": 1,
+            "validation_instances": 1,
+            "imitation_iterations": 0,
+            "seed": 0,
+        }
+        for name, low in at_least.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ConfigError(name, f"expected an integer, got {value!r}")
+            if value < low:
+                raise ConfigError(name, f"must be at least {low}, got {value}")
+        for name, positive in (
+            ("learning_rate", True),
+            ("max_grad_norm", True),
+            ("entropy_start", False),
+            ("entropy_end", False),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise ConfigError(name, f"expected a finite number, got {value!r}")
+            if value < 0 or (positive and value == 0):
+                raise ConfigError(name, f"must be {'positive' if positive else 'non-negative'}, got {value}")
+        if self.imitation_expert not in SCHEDULERS:
+            raise ConfigError("imitation_expert", f"unknown method {self.imitation_expert!r}")
+        if not isinstance(self.policy, PolicyConfig):
+            raise ConfigError("policy", f"expected a PolicyConfig, got {type(self.policy).__name__}")
+        try:
+            self.execution_model()
+        except (TypeError, ValueError, KeyError) as exc:
+            raise ConfigError("model", f"not a valid execution model ({exc})") from None
+
     def execution_model(self) -> ExecutionModel:
         return model_from_dict(self.model)
 
@@ -102,8 +168,23 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainConfig:
+        """The config of a ``to_dict`` mapping; unknown or missing keys are a :class:`ConfigError`."""
+        if not isinstance(data, dict):
+            raise ConfigError("config", f"expected a mapping, got {type(data).__name__}")
         data = dict(data)
-        data["policy"] = PolicyConfig(**data["policy"])
+        for where, keys, known in (("config", data, TrainConfig), ("policy", data.get("policy"), PolicyConfig)):
+            if not isinstance(keys, dict):
+                raise ConfigError(where, f"expected a mapping, got {type(keys).__name__}")
+            names = {f.name for f in fields(known)}
+            unknown = sorted(set(keys) - names)
+            missing = sorted(names - set(keys))
+            if unknown or missing:
+                words = [f"unknown key(s) {unknown}"] * bool(unknown) + [f"missing key(s) {missing}"] * bool(missing)
+                raise ConfigError(where, ", ".join(words))
+        try:
+            data["policy"] = PolicyConfig(**data["policy"])
+        except ValueError as exc:
+            raise ConfigError("policy", str(exc)) from None
         return cls(**data)
 
 
@@ -281,13 +362,14 @@ class TrainingState:
 
     @classmethod
     def load(cls, path: str | Path) -> TrainingState:
-        data = _read_checkpoint(path)
-        config = TrainConfig.from_dict(data["config"])
-        policy = SchedulingPolicy(config.policy)
-        policy.load_state_dict(data["policy"])
+        data, config = read_checkpoint(path)
+        policy = _policy_from(config, data["policy"], path)
         optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
-        optimizer.load_state_dict(data["optimizer"])
-        torch.set_rng_state(data["torch_rng"])
+        try:
+            optimizer.load_state_dict(data["optimizer"])
+            torch.set_rng_state(data["torch_rng"])
+        except (TypeError, ValueError, KeyError, RuntimeError) as exc:
+            raise CheckpointError(f"{path}: optimizer or random state does not fit ({_first_line(exc)})") from None
         return cls(
             config, policy, optimizer, data["iteration"], data["best_validation"], data["best_policy"], data["log"]
         )
@@ -297,25 +379,68 @@ def _copy_state(policy: SchedulingPolicy) -> dict:
     return {k: v.detach().clone() for k, v in policy.state_dict().items()}
 
 
-def _read_checkpoint(path: str | Path) -> dict:
+def _first_line(exc: BaseException, limit: int = 200) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
+    """A checkpoint's contents and config, checked. It is read with ``weights_only=True``: only tensors and
+    plain containers are unpickled, so a hostile file cannot run code; anything else is refused."""
+    path = Path(path)
+    if path.is_dir():
+        raise CheckpointError(f"{path}: is a directory, not a checkpoint")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise ValueError(f"{path}: cannot read checkpoint ({exc})") from exc
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except pickle.UnpicklingError as exc:
+        if "GLOBAL" in str(exc):  # the weights-only unpickler met a reference to a Python callable or class
+            raise CheckpointError(
+                f"{path}: refused: it holds Python objects other than tensors and plain data (loading them could "
+                "run code)"
+            ) from None
+        raise CheckpointError(f"{path}: not a PyTorch checkpoint (unreadable pickle)") from None
+    except Exception as exc:  # torch.load raises many kinds (KeyError, RuntimeError, ...) on a file not its own
+        raise CheckpointError(f"{path}: not a PyTorch checkpoint ({type(exc).__name__}: {_first_line(exc)})") from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not an mrta checkpoint")
+        raise CheckpointError(f"{path}: not an mrta checkpoint")
     if data.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{path}: unsupported checkpoint version {data.get('version')!r}")
-    return data
+        raise CheckpointError(
+            f"{path}: unsupported checkpoint version {data.get('version')!r} (this library reads {CHECKPOINT_VERSION})"
+        )
+    missing = [k for k in CHECKPOINT_KEYS if k not in data]
+    if missing:
+        raise CheckpointError(f"{path}: incomplete checkpoint, missing {', '.join(missing)}")
+    try:
+        config = TrainConfig.from_dict(data["config"])
+    except (ConfigError, TypeError) as exc:
+        raise CheckpointError(f"{path}: invalid config ({_first_line(exc)})") from None
+    for key in ("policy", "best_policy"):
+        weights = data[key]
+        if not isinstance(weights, dict) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
+            raise CheckpointError(f"{path}: {key} is not a mapping of tensors")
+        bad = [name for name, v in weights.items() if v.is_floating_point() and not torch.isfinite(v).all()]
+        if bad:
+            raise CheckpointError(f"{path}: {key} has non-finite weights (in {', '.join(bad[:3])})")
+    if isinstance(data["iteration"], bool) or not isinstance(data["iteration"], int) or data["iteration"] < 0:
+        raise CheckpointError(f"{path}: iteration {data['iteration']!r} is not a count")
+    return data, config
+
+
+def _policy_from(config: TrainConfig, weights: dict, path: str | Path) -> SchedulingPolicy:
+    policy = SchedulingPolicy(config.policy)
+    try:
+        policy.load_state_dict(weights)
+    except RuntimeError as exc:
+        raise CheckpointError(f"{path}: weights do not fit the network of its config ({_first_line(exc)})") from None
+    return policy
 
 
 def load_policy(path: str | Path) -> tuple[SchedulingPolicy, TrainConfig]:
     """The best validated policy of a checkpoint, ready to schedule, and the config it was trained with."""
-    data = _read_checkpoint(path)
-    config = TrainConfig.from_dict(data["config"])
-    policy = SchedulingPolicy(config.policy)
-    policy.load_state_dict(data["best_policy"])
-    return policy.eval(), config
+    data, config = read_checkpoint(path)
+    return _policy_from(config, data["best_policy"], path).eval(), config
 
 
 def log_path(checkpoint: str | Path) -> Path:
@@ -335,17 +460,29 @@ def _write_log(rows: list[dict], path: Path) -> None:
 
 
 def train(
-    config: TrainConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after: int | None = None
+    config: TrainConfig,
+    out: str | Path,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+    overwrite: bool = False,
 ) -> TrainingState:
     """Train (or, with ``resume``, continue training) and checkpoint to ``out`` after every iteration.
 
-    ``stop_after`` ends this call after that many iterations (the run stays resumable).
+    An existing ``out`` is continued with ``resume``, replaced with ``overwrite``, and otherwise refused,
+    before anything is written. ``stop_after`` ends this call after that many iterations (the run stays
+    resumable).
     Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
     pass otherwise sum in a thread-dependent order, and resumed runs would drift by rounding."""
+    out = Path(out)
+    if out.exists() and not resume and not overwrite:
+        raise FileExistsError(f"{out}: a checkpoint exists already; resume it, or overwrite it explicitly")
+    if out.is_dir():
+        raise IsADirectoryError(f"{out}: is a directory, not a checkpoint file")
     previous = torch.are_deterministic_algorithms_enabled()
     torch.use_deterministic_algorithms(True)
     try:
-        return _train(config, Path(out), resume, progress, stop_after)
+        return _train(config, out, resume, progress, stop_after)
     finally:
         torch.use_deterministic_algorithms(previous)
 

@@ -77,6 +77,6 @@ def test_zero_robots_and_missing_file(tmp_path, capsys):
     bad = tmp_path / "none.json"
     bad.write_text(json.dumps({"format": "mrta-instance", "version": 1, "robots": 0, "groups": [{"workloads": [1]}]}))
     assert main(["run", "--instance", str(bad)]) == 2
-    assert "0 robots" in capsys.readouterr().err
+    assert "robots: 0 is out of range" in capsys.readouterr().err
     assert main(["run", "--instance", str(tmp_path / "nope.json")]) == 2
     assert "cannot read" in capsys.readouterr().err

@@ -53,7 +53,7 @@ def test_round_trip(tmp_path):
         (lambda d: d["groups"][0].update(workloads=[3000, 0, 2000]), "task 1: workload 0.0 is not positive"),
         (lambda d: d["groups"][1].update(workloads=[math.inf]), "group 1, task 0: workload inf is not finite"),
         (lambda d: d["groups"][1].update(workloads=[]), "group 1: empty task group"),
-        (lambda d: d.update(robots=0), "0 robots"),
+        (lambda d: d.update(robots=0), "robots: 0 is out of range"),
         (lambda d: d.update(robots=2.5), "robots: expected an integer"),
         (lambda d: d.pop("robots"), "missing field 'robots'"),
         (lambda d: d["groups"][0].pop("workloads"), "group 0: missing field 'workloads'"),
@@ -62,7 +62,7 @@ def test_round_trip(tmp_path):
         (lambda d: d.update(version=2), "unsupported version 2"),
         (lambda d: d.update(format="other"), "format is 'other'"),
         (lambda d: d.update(groups=[]), "at least one task group"),
-        (lambda d: d["groups"][0].update(workloads=[3000, "x", 2000]), "task 1: expected a number"),
+        (lambda d: d["groups"][0].update(workloads=[3000, "x", 2000]), "task 1: workload 'x' is not a number"),
         (lambda d: d["groups"][0].update(edges=[[0, 1, 2]]), "not a pair of task indices"),
     ],
 )

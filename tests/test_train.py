@@ -77,7 +77,7 @@ def test_resume_continues_exactly(tmp_path):
 def test_bad_checkpoint_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="bad.pt: cannot read checkpoint"):
+    with pytest.raises(ValueError, match="bad.pt: not a PyTorch checkpoint"):
         load_policy(bad)
     torch.save({"format": "other"}, bad)
     with pytest.raises(ValueError, match="not an mrta checkpoint"):

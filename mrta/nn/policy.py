@@ -38,6 +38,14 @@ class PolicyConfig:
     """Layer-normalize successors' embeddings before the task level's message MLP (an addition to the paper
     that keeps embeddings bounded however deep the DAG; see :class:`TaskAttentionConv`)."""
 
+    def __post_init__(self) -> None:
+        for name in ("embed_channels", "hidden_channels"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+        if not isinstance(self.message_norm, bool):
+            raise ValueError(f"message_norm: expected true or false, got {self.message_norm!r}")
+
 
 @dataclass
 class PolicyOutput:

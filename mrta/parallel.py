@@ -1,0 +1,47 @@
+"""Worker processes that never outlive their parent.
+
+``parallel_map`` is ``map`` over a process pool whose workers ignore Ctrl-C (the
+parent handles it and terminates them as the pool closes), and end themselves
+when the parent dies without closing the pool (SIGKILL): each worker watches its
+parent's pid from a daemon thread.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+Job = TypeVar("Job")
+Result = TypeVar("Result")
+
+PARENT_CHECK_SECONDS = 0.5
+"""How often a worker checks that its parent is alive."""
+
+
+def _orphan_watch(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_CHECK_SECONDS)
+        if os.getppid() != parent:
+            os._exit(1)  # the parent is gone: nobody will read our results
+
+
+def _init_worker(parent: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker must not inherit the CLI's handler
+    threading.Thread(target=_orphan_watch, args=(parent,), daemon=True).start()
+
+
+def parallel_map(
+    function: Callable[[Job], Result], jobs: Sequence[Job], workers: int, chunksize: int = 1
+) -> list[Result]:
+    """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one)."""
+    if workers <= 1 or len(jobs) <= 1:
+        return [function(job) for job in jobs]
+    with multiprocessing.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(),)) as pool:
+        # Leaving the block terminates the workers, also on an error or an interrupt.
+        return pool.map(function, jobs, chunksize=chunksize)
