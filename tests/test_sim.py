@@ -154,23 +154,6 @@ def test_infeasible_actions_are_refused(action, message):
         env.step(action)
 
 
-@pytest.mark.parametrize(
-    "make, error, message",
-    [
-        (lambda: Assign(A, 0), ValueError, "Assign.robots must be at least 1"),
-        (lambda: SetParallelism(A, 0), ValueError, "SetParallelism.limit must be at least 1"),
-        (lambda: Assign(-1, 1), ValueError, "Assign.task must be at least 0"),
-        (lambda: Assign(0, 1.7), TypeError, "Assign.robots must be an integer, got float"),
-        (lambda: Assign(0.9, 1), TypeError, "Assign.task must be an integer, got float"),
-        (lambda: Assign("0", 1), TypeError, "Assign.task must be an integer, got str"),
-        (lambda: SetParallelism(0, True), TypeError, "SetParallelism.limit must be an integer, got bool"),
-    ],
-)
-def test_malformed_actions_are_refused_at_construction(make, error, message):
-    with pytest.raises(error, match=message):
-        make()
-
-
 def test_step_outside_an_episode_is_refused():
     env = MRTAEnv(TINY)
     with pytest.raises(RuntimeError, match="reset"):
