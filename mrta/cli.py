@@ -1,4 +1,4 @@
-"""The ``mrta`` command line: generate, run, evaluate, train, calibrate, bench.
+"""The ``mrta`` command line: generate, run, evaluate, train, methods, bound, calibrate, bench.
 
 Every option is checked before anything runs or is written; a bad option, file or
 combination is one line on stderr naming it (exit status 2, no traceback). Ctrl-C
@@ -276,6 +276,39 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _methods(args: argparse.Namespace) -> int:
+    from mrta import paper
+    from mrta.schedulers import SCHEDULERS, describe
+
+    width = max(map(len, SCHEDULERS))
+    for name in SCHEDULERS:
+        origin = "paper" if name in paper.BASELINES else "ours"
+        print(f"{name:<{width}}  {'[' + origin + ']':<8} {describe(name)}")
+    print(f"{'(policy)':<{width}}  {'[paper]':<8} the learned policy: mrta run --checkpoint PATH")
+    return 0
+
+
+def _bound(args: argparse.Namespace) -> int:
+    from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
+    from mrta.instance import load_instance
+
+    model = nominal_model(_model(args))
+    print(f"{'method':<13}{'lower bound':>13}{'status':>12}{'relaxation':>12}{'seconds':>9}  instance")
+    for path in args.instance:
+        instance = load_instance(path)
+        bounds = [closed_form_bound(instance, model)]
+        if args.time_limit > 0:
+            bounds.append(cpsat_bound(instance, model, args.time_limit, args.workers, deterministic=not args.wall_time))
+        for b in bounds:
+            relaxation = "-" if b.relaxation_schedule is None else f"{b.relaxation_schedule:.1f}"
+            print(f"{b.method:<13}{b.value:>13.1f}{b.status:>12}{relaxation:>12}{b.seconds:>9.2f}  {path}")
+    print(
+        "Lower bounds on the average group completion time without noise (mrta run --noise-std 0 to compare). "
+        "'relaxation': the relaxation's best schedule, an upper bound on the relaxation only, not on the problem."
+    )
+    return 0
+
+
 def _calibrate(args: argparse.Namespace) -> int:
     from mrta.calibrate import calibrate, write_result
 
@@ -390,6 +423,23 @@ def build_parser() -> argparse.ArgumentParser:
     threads(p)
     _model_options(p, base="the preset's, the checkpoint's or the calibrated profile")
     p.set_defaults(func=_train, kept=_kept_training)
+
+    p = sub.add_parser("methods", help="list every registered scheduler with its one-line description")
+    p.set_defaults(func=_methods, kept=_kept_nothing)
+
+    p = sub.add_parser("bound", help="lower bounds on an instance's average completion time (noise-free)")
+    p.add_argument("--instance", nargs="+", required=True, help="instance files (JSON)")
+    p.add_argument(
+        "--time-limit",
+        type=_number(0.0),
+        default=2.0,
+        help="CP-SAT time limit per instance, in CP-SAT's deterministic seconds (0: closed form only; "
+        "default %(default)s)",
+    )
+    p.add_argument("--wall-time", action="store_true", help="read --time-limit as wall seconds (not reproducible)")
+    p.add_argument("--workers", type=COUNT, default=1, help="CP-SAT search workers (default %(default)s)")
+    _model_options(p)
+    p.set_defaults(func=_bound, kept=_kept_nothing)
 
     p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
     p.add_argument("--grid-instances", type=COUNT, default=10, help="instances per scale in the grid stage")

@@ -264,6 +264,66 @@ class MRTAEnv:
             raise RuntimeError("the episode is not over")
         return EpisodeResult(self._group_completion.copy(), list(self.schedule), self.decisions)
 
+    @classmethod
+    def from_observation(cls, obs: Observation, model: ExecutionModel | None = None) -> MRTAEnv:
+        """A noise-free environment in the state ``obs`` shows: what a scheduler may simulate forward.
+
+        ``model`` (default: ``obs.model`` with the noise and the hidden congestion switched off) should be
+        nominal, since the observation holds no draws. A running task ends at its nominal expected end (now, if
+        that has passed); the robots on it, whose identities the observation does not give, take the ids that
+        are not free, and stand at its group. Groups finished before ``obs.time`` have a ``nan`` completion
+        time. The copy records no schedule and counts decisions from zero."""
+        from dataclasses import replace
+
+        if model is None:
+            model = replace(obs.model, noise_std=0.0, congestion_spread=0.0)
+        env = cls(obs.instance, model, record_schedule=False)
+        inst = obs.instance
+        n, m = inst.num_tasks, inst.num_robots
+        env._congestion = np.ones(n)
+        env._uniforms = np.full((n, m), 0.5)
+        env.time = float(obs.time)
+        env._state = obs.task_state.astype(np.int8)
+        done = env._state == DONE
+        env._pending_preds = env._num_preds.copy()
+        for u, v in inst.edge_index.T:
+            env._pending_preds[v] -= int(done[u])
+        env._robots_on_task = obs.robots_on_task.astype(np.int64)
+        env._parts_left = env._robots_on_task.tolist()
+        env._coalition = [[] for _ in range(n)]
+        env._task_start = obs.task_start.copy()
+        env._task_expected_end = obs.task_expected_end.copy()
+        env._group_busy = obs.group_busy.astype(np.int64)
+        env._group_tasks_left = np.add.reduceat(~done, inst.group_offsets[:-1]).tolist()
+        env._group_completion = np.full(inst.num_groups, np.nan)
+        env._unfinished_groups = int((~obs.group_done).sum())
+        env._location = [DEPOT] * m
+        env._free = obs.free_robots.tolist()
+        for robot, where in zip(env._free, obs.free_robot_location.tolist(), strict=True):
+            env._location[robot] = where
+        busy = iter(sorted(set(range(m)) - set(env._free)))
+        env._events = []
+        env._seq = 0
+        for task in np.flatnonzero(env._state == RUNNING).tolist():
+            end = max(float(obs.task_expected_end[task]), env.time)
+            for _ in range(int(env._robots_on_task[task])):
+                robot = next(busy)
+                env._location[robot] = env._task_group[task]
+                env._coalition[task].append(robot)
+                heapq.heappush(env._events, (end, env._seq, robot, task))
+                env._seq += 1
+        env._cost_since_decision = 0.0
+        env.decisions = 0
+        env.schedule = []
+        env._started = True
+        return env
+
+    @property
+    def group_completion(self) -> np.ndarray:
+        """Completion time of each group so far (``nan`` while unfinished)."""
+        self._require_reset("group_completion")
+        return self._group_completion.copy()
+
     # ---------------------------------------------------------------- actions
     def _resolve(self, action: Action) -> tuple[int, int]:
         task = int(action.task)

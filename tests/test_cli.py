@@ -80,3 +80,27 @@ def test_zero_robots_and_missing_file(tmp_path, capsys):
     assert "robots: 0 is out of range" in capsys.readouterr().err
     assert main(["run", "--instance", str(tmp_path / "nope.json")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_methods_lists_every_scheduler_with_its_origin(capsys):
+    from mrta.schedulers import SCHEDULERS
+
+    assert main(["methods"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    for name in SCHEDULERS:
+        assert any(line.startswith(name + " ") for line in lines)
+    assert any(line.startswith("srpt") and "[ours]" in line for line in lines)
+    assert any(line.startswith("gch") and "[paper]" in line for line in lines)
+
+
+def test_bound_prints_both_bounds_below_a_noise_free_run(tmp_path, capsys):
+    inst = tmp_path / "inst.json"
+    main(["generate", "--robots", "2", "--groups", "2", "--seed", "3", "--out", str(inst)])
+    capsys.readouterr()
+    assert main(["bound", "--instance", str(inst), "--time-limit", "0.2"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.endswith(str(inst))]
+    assert [r[0] for r in rows] == ["closed-form", "cp-sat"]
+    assert rows[1][2] in ("optimal", "feasible", "bound")
+    assert main(["run", "--instance", str(inst), "--method", "srpt", "--noise-std", "0"]) == 0
+    run = float(next(line for line in capsys.readouterr().out.splitlines() if "average" in line).split()[-1])
+    assert all(float(r[1]) <= run for r in rows)

@@ -6,15 +6,28 @@ from collections.abc import Callable
 
 from mrta.schedulers.base import Scheduler
 from mrta.schedulers.gch import GreedyConstructive
+from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
+from mrta.schedulers.priority import PriorityListScheduler, ShortestCriticalPath, ShortestRemainingWork
 from mrta.schedulers.random_task import RandomScheduler
 
 SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "random": RandomScheduler,
     "gch": GreedyConstructive,
     "mininterfere": MinInterfere,
+    "srpt": ShortestRemainingWork,
+    "cpath": ShortestCriticalPath,
+    "lookahead": Lookahead,
 }
-"""The paper's baselines (Table I), by the names the CLI and the harness use."""
+"""Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
+then the strong classical schedulers that are our additions."""
+
+
+def describe(name: str) -> str:
+    """A scheduler's one-line description: the first line of its class docstring."""
+    factory = SCHEDULERS[name]
+    doc = (factory.__doc__ or "").strip()
+    return doc.splitlines()[0] if doc else ""
 
 
 def make_scheduler(name: str) -> Scheduler:
@@ -26,4 +39,16 @@ def make_scheduler(name: str) -> Scheduler:
         raise ValueError(f"unknown method {name!r} (known: {known})") from None
 
 
-__all__ = ["SCHEDULERS", "GreedyConstructive", "MinInterfere", "RandomScheduler", "Scheduler", "make_scheduler"]
+__all__ = [
+    "SCHEDULERS",
+    "GreedyConstructive",
+    "Lookahead",
+    "MinInterfere",
+    "PriorityListScheduler",
+    "RandomScheduler",
+    "Scheduler",
+    "ShortestCriticalPath",
+    "ShortestRemainingWork",
+    "describe",
+    "make_scheduler",
+]

@@ -24,6 +24,8 @@ from mrta.sim import Assign, Observation
 
 
 class GreedyConstructive(Scheduler):
+    """GCH (Bischoff et al.): all free robots to the task that raises the sum of group completions least."""
+
     name = "gch"
 
     def act(self, obs: Observation) -> Assign:

@@ -16,6 +16,8 @@ from mrta.sim import Assign, Observation
 
 
 class MinInterfere(Scheduler):
+    """MinInterfere (Zhang and Parker): free robots spread evenly over the executable tasks, largest first."""
+
     name = "mininterfere"
 
     def act(self, obs: Observation) -> Assign:

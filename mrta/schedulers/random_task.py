@@ -10,6 +10,8 @@ from mrta.sim import Assign, Observation
 
 
 class RandomScheduler(Scheduler):
+    """Random: all free robots to a uniformly random executable task."""
+
     name = "random"
 
     def __init__(self) -> None:

@@ -1,0 +1,77 @@
+"""A lookahead scheduler: the pilot method over a priority rule (our addition to the paper).
+
+The pilot method (Duin and Voss 1999), or rollout algorithm (Bertsekas, Tsitsiklis and
+Wu 1997), improves a constructive rule by trying each of its best few candidate actions
+and completing the schedule with the rule itself. Here the rule is
+:class:`~mrta.schedulers.priority.ShortestRemainingWork` and the candidates are its
+``candidates`` first tasks, each with the coalition the rule would give it. Each trial
+runs on the *nominal* model from the current state (``MRTAEnv.from_observation``: no
+noise, no hidden congestion, running tasks ending at their nominal expected end), to the
+end of the episode; the candidate whose trial gives the smallest sum of completion times
+of the unfinished groups is taken, ties to the rule's own first choice.
+
+With a deterministic base rule, the rollout's schedule on the nominal model is never
+worse than the rule's own (the rule's choice is among the candidates and its trial is
+exactly the rule's schedule), the cost-improvement property of rollout. Under noise this
+holds only in expectation of the nominal model, and the tables report what happens.
+A decision costs up to ``candidates`` simulated episode remainders: milliseconds, not
+microseconds (the harness measures it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from mrta.instance import Instance
+from mrta.schedulers.base import Scheduler
+from mrta.schedulers.priority import ShortestRemainingWork, coalition_sizes
+from mrta.sim import Assign, MRTAEnv, Observation
+
+
+class Lookahead(Scheduler):
+    """Pilot method: the SRPT rule's best few actions, each tried by rolling the rule out on the nominal model."""
+
+    name = "lookahead"
+
+    def __init__(self, candidates: int = 3):
+        if candidates < 1:
+            raise ValueError("candidates must be at least 1")
+        self.candidates = candidates
+        self.rule = ShortestRemainingWork()  # proposes the candidates, on the real observation
+        self.pilot = ShortestRemainingWork()  # completes each trial, on the nominal copies
+        self._nominal = None
+
+    def reset(self, instance: Instance, seed: int | None = None) -> None:
+        self.rule.reset(instance, seed)
+        self.pilot.reset(instance, seed)
+        self._nominal = None
+
+    def _nominal_model(self, obs: Observation):
+        if self._nominal is None or self._nominal[0] is not obs.model:
+            self._nominal = (obs.model, replace(obs.model, noise_std=0.0, congestion_spread=0.0))
+        return self._nominal[1]
+
+    def act(self, obs: Observation) -> Assign:
+        ordered = self.rule.priority_order(obs)
+        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
+        # The rule's plan for this epoch: with spare robots every task starts, so only the order of the
+        # first choices matters; the candidates keep the coalition the rule gives each.
+        options = [Assign(int(t), int(min(n, obs.num_free))) for t, n in zip(ordered, k, strict=False)]
+        options = options[: self.candidates]
+        if len(options) == 1:
+            return options[0]
+        unfinished = ~obs.group_done
+        costs = [self.trial(obs, action, unfinished) for action in options]
+        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
+
+    def trial(self, obs: Observation, action: Assign, unfinished: np.ndarray) -> float:
+        """Sum of the completion times of the ``unfinished`` groups if ``action`` is taken now and the rule
+        decides every later step, on the nominal model."""
+        env = MRTAEnv.from_observation(obs, self._nominal_model(obs))
+        pilot = self.pilot
+        state, _, done, _, _ = env.step(action)
+        while not done:
+            state, _, done, _, _ = env.step(pilot.act(state))
+        return float(env.group_completion[unfinished].sum())
