@@ -151,7 +151,13 @@ def table1_csv(rows: Sequence[Table1Row]) -> str:
     return out.getvalue()
 
 
-LABELS = {"random": "Random", "gch": "GCH", "mininterfere": "MinInterfere", POLICY: "Policy (ours)"}
+LABELS = {"random": "Random", "gch": "GCH", "mininterfere": "MinInterfere", POLICY: "Policy ('Ours')"}
+
+
+def _paper_best_baseline(row: Table1Row) -> str | None:
+    """The baseline with the paper's lowest number at the row's scale (what its improvement is quoted against)."""
+    reported = {m: row.reported[m] for m in paper.BASELINES if m in row.reported}
+    return min(reported, key=reported.get) if reported else None
 
 
 def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
@@ -170,19 +176,21 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
                 if reported
                 else f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
             )
+        paper_best = _paper_best_baseline(r)
+        quoted = f"paper {100 * r.reported_improvement:+.1f}% vs {LABELS[paper_best]}" if paper_best else "paper -"
         if r.improvement is None:
-            imp = f"- (paper {100 * r.reported_improvement:.1f}%)"
+            imp = f"- ({quoted})"
         else:
             imp = (
-                f"{100 * r.improvement:+.1f}% ± {100 * r.improvement_ci95:.1f} vs {LABELS[r.best_baseline]} "
-                f"(paper {100 * r.reported_improvement:+.1f}%)"
+                f"{100 * r.improvement:+.1f}% ± {100 * r.improvement_ci95:.1f} vs {LABELS[r.best_baseline]} ({quoted})"
             )
         lines.append(f"| {r.scale} | " + " | ".join(cells) + f" | {imp} |")
     episodes = "/".join(str(e) for e in sorted({r.episodes for r in rows}))
     note = (
         f"Mean average task-group completion time over the {episodes} test episodes of each scale, ± the half-width "
-        "of its 95% CI; the paper's number in brackets. Improvement: paired per-instance difference to the "
-        "best baseline (common random numbers), with its 95% CI. The policy is decoded greedily."
+        "of its 95% CI; the paper's number in brackets. Improvement: paired per-instance difference to our "
+        "best baseline at that scale (common random numbers), with its 95% CI; in brackets the paper's Ours "
+        "against the paper's best baseline at that scale, which may be another one. The policy is decoded greedily."
     )
     return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
@@ -254,6 +262,28 @@ def figure4_summary(rows: Sequence[EpisodeRecord]) -> list[dict]:
             row["policy_minus_best"], row["policy_minus_best_ci95"] = diff, half
         out.append(row)
     return out
+
+
+def figure4_markdown(summary: Sequence[dict], command: str) -> str:
+    """Figure 4's numbers: each method's mean per number of groups, and the policy against the best baseline."""
+    methods = [m for m in (*paper.BASELINES, POLICY) if f"{m}_mean" in summary[0]]
+    lines = [
+        "| groups | " + " | ".join(LABELS[m] for m in methods) + " | policy - best baseline |",
+        "|" + "---|" * (len(methods) + 2),
+    ]
+    for row in summary:
+        cells = [f"{row[f'{m}_mean']:.0f} ± {row[f'{m}_ci95']:.0f}" for m in methods]
+        diff = "-"
+        if "policy_minus_best" in row:
+            diff = f"{row['policy_minus_best']:+.0f} ± {row['policy_minus_best_ci95']:.0f}"
+            diff += f" vs {LABELS[row['best_baseline']]}"
+        lines.append(f"| {row['groups']} | " + " | ".join(cells) + f" | {diff} |")
+    note = (
+        "20 robots; mean average completion time ± 95% CI over the test instances; last column the paired "
+        "difference of the 20x20 policy to the best baseline at that size, with its 95% CI. The paper gives "
+        "Figure 4 as an image only, so there are no paper numbers to set beside these."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def dicts_to_csv(rows: Sequence[dict]) -> str:

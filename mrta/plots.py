@@ -18,6 +18,21 @@ from matplotlib.patches import Patch  # noqa: E402
 from mrta.io import atomic_write_bytes  # noqa: E402
 from mrta.sim import SchedulePart  # noqa: E402
 
+METHOD_COLOURS = {
+    "random": "C0",
+    "gch": "C1",
+    "mininterfere": "C2",
+    "policy": "C3",
+    "srpt": "C4",
+    "cpath": "C5",
+    "lookahead": "C6",
+}
+"""One colour per method in every figure."""
+
+
+def method_colour(method: str) -> str:
+    return METHOD_COLOURS.get(method, "C7")
+
 
 def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = None, title: str = "") -> Axes:
     """Robots as rows; each part a bar coloured by task group, travel drawn hatched and pale."""
@@ -142,14 +157,35 @@ def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, s
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     groups = np.array([row["groups"] for row in summary])
-    for k, method in enumerate(methods):
+    for method in methods:
         if f"{method}_mean" not in summary[0]:
             continue
         mean = np.array([row[f"{method}_mean"] for row in summary])
         half = np.array([row[f"{method}_ci95"] for row in summary])
-        ax.plot(groups, mean, "o-", color=f"C{k}", label=labels.get(method, method))
-        ax.fill_between(groups, mean - half, mean + half, color=f"C{k}", alpha=0.2)
+        ax.plot(groups, mean, "o-", color=method_colour(method), label=labels.get(method, method))
+        ax.fill_between(groups, mean - half, mean + half, color=method_colour(method), alpha=0.2)
     ax.set_xlabel("task groups (20 robots)")
     ax.set_ylabel("average group completion time")
     ax.legend()
+    return ax
+
+
+def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
+    """Each method's noise-free average completion relative to the lower bound, per scale (mean, 95% CI)."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    scales = [row["scale"] for row in table]
+    present = [m for m in methods if any(f"{m}_gap" in row for row in table)]
+    width = 0.8 / max(1, len(present))
+    for i, method in enumerate(present):
+        x = [j + (i - (len(present) - 1) / 2) * width for j, row in enumerate(table) if f"{method}_gap" in row]
+        ratio = [1 + row[f"{method}_gap"] for row in table if f"{method}_gap" in row]
+        half = [row[f"{method}_gap_ci95"] for row in table if f"{method}_gap" in row]
+        ax.bar(x, ratio, width=width, yerr=half, color=method_colour(method), label=labels.get(method, method))
+    ax.axhline(1.0, color="k", lw=1, label="lower bound")
+    ax.set_xticks(range(len(scales)))
+    ax.set_xticklabels(scales)
+    ax.set_ylabel("noise-free average completion / lower bound")
+    ax.set_ylim(bottom=0.9)
+    ax.legend(fontsize="small", ncol=2)
     return ax

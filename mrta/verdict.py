@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mrta import paper
+from mrta.beyond import METHODS, OURS
 
 FLAT_TOLERANCE = 0.15
 """C2: a method is flat when its largest mean over the four scales is within 15% of its smallest."""
@@ -132,6 +133,80 @@ def claim_c4(figure4: list[dict]) -> Claim:
     )
 
 
+STRONG_MARGIN = 0.20
+"""O2: the strongest classical scheduler is "at least 20% better" than MinInterfere when its paired 95% CI lies
+beyond -20%."""
+
+
+def claim_o1(strength: list[dict], sweep: list[dict]) -> Claim:
+    """Ours: the policy beats the strongest classical scheduler (paired 95% CI below zero), Table I's scales
+    and Figure 4's sizes."""
+    statement = (
+        "The learned policy beats the strongest classical scheduler at every Table I scale (criterion: paired 95% "
+        "CI of policy - best classical below zero)."
+    )
+    if not strength or not strength[0].get("policy_vs_best"):
+        return Claim("O1", statement, False, "no policy results")
+    lines, won = [], 0
+    for row in strength:
+        rel, half = float(row["policy_vs_best"]), float(row["policy_vs_best_ci95"])
+        won += rel + half < 0
+        word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "not significantly different")
+        lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} vs {row['best_classical']} ({word})")
+    evidence = "; ".join(lines)
+    if sweep and sweep[0].get("policy_vs_best"):
+        better = [r for r in sweep if float(r["policy_vs_best"]) + float(r["policy_vs_best_ci95"]) < 0]
+        worse = [r for r in sweep if float(r["policy_vs_best"]) - float(r["policy_vs_best_ci95"]) > 0]
+        evidence += (
+            f"; at 20 robots and {sweep[0]['scale'].split('x')[1]}..{sweep[-1]['scale'].split('x')[1]} groups: "
+            f"better at {len(better)}, worse at {len(worse)} of {len(sweep)} sizes"
+        )
+    return Claim("O1", statement, won == len(strength), evidence)
+
+
+def claim_o2(strength: list[dict]) -> Claim:
+    """Ours: the strongest classical scheduler is at least 20% better than MinInterfere at every scale."""
+    lines, ok = [], bool(strength)
+    for row in strength:
+        best = min((m for m in OURS if row.get(f"{m}_mean")), key=lambda m: float(row[f"{m}_mean"]))
+        rel, half = float(row[f"{best}_vs_mininterfere"]), float(row[f"{best}_vs_mininterfere_ci95"])
+        ok &= rel + half <= -STRONG_MARGIN
+        lines.append(f"{row['scale']}: {best} {100 * rel:+.1f}% ± {100 * half:.1f}")
+    return Claim(
+        "O2",
+        f"Our strongest classical scheduler is at least {100 * STRONG_MARGIN:.0f}% better than MinInterfere at every "
+        f"scale (criterion: the whole paired 95% CI at or beyond -{100 * STRONG_MARGIN:.0f}%).",
+        ok,
+        "; ".join(lines),
+    )
+
+
+def gap_summary(gaps: list[dict]) -> str:
+    """Ours: how far the best method and the policy are from the lower bound without noise, per scale."""
+    parts = []
+    for row in gaps:
+        present = [m for m in METHODS if row.get(f"{m}_gap")]
+        best = min(present, key=lambda m: float(row[f"{m}_gap"]))
+        text = f"{row['scale']}: best {best} {100 * float(row[f'{best}_gap']):+.0f}%"
+        if row.get("policy_gap"):
+            text += f", policy {100 * float(row['policy_gap']):+.0f}%"
+        parts.append(text + f" (CP-SAT: {row['cpsat_statuses']})")
+    return (
+        "Noise-free gap to the best lower bound, `result / bound - 1` (an upper limit on the distance to optimal): "
+        + "; ".join(parts)
+        + "."
+    )
+
+
+def our_claims(results: Path) -> list[Claim]:
+    """The claims of our own (not the paper's), where notebook 06's files exist."""
+    if not (results / "strength.csv").exists():
+        return []
+    strength = _read_csv(results / "strength.csv")
+    sweep = _read_csv(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
+    return [claim_o1(strength, sweep), claim_o2(strength)]
+
+
 def claims(results: Path) -> list[Claim]:
     table1 = _read_csv(results / "table1.csv")
     return [
@@ -175,23 +250,56 @@ def training_summary(checkpoints: Path) -> str:
     return "\n".join(lines)
 
 
+def _verdict_lines(results: Path) -> list[str]:
+    lines = []
+    for claim in claims(results):
+        status = "reproduced" if claim.reproduced else "not reproduced"
+        lines += [f"- **{claim.key}, {status}.** {claim.statement} {claim.evidence}.", ""]
+    ours = our_claims(results)
+    if ours:
+        lines += ["Claims of our own, not the paper's:", ""]
+        for claim in ours:
+            lines += [
+                f"- **{claim.key} (ours), {'holds' if claim.reproduced else 'does not hold'}.** "
+                f"{claim.statement} {claim.evidence}.",
+                "",
+            ]
+        if (results / "gaps.csv").exists():
+            lines += [f"- **Gap to the bound (ours).** {gap_summary(_read_csv(results / 'gaps.csv'))}", ""]
+    return lines
+
+
+SECTIONS = (
+    ("Table I", "table1.md", None),
+    ("Table II", "table2.md", None),
+    ("Figure 4", "figure4.md", "figure4.png"),
+    ("Beyond the paper (ours): Table I with strong classical schedulers", "strength.md", None),
+    ("Beyond the paper (ours): optimality gaps without noise", "gaps.md", "gaps.png"),
+    (
+        "Beyond the paper (ours): Figure 4's sizes with strong classical schedulers",
+        "figure4_strength.md",
+        "figure4_strength.png",
+    ),
+    ("Beyond the paper (ours): other semantics", "sensitivity.md", None),
+)
+"""The result files shown in ``results/README.md``, in order, each with its figure."""
+
+
 def markdown(results: Path, command: str, checkpoints: Path) -> str:
     lines = [
         "# Results: the verdict on the paper's claims",
         "",
         f"Generated by `{command}` from the files in this folder.",
         "",
+        *_verdict_lines(results),
     ]
-    for claim in claims(results):
-        status = "reproduced" if claim.reproduced else "not reproduced"
-        lines += [f"- **{claim.key}, {status}.** {claim.statement} {claim.evidence}.", ""]
     lines += ["## Calibration", "", calibration_summary(results), ""]
     lines += ["## Training", "", training_summary(checkpoints), ""]
-    for name in ("table1.md", "table2.md"):
-        if (results / name).exists():
-            lines += [f"## {'Table I' if name == 'table1.md' else 'Table II'}", "", (results / name).read_text(), ""]
-    if (results / "figure4.png").exists():
-        lines += ["## Figure 4", "", "![Figure 4](figure4.png)", ""]
+    for title, table, figure in SECTIONS:
+        if (results / table).exists():
+            lines += [f"## {title}", "", (results / table).read_text(), ""]
+        if figure and (results / figure).exists():
+            lines += [f"![{title}]({figure})", ""]
     return "\n".join(lines)
 
 
@@ -211,11 +319,21 @@ def update_readme(readme: Path, block: str) -> None:
 
 
 def headline(results: Path, checkpoints: Path) -> str:
-    """The README's first-screen summary: Table I and one line per claim."""
+    """The README's first-screen summary: Table I, the strong classical schedulers, one line per claim."""
     parts = [(results / "table1.md").read_text(), ""]
+    if (results / "strength.md").exists():
+        parts += ["Beyond the paper (ours): the same episodes with classical schedulers aimed at the objective.", ""]
+        parts += [(results / "strength.md").read_text(), ""]
     for claim in claims(results):
         why = "" if claim.reproduced else f" Measured: {claim.evidence}."
         parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}{why}")
+    for claim in our_claims(results):
+        parts.append(
+            f"- {claim.key} (ours): {'holds' if claim.reproduced else 'does not hold'}. {claim.statement} "
+            f"Measured: {claim.evidence}."
+        )
+    if (results / "gaps.csv").exists():
+        parts.append(f"- Gap to the bound (ours): {gap_summary(_read_csv(results / 'gaps.csv'))}")
     parts += [
         "",
         f"Simulator calibration: {calibration_summary(results)}",
@@ -223,6 +341,7 @@ def headline(results: Path, checkpoints: Path) -> str:
         "Checkpoints:",
         training_summary(checkpoints),
         "",
-        "Details, Table II, Figure 4 and the calibration: [results/README.md](results/README.md).",
+        "Details, Table II, Figure 4, the optimality gaps and the other semantics: "
+        "[results/README.md](results/README.md).",
     ]
     return "\n".join(parts)

@@ -56,12 +56,11 @@ class Lookahead(Scheduler):
     def act(self, obs: Observation) -> Assign:
         ordered = self.rule.priority_order(obs)
         k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
-        # The rule's plan for this epoch: with spare robots every task starts, so only the order of the
-        # first choices matters; the candidates keep the coalition the rule gives each.
-        options = [Assign(int(t), int(min(n, obs.num_free))) for t, n in zip(ordered, k, strict=False)]
-        options = options[: self.candidates]
-        if len(options) == 1:
-            return options[0]
+        if obs.num_free >= len(ordered) or self.candidates == 1:
+            # Every executable task starts in this epoch whatever the order: nothing to choose between.
+            return Assign(int(ordered[0]), int(k[0]))
+        # Fewer robots than tasks: which tasks start is the choice; each candidate keeps the rule's coalition.
+        options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates], k, strict=False)]
         unfinished = ~obs.group_done
         costs = [self.trial(obs, action, unfinished) for action in options]
         return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own

@@ -101,7 +101,9 @@ class PriorityListScheduler(Scheduler):
         tables = self.tables(obs)
         tasks = obs.executable
         groups = obs.instance.task_group[tasks]
-        away = ~np.isin(groups, obs.free_robot_location)
+        here = np.zeros(obs.instance.num_groups + 1, dtype=bool)  # the last slot stands for the depot (-1)
+        here[obs.free_robot_location] = True
+        away = ~here[groups]
         score = self.group_key(obs, tables)[groups] + self.locality_weight * obs.model.transfer_time * away
         return tasks[np.lexsort((tasks, -tables.tail[tasks], score))]
 

@@ -1,0 +1,337 @@
+"""Beyond the paper (our additions): strong classical schedulers, lower bounds, optimality gaps, sensitivity.
+
+The paper compares its policy only with Random, GCH and MinInterfere, all blind to the
+objective. These functions put beside them the schedulers of :mod:`mrta.schedulers`
+that aim at it (``srpt``, ``cpath``, ``lookahead``), the lower bounds of
+:mod:`mrta.bounds`, and the same comparison under the other semantics the calibration
+considered. The paper's methods and the policy are read from Table I's and Figure 4's
+per-episode files, so ours run on the same instances and noise seeds (common random
+numbers) and nothing is run twice.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from mrta import experiments, paper
+from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
+from mrta.calibrate import Profile
+from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.execution import ExecutionModel
+from mrta.experiments import POLICY
+from mrta.generate import instance_set
+from mrta.parallel import parallel_map
+
+OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
+"""The strong classical schedulers (our additions)."""
+SWEEP: tuple[str, ...] = ("srpt", "cpath")
+"""Ours on Figure 4's 25..80 groups: the lookahead's trials cost grows with the square of the tasks."""
+CLASSICAL: tuple[str, ...] = (*paper.BASELINES, *OURS)
+METHODS: tuple[str, ...] = (*CLASSICAL, POLICY)
+LABELS = {**experiments.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
+
+
+def read_rows(path: str | os.PathLike) -> list[EpisodeRecord]:
+    """The tidy per-episode table written by :func:`mrta.evaluate.write_csv`."""
+    types = {f.name: f.type for f in fields(EpisodeRecord)}
+    cast = {"str": str, "int": int, "float": float}
+    with Path(path).open() as fh:
+        return [EpisodeRecord(**{k: cast[types[k]](v) for k, v in row.items()}) for row in csv.DictReader(fh)]
+
+
+def run_on_test_sets(
+    scales: Sequence[tuple[int, int]],
+    methods: Mapping[str, object] | Sequence[str],
+    instances: int,
+    model: ExecutionModel | None = None,
+    workers: int | None = None,
+) -> list[EpisodeRecord]:
+    """``methods`` on each scale's fixed test set (noise seed 0), as Table I runs them."""
+    rows: list[EpisodeRecord] = []
+    for scale in scales:
+        rows += evaluate(methods, instance_set("test", *scale, size=instances), model, workers=workers)
+    return rows
+
+
+def _scales(rows: Sequence[EpisodeRecord]) -> list[tuple[int, int]]:
+    return list(dict.fromkeys((r.robots, r.groups) for r in rows))
+
+
+def _relative_difference(rows, method: str, reference: str, reference_mean: float) -> tuple[float, float]:
+    diff, half = paired_difference(rows, method, reference)
+    return diff / reference_mean, half / reference_mean
+
+
+# ------------------------------------------------------------------------------------------- strength
+@dataclass(frozen=True)
+class StrengthRow:
+    """One scale: every method's mean, CI and decision time; each against MinInterfere; the policy against the
+    strongest classical scheduler."""
+
+    scale: str
+    episodes: int
+    means: dict[str, float]
+    ci95: dict[str, float]
+    decision_ms: dict[str, float]
+    vs_mininterfere: dict[str, tuple[float, float]]
+    """``method / MinInterfere - 1`` from the paired per-episode differences, and its 95% CI half-width."""
+    best_classical: str
+    policy_vs_best: tuple[float, float] | None
+    """``policy / best classical - 1`` (paired), and its 95% CI half-width; ``None`` without a policy."""
+
+
+def strength_table(rows: Sequence[EpisodeRecord]) -> list[StrengthRow]:
+    out = []
+    for robots, groups in _scales(rows):
+        sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
+        summary = {s.method: s for s in summarize(sel)}
+        reference = summary["mininterfere"].mean
+        versus = {m: _relative_difference(sel, m, "mininterfere", reference) for m in summary if m != "mininterfere"}
+        best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+        policy = _relative_difference(sel, POLICY, best, summary[best].mean) if POLICY in summary else None
+        out.append(
+            StrengthRow(
+                scale=f"{robots}x{groups}",
+                episodes=summary["mininterfere"].episodes,
+                means={m: s.mean for m, s in summary.items()},
+                ci95={m: s.ci95 for m, s in summary.items()},
+                decision_ms={m: s.mean_decision_ms for m, s in summary.items()},
+                vs_mininterfere=versus,
+                best_classical=best,
+                policy_vs_best=policy,
+            )
+        )
+    return out
+
+
+def _present(rows: Sequence, attribute: str = "means") -> list[str]:
+    return [m for m in METHODS if any(m in getattr(r, attribute) for r in rows)]
+
+
+def strength_csv(table: Sequence[StrengthRow]) -> str:
+    methods = _present(table)
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(
+        ["scale", "episodes"]
+        + [
+            f"{m}_{k}"
+            for m in methods
+            for k in ("mean", "ci95", "decision_ms", "vs_mininterfere", "vs_mininterfere_ci95")
+        ]
+        + ["best_classical", "policy_vs_best", "policy_vs_best_ci95"]
+    )
+    for r in table:
+        cells: list = [r.scale, r.episodes]
+        for m in methods:
+            rel, half = r.vs_mininterfere.get(m, ("", ""))
+            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.decision_ms.get(m, ""), rel, half]
+        cells += [r.best_classical, *(r.policy_vs_best or ("", ""))]
+        writer.writerow(cells)
+    return out.getvalue()
+
+
+def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
+    methods = _present(table)
+    lines = [
+        "| scale | " + " | ".join(LABELS[m] for m in methods) + " | policy vs strongest classical |",
+        "|" + "---|" * (len(methods) + 2),
+    ]
+    for r in table:
+        cells = []
+        for m in methods:
+            if m not in r.means:
+                cells.append("-")
+                continue
+            cell = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
+            if m in r.vs_mininterfere:
+                rel, half = r.vs_mininterfere[m]
+                cell += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
+            cells.append(cell)
+        if r.policy_vs_best is None:
+            verdict = "-"
+        else:
+            rel, half = r.policy_vs_best
+            word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "no significant difference")
+            verdict = f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{word}**"
+        lines.append(f"| {r.scale} | " + " | ".join(cells) + f" | {verdict} |")
+    times = " · ".join(
+        f"{LABELS[m]} " + "/".join(f"{r.decision_ms[m]:.3g}" for r in table if m in r.decision_ms) for m in methods
+    )
+    note = (
+        f"Mean average task-group completion time over the {table[0].episodes} test episodes of each scale (the "
+        "calibrated model, the same instances and noise as Table I), ± its 95% CI; in brackets, the paired "
+        "difference to MinInterfere with its 95% CI. Last column: the policy against the classical scheduler with "
+        "the lowest mean at that scale (paired 95% CI). Columns marked (ours) are additions to the paper. "
+        f"Mean decision time in ms, scale by scale: {times}."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def sweep_points(table: Sequence[StrengthRow]) -> list[dict]:
+    """A strength table over Figure 4's sizes, as the rows :func:`mrta.plots.figure4` draws."""
+    return [
+        {
+            "groups": int(r.scale.split("x")[1]),
+            **{f"{m}_{k}": v for m in r.means for k, v in (("mean", r.means[m]), ("ci95", r.ci95[m]))},
+        }
+        for r in table
+    ]
+
+
+# ------------------------------------------------------------------------------------------- bounds, gaps
+def _instance_bounds(job: tuple) -> dict:
+    robots, groups, index, instance, model, cpsat_limit = job
+    closed = closed_form_bound(instance, model)
+    row = {"robots": robots, "groups": groups, "instance": index, "closed_form": closed.value}
+    row.update(cpsat=np.nan, cpsat_status="", cpsat_relaxation_schedule=np.nan, cpsat_seconds=0.0)
+    if cpsat_limit:
+        exact = cpsat_bound(instance, model, time_limit=cpsat_limit)
+        row.update(
+            cpsat=exact.value,
+            cpsat_status=exact.status,
+            cpsat_relaxation_schedule=np.nan if exact.relaxation_schedule is None else exact.relaxation_schedule,
+            cpsat_seconds=exact.seconds,
+        )
+    row["best"] = float(np.nanmax([row["closed_form"], row["cpsat"]]))
+    return row
+
+
+def bounds_on_test_sets(
+    scales: Sequence[tuple[int, int]],
+    instances: int,
+    model: ExecutionModel | None = None,
+    cpsat_limits: Mapping[tuple[int, int], float] | None = None,
+    workers: int | None = None,
+) -> list[dict]:
+    """Per test instance: the closed-form bound, CP-SAT's (where ``cpsat_limits`` gives the scale a deterministic
+    time limit), and the best of them, under the nominal part of ``model``."""
+    model = nominal_model(model if model is not None else ExecutionModel())
+    limits = dict(cpsat_limits or {})
+    jobs = [
+        (*scale, i, inst, model, limits.get(scale, 0.0))
+        for scale in scales
+        for i, inst in enumerate(instance_set("test", *scale, size=instances))
+    ]
+    return parallel_map(_instance_bounds, jobs, workers or os.cpu_count() or 1)
+
+
+def gap_table(noise_free: Sequence[EpisodeRecord], bounds: Sequence[dict]) -> list[dict]:
+    """Per scale: the mean best bound, CP-SAT's statuses, and every method's mean gap ``result / bound - 1``
+    over the instances (noise-free runs), with its 95% CI."""
+    best = {(b["robots"], b["groups"], b["instance"]): b["best"] for b in bounds}
+    out = []
+    for robots, groups in _scales(noise_free):
+        scale_bounds = [b for b in bounds if (b["robots"], b["groups"]) == (robots, groups)]
+        row: dict = {"scale": f"{robots}x{groups}", "instances": len(scale_bounds)}
+        row["closed_form_mean"] = float(np.mean([b["closed_form"] for b in scale_bounds]))
+        row["bound_mean"] = float(np.mean([b["best"] for b in scale_bounds]))
+        statuses = [b["cpsat_status"] for b in scale_bounds if b["cpsat_status"]]
+        row["cpsat_statuses"] = ", ".join(f"{statuses.count(s)} {s}" for s in sorted(set(statuses))) or "not run"
+        lifted = [b["cpsat"] / b["closed_form"] - 1 for b in scale_bounds if b["cpsat_status"]]
+        row["cpsat_lift_mean"] = float(np.mean(lifted)) if lifted else ""
+        for method in METHODS:
+            sel = [r for r in noise_free if (r.method, r.robots, r.groups) == (method, robots, groups)]
+            if sel:
+                gaps = [r.average_completion / best[(robots, groups, r.instance)] - 1 for r in sel]
+                row[f"{method}_mean"] = float(np.mean([r.average_completion for r in sel]))
+                row[f"{method}_gap"], row[f"{method}_gap_ci95"] = mean_ci(gaps)
+        out.append(row)
+    return out
+
+
+def gap_markdown(table: Sequence[dict], command: str) -> str:
+    methods = [m for m in METHODS if any(f"{m}_gap" in r for r in table)]
+    lines = [
+        "| scale | best lower bound | CP-SAT | " + " | ".join(LABELS[m] for m in methods) + " |",
+        "|" + "---|" * (len(methods) + 3),
+    ]
+    for r in table:
+        lift = "" if r["cpsat_lift_mean"] == "" else f"; {100 * r['cpsat_lift_mean']:+.2f}% over the closed form"
+        cells = [
+            f"{100 * r[f'{m}_gap']:+.0f}% ± {100 * r[f'{m}_gap_ci95']:.0f}" if f"{m}_gap" in r else "-" for m in methods
+        ]
+        lines.append(
+            f"| {r['scale']} | {r['bound_mean']:.0f} | {r['cpsat_statuses']}{lift} | " + " | ".join(cells) + " |"
+        )
+    note = (
+        "Noise-free optimality gap (ours, not in the paper): every method run with the execution noise off on the "
+        f"{table[0]['instances']} test instances of each scale, as `result / lower bound - 1` per instance, mean ± 95% "
+        "CI. The lower bound is the best of the closed-form bound and CP-SAT's proven bound (where run) on the "
+        "relaxation of `mrta.bounds`; it ignores travel between groups and idle robots, so the true optimum lies "
+        "somewhere between the bound and the best method: a gap is an upper limit on how far a method is from optimal."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+# ------------------------------------------------------------------------------------------- sensitivity
+def sensitivity_profiles(calibration: dict) -> dict[str, Profile]:
+    """The calibration grid's best event-driven profile and its best coalition-release profile (those the grid
+    holds: a quick calibration's small grid may lack them)."""
+    grid = sorted(calibration["grid"], key=lambda p: p["loss"])
+    wanted = {
+        "best event-driven grid point": lambda p: p["decision_interval"] == 0,
+        "best coalition-release grid point": lambda p: p["release"] == "coalition",
+    }
+    out = {}
+    for name, chosen in wanted.items():
+        point = next((p for p in grid if chosen(p["profile"])), None)
+        if point is not None:
+            out[f"{name} (loss {point['loss']:.2f})"] = Profile(**point["profile"])
+    return out
+
+
+def sensitivity_table(rows_by_profile: Mapping[str, Sequence[EpisodeRecord]]) -> list[dict]:
+    """Per profile and scale: the classical schedulers ranked by mean, and the best one against MinInterfere."""
+    out = []
+    for profile, rows in rows_by_profile.items():
+        for robots, groups in _scales(rows):
+            sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
+            summary = {s.method: s.mean for s in summarize(sel)}
+            ranking = sorted((m for m in summary if m in CLASSICAL), key=summary.get)
+            best = ranking[0]
+            margin = (
+                (np.nan, np.nan)
+                if best == "mininterfere"
+                else _relative_difference(sel, best, "mininterfere", summary["mininterfere"])
+            )
+            out.append(
+                {
+                    "profile": profile,
+                    "scale": f"{robots}x{groups}",
+                    "ranking": " < ".join(ranking),
+                    "best": best,
+                    "best_vs_mininterfere": margin[0],
+                    "best_vs_mininterfere_ci95": margin[1],
+                    **{f"{m}_mean": v for m, v in summary.items()},
+                }
+            )
+    return out
+
+
+def sensitivity_markdown(table: Sequence[dict], calibrated: Sequence[StrengthRow], command: str) -> str:
+    lines = ["| profile | scale | ranking (lowest mean first) | best vs MinInterfere |", "|---|---|---|---|"]
+    for r in calibrated:
+        ranking = sorted((m for m in r.means if m in CLASSICAL), key=r.means.get)
+        rel, half = r.vs_mininterfere.get(ranking[0], (np.nan, np.nan))
+        lines.append(
+            f"| calibrated (default) | {r.scale} | {' < '.join(ranking)} | {100 * rel:+.1f}% ± {100 * half:.1f} |"
+        )
+    for r in table:
+        lines.append(
+            f"| {r['profile']} | {r['scale']} | {r['ranking']} | "
+            f"{100 * r['best_vs_mininterfere']:+.1f}% ± {100 * r['best_vs_mininterfere_ci95']:.1f} |"
+        )
+    note = (
+        "The classical schedulers under the semantics the calibration rejected (ours): the calibration grid's best "
+        "event-driven and best coalition-release profiles, read from `calibration.json`, on the same test instances "
+        "and noise seeds (the lookahead is left out for its cost). The policy is not retrained for them."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
