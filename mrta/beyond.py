@@ -273,11 +273,12 @@ def gap_markdown(table: Sequence[dict], command: str) -> str:
 
 # ------------------------------------------------------------------------------------------- sensitivity
 def sensitivity_profiles(calibration: dict) -> dict[str, Profile]:
-    """The calibration grid's best event-driven profile and its best coalition-release profile (those the grid
-    holds: a quick calibration's small grid may lack them)."""
+    """The calibration grid's best event-driven profile with robot release and its best coalition-release
+    profile (those the grid holds: a quick calibration's small grid may lack them). The best event-driven point
+    of all has coalition release, so asking for robot release keeps the two apart."""
     grid = sorted(calibration["grid"], key=lambda p: p["loss"])
     wanted = {
-        "best event-driven grid point": lambda p: p["decision_interval"] == 0,
+        "best event-driven robot-release grid point": lambda p: p["decision_interval"] == 0 and p["release"] == "robot",
         "best coalition-release grid point": lambda p: p["release"] == "coalition",
     }
     out = {}

@@ -41,6 +41,8 @@ WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
 
 def _index(value: object, what: str, smallest: int) -> int:
     """``value`` as an int: an integer (Python or numpy), not a bool, a float or a string, at least ``smallest``."""
+    if type(value) is int and value >= smallest:  # the common case, checked first: actions are made per decision
+        return value
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{what} must be an integer, got {type(value).__name__} {value!r}")
     if value < smallest:
@@ -235,7 +237,7 @@ class MRTAEnv:
         self._require_reset("step()")
         if not isinstance(action, (Assign, SetParallelism)):
             raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
-        if self.done:
+        if self._unfinished_groups == 0:
             raise RuntimeError("the episode is over; call reset()")
         task, k = self._resolve(action)
         self._assign(task, k)
@@ -244,10 +246,11 @@ class MRTAEnv:
         reward = -self._cost_since_decision
         self._cost_since_decision = 0.0
         info: dict[str, Any] = {"time": self.time}
-        if self.done:
+        done = self._unfinished_groups == 0
+        if done:
             info["average_completion"] = float(self._group_completion.mean())
             info["makespan"] = float(self._group_completion.max())
-        return self._observation(), reward, self.done, False, info
+        return self._observation(), reward, done, False, info
 
     def _require_reset(self, what: str) -> None:
         if not self._started:
@@ -376,7 +379,7 @@ class MRTAEnv:
         """Apply events until a robot is free while a task is executable (at a decision tick,
         when ``decision_interval > 0``), or the episode ends."""
         interval = self.model.decision_interval
-        while not self.done:
+        while self._unfinished_groups:
             if self._free and self._any_executable():
                 if interval == 0.0:
                     return

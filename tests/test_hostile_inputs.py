@@ -375,6 +375,20 @@ def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
     assert data["iteration"] >= 1
 
 
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
+def test_interrupted_calibration_writes_nothing(tmp_path):
+    proc = _start(["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"], tmp_path)
+    _wait_for(lambda: len(_children(proc.pid)) >= 2)
+    workers = _children(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(30)
+    _wait_for(lambda: not any(_alive(w) for w in workers), seconds=10)
+    err = proc.stderr.read()
+    assert proc.returncode == 130 and err.count("\n") == 1, err
+    assert "mrta calibrate: interrupted; nothing was written (fit.json is as it was)" in err
+    assert not (tmp_path / "fit.json").exists()
+
+
 # --------------------------------------------------------------------------- 4. messages that name the culprit
 @pytest.mark.parametrize(
     "change, needle",
