@@ -1,9 +1,9 @@
 """Worker processes that never outlive their parent.
 
 ``parallel_map`` is ``map`` over a process pool whose workers ignore Ctrl-C (the
-parent handles it and terminates them as the pool closes), and end themselves
-when the parent dies without closing the pool (SIGKILL): each worker watches its
-parent's pid from a daemon thread.
+parent handles it) and are killed at once when the map fails or is interrupted,
+rather than left to finish their jobs. A worker also ends itself when the parent
+dies without that chance (SIGKILL): it watches its parent's pid from a daemon thread.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
 
 Job = TypeVar("Job")
@@ -42,6 +43,15 @@ def parallel_map(
     """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one)."""
     if workers <= 1 or len(jobs) <= 1:
         return [function(job) for job in jobs]
-    with multiprocessing.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(),)) as pool:
-        # Leaving the block terminates the workers, also on an error or an interrupt.
-        return pool.map(function, jobs, chunksize=chunksize)
+    executor = ProcessPoolExecutor(min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(),))
+    try:
+        results = list(executor.map(function, jobs, chunksize=chunksize))
+    except BaseException:
+        # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
+        # idle worker holds its task queue's lock, which is why this is an executor.)
+        for child in multiprocessing.active_children():
+            child.kill()
+        executor.shutdown(wait=False, cancel_futures=True)
+        raise
+    executor.shutdown()
+    return results
