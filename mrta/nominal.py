@@ -1,8 +1,8 @@
 """What the scheduler-visible nominal model says about an instance, computed once.
 
 Everything here uses only ``ExecutionModel.nominal_time`` (``delta(d, k)`` with no
-hidden congestion factor and no noise) and the DAGs, so the strong schedulers and
-the lower bounds may both read it without seeing anything a scheduler may not.
+hidden congestion factor and no noise) and the DAGs, so a scheduler may read it
+without seeing anything it may not.
 """
 
 from __future__ import annotations
@@ -23,34 +23,16 @@ class NominalTables:
     """``(num_tasks, num_robots)``: ``times[t, k - 1] = delta(d_t, k)``."""
     solo: np.ndarray
     """``delta(d_t, 1)``: the time of one robot alone, which is also its robot-time (work)."""
-    work: np.ndarray
-    """``min_k k * delta(d_t, k)``: the least robot-time the task can take (the work bound's unit)."""
-    fastest: np.ndarray
-    """``min_k delta(d_t, k)``: the shortest time any coalition takes."""
-    fastest_k: np.ndarray
-    """The smallest ``k`` reaching ``fastest``."""
     tail: np.ndarray
     """Longest path of ``solo`` times from the task to a sink of its group, the task included
     (the upward rank of list scheduling)."""
-    fastest_tail: np.ndarray
-    """The same path with ``fastest`` times: no schedule finishes the task's descendants sooner after it starts."""
 
     @classmethod
     def of(cls, instance: Instance, model: ExecutionModel) -> NominalTables:
         ks = np.arange(1, instance.num_robots + 1)
         times = np.array([[model.nominal_time(d, int(k)) for k in ks] for d in instance.workloads])
-        fastest_k = times.argmin(axis=1) + 1
         solo = times[:, 0].copy()
-        fastest = times.min(axis=1)
-        return cls(
-            times=times,
-            solo=solo,
-            work=(times * ks).min(axis=1),
-            fastest=fastest,
-            fastest_k=fastest_k,
-            tail=longest_paths(instance, solo),
-            fastest_tail=longest_paths(instance, fastest),
-        )
+        return cls(times=times, solo=solo, tail=longest_paths(instance, solo))
 
     @property
     def num_robots(self) -> int:
