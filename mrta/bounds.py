@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -79,9 +79,6 @@ class Bound:
     relaxation's optimum, *not* a bound on the real problem."""
     seconds: float = 0.0
     """Wall time spent."""
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def nominal_model(model: ExecutionModel) -> ExecutionModel:
@@ -272,8 +269,3 @@ def cpsat_bound(
     value = max(float(solver.best_objective_bound), 0.0) / n_groups
     schedule = float(solver.objective_value) / n_groups if status in ("optimal", "feasible") else None
     return Bound("cp-sat", value, status, schedule, time.perf_counter() - started)
-
-
-def best_bound(bounds: list[Bound]) -> Bound:
-    """The largest of several valid lower bounds."""
-    return max(bounds, key=lambda b: b.value)
