@@ -60,7 +60,7 @@ PARAMS += -p retrain True
 endif
 EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 
-reproduce: $(EXECUTED) ## Regenerate calibration, Tables I and II and Figure 4 into results/ (QUICK=1: tiny run; RETRAIN=1: train first)
+reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first)
 	@echo "done: $(OUT)/"
 
 $(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
