@@ -42,6 +42,15 @@ DEPOT = -1
 """Location of a robot before its first task."""
 
 
+def _finite(name: str, value: object) -> float:
+    """``value`` as a float: a real number (not a bool or a string), finite."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return float(value)
+
+
 @runtime_checkable
 class DurationModel(Protocol):
     """``delta``: the mean time each robot of a ``k``-robot coalition spends on a task."""
@@ -64,12 +73,7 @@ class USLDuration:
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "rate"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise TypeError(f"{name} must be a number, got {value!r}")
-            if not np.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
         if self.alpha < 0 or self.beta < 0 or self.rate <= 0:
             raise ValueError("USLDuration needs alpha >= 0, beta >= 0 and rate > 0")
 
@@ -119,12 +123,10 @@ class ExecutionModel:
         if not isinstance(self.duration, DurationModel):
             raise TypeError("duration must provide mean_time(workload, k, congestion)")
         for name in ("noise_std", "transfer_time", "depot_transfer_time", "congestion_spread", "decision_interval"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise TypeError(f"{name} must be a number, got {value!r}")
-            if not np.isfinite(value) or value < 0:
+            value = _finite(name, getattr(self, name))
+            if value < 0:
                 raise ValueError(f"{name} must be finite and non-negative, got {value}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, value)
         if self.release not in ("robot", "coalition"):
             raise ValueError(f"release must be 'robot' or 'coalition', not {self.release!r}")
         if not 0.0 < self.min_time_fraction < 1.0:

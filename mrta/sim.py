@@ -281,32 +281,25 @@ class MRTAEnv:
         if model is None:
             model = replace(obs.model, noise_std=0.0, congestion_spread=0.0)
         env = cls(obs.instance, model, record_schedule=False)
+        env.reset(seed=0)  # fresh episode bookkeeping; the state below comes from the observation
         inst = obs.instance
-        n, m = inst.num_tasks, inst.num_robots
-        env._congestion = np.ones(n)
-        env._uniforms = np.full((n, m), 0.5)
+        env._congestion = np.ones(inst.num_tasks)
         env.time = float(obs.time)
         env._state = obs.task_state.astype(np.int8)
         done = env._state == DONE
-        env._pending_preds = env._num_preds.copy()
         for u, v in inst.edge_index.T:
             env._pending_preds[v] -= int(done[u])
         env._robots_on_task = obs.robots_on_task.astype(np.int64)
         env._parts_left = env._robots_on_task.tolist()
-        env._coalition = [[] for _ in range(n)]
         env._task_start = obs.task_start.copy()
         env._task_expected_end = obs.task_expected_end.copy()
         env._group_busy = obs.group_busy.astype(np.int64)
         env._group_tasks_left = np.add.reduceat(~done, inst.group_offsets[:-1]).tolist()
-        env._group_completion = np.full(inst.num_groups, np.nan)
         env._unfinished_groups = int((~obs.group_done).sum())
-        env._location = [DEPOT] * m
         env._free = obs.free_robots.tolist()
         for robot, where in zip(env._free, obs.free_robot_location.tolist(), strict=True):
             env._location[robot] = where
-        busy = iter(sorted(set(range(m)) - set(env._free)))
-        env._events = []
-        env._seq = 0
+        busy = iter(sorted(set(range(inst.num_robots)) - set(env._free)))
         for task in np.flatnonzero(env._state == RUNNING).tolist():
             end = max(float(obs.task_expected_end[task]), env.time)
             for _ in range(int(env._robots_on_task[task])):
@@ -315,10 +308,6 @@ class MRTAEnv:
                 env._coalition[task].append(robot)
                 heapq.heappush(env._events, (end, env._seq, robot, task))
                 env._seq += 1
-        env._cost_since_decision = 0.0
-        env.decisions = 0
-        env.schedule = []
-        env._started = True
         return env
 
     @property
