@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train reproduce clean FORCE
+.PHONY: help install test lint bench train reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -23,6 +23,7 @@ install: $(STAMP) ## Create .venv and install torch (CPU) and the package with i
 test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everything up from nothing)
 	$(BIN)/pytest -q -n 2
 	$(MAKE) --no-print-directory reproduce QUICK=1
+	$(BIN)/python -m mrta.notebook_check .quick
 
 lint: $(STAMP) ## Check the code with ruff
 	$(BIN)/ruff check mrta tests notebooks
@@ -63,13 +64,24 @@ EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first)
 	@echo "done: $(OUT)/"
 
+# Each notebook prints its elapsed time; papermill's cell progress goes to the terminal, its log to $(OUT)/.NAME.log.
 $(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
 	@mkdir -p $(OUT)
 	@echo "==> $< -> $@"
-	@$(BIN)/papermill --cwd . --no-progress-bar $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log 2>&1 \
-		|| { tail -40 $(OUT)/.$*.log; exit 1; }
+	@start=$$(date +%s); \
+	$(BIN)/papermill --cwd . --log-level WARNING $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log \
+		|| { tail -40 $(OUT)/.$*.log; exit 1; }; \
+	echo "    $@: $$(( $$(date +%s) - start )) s"
 
 FORCE:
+
+LAB_STAMP := $(VENV)/.lab-installed
+$(LAB_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[dev,lab]'
+	touch $(LAB_STAMP)
+
+lab: $(LAB_STAMP) ## Open the notebooks in JupyterLab with the project's environment
+	$(BIN)/jupyter lab notebooks/
 
 clean: ## Remove the environment and caches
 	rm -rf $(VENV) .quick .pytest_cache .ruff_cache .hypothesis build *.egg-info

@@ -164,10 +164,13 @@ def _run(args: argparse.Namespace) -> int:
     print(f"decisions           {result.decisions}")
     print(f"mean decision time  {times.mean() * 1e3:.3f} ms")
     if args.gantt:
+        import matplotlib
+
+        matplotlib.use("Agg")  # a file is written; no screen is assumed
         from mrta.plots import gantt, save_figure
 
         title = f"{scheduler.name}: average completion {result.average_completion:.0f}"
-        save_figure(gantt(result.schedule, instance.num_robots, title=title), args.gantt)
+        save_figure(gantt(result.schedule, instance.num_robots, title=title), args.gantt, close=True)
         print(f"wrote {args.gantt}")
     return 0
 
@@ -176,6 +179,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from mrta.evaluate import evaluate, summarize, write_csv
     from mrta.generate import instance_set
     from mrta.instance import load_instance
+    from mrta.schedulers import SCHEDULERS
 
     duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
     if duplicates:
@@ -187,17 +191,37 @@ def _evaluate(args: argparse.Namespace) -> int:
         instances = [load_instance(p) for p in args.instance]
     else:
         instances = instance_set(args.set or "test", args.robots or 5, args.groups or 5, args.instances or 50)
-    rows = evaluate(args.methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
-    print(f"{'method':<14}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
+    methods: dict = {m: m for m in args.methods or ([] if args.checkpoint else sorted(SCHEDULERS))}
+    methods.update(_checkpoint_methods(args.checkpoint or []))
+    rows = evaluate(methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
+    width = max(14, *(len(m) + 2 for m in methods))
+    print(f"{'method':<{width}}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
     for s in summarize(rows):
         print(
-            f"{s.method:<14}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
+            f"{s.method:<{width}}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
             f"{s.mean_decision_ms:>13.3f}"
         )
     if args.out:
         write_csv(rows, args.out)
         print(f"wrote {args.out}")
     return 0
+
+
+def _checkpoint_methods(paths: list[str]) -> dict:
+    """``--checkpoint`` files as methods labelled by file name (by path where two names clash), each checked
+    here so that a bad file is one line before any episode runs."""
+    from mrta.evaluate import CheckpointPolicy
+    from mrta.train import load_policy
+
+    names = [Path(p).name for p in paths]
+    out = {}
+    for path, name in zip(paths, names, strict=True):
+        if path in (c.path for c in out.values()):
+            raise UsageError(f"--checkpoint {path}: given more than once")
+        load_policy(path)
+        label = name if names.count(name) == 1 else path
+        out[label] = CheckpointPolicy(path, label)
+    return out
 
 
 POLICY_OPTIONS = {"embed_channels": "embed", "hidden_channels": "hidden"}
@@ -217,6 +241,10 @@ def _train_config(args: argparse.Namespace, base):
     policy = {f: getattr(args, o) for f, o in POLICY_OPTIONS.items() if getattr(args, o) is not None}
     if args.no_message_norm:
         policy["message_norm"] = False
+    if args.no_free_robot_input:
+        policy["free_robot_input"] = False
+    if args.decision_features:
+        policy["decision_features"] = True
     model = model_to_dict(_model(args, model_from_dict(base.model)))
     return replace(base, **given, policy=replace(base.policy, **policy), model=model)
 
@@ -379,7 +407,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_run, kept=_kept_nothing)
 
     p = sub.add_parser("evaluate", help="compare methods on instance files or a named instance set")
-    p.add_argument("--methods", nargs="+", choices=sorted(SCHEDULERS), default=sorted(SCHEDULERS))
+    p.add_argument(
+        "--methods",
+        nargs="+",
+        choices=sorted(SCHEDULERS),
+        help="registered schedulers (default: all of them, or none when --checkpoint is given)",
+    )
+    p.add_argument(
+        "--checkpoint",
+        action="append",
+        metavar="PATH",
+        help="also evaluate the greedy policy of this checkpoint, labelled by its file name (repeatable)",
+    )
     p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
     p.add_argument("--set", choices=["test", "validation"], help="the generated set (default test)")
     p.add_argument("--robots", type=SCALE, help="robots of the generated set (default 5)")
@@ -397,7 +436,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Options left out take the --preset's value, the resumed checkpoint's, or else "
         "mrta.train.TrainConfig's default.",
     )
-    p.add_argument("--preset", help="the settings of a shipped checkpoint, named by its scale (e.g. 20x20)")
+    p.add_argument(
+        "--preset",
+        help="the settings of a shipped checkpoint: the paper policy by its scale (20x20), the extended one as "
+        "extended-20x20",
+    )
     p.add_argument("--robots", type=SCALE)
     p.add_argument("--groups", type=SCALE)
     p.add_argument("--iterations", type=COUNT)
@@ -409,8 +452,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="warm start: clone --imitation-expert for this many iterations first (default 0: pure REINFORCE)",
     )
     p.add_argument("--imitation-expert", choices=sorted(SCHEDULERS))
+    p.add_argument("--learning-rate", type=_number(0.0, strict=True), help="Adam's step size")
+    p.add_argument("--entropy-start", type=_number(0.0), help="entropy bonus weight at the first RL iteration")
+    p.add_argument("--entropy-end", type=_number(0.0), help="entropy bonus weight after the decay")
+    p.add_argument("--entropy-decay-iterations", type=_integer(0), help="iterations of the linear decay")
+    p.add_argument(
+        "--update-epochs", type=COUNT, help="gradient steps per iteration's experience (1: REINFORCE; more: PPO)"
+    )
+    p.add_argument("--clip-ratio", type=_number(0.0, strict=True), help="PPO's clipping range")
     p.add_argument("--embed", type=COUNT, help="embedding size")
     p.add_argument("--hidden", type=COUNT, help="hidden width of every MLP")
+    p.add_argument(
+        "--decision-features",
+        action="store_true",
+        default=None,
+        help="the extended policy: the heads also read the decision features (see mrta.nn.encode)",
+    )
+    p.add_argument(
+        "--no-free-robot-input",
+        action="store_true",
+        help="the network of the first checkpoints, without the free robots as an input (ablation)",
+    )
     p.add_argument(
         "--no-message-norm",
         action="store_true",

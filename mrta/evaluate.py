@@ -68,12 +68,43 @@ def run_episode(
     return env.result(), np.array(decision_times)
 
 
-def _resolve(method: str | SchedulerFactory) -> SchedulerFactory:
-    return (lambda: make_scheduler(method)) if isinstance(method, str) else method
+Method = str | Scheduler | SchedulerFactory
+"""A registry name, a scheduler (reset before each episode, so one object serves them all) or a factory."""
+
+
+def _resolve(method: Method) -> SchedulerFactory:
+    if isinstance(method, str):
+        return lambda: make_scheduler(method)
+    if isinstance(method, Scheduler):
+        return lambda: method
+    if callable(method):
+        return method
+    raise TypeError(
+        f"a method is a registry name, a Scheduler or a function returning one, got {type(method).__name__}"
+    )
+
+
+class CheckpointPolicy:
+    """A picklable factory of the greedy policy of a checkpoint (loaded in the process that runs it)."""
+
+    def __init__(self, path: str | os.PathLike, name: str | None = None, threads: int = 1):
+        self.path = os.fspath(path)
+        self.name = name or os.path.basename(self.path)
+        self.threads = threads
+
+    def __call__(self) -> Scheduler:
+        import torch
+
+        from mrta.nn.policy import PolicyScheduler
+        from mrta.train import load_policy
+
+        torch.set_num_threads(self.threads)  # tiny graphs: more threads only contend (see mrta run --threads)
+        policy, _ = load_policy(self.path)
+        return PolicyScheduler(policy, name=self.name)
 
 
 def _run_jobs(
-    job: tuple[str, str | SchedulerFactory, list[tuple[int, Instance]], Sequence[int], ExecutionModel],
+    job: tuple[str, Method, list[tuple[int, Instance]], Sequence[int], ExecutionModel],
 ) -> list[EpisodeRecord]:
     name, method, indexed, seeds, model = job
     factory = _resolve(method)
@@ -101,7 +132,7 @@ def _run_jobs(
 
 
 def evaluate(
-    methods: Sequence[str] | Mapping[str, str | SchedulerFactory],
+    methods: Sequence[str] | Mapping[str, Method],
     instances: Sequence[Instance],
     model: ExecutionModel | None = None,
     seeds: Sequence[int] = (0,),
@@ -109,12 +140,14 @@ def evaluate(
 ) -> list[EpisodeRecord]:
     """Run every method on every instance and seed; rows come back in a fixed order.
 
-    ``methods`` are registry names, or a mapping ``label -> name or factory`` (a
-    factory must be picklable when ``workers > 1``). ``workers`` defaults to the
+    ``methods`` are registry names, or a mapping ``label -> name, Scheduler or factory`` (a
+    scheduler or factory must be picklable when ``workers > 1``). ``workers`` defaults to the
     number of cores. Instance ``i`` keeps index ``i`` in the table.
     """
     model = model if model is not None else ExecutionModel()
     named = dict(methods) if isinstance(methods, Mapping) else {m: m for m in methods}
+    for method in named.values():
+        _resolve(method)  # refuse a wrong kind here, not in a worker
     workers = workers or os.cpu_count() or 1
     indexed = list(enumerate(instances))
     chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))

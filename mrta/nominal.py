@@ -13,6 +13,7 @@ import numpy as np
 
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
+from mrta.sim import DONE, RUNNING, Observation
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,4 +48,30 @@ def longest_paths(instance: Instance, durations: np.ndarray) -> np.ndarray:
             succ = group.successors[t]
             if succ:
                 out[offset + t] += max(out[offset + s] for s in succ)
+    return out
+
+
+def remaining_work(obs: Observation, tables: NominalTables) -> np.ndarray:
+    """Robot-time still ahead per task at one robot's pace: a running task's share of its workload still
+    ahead (the paper's ``w1``) times ``delta(d, 1) / d``."""
+    return obs.remaining_workload * (tables.solo / obs.instance.workloads)
+
+
+def group_remaining_work(obs: Observation, tables: NominalTables) -> np.ndarray:
+    """:func:`remaining_work` summed per group (the key of shortest-remaining-work-first)."""
+    inst = obs.instance
+    return np.bincount(inst.task_group, weights=remaining_work(obs, tables), minlength=inst.num_groups)
+
+
+def group_critical_path(obs: Observation, tables: NominalTables) -> np.ndarray:
+    """Per group, its remaining critical path: the longest tail among its unstarted tasks, and the nominal
+    time still ahead of its running ones plus their successors' tails."""
+    inst = obs.instance
+    state = obs.task_state
+    ahead = np.clip(np.nan_to_num(obs.task_expected_end - obs.time), 0.0, None)
+    successors_tail = tables.tail - tables.solo  # the longest tail among a task's successors
+    path = np.where(state == RUNNING, ahead + successors_tail, tables.tail)
+    path[state == DONE] = 0.0
+    out = np.zeros(inst.num_groups)
+    np.maximum.at(out, inst.task_group, path)
     return out

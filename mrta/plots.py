@@ -1,4 +1,10 @@
-"""Figures: the Gantt chart of an episode's schedule."""
+"""Figures of the project: Gantt charts, calibration, training curves, Figure 4, gaps to the bounds.
+
+Nothing here picks a backend: notebooks draw inline, and the command line selects
+Agg itself before it writes a chart (:func:`mrta.cli._run`). Every method has one
+colour in every figure (:data:`METHOD_COLOURS`). :func:`save_figure` writes a
+figure in each of :data:`FIGURE_FORMATS` (PNG for reading, SVG for papers).
+"""
 
 from __future__ import annotations
 
@@ -7,16 +13,17 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
-matplotlib.use("Agg")  # figures are written to files; no screen is assumed
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+from mrta.io import atomic_write_bytes
+from mrta.sim import SchedulePart
 
-from mrta.io import atomic_write_bytes  # noqa: E402
-from mrta.sim import SchedulePart  # noqa: E402
+FIGURE_FORMATS = ("png", "svg")
+"""What :func:`save_figure` writes for a path without a suffix."""
 
 METHOD_COLOURS = {
     "random": "C0",
@@ -26,6 +33,7 @@ METHOD_COLOURS = {
     "srpt": "C4",
     "cpath": "C5",
     "lookahead": "C6",
+    "extended": "C8",
 }
 """One colour per method in every figure."""
 
@@ -69,14 +77,22 @@ def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = N
     return ax
 
 
-def save_figure(ax: Axes, path: str | os.PathLike) -> None:
-    """Write the axes' figure atomically; the format follows the file's suffix."""
-    fig = ax.figure
+def save_figure(figure: Axes | Figure, path: str | os.PathLike, close: bool = False) -> list[Path]:
+    """Write a figure (or the figure of axes) atomically and return the files written.
+
+    A path with a suffix gets that one format; a path without one gets a file per
+    :data:`FIGURE_FORMATS`. The figure stays open (a notebook then shows it) unless ``close``."""
+    fig = figure.figure if isinstance(figure, Axes) else figure
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+    path = Path(path)
+    targets = [path] if path.suffix else [path.with_suffix(f".{f}") for f in FIGURE_FORMATS]
+    for target in targets:
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=target.suffix.lstrip("."), dpi=120)
+        atomic_write_bytes(target, buffer.getvalue())
+    if close:
+        plt.close(fig)
+    return targets
 
 
 def calibration_fit(

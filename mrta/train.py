@@ -48,10 +48,17 @@ from mrta.instance import Instance
 from mrta.io import atomic_write_bytes, atomic_write_text
 from mrta.nn.encode import SchedulingState, collate, encode
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
+from mrta.nominal import NominalTables
 from mrta.sim import MRTAEnv, SetParallelism
 
 CHECKPOINT_FORMAT = "mrta-checkpoint"
-CHECKPOINT_VERSION = 2  # 2: the policy config has message_norm
+CHECKPOINT_VERSION = 3  # 2: the policy config has message_norm; 3: free_robot_input, decision_features, PPO
+READABLE_VERSIONS = (2, 3)
+VERSION_2_DEFAULTS = {
+    "policy": {"free_robot_input": False, "decision_features": False},
+    "config": {"update_epochs": 1, "clip_ratio": 0.2},
+}
+"""What a version-2 checkpoint's config means in the fields added since: the network and update it was made with."""
 CHECKPOINT_KEYS = (
     "format",
     "version",
@@ -111,6 +118,11 @@ class TrainConfig:
     instead of REINFORCE. 0 gives the paper's pure REINFORCE."""
     imitation_expert: str = "mininterfere"
     """The heuristic cloned during the warm start."""
+    update_epochs: int = 1
+    """Gradient steps on each iteration's experience (demonstrations too). 1: REINFORCE (the paper). More: PPO's clipped
+    surrogate (Schulman et al. 2017), which reuses the CPU-expensive rollouts for several steps."""
+    clip_ratio: float = 0.2
+    """PPO's clipping range of the probability ratio (used when ``update_epochs > 1``)."""
     seed: int = 0
     """Seeds the initial weights, the instance stream, the noise and the sampling."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
@@ -130,6 +142,7 @@ class TrainConfig:
             "validate_every": 1,
             "validation_instances": 1,
             "imitation_iterations": 0,
+            "update_epochs": 1,
             "seed": 0,
         }
         for name, low in at_least.items():
@@ -141,6 +154,7 @@ class TrainConfig:
         for name, positive in (
             ("learning_rate", True),
             ("max_grad_norm", True),
+            ("clip_ratio", True),
             ("entropy_start", False),
             ("entropy_end", False),
         ):
@@ -192,7 +206,28 @@ PRESETS: dict[str, TrainConfig] = {
     f"{m}x{m}": TrainConfig(robots=m, groups=m, iterations=500, imitation_iterations=40, validate_every=20)
     for m in (5, 10, 15, 20)
 }
-"""The settings of the checkpoints in ``results/checkpoints`` (``mrta train --preset 20x20``, ``make train``)."""
+"""The paper policy's checkpoints in ``results/checkpoints`` (``mrta train --preset 20x20``, ``make train``)."""
+PRESETS.update(
+    {
+        f"extended-{m}x{m}": TrainConfig(
+            robots=m,
+            groups=m,
+            iterations=400,
+            imitation_iterations=40,
+            imitation_expert="srpt",
+            rollouts=8,
+            update_epochs=4,
+            entropy_start=0.01,
+            entropy_end=0.001,
+            entropy_decay_iterations=300,
+            validate_every=10,
+            policy=PolicyConfig(decision_features=True),
+        )
+        for m in (5, 10, 15, 20)
+    }
+)
+"""The extended policy's checkpoints in ``results/checkpoints/extended`` (our addition): decision features,
+a warm start by cloning ``srpt``, then PPO."""
 
 
 @dataclass
@@ -205,6 +240,8 @@ class Rollouts:
     advantage: torch.Tensor
     episode_return: np.ndarray
     average_completion: np.ndarray
+    old_log_prob: torch.Tensor | None = None
+    """Log-probability of each choice under the policy that made it (``None`` for an expert's)."""
 
 
 LOG_FIELDS = [
@@ -230,6 +267,11 @@ def training_instance(config: TrainConfig, iteration: int) -> Instance:
     return generate.training_instance(config.robots, config.groups, iteration, config.seed)
 
 
+def nominal_tables(policy: SchedulingPolicy, instance: Instance, model: ExecutionModel) -> NominalTables | None:
+    """The tables the policy's encoding needs (``None`` for a policy without decision features)."""
+    return NominalTables.of(instance, model) if policy.config.decision_features else None
+
+
 def collect_rollouts(
     policy: SchedulingPolicy,
     instance: Instance,
@@ -239,21 +281,24 @@ def collect_rollouts(
     generator: torch.Generator,
 ) -> Rollouts:
     """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step."""
+    tables = nominal_tables(policy, instance, model)
     envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
     obs = [env.reset(seed=noise_seed)[0] for env in envs]
     states: list[list[SchedulingState]] = [[] for _ in envs]
     tasks: list[list[int]] = [[] for _ in envs]
     limits: list[list[int]] = [[] for _ in envs]
     rewards: list[list[float]] = [[] for _ in envs]
+    log_probs: list[list[float]] = [[] for _ in envs]
     active = list(range(count))
     with torch.no_grad():
         unstarted = UnstartedEmbeddings(policy, instance)  # the weights stay fixed during the rollouts
     while active:
-        encoded = [encode(obs[i]) for i in active]
+        encoded = [encode(obs[i], tables) for i in active]
         batch = collate(encoded)
         with torch.no_grad():
             decision = policy.decide(unstarted.view(batch), generator=generator)
         dense = (decision.task_node - batch.ptr[:-1]).tolist()
+        chosen_log_prob = decision.log_prob.tolist()
         for slot, i in enumerate(active):
             node, limit = int(decision.task_node[slot]), int(decision.limit[slot])
             obs[i], reward, _, _, _ = envs[i].step(SetParallelism(int(batch.task_id[node]), limit))
@@ -261,6 +306,7 @@ def collect_rollouts(
             tasks[i].append(dense[slot])
             limits[i].append(limit)
             rewards[i].append(reward)
+            log_probs[i].append(chosen_log_prob[slot])
         active = [i for i in active if not envs[i].done]
 
     to_go = [np.cumsum(r[::-1])[::-1] for r in rewards]
@@ -277,11 +323,17 @@ def collect_rollouts(
         advantage=torch.from_numpy(advantage.reshape(-1).astype(np.float32)),
         episode_return=returns[:, 0],
         average_completion=np.array([env.result().average_completion for env in envs]),
+        old_log_prob=torch.tensor([lp for per_env in log_probs for lp in per_env]),
     )
 
 
 def expert_demonstrations(
-    expert_name: str, instance: Instance, model: ExecutionModel, count: int, noise_seed: int
+    expert_name: str,
+    instance: Instance,
+    model: ExecutionModel,
+    count: int,
+    noise_seed: int,
+    tables: NominalTables | None = None,
 ) -> Rollouts:
     """``count`` episodes of a heuristic, its ``Assign(task, k)`` written as the paper's ``(task, p = busy + k)``."""
     from mrta.schedulers import make_scheduler
@@ -295,7 +347,7 @@ def expert_demonstrations(
         done = False
         while not done:
             action = expert.act(obs)
-            state = encode(obs)
+            state = encode(obs, tables)
             states.append(state)
             tasks.append(int(np.searchsorted(state.task_id.numpy(), action.task)))
             limits.append(int(obs.group_busy[instance.task_group[action.task]]) + action.robots)
@@ -309,6 +361,35 @@ def expert_demonstrations(
         episode_return=-np.array(completion) * instance.num_groups,
         average_completion=np.array(completion),
     )
+
+
+def update_loss(
+    policy: SchedulingPolicy,
+    config: TrainConfig,
+    iteration: int,
+    batch,
+    rollouts: Rollouts,
+    imitating: bool,
+) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """The loss of one gradient step on an iteration's experience, its mean normalized entropy and weight.
+
+    Imitation: the negative log-likelihood of the expert's actions. Otherwise the policy-gradient loss with
+    the per-step mean baseline and the entropy bonus: REINFORCE's ``-A log pi`` with one update epoch, PPO's
+    clipped surrogate ``-min(r A, clip(r, 1 - eps, 1 + eps) A)`` with more (``r = pi / pi_old``; on the first
+    epoch ``r = 1`` and both have the same gradient)."""
+    decision = policy.decide(batch, task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice)
+    entropy = decision.normalized_entropy().mean()
+    if imitating:
+        return -decision.log_prob.mean(), entropy, 0.0
+    weight = entropy_weight(config, iteration - config.imitation_iterations)
+    advantage = rollouts.advantage
+    if config.update_epochs == 1:
+        surrogate = advantage * decision.log_prob
+    else:
+        ratio = torch.exp(decision.log_prob - rollouts.old_log_prob)
+        clipped = ratio.clamp(1.0 - config.clip_ratio, 1.0 + config.clip_ratio)
+        surrogate = torch.minimum(ratio * advantage, clipped * advantage)
+    return -surrogate.mean() - weight * entropy, entropy, weight
 
 
 def entropy_weight(config: TrainConfig, iteration: int) -> float:
@@ -405,13 +486,17 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
         raise CheckpointError(f"{path}: not a PyTorch checkpoint ({type(exc).__name__}: {_first_line(exc)})") from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path}: not an mrta checkpoint")
-    if data.get("version") != CHECKPOINT_VERSION:
+    if data.get("version") not in READABLE_VERSIONS:
         raise CheckpointError(
-            f"{path}: unsupported checkpoint version {data.get('version')!r} (this library reads {CHECKPOINT_VERSION})"
+            f"{path}: unsupported checkpoint version {data.get('version')!r} (this library reads "
+            f"{', '.join(map(str, READABLE_VERSIONS))})"
         )
     missing = [k for k in CHECKPOINT_KEYS if k not in data]
     if missing:
         raise CheckpointError(f"{path}: incomplete checkpoint, missing {', '.join(missing)}")
+    if data["version"] == 2 and isinstance(data["config"], dict) and isinstance(data["config"].get("policy"), dict):
+        data["config"] = {**VERSION_2_DEFAULTS["config"], **data["config"]}
+        data["config"]["policy"] = {**VERSION_2_DEFAULTS["policy"], **data["config"]["policy"]}
     try:
         config = TrainConfig.from_dict(data["config"])
     except (ConfigError, TypeError) as exc:
@@ -513,25 +598,21 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         noise_seed = _seed(config.seed, iteration, 2)
         imitating = iteration < config.imitation_iterations
         if imitating:
-            rollouts = expert_demonstrations(config.imitation_expert, instance, model, config.rollouts, noise_seed)
+            tables = nominal_tables(state.policy, instance, model)
+            rollouts = expert_demonstrations(
+                config.imitation_expert, instance, model, config.rollouts, noise_seed, tables
+            )
         else:
             rollouts = collect_rollouts(state.policy, instance, model, config.rollouts, noise_seed, generator)
-
-        decision = state.policy.decide(
-            collate(rollouts.states), task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice
-        )
-        entropy = decision.normalized_entropy().mean()
-        if imitating:  # behaviour cloning: maximise the likelihood of the expert's actions
-            weight = 0.0
-            loss = -decision.log_prob.mean()
-        else:  # REINFORCE with the per-step mean baseline and the entropy bonus
-            weight = entropy_weight(config, iteration - config.imitation_iterations)
-            loss = -(rollouts.advantage * decision.log_prob).mean() - weight * entropy
-        state.optimizer.zero_grad()
-        loss.backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
-        if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
-            state.optimizer.step()
+        batch = collate(rollouts.states)
+        epochs = config.update_epochs  # imitation too: several steps per batch of demonstrations
+        for _ in range(epochs):
+            loss, entropy, weight = update_loss(state.policy, config, iteration, batch, rollouts, imitating)
+            state.optimizer.zero_grad()
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
+            if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
+                state.optimizer.step()
         state.iteration = iteration + 1
 
         validation = ""
@@ -545,7 +626,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         state.log.append(
             {
                 "iteration": state.iteration,
-                "train/phase": "imitation" if imitating else "reinforce",
+                "train/phase": "imitation" if imitating else "ppo" if config.update_epochs > 1 else "reinforce",
                 "train/mean_return": float(rollouts.episode_return.mean()),
                 "train/average_completion": float(rollouts.average_completion.mean()),
                 "train/entropy": float(entropy.detach()),

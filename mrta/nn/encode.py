@@ -9,6 +9,15 @@ Finished groups vanish with their tasks, as in the paper's state transition.
 Node features are the paper's ``(w1, w2, q)`` divided by fixed constants:
 workloads by :data:`WORKLOAD_SCALE` (the paper's largest workload, so they lie in
 ``[0, 1]`` for its instances) and robot counts by :data:`ROBOT_SCALE`.
+
+Given the instance's :class:`~mrta.nominal.NominalTables`, :func:`encode` adds the
+*decision features* of the extended policy (our addition): per task
+:data:`DECISION_FEATURES`, and per task the nominal time of every coalition size
+relative to one robot's (``coalition_time``). They change as time passes for tasks
+that have not started (a group's remaining work shrinks while another of its tasks
+runs), so they enter the heads only, never the task-level message passing, whose
+incremental evaluation (:class:`~mrta.nn.policy.UnstartedEmbeddings`) needs an
+unstarted task's input to stay as it was.
 """
 
 from __future__ import annotations
@@ -20,17 +29,52 @@ import torch
 from torch_geometric.data import Batch, Data
 
 from mrta.instance import Instance
+from mrta.nominal import NominalTables, group_critical_path, group_remaining_work
+from mrta.schedulers.priority import ShortestRemainingWork, coalition_sizes
 from mrta.sim import DONE, EXECUTABLE, Observation
 
 WORKLOAD_SCALE = 10_000.0
 ROBOT_SCALE = 10.0
+GROUP_WORK_SCALE = 100_000.0
+"""Scale of a group's remaining work (about ten tasks of the paper's largest workload)."""
+
+DECISION_FEATURES = (
+    "tail",  # longest path of one-robot nominal times from the task to a sink of its group, itself included
+    "group_work",  # the group's remaining one-robot work (the key of srpt)
+    "group_work_above_least",  # ... minus the least among the groups with an executable task
+    "group_path",  # the group's remaining critical path (the key of cpath)
+    "group_path_above_least",  # ... minus the least among the groups with an executable task
+    "free_here",  # free robots standing at the task's group (no transfer needed)
+    "any_free_here",  # 1 if there is at least one
+    "group_busy",  # robots engaged in the task's group
+    "group_executable",  # executable tasks in the task's group
+    "srpt_first",  # 1 for the task srpt would start now
+    "srpt_rank",  # its place in srpt's priority order, 0 (first) to 1 (last; also every non-executable task)
+    "srpt_robots",  # the robots srpt's coalition plan gives it now (0 if not executable)
+)
+"""Per-task inputs of the extended policy's heads, all from the observation and the nominal model.
+
+The last three are the advice of the strongest classical rule, ``srpt`` (a deterministic function of the
+observation): with them the network can start from the rule and learn where to depart from it, the
+idea of residual policy learning (Silver et al. 2018; Johannink et al. 2019)."""
+
+GLOBAL_FEATURES = (
+    "free",  # free robots
+    "free_share",  # free robots over all robots
+    "executable",  # executable tasks
+    "spare",  # free robots minus executable tasks (robots that would idle with one robot per task)
+    "open_groups_share",  # unfinished groups over all groups
+    "time",  # elapsed time over GROUP_WORK_SCALE
+)
+"""Per-state inputs of the extended policy's heads."""
 
 
 class SchedulingState(Data):
     """One observation as a graph. Task-level fields: ``x``, ``level``, ``task_group``
     (index into this graph's unfinished groups), ``executable``, ``task_id`` (global id
-    in the instance). Group-level fields: ``group_busy``, ``group_id``. Graph-level:
-    ``num_robots``, ``free_robots``."""
+    in the instance), with the nominal tables also ``decision_x`` and ``coalition_time``. Group-level
+    fields: ``group_busy``, ``group_id``. Graph-level: ``num_robots``, ``free_robots``, with the nominal
+    tables also ``global_x``."""
 
     def __inc__(self, key: str, value, *args, **kwargs):
         if key == "task_group":
@@ -40,8 +84,9 @@ class SchedulingState(Data):
         return super().__inc__(key, value, *args, **kwargs)
 
 
-def encode(obs: Observation) -> SchedulingState:
-    """The graph of one observation's unfinished tasks."""
+def encode(obs: Observation, tables: NominalTables | None = None) -> SchedulingState:
+    """The graph of one observation's unfinished tasks; with ``tables`` (the nominal tables of its
+    instance and model), also the extended policy's decision features."""
     inst = obs.instance
     keep = obs.task_state != DONE
     kept = np.flatnonzero(keep)
@@ -50,6 +95,7 @@ def encode(obs: Observation) -> SchedulingState:
     edges = new_id[edges[:, keep[edges[0]] & keep[edges[1]]]]
     open_groups = np.flatnonzero(~obs.group_done)
     task_group = np.searchsorted(open_groups, inst.task_group[kept])
+    extra = {} if tables is None else decision_features(obs, tables, kept, open_groups)
     return SchedulingState(
         x=scaled_features(obs.task_features()[kept]),
         edge_index=torch.from_numpy(edges.reshape(2, -1)),
@@ -62,7 +108,76 @@ def encode(obs: Observation) -> SchedulingState:
         num_robots=torch.tensor([inst.num_robots]),
         free_robots=torch.tensor([obs.num_free]),
         num_nodes=len(kept),
+        **extra,
     )
+
+
+_SRPT = ShortestRemainingWork()
+
+
+def srpt_advice(obs: Observation, tables: NominalTables) -> np.ndarray:
+    """Per task of the instance: srpt's priority position (0 first; -1 if not executable), that position over the
+    number of executable tasks (1 if not executable), and the robots its coalition plan gives the task."""
+    order = _SRPT.ordered_with_tables(obs, tables)
+    robots = coalition_sizes(order, obs.num_free, tables, _SRPT.min_marginal_speedup)
+    out = np.zeros((obs.instance.num_tasks, 3))
+    out[:, 0] = -1
+    out[:, 1] = 1.0
+    out[order, 0] = np.arange(len(order))
+    out[order, 1] = np.arange(len(order)) / max(1, len(order))
+    out[order, 2] = robots
+    return out
+
+
+def decision_features(obs: Observation, tables: NominalTables, kept: np.ndarray, open_groups: np.ndarray) -> dict:
+    """``decision_x`` (:data:`DECISION_FEATURES` of the kept tasks), ``coalition_time`` (their
+    ``delta(d, k) / delta(d, 1)`` for ``k = 1..num_robots``) and ``global_x`` (:data:`GLOBAL_FEATURES`)."""
+    inst = obs.instance
+    group = inst.task_group
+    work = group_remaining_work(obs, tables)
+    path = group_critical_path(obs, tables)
+    executable = obs.task_state == EXECUTABLE
+    exec_per_group = np.bincount(group[executable], minlength=inst.num_groups)
+    ready = exec_per_group > 0
+    least_work = work[ready].min() if ready.any() else 0.0
+    least_path = path[ready].min() if ready.any() else 0.0
+    at = obs.free_robot_location
+    free_here = np.bincount(at[at >= 0], minlength=inst.num_groups)
+    g = group[kept]
+    advice = srpt_advice(obs, tables)[kept]
+    per_task = np.stack(
+        [
+            tables.tail[kept] / WORKLOAD_SCALE,
+            work[g] / GROUP_WORK_SCALE,
+            (work[g] - least_work) / WORKLOAD_SCALE,
+            path[g] / WORKLOAD_SCALE,
+            (path[g] - least_path) / WORKLOAD_SCALE,
+            free_here[g] / ROBOT_SCALE,
+            (free_here[g] > 0).astype(np.float64),
+            obs.group_busy[g] / ROBOT_SCALE,
+            exec_per_group[g] / ROBOT_SCALE,
+            advice[:, 0] == 0,
+            advice[:, 1],
+            advice[:, 2] / ROBOT_SCALE,
+        ],
+        axis=1,
+    )
+    num_exec = int(executable.sum())
+    state = np.array(
+        [
+            obs.num_free / ROBOT_SCALE,
+            obs.num_free / inst.num_robots,
+            num_exec / ROBOT_SCALE,
+            (obs.num_free - num_exec) / ROBOT_SCALE,
+            len(open_groups) / inst.num_groups,
+            obs.time / GROUP_WORK_SCALE,
+        ]
+    )
+    return {
+        "decision_x": torch.from_numpy(per_task.astype(np.float32)),
+        "coalition_time": torch.from_numpy((tables.times[kept] / tables.solo[kept, None]).astype(np.float32)),
+        "global_x": torch.from_numpy(state.astype(np.float32)).unsqueeze(0),
+    }
 
 
 def scaled_features(features: np.ndarray) -> torch.Tensor:
@@ -97,6 +212,14 @@ class GraphBatch(NamedTuple):
     group_graph: torch.Tensor
     """Graph of each group."""
     num_graphs: int
+    free_robots: torch.Tensor | None = None
+    """Free robots per graph."""
+    decision_x: torch.Tensor | None = None
+    """Per task, the :data:`DECISION_FEATURES` (extended policy only)."""
+    coalition_time: torch.Tensor | None = None
+    """Per task, ``delta(d, k) / delta(d, 1)`` for ``k = 1..num_robots`` (extended policy only)."""
+    global_x: torch.Tensor | None = None
+    """Per graph, the :data:`GLOBAL_FEATURES` (extended policy only)."""
     known: torch.Tensor | None = None
     """Embeddings of the level-0 tasks from an earlier pass (see :class:`TaskAttentionConv`); ``None``: the
     level-0 tasks are the sinks."""
@@ -118,6 +241,10 @@ def collate(states: list[SchedulingState]) -> GraphBatch:
         b.ptr,
         b.group_busy_batch,
         b.num_graphs,
+        b.free_robots,
+        getattr(b, "decision_x", None),
+        getattr(b, "coalition_time", None),
+        getattr(b, "global_x", None),
     )
 
 
@@ -137,4 +264,8 @@ def single(state: SchedulingState) -> GraphBatch:
         torch.tensor([0, n]),
         torch.zeros(g, dtype=torch.long),
         1,
+        state.free_robots,
+        getattr(state, "decision_x", None),
+        getattr(state, "coalition_time", None),
+        getattr(state, "global_x", None),
     )

@@ -1,14 +1,23 @@
 """The two-headed policy network (paper Section IV-D) and its scheduler.
 
-Task head (eq. 6, 7): ``lambda_v = MLP_6(h_v, y_i, z)``, a softmax over the
-executable tasks of each graph. Robot head (eq. 8): ``eta_p = MLP_7(y_i, z, p)``
+Task head (eq. 6, 7): ``lambda_v = MLP_6(h_v, y_i, z, s)``, a softmax over the
+executable tasks of each graph. Robot head (eq. 8): ``eta_p = MLP_7(y_i, z, s, b_i, p)``
 for ``p = 1..m`` and the chosen task's group ``i``, a softmax over the feasible
 ``p`` (those that would assign at least one robot: ``p > busy_in_group``).
 Infeasible choices get ``-inf`` logits, so they have probability zero.
+
+``s`` is the state's number of free robots and ``b_i`` the robots busy in group
+``i``: the paper's state holds the list of available robots (Section IV-B) and its
+``p`` assigns ``min(free, p - b_i)`` robots, but eqs. 6-8 do not write them out, so
+where they enter is our reading (``PolicyConfig.free_robot_input``). The extended
+policy (``PolicyConfig.decision_features``, our addition) gives both heads the
+decision features of :mod:`mrta.nn.encode`, and the robot head the chosen task's
+embedding and, per ``p``, the coalition size it gives and its nominal time.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,8 +27,17 @@ from torch.distributions import Categorical
 from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
-from mrta.nn.encode import ROBOT_SCALE, GraphBatch, encode, initial_features, single
+from mrta.nn.encode import (
+    DECISION_FEATURES,
+    GLOBAL_FEATURES,
+    ROBOT_SCALE,
+    GraphBatch,
+    encode,
+    initial_features,
+    single,
+)
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
+from mrta.nominal import NominalTables
 from mrta.schedulers.base import Scheduler
 from mrta.sim import Observation, SetParallelism
 
@@ -37,14 +55,23 @@ class PolicyConfig:
     message_norm: bool = True
     """Layer-normalize successors' embeddings before the task level's message MLP (an addition to the paper
     that keeps embeddings bounded however deep the DAG; see :class:`TaskAttentionConv`)."""
+    free_robot_input: bool = True
+    """The state's number of free robots (Section IV-B: "the list of available robots") enters both heads, and
+    the robots busy in the chosen task's group the robot head, whose ``p`` assigns ``min(free, p - busy)``.
+    False: the network of the first checkpoints, which saw free robots only through the masks."""
+    decision_features: bool = False
+    """The extended policy (our addition): the heads also read :data:`~mrta.nn.encode.DECISION_FEATURES`,
+    :data:`~mrta.nn.encode.GLOBAL_FEATURES`, the chosen task's embedding and, per ``p``, the coalition it
+    gives and its nominal time. States must then be encoded with the instance's nominal tables."""
 
     def __post_init__(self) -> None:
         for name in ("embed_channels", "hidden_channels"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-        if not isinstance(self.message_norm, bool):
-            raise ValueError(f"message_norm: expected true or false, got {self.message_norm!r}")
+        for name in ("message_norm", "free_robot_input", "decision_features"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
 
 
 @dataclass
@@ -54,7 +81,8 @@ class PolicyOutput:
     task_logits: Tensor
     """``(B, max_tasks)``: ``-inf`` for padding and for tasks that are not executable."""
     limit_logits: Tensor
-    """``(num_groups_in_batch, max_robots)``: logit of ``p = 1..max_robots`` per group, ``-inf`` where infeasible."""
+    """``(num_tasks_in_batch, max_robots)``: logit of ``p = 1..max_robots`` had that task been chosen,
+    ``-inf`` where infeasible."""
 
 
 @dataclass
@@ -70,17 +98,23 @@ class Decision:
     task_entropy: Tensor
     """``(B,)`` entropy of the task head."""
     limit_entropy: Tensor
-    """``(B,)`` entropy of the robot head for the chosen task's group."""
+    """``(B,)`` entropy of the robot head for the chosen task."""
     num_tasks: Tensor
     """``(B,)`` number of executable tasks (choices of the task head)."""
     num_limits: Tensor
-    """``(B,)`` number of feasible ``p`` for the chosen group (choices of the robot head)."""
+    """``(B,)`` number of feasible ``p`` for the chosen task (choices of the robot head)."""
 
     def normalized_entropy(self) -> Tensor:
         """Each head's entropy divided by the log of its number of choices (heads with one choice count 0)."""
         task = self.task_entropy / torch.log(self.num_tasks.clamp(min=2).to(self.task_entropy.dtype))
         limit = self.limit_entropy / torch.log(self.num_limits.clamp(min=2).to(self.limit_entropy.dtype))
         return task + limit
+
+
+NUM_FREE_INPUTS = 2  # free / ROBOT_SCALE, free / num_robots
+NUM_COALITION_INPUTS = 4  # k / ROBOT_SCALE, delta(d, k) / delta(d, 1), k delta(d, k) / (ROBOT_SCALE delta(d, 1)),
+# and 1 where k is srpt's coalition size for the task
+SRPT_ROBOTS = DECISION_FEATURES.index("srpt_robots")
 
 
 class SchedulingPolicy(nn.Module):
@@ -90,11 +124,16 @@ class SchedulingPolicy(nn.Module):
         super().__init__()
         self.config = config
         e, h = config.embed_channels, config.hidden_channels
+        free = NUM_FREE_INPUTS if config.free_robot_input else 0
+        extra = len(DECISION_FEATURES) + len(GLOBAL_FEATURES) if config.decision_features else 0
         self.task_conv = TaskAttentionConv(NUM_FEATURES, e, h, message_norm=config.message_norm)
         self.group_pool = AttentionPooling(e, e, h)
         self.global_pool = AttentionPooling(e, e, h)
-        self.task_head = mlp(3 * e, h, 1)  # MLP_6
-        self.robot_head = mlp(2 * e + 1, h, 1)  # MLP_7
+        self.task_head = mlp(3 * e + free + extra, h, 1)  # MLP_6
+        robot_in = 2 * e + 1 + (free + 1 if config.free_robot_input else 0)
+        if config.decision_features:
+            robot_in += e + extra + NUM_COALITION_INPUTS
+        self.robot_head = mlp(robot_in, h, 1)  # MLP_7
 
     def reset_parameters(self) -> None:
         for module in (self.task_conv, self.group_pool, self.global_pool):
@@ -109,39 +148,70 @@ class SchedulingPolicy(nn.Module):
         z = self.global_pool(y, batch.group_graph, batch.num_graphs)
         return h, y, z
 
+    def _free_inputs(self, batch: GraphBatch, dtype: torch.dtype) -> Tensor:
+        free = batch.free_robots.to(dtype)
+        return torch.stack([free / ROBOT_SCALE, free / batch.num_robots.to(dtype)], dim=-1)
+
+    def _head_inputs(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> list[Tensor]:
+        """What both heads read about the tasks ``nodes``, after ``(h_v,) y_i, z``: the state's free robots and
+        the decision features, as the config says."""
+        graph = batch.batch[nodes]
+        parts = []
+        if self.config.free_robot_input:
+            parts.append(self._free_inputs(batch, z.dtype)[graph])
+        if self.config.decision_features:
+            parts += [batch.decision_x[nodes].to(z.dtype), batch.global_x[graph].to(z.dtype)]
+        return parts
+
     def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
         """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable."""
-        score = self.task_head(torch.cat([h, y[batch.task_group], z[batch.batch]], dim=-1)).squeeze(-1)
+        nodes = torch.arange(len(h), device=h.device)
+        inputs = [h, y[batch.task_group], z[batch.batch], *self._head_inputs(batch, h, y, z, nodes)]
+        score = self.task_head(torch.cat(inputs, dim=-1)).squeeze(-1)
         return score.masked_fill(~batch.executable, float("-inf"))
 
-    def limit_scores(self, y: Tensor, z: Tensor, busy: Tensor, num_robots: Tensor, max_robots: int) -> Tensor:
-        """``eta_p`` of eq. 8 for the given groups (``y``, their graph's ``z``, robots busy in them, robots in
-        their instance) and ``p = 1..max_robots``, ``-inf`` where ``p`` is infeasible."""
-        p = torch.arange(1, max_robots + 1, device=y.device)
-        p_feature = (p.to(y.dtype) / ROBOT_SCALE).expand(len(y), max_robots).unsqueeze(-1)
-        context = torch.cat([y, z], dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
-        score = self.robot_head(torch.cat([context, p_feature], dim=-1)).squeeze(-1)
-        feasible = (p > busy.unsqueeze(-1)) & (p <= num_robots.unsqueeze(-1))
+    def limit_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> Tensor:
+        """``eta_p`` of eq. 8 for the groups of the tasks ``nodes`` and ``p = 1..max robots of the batch``,
+        ``(len(nodes), max_robots)``, ``-inf`` where ``p`` is infeasible (it would assign no robot)."""
+        group, graph = batch.task_group[nodes], batch.batch[nodes]
+        max_robots = int(batch.num_robots.max())
+        p = torch.arange(1, max_robots + 1, device=y.device).expand(len(nodes), -1)
+        busy = batch.group_busy[group].unsqueeze(-1)
+        context = [y[group], z[graph]]
+        if self.config.free_robot_input:
+            context.append((batch.group_busy[group].to(y.dtype) / ROBOT_SCALE).unsqueeze(-1))
+        if self.config.decision_features:
+            context.append(h[nodes])
+        context += self._head_inputs(batch, h, y, z, nodes)
+        per_p = [(p.to(y.dtype) / ROBOT_SCALE).unsqueeze(-1)]
+        if self.config.decision_features:
+            k = torch.minimum(p - busy, batch.free_robots[graph].unsqueeze(-1)).clamp(min=1)
+            ratio = batch.coalition_time[nodes].to(y.dtype).gather(1, k - 1)
+            advised = torch.round(batch.decision_x[nodes, SRPT_ROBOTS] * ROBOT_SCALE).unsqueeze(-1)
+            k = k.to(y.dtype)
+            per_p += [
+                (k / ROBOT_SCALE).unsqueeze(-1),
+                ratio.unsqueeze(-1),
+                (k * ratio / ROBOT_SCALE).unsqueeze(-1),
+                (k == advised.to(y.dtype)).to(y.dtype).unsqueeze(-1),
+            ]
+        context = torch.cat(context, dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
+        score = self.robot_head(torch.cat([context, *per_p], dim=-1)).squeeze(-1)
+        feasible = (p > busy) & (p <= batch.num_robots[graph].unsqueeze(-1))
         return score.masked_fill(~feasible, float("-inf"))
 
     def forward(self, batch: GraphBatch) -> PolicyOutput:
         h, y, z = self.embed(batch)
         task_score = self.task_scores(batch, h, y, z)
         task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
-        graph = batch.group_graph
-        limit_logits = self.limit_scores(
-            y, z[graph], batch.group_busy, batch.num_robots[graph], int(batch.num_robots.max())
-        )
+        limit_logits = self.limit_scores(batch, h, y, z, torch.arange(len(h), device=h.device))
         return PolicyOutput(task_logits, limit_logits)
 
     def greedy_action(self, batch: GraphBatch) -> tuple[int, int]:
-        """The most likely ``(task node, p)`` of a one-graph batch, scoring only the chosen task's group."""
+        """The most likely ``(task node, p)`` of a one-graph batch, scoring only the chosen task's ``p``."""
         h, y, z = self.embed(batch)
         node = int(self.task_scores(batch, h, y, z).argmax())
-        group = batch.task_group[node : node + 1]
-        limits = self.limit_scores(
-            y[group], z[:1], batch.group_busy[group], batch.num_robots[:1], int(batch.num_robots[0])
-        )
+        limits = self.limit_scores(batch, h, y, z, torch.tensor([node]))
         return node, int(limits.argmax()) + 1
 
     def decide(
@@ -153,16 +223,17 @@ class SchedulingPolicy(nn.Module):
         limit_choice: Tensor | None = None,
     ) -> Decision:
         """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state."""
-        out = self(batch)
-        task_dist = Categorical(logits=out.task_logits, validate_args=False)
+        h, y, z = self.embed(batch)
+        task_score = self.task_scores(batch, h, y, z)
+        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
+        task_dist = Categorical(logits=task_logits, validate_args=False)
         if task_choice is None:
             if greedy:
-                task_choice = out.task_logits.argmax(-1)
+                task_choice = task_logits.argmax(-1)
             else:
                 task_choice = torch.multinomial(task_dist.probs, 1, generator=generator).squeeze(-1)
         node = batch.ptr[:-1] + task_choice
-        group = batch.task_group[node]
-        limit_logits = out.limit_logits[group]
+        limit_logits = self.limit_scores(batch, h, y, z, node)
         limit_dist = Categorical(logits=limit_logits, validate_args=False)
         if limit_choice is None:
             if greedy:
@@ -176,7 +247,7 @@ class SchedulingPolicy(nn.Module):
             log_prob=log_prob,
             task_entropy=task_dist.entropy(),
             limit_entropy=limit_dist.entropy(),
-            num_tasks=torch.isfinite(out.task_logits).sum(-1),
+            num_tasks=torch.isfinite(task_logits).sum(-1),
             num_limits=torch.isfinite(limit_logits).sum(-1),
         )
 
@@ -195,7 +266,8 @@ class UnstartedEmbeddings:
         self.instance = instance
         self.features = initial_features(instance)
         edges = torch.from_numpy(np.ascontiguousarray(instance.edge_index))
-        self.embeddings = policy.task_conv(self.features, edges, torch.from_numpy(instance.task_levels))
+        dtype = next(policy.parameters()).dtype
+        self.embeddings = policy.task_conv(self.features.to(dtype), edges, torch.from_numpy(instance.task_levels))
 
     def view(self, batch: GraphBatch) -> GraphBatch:
         """``batch`` (states of this instance) with the unchanged tasks' embeddings known and the others at level 1."""
@@ -211,27 +283,45 @@ def _int_seed(seed: int | tuple[int, ...] | None) -> int:
 
 
 class PolicyScheduler(Scheduler):
-    """The learned policy behind the scheduler interface: greedy or sampled decoding."""
+    """The learned policy behind the scheduler interface: greedy or sampled decoding.
 
-    def __init__(self, policy: SchedulingPolicy, greedy: bool = True, name: str = "policy"):
-        self.policy = policy.eval()
+    It decides with a copy of the policy in ``dtype`` (default float64). Float32 kernels round
+    differently on different CPUs (vector widths, summation order) by about 1e-6 of a score, enough
+    to flip a greedy choice between two nearly tied tasks and change a whole episode; in float64 two
+    scores would have to agree to about 15 digits, so the same checkpoint gives the same decisions
+    on every machine."""
+
+    def __init__(
+        self, policy: SchedulingPolicy, greedy: bool = True, name: str = "policy", dtype: torch.dtype = torch.float64
+    ):
+        self.policy = copy.deepcopy(policy).to(dtype).eval()
+        self.dtype = dtype
         self.greedy = greedy
         self.name = name
         self._generator = torch.Generator().manual_seed(0)
         self._unstarted: UnstartedEmbeddings | None = None
+        self._tables: NominalTables | None = None
 
     def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
         self._generator = torch.Generator().manual_seed(_int_seed(seed))
-        self._unstarted = None  # the weights may have changed since the last episode
+        self._unstarted = None
+        self._tables = None
 
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
         if self._unstarted is None or self._unstarted.instance is not obs.instance:
             self._unstarted = UnstartedEmbeddings(self.policy, obs.instance)
-        batch = self._unstarted.view(single(encode(obs)))
+            self._tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
+        batch = as_dtype(self._unstarted.view(single(encode(obs, self._tables))), self.dtype)
         if self.greedy:
             node, limit = self.policy.greedy_action(batch)
         else:
             decision = self.policy.decide(batch, generator=self._generator)
             node, limit = int(decision.task_node[0]), int(decision.limit[0])
         return SetParallelism(int(batch.task_id[node]), limit)
+
+
+def as_dtype(batch: GraphBatch, dtype: torch.dtype) -> GraphBatch:
+    """``batch`` with its floating-point inputs in ``dtype``."""
+    names = ("x", "decision_x", "coalition_time", "global_x", "known")
+    return batch._replace(**{n: getattr(batch, n).to(dtype) for n in names if getattr(batch, n) is not None})

@@ -40,9 +40,9 @@ from __future__ import annotations
 import numpy as np
 
 from mrta.instance import Instance
-from mrta.nominal import NominalTables
+from mrta.nominal import NominalTables, group_critical_path, group_remaining_work
 from mrta.schedulers.base import Scheduler
-from mrta.sim import DONE, RUNNING, Assign, Observation
+from mrta.sim import Assign, Observation
 
 
 def coalition_sizes(ordered: np.ndarray, free: int, tables: NominalTables, min_marginal_speedup: float) -> np.ndarray:
@@ -98,7 +98,10 @@ class PriorityListScheduler(Scheduler):
 
     def priority_order(self, obs: Observation) -> np.ndarray:
         """The executable tasks, first to start first."""
-        tables = self.tables(obs)
+        return self.ordered_with_tables(obs, self.tables(obs))
+
+    def ordered_with_tables(self, obs: Observation, tables: NominalTables) -> np.ndarray:
+        """:meth:`priority_order` with the instance's nominal tables given."""
         tasks = obs.executable
         groups = obs.instance.task_group[tasks]
         here = np.zeros(obs.instance.num_groups + 1, dtype=bool)  # the last slot stands for the depot (-1)
@@ -113,20 +116,13 @@ class PriorityListScheduler(Scheduler):
         return Assign(int(ordered[0]), int(k[0]))
 
 
-def remaining_work(obs: Observation, tables: NominalTables) -> np.ndarray:
-    """Robot-time still ahead per task at one robot's pace: a running task's share of its workload still
-    ahead (the paper's ``w1``) times ``delta(d, 1) / d``."""
-    return obs.remaining_workload * (tables.solo / obs.instance.workloads)
-
-
 class ShortestRemainingWork(PriorityListScheduler):
     """Smith's rule / SRPT over groups: least remaining robot-time first."""
 
     name = "srpt"
 
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        inst = obs.instance
-        return np.bincount(inst.task_group, weights=remaining_work(obs, tables), minlength=inst.num_groups)
+        return group_remaining_work(obs, tables)
 
 
 class ShortestCriticalPath(PriorityListScheduler):
@@ -135,12 +131,4 @@ class ShortestCriticalPath(PriorityListScheduler):
     name = "cpath"
 
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        inst = obs.instance
-        state = obs.task_state
-        ahead = np.clip(np.nan_to_num(obs.task_expected_end - obs.time), 0.0, None)
-        successors_tail = tables.tail - tables.solo  # the longest tail among a task's successors
-        path = np.where(state == RUNNING, ahead + successors_tail, tables.tail)
-        path[state == DONE] = 0.0
-        out = np.zeros(inst.num_groups)
-        np.maximum.at(out, inst.task_group, path)
-        return out
+        return group_critical_path(obs, tables)

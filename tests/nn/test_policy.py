@@ -5,8 +5,17 @@ from conftest import RandomParallelism
 from mrta.evaluate import evaluate, run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
-from mrta.nn.encode import ROBOT_SCALE, WORKLOAD_SCALE, collate, encode, single
+from mrta.nn.encode import (
+    DECISION_FEATURES,
+    GLOBAL_FEATURES,
+    ROBOT_SCALE,
+    WORKLOAD_SCALE,
+    collate,
+    encode,
+    single,
+)
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
+from mrta.nominal import NominalTables, group_remaining_work
 from mrta.sim import DONE, MRTAEnv
 
 torch.manual_seed(0)
@@ -65,8 +74,7 @@ def test_batched_logits_equal_one_state_at_a_time():
             alone = POLICY(collate([state]))
             n = alone.task_logits.size(1)
             torch.testing.assert_close(together.task_logits[i, :n], alone.task_logits[0])
-            groups = batch.group_graph == i
-            torch.testing.assert_close(together.limit_logits[groups], alone.limit_logits)
+            torch.testing.assert_close(together.limit_logits[batch.batch == i], alone.limit_logits)
 
 
 def test_single_state_batch_equals_the_collated_one():
@@ -134,3 +142,75 @@ def test_incremental_view_falls_back_to_the_full_pass_when_a_changed_task_has_an
     x = batch.x.clone()
     x[sink, 2] = 0.5  # robots on a task whose predecessor has not finished
     assert unstarted.view(batch._replace(x=x)).known is None
+
+
+EXTENDED = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16, decision_features=True))
+WITHOUT_FREE_INPUT = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16, free_robot_input=False))
+
+
+def extended_states(observations):
+    tables = NominalTables.of(observations[0].instance, observations[0].model)
+    return [encode(o, tables) for o in observations]
+
+
+def test_decision_features_match_the_strong_schedulers_keys():
+    observations = visited_observations(robots=5, groups=4, seed=1)
+    obs = observations[3]
+    tables = NominalTables.of(obs.instance, obs.model)
+    state = encode(obs, tables)
+    kept = state.task_id.numpy()
+    names = list(DECISION_FEATURES)
+    groups = obs.instance.task_group[kept]
+    work = group_remaining_work(obs, tables)
+    np.testing.assert_allclose(state.decision_x[:, names.index("group_work")], work[groups] / 1e5, rtol=1e-5)
+    ready = np.unique(obs.instance.task_group[obs.executable])
+    above = state.decision_x[:, names.index("group_work_above_least")].numpy()
+    assert above.min() >= -1e-6 and np.isclose(above[np.isin(groups, ready)].min(), 0.0, atol=1e-6)
+    free_here = state.decision_x[:, names.index("free_here")].numpy() * ROBOT_SCALE
+    for task, count in zip(kept, free_here, strict=True):
+        assert round(count) == int((obs.free_robot_location == obs.instance.task_group[task]).sum())
+    assert state.coalition_time.shape == (len(kept), obs.instance.num_robots)
+    np.testing.assert_allclose(state.coalition_time[:, 0], 1.0)
+    assert state.global_x.shape == (1, len(GLOBAL_FEATURES))
+
+
+def test_every_network_variant_batches_exactly_and_respects_its_masks():
+    generator = torch.Generator().manual_seed(0)
+    observations = visited_observations(robots=4, groups=3, seed=5)
+    for policy in (EXTENDED, WITHOUT_FREE_INPUT):
+        states = extended_states(observations) if policy is EXTENDED else [encode(o) for o in observations]
+        batch = collate(states)
+        with torch.no_grad():
+            together = policy(batch)
+            for i in range(0, len(states), 3):
+                alone = policy(single(states[i]))
+                n = alone.task_logits.size(1)
+                torch.testing.assert_close(together.task_logits[i, :n], alone.task_logits[0])
+                torch.testing.assert_close(together.limit_logits[batch.batch == i], alone.limit_logits)
+            decision = policy.decide(batch, generator=generator)
+        for slot, (node, p) in enumerate(zip(decision.task_node.tolist(), decision.limit.tolist(), strict=True)):
+            task = int(batch.task_id[node])
+            assert task in observations[slot].executable
+            assert observations[slot].robots_for_limit(task, p) >= 1
+
+
+def test_free_robots_change_the_robot_heads_choice_inputs():
+    """The paper network with its state input: the same graph with fewer free robots scores differently."""
+    obs = visited_observations(robots=5, groups=4, seed=2)[0]
+    batch = single(encode(obs))
+    fewer = batch._replace(free_robots=batch.free_robots - 1)
+    with torch.no_grad():
+        assert not torch.equal(POLICY(batch).limit_logits, POLICY(fewer).limit_logits)
+        assert torch.equal(WITHOUT_FREE_INPUT(batch).limit_logits, WITHOUT_FREE_INPUT(fewer).limit_logits)
+
+
+def test_extended_policy_schedules_through_the_harness_in_float64():
+    instance = generate_instance(4, 3, 2)
+    scheduler = PolicyScheduler(EXTENDED)
+    assert next(scheduler.policy.parameters()).dtype == torch.float64
+    assert next(EXTENDED.parameters()).dtype == torch.float32  # the scheduler decides with its own copy
+    first = run_episode(instance, scheduler, seed=0)[0]
+    again = run_episode(instance, PolicyScheduler(EXTENDED), seed=0)[0]
+    assert first.schedule == again.schedule and first.decisions == instance.num_tasks
+    sampled = run_episode(instance, PolicyScheduler(EXTENDED, greedy=False), seed=0, scheduler_seed=1)[0]
+    assert sampled.decisions == instance.num_tasks

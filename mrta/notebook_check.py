@@ -1,0 +1,71 @@
+"""Check executed notebooks: each one that draws shows its figures inline, and none shows warnings meant for us.
+
+``python -m mrta.notebook_check .quick`` (run by ``make test`` after the quick
+reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
+``DIR/NAME.ipynb``: a notebook whose code calls ``plots.`` must hold at least one
+``image/png`` output, and no output may hold an error or one of
+:data:`FORBIDDEN_TEXT`. Prints one line per problem; exit status 1 if any.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+FORBIDDEN_TEXT = ("IProgress not found", "TqdmWarning", "Passed unknown parameter")
+"""Output text that means a notebook runs in an environment or with parameters it was not written for."""
+
+
+def _code(notebook: dict) -> str:
+    return "\n".join("".join(c["source"]) for c in notebook["cells"] if c["cell_type"] == "code")
+
+
+def _outputs(notebook: dict) -> list[dict]:
+    return [o for c in notebook["cells"] if c["cell_type"] == "code" for o in c.get("outputs", [])]
+
+
+def _text(output: dict) -> str:
+    if "text" in output:
+        return "".join(output["text"])
+    data = output.get("data", {})
+    return "".join(data.get("text/plain", ""))
+
+
+def problems(source: Path, executed: Path) -> list[str]:
+    """What is wrong with the executed copy of one notebook (empty when nothing is)."""
+    if not executed.exists():
+        return [f"{executed}: missing (was {source} executed?)"]
+    notebook = json.loads(executed.read_text())
+    outputs = _outputs(notebook)
+    found = []
+    if "plots." in _code(json.loads(source.read_text())) and not any("image/png" in o.get("data", {}) for o in outputs):
+        found.append(f"{executed}: draws figures but shows none inline")
+    for o in outputs:
+        if o.get("output_type") == "error":
+            found.append(f"{executed}: error output {o.get('ename')}: {o.get('evalue', '')[:100]}")
+        text = _text(o)
+        found += [f"{executed}: output contains {t!r}" for t in FORBIDDEN_TEXT if t in text]
+    return found
+
+
+def check(executed_dir: Path, notebooks_dir: Path = Path("notebooks")) -> list[str]:
+    """:func:`problems` of every notebook in ``notebooks_dir`` against its copy in ``executed_dir``."""
+    return [p for source in sorted(notebooks_dir.glob("*.ipynb")) for p in problems(source, executed_dir / source.name)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m mrta.notebook_check EXECUTED_DIR", file=sys.stderr)
+        return 2
+    found = check(Path(args[0]))
+    for line in found:
+        print(line)
+    if not found:
+        print(f"{args[0]}: every executed notebook shows its figures, with no error or stray warning")
+    return 1 if found else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,35 @@
+import json
+
+from mrta.notebook_check import check
+
+
+def notebook(code: str, outputs: list[dict]) -> dict:
+    cell = {"cell_type": "code", "source": [code], "metadata": {}, "outputs": outputs, "execution_count": 1}
+    return {"cells": [cell], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}
+
+
+def write(path, nb):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(nb))
+
+
+def test_a_drawing_notebook_without_an_inline_image_is_reported(tmp_path):
+    source, executed = tmp_path / "notebooks", tmp_path / "out"
+    write(source / "a.ipynb", notebook("plots.figure4(x)", []))
+    write(executed / "a.ipynb", notebook("plots.figure4(x)", [{"output_type": "stream", "text": ["ok"]}]))
+    assert check(executed, source) == [f"{executed / 'a.ipynb'}: draws figures but shows none inline"]
+    image = {"output_type": "display_data", "data": {"image/png": "AAAA", "text/plain": ["<Figure>"]}}
+    write(executed / "a.ipynb", notebook("plots.figure4(x)", [image]))
+    assert check(executed, source) == []
+
+
+def test_errors_stray_warnings_and_missing_copies_are_reported(tmp_path):
+    source, executed = tmp_path / "notebooks", tmp_path / "out"
+    write(source / "a.ipynb", notebook("print(1)", []))
+    write(source / "b.ipynb", notebook("print(2)", []))
+    warning = {"output_type": "stream", "name": "stderr", "text": ["TqdmWarning: IProgress not found."]}
+    error = {"output_type": "error", "ename": "ValueError", "evalue": "bad", "traceback": []}
+    write(executed / "a.ipynb", notebook("print(1)", [warning, error]))
+    found = check(executed, source)
+    assert any("'IProgress not found'" in f for f in found) and any("ValueError: bad" in f for f in found)
+    assert any("b.ipynb: missing" in f for f in found)
