@@ -23,7 +23,7 @@ install: $(STAMP) ## Create .venv and install torch (CPU) and the package with i
 test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everything up from nothing)
 	$(BIN)/pytest -q -n 2
 	$(MAKE) --no-print-directory reproduce QUICK=1
-	$(BIN)/python -m mrta.notebook_check .quick
+	$(BIN)/python -m mrta.replication.notebook_check .quick
 
 lint: $(STAMP) ## Check the code with ruff
 	$(BIN)/ruff check mrta tests notebooks

@@ -305,7 +305,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _methods(args: argparse.Namespace) -> int:
-    from mrta import paper
+    from mrta.replication import paper
     from mrta.schedulers import SCHEDULERS, describe
 
     width = max(map(len, SCHEDULERS))
@@ -338,7 +338,7 @@ def _bound(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from mrta.calibrate import calibrate, write_result
+    from mrta.replication.calibrate import calibrate, write_result
 
     result = calibrate(
         grid_instances=args.grid_instances,

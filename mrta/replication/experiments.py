@@ -16,11 +16,11 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-from mrta import paper
 from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.io import atomic_write_text
+from mrta.replication import paper
 from mrta.schedulers import Scheduler
 
 POLICY = "policy"

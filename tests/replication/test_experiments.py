@@ -3,8 +3,8 @@ import io
 
 import pytest
 
-from mrta import experiments as ex
-from mrta import paper
+from mrta.replication import experiments as ex
+from mrta.replication import paper
 from mrta.train import TrainConfig, train
 
 

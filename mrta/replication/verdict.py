@@ -13,8 +13,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta import paper
-from mrta.beyond import METHODS, OURS
+from mrta.replication import paper
+from mrta.replication.beyond import METHODS, OURS
 
 FLAT_TOLERANCE = 0.15
 """C2: a method is flat when its largest mean over the four scales is within 15% of its smallest."""

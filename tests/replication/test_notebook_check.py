@@ -1,6 +1,6 @@
 import json
 
-from mrta.notebook_check import check
+from mrta.replication.notebook_check import check
 
 
 def notebook(code: str, outputs: list[dict]) -> dict:

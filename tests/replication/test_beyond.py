@@ -2,8 +2,8 @@
 
 import pytest
 
-from mrta import beyond, verdict
 from mrta.evaluate import EpisodeRecord, write_csv
+from mrta.replication import beyond, verdict
 
 
 def record(method, instance, value, groups=5, ms=0.01):

@@ -25,12 +25,12 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from scipy.optimize import minimize
 
-from mrta import paper
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel, Release
 from mrta.generate import instance_set
 from mrta.io import atomic_write_text
 from mrta.parallel import parallel_map
+from mrta.replication import paper
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@ import csv
 
 import pytest
 
-from mrta import verdict
+from mrta.replication import verdict
 
 
 def write_csv(path, rows):

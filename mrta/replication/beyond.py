@@ -20,14 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mrta import experiments, paper
 from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
-from mrta.calibrate import Profile
 from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
-from mrta.experiments import POLICY
 from mrta.generate import instance_set
 from mrta.parallel import parallel_map
+from mrta.replication import experiments, paper
+from mrta.replication.calibrate import Profile
+from mrta.replication.experiments import POLICY
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
 """The strong classical schedulers (our additions)."""

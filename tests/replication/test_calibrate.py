@@ -2,8 +2,8 @@ import math
 
 import pytest
 
-from mrta import paper
-from mrta.calibrate import CalibrationResult, Profile, calibrate, evaluate_profile, fit_loss, grid_search
+from mrta.replication import paper
+from mrta.replication.calibrate import CalibrationResult, Profile, calibrate, evaluate_profile, fit_loss, grid_search
 
 
 def test_loss_is_zero_on_the_paper_and_symmetric_in_log():

@@ -1,6 +1,6 @@
 """Check executed notebooks: each one that draws shows its figures inline, and none shows warnings meant for us.
 
-``python -m mrta.notebook_check .quick`` (run by ``make test`` after the quick
+``python -m mrta.replication.notebook_check .quick`` (run by ``make test`` after the quick
 reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
 ``DIR/NAME.ipynb``: a notebook whose code calls ``plots.`` must hold at least one
 ``image/png`` output, and no output may hold an error or one of
@@ -57,7 +57,7 @@ def check(executed_dir: Path, notebooks_dir: Path = Path("notebooks")) -> list[s
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print("usage: python -m mrta.notebook_check EXECUTED_DIR", file=sys.stderr)
+        print("usage: python -m mrta.replication.notebook_check EXECUTED_DIR", file=sys.stderr)
         return 2
     found = check(Path(args[0]))
     for line in found:
