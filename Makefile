@@ -32,15 +32,21 @@ lint: $(STAMP) ## Check the code with ruff
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
 
-# The shipped checkpoints, from the presets in mrta/train.py (warm start by cloning MinInterfere, then
-# REINFORCE); resumable at any point.
+# The shipped checkpoints, from the presets in mrta/train.py; resumable at any point. The paper policy: warm
+# start by cloning MinInterfere, then REINFORCE. The extended policy (ours): cloning srpt, then PPO; its 15x15 and
+# 20x20 runs start from the 10x10 one, so 10x10 comes first.
 CHECKPOINTS := results/checkpoints
 SCALES := 5x5 10x10 15x15 20x20
+EXTENDED_SCALES := 10x10 5x5 15x15 20x20
 
-train: $(STAMP) ## Train (or continue) the 5x5, 10x10, 15x15 and 20x20 checkpoints in results/checkpoints
+train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints
 	@for scale in $(SCALES); do \
 		echo "$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt"; \
 		$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt || exit 1; \
+	done
+	@for scale in $(EXTENDED_SCALES); do \
+		echo "$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt"; \
+		$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt || exit 1; \
 	done
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.

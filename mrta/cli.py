@@ -245,6 +245,8 @@ def _train_config(args: argparse.Namespace, base):
         policy["free_robot_input"] = False
     if args.decision_features:
         policy["decision_features"] = True
+    if args.rule_advice:
+        policy["rule_advice"] = True
     model = model_to_dict(_model(args, model_from_dict(base.model)))
     return replace(base, **given, policy=replace(base.policy, **policy), model=model)
 
@@ -467,6 +469,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         default=None,
         help="the extended policy: the heads also read the decision features (see mrta.nn.encode)",
+    )
+    p.add_argument(
+        "--rule-advice",
+        action="store_true",
+        default=None,
+        help="with --decision-features: also srpt's advice (residual learning on the strongest classical rule)",
     )
     p.add_argument(
         "--no-free-robot-input",

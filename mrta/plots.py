@@ -205,3 +205,22 @@ def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, 
     ax.set_ylim(bottom=0.9)
     ax.legend(fontsize="small", ncol=2)
     return ax
+
+
+def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:
+    """Each ablation variant's paired difference to the strongest classical scheduler (95% CI), top to bottom."""
+    present = [r for r in rows if "vs_best_classical" in r]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 0.45 * len(present) + 1.2))
+    y = np.arange(len(present))
+    rel = np.array([100 * r["vs_best_classical"] for r in present])
+    half = np.array([100 * r["vs_best_classical_ci95"] for r in present])
+    colours = [method_colour("extended" if r["variant"] == "extended" else "policy") for r in present]
+    ax.barh(y, rel, xerr=half, color=colours, alpha=0.8)
+    ax.axvline(0.0, color="k", lw=1)
+    ax.set_yticks(y)
+    ax.set_yticklabels([r["change"] for r in present], fontsize="small")
+    ax.invert_yaxis()
+    best = present[0]["best_classical"] if present else "best classical"
+    ax.set_xlabel(f"% difference to {best} (paired, 95% CI); below 0 is better")
+    return ax

@@ -33,7 +33,7 @@ import io
 import json
 import pickle
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +55,8 @@ CHECKPOINT_FORMAT = "mrta-checkpoint"
 CHECKPOINT_VERSION = 3  # 2: the policy config has message_norm; 3: free_robot_input, decision_features, PPO
 READABLE_VERSIONS = (2, 3)
 VERSION_2_DEFAULTS = {
-    "policy": {"free_robot_input": False, "decision_features": False},
-    "config": {"update_epochs": 1, "clip_ratio": 0.2},
+    "policy": {"free_robot_input": False, "decision_features": False, "rule_advice": False},
+    "config": {"update_epochs": 1, "clip_ratio": 0.2, "init_from": ""},
 }
 """What a version-2 checkpoint's config means in the fields added since: the network and update it was made with."""
 CHECKPOINT_KEYS = (
@@ -125,6 +125,9 @@ class TrainConfig:
     """PPO's clipping range of the probability ratio (used when ``update_epochs > 1``)."""
     seed: int = 0
     """Seeds the initial weights, the instance stream, the noise and the sampling."""
+    init_from: str = ""
+    """A checkpoint whose best weights start this run instead of random ones (a curriculum across scales: the
+    networks do not depend on the instance's size); its network config must be this run's. Empty: random."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     """Network sizes."""
     model: dict = field(default_factory=lambda: model_to_dict(ExecutionModel()))
@@ -165,6 +168,8 @@ class TrainConfig:
                 raise ConfigError(name, f"must be {'positive' if positive else 'non-negative'}, got {value}")
         if self.imitation_expert not in SCHEDULERS:
             raise ConfigError("imitation_expert", f"unknown method {self.imitation_expert!r}")
+        if not isinstance(self.init_from, str):
+            raise ConfigError("init_from", f"expected a checkpoint path or '', got {self.init_from!r}")
         if not isinstance(self.policy, PolicyConfig):
             raise ConfigError("policy", f"expected a PolicyConfig, got {type(self.policy).__name__}")
         try:
@@ -207,27 +212,53 @@ PRESETS: dict[str, TrainConfig] = {
     for m in (5, 10, 15, 20)
 }
 """The paper policy's checkpoints in ``results/checkpoints`` (``mrta train --preset 20x20``, ``make train``)."""
+EXTENDED = TrainConfig(
+    iterations=250,
+    imitation_iterations=40,
+    imitation_expert="srpt",
+    rollouts=16,
+    update_epochs=4,
+    entropy_start=0.05,
+    entropy_end=0.005,
+    entropy_decay_iterations=300,
+    validate_every=10,
+    policy=PolicyConfig(decision_features=True, rule_advice=True),
+)
+PRESETS.update({f"extended-{m}x{m}": replace(EXTENDED, robots=m, groups=m) for m in (5, 10)})
 PRESETS.update(
     {
-        f"extended-{m}x{m}": TrainConfig(
+        f"extended-{m}x{m}": replace(
+            EXTENDED,
             robots=m,
             groups=m,
-            iterations=400,
-            imitation_iterations=40,
-            imitation_expert="srpt",
-            rollouts=8,
-            update_epochs=4,
-            entropy_start=0.01,
-            entropy_end=0.001,
-            entropy_decay_iterations=300,
-            validate_every=10,
-            policy=PolicyConfig(decision_features=True),
+            iterations=80,
+            imitation_iterations=0,
+            entropy_decay_iterations=80,
+            init_from="results/checkpoints/extended/10x10.pt",
         )
-        for m in (5, 10, 15, 20)
+        for m in (15, 20)
     }
 )
-"""The extended policy's checkpoints in ``results/checkpoints/extended`` (our addition): decision features,
-a warm start by cloning ``srpt``, then PPO."""
+"""The extended policy's checkpoints in ``results/checkpoints/extended`` (our addition): decision features with
+srpt's advice, a warm start by cloning ``srpt``, then PPO with a larger entropy bonus and 16 rollouts; 15x15
+and 20x20 continue from the 10x10 policy (a curriculum) instead of cloning again."""
+
+
+def _ablation_presets(m: int) -> dict[str, TrainConfig]:
+    """One change at a time from the paper policy's preset towards the extended one, at ``m x m``."""
+    paper_run = PRESETS[f"{m}x{m}"]
+    features = PolicyConfig(decision_features=True)
+    advice = PolicyConfig(decision_features=True, rule_advice=True)
+    return {
+        "features": replace(paper_run, policy=features),
+        "features-srpt": replace(paper_run, policy=features, imitation_expert="srpt"),
+        "advice-srpt": replace(paper_run, policy=advice, imitation_expert="srpt"),
+        "advice-srpt-imitation-only": replace(PRESETS[f"extended-{m}x{m}"], iterations=40),
+    }
+
+
+PRESETS.update({f"ablation-{k}-{m}x{m}": c for m in (10, 20) for k, c in _ablation_presets(m).items()})
+"""The ablation's runs (notebook 07, ``results/checkpoints/ablation/KEY/SCALE.pt``)."""
 
 
 @dataclass
@@ -419,6 +450,13 @@ class TrainingState:
     def fresh(cls, config: TrainConfig) -> TrainingState:
         torch.manual_seed(config.seed)  # the one global draw: the initial weights
         policy = SchedulingPolicy(config.policy)
+        if config.init_from:
+            start, start_config = load_policy(config.init_from)
+            if start_config.policy != config.policy:
+                raise ConfigError(
+                    "init_from", f"{config.init_from}: its network ({start_config.policy}) is not this run's"
+                )
+            policy.load_state_dict(start.state_dict())
         optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
         return cls(config, policy, optimizer, best_policy=_copy_state(policy))
 

@@ -28,6 +28,7 @@ from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
 from mrta.nn.encode import (
+    ADVICE_START,
     DECISION_FEATURES,
     GLOBAL_FEATURES,
     ROBOT_SCALE,
@@ -63,15 +64,21 @@ class PolicyConfig:
     """The extended policy (our addition): the heads also read :data:`~mrta.nn.encode.DECISION_FEATURES`,
     :data:`~mrta.nn.encode.GLOBAL_FEATURES`, the chosen task's embedding and, per ``p``, the coalition it
     gives and its nominal time. States must then be encoded with the instance's nominal tables."""
+    rule_advice: bool = False
+    """With ``decision_features``: also srpt's advice (its first task, priority rank and coalition size, and per
+    ``p`` whether it gives srpt's coalition), so that the network starts from the strongest classical rule and
+    learns where to depart from it (residual policy learning). Without: the features only."""
 
     def __post_init__(self) -> None:
         for name in ("embed_channels", "hidden_channels"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-        for name in ("message_norm", "free_robot_input", "decision_features"):
+        for name in ("message_norm", "free_robot_input", "decision_features", "rule_advice"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
+        if self.rule_advice and not self.decision_features:
+            raise ValueError("rule_advice: needs decision_features")
 
 
 @dataclass
@@ -125,14 +132,15 @@ class SchedulingPolicy(nn.Module):
         self.config = config
         e, h = config.embed_channels, config.hidden_channels
         free = NUM_FREE_INPUTS if config.free_robot_input else 0
-        extra = len(DECISION_FEATURES) + len(GLOBAL_FEATURES) if config.decision_features else 0
+        self.num_decision_features = len(DECISION_FEATURES) if config.rule_advice else ADVICE_START
+        extra = self.num_decision_features + len(GLOBAL_FEATURES) if config.decision_features else 0
         self.task_conv = TaskAttentionConv(NUM_FEATURES, e, h, message_norm=config.message_norm)
         self.group_pool = AttentionPooling(e, e, h)
         self.global_pool = AttentionPooling(e, e, h)
         self.task_head = mlp(3 * e + free + extra, h, 1)  # MLP_6
         robot_in = 2 * e + 1 + (free + 1 if config.free_robot_input else 0)
         if config.decision_features:
-            robot_in += e + extra + NUM_COALITION_INPUTS
+            robot_in += e + extra + NUM_COALITION_INPUTS - (not config.rule_advice)
         self.robot_head = mlp(robot_in, h, 1)  # MLP_7
 
     def reset_parameters(self) -> None:
@@ -160,7 +168,8 @@ class SchedulingPolicy(nn.Module):
         if self.config.free_robot_input:
             parts.append(self._free_inputs(batch, z.dtype)[graph])
         if self.config.decision_features:
-            parts += [batch.decision_x[nodes].to(z.dtype), batch.global_x[graph].to(z.dtype)]
+            features = batch.decision_x[nodes, : self.num_decision_features]
+            parts += [features.to(z.dtype), batch.global_x[graph].to(z.dtype)]
         return parts
 
     def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
@@ -187,14 +196,11 @@ class SchedulingPolicy(nn.Module):
         if self.config.decision_features:
             k = torch.minimum(p - busy, batch.free_robots[graph].unsqueeze(-1)).clamp(min=1)
             ratio = batch.coalition_time[nodes].to(y.dtype).gather(1, k - 1)
-            advised = torch.round(batch.decision_x[nodes, SRPT_ROBOTS] * ROBOT_SCALE).unsqueeze(-1)
             k = k.to(y.dtype)
-            per_p += [
-                (k / ROBOT_SCALE).unsqueeze(-1),
-                ratio.unsqueeze(-1),
-                (k * ratio / ROBOT_SCALE).unsqueeze(-1),
-                (k == advised.to(y.dtype)).to(y.dtype).unsqueeze(-1),
-            ]
+            per_p += [(k / ROBOT_SCALE).unsqueeze(-1), ratio.unsqueeze(-1), (k * ratio / ROBOT_SCALE).unsqueeze(-1)]
+            if self.config.rule_advice:
+                advised = torch.round(batch.decision_x[nodes, SRPT_ROBOTS] * ROBOT_SCALE).unsqueeze(-1)
+                per_p.append((k == advised.to(y.dtype)).to(y.dtype).unsqueeze(-1))
         context = torch.cat(context, dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
         score = self.robot_head(torch.cat([context, *per_p], dim=-1)).squeeze(-1)
         feasible = (p > busy) & (p <= batch.num_robots[graph].unsqueeze(-1))

@@ -27,14 +27,16 @@ from mrta.generate import instance_set
 from mrta.parallel import parallel_map
 from mrta.replication import experiments, paper
 from mrta.replication.calibrate import Profile
-from mrta.replication.experiments import POLICY
+from mrta.replication.experiments import EXTENDED, POLICY
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
 """The strong classical schedulers (our additions)."""
 SWEEP: tuple[str, ...] = ("srpt", "cpath")
 """Ours on Figure 4's 25..80 groups: the lookahead's trials cost grows with the square of the tasks."""
 CLASSICAL: tuple[str, ...] = (*paper.BASELINES, *OURS)
-METHODS: tuple[str, ...] = (*CLASSICAL, POLICY)
+LEARNED: tuple[str, ...] = (POLICY, EXTENDED)
+"""The learned policies: the paper's network and our extended one."""
+METHODS: tuple[str, ...] = (*CLASSICAL, *LEARNED)
 LABELS = {**experiments.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
 
 
@@ -72,8 +74,8 @@ def _relative_difference(rows, method: str, reference: str, reference_mean: floa
 # ------------------------------------------------------------------------------------------- strength
 @dataclass(frozen=True)
 class StrengthRow:
-    """One scale: every method's mean, CI and decision time; each against MinInterfere; the policy against the
-    strongest classical scheduler."""
+    """One scale: every method's mean, CI and decision time; each against MinInterfere; each learned policy
+    against the strongest classical scheduler."""
 
     scale: str
     episodes: int
@@ -83,8 +85,8 @@ class StrengthRow:
     vs_mininterfere: dict[str, tuple[float, float]]
     """``method / MinInterfere - 1`` from the paired per-episode differences, and its 95% CI half-width."""
     best_classical: str
-    policy_vs_best: tuple[float, float] | None
-    """``policy / best classical - 1`` (paired), and its 95% CI half-width; ``None`` without a policy."""
+    learned_vs_best: dict[str, tuple[float, float]]
+    """Per learned policy present: ``policy / best classical - 1`` (paired), and its 95% CI half-width."""
 
 
 def strength_table(rows: Sequence[EpisodeRecord]) -> list[StrengthRow]:
@@ -95,7 +97,7 @@ def strength_table(rows: Sequence[EpisodeRecord]) -> list[StrengthRow]:
         reference = summary["mininterfere"].mean
         versus = {m: _relative_difference(sel, m, "mininterfere", reference) for m in summary if m != "mininterfere"}
         best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
-        policy = _relative_difference(sel, POLICY, best, summary[best].mean) if POLICY in summary else None
+        learned = {m: _relative_difference(sel, m, best, summary[best].mean) for m in LEARNED if m in summary}
         out.append(
             StrengthRow(
                 scale=f"{robots}x{groups}",
@@ -105,7 +107,7 @@ def strength_table(rows: Sequence[EpisodeRecord]) -> list[StrengthRow]:
                 decision_ms={m: s.mean_decision_ms for m, s in summary.items()},
                 vs_mininterfere=versus,
                 best_classical=best,
-                policy_vs_best=policy,
+                learned_vs_best=learned,
             )
         )
     return out
@@ -126,23 +128,28 @@ def strength_csv(table: Sequence[StrengthRow]) -> str:
             for m in methods
             for k in ("mean", "ci95", "decision_ms", "vs_mininterfere", "vs_mininterfere_ci95")
         ]
-        + ["best_classical", "policy_vs_best", "policy_vs_best_ci95"]
+        + ["best_classical"]
+        + [f"{m}_vs_best{k}" for m in LEARNED for k in ("", "_ci95")]
     )
     for r in table:
         cells: list = [r.scale, r.episodes]
         for m in methods:
             rel, half = r.vs_mininterfere.get(m, ("", ""))
             cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.decision_ms.get(m, ""), rel, half]
-        cells += [r.best_classical, *(r.policy_vs_best or ("", ""))]
+        cells += [r.best_classical] + [v for m in LEARNED for v in r.learned_vs_best.get(m, ("", ""))]
         writer.writerow(cells)
     return out.getvalue()
 
 
 def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
     methods = _present(table)
+    learned = [m for m in LEARNED if any(m in r.learned_vs_best for r in table)]
     lines = [
-        "| scale | " + " | ".join(LABELS[m] for m in methods) + " | policy vs strongest classical |",
-        "|" + "---|" * (len(methods) + 2),
+        "| scale | "
+        + " | ".join(LABELS[m] for m in methods)
+        + "".join(f" | {LABELS[m]} vs strongest classical" for m in learned)
+        + " |",
+        "|" + "---|" * (len(methods) + len(learned) + 1),
     ]
     for r in table:
         cells = []
@@ -155,21 +162,23 @@ def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
                 rel, half = r.vs_mininterfere[m]
                 cell += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
             cells.append(cell)
-        if r.policy_vs_best is None:
-            verdict = "-"
-        else:
-            rel, half = r.policy_vs_best
+        for m in learned:
+            if m not in r.learned_vs_best:
+                cells.append("-")
+                continue
+            rel, half = r.learned_vs_best[m]
             word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "no significant difference")
-            verdict = f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{word}**"
-        lines.append(f"| {r.scale} | " + " | ".join(cells) + f" | {verdict} |")
+            cells.append(f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{word}**")
+        lines.append(f"| {r.scale} | " + " | ".join(cells) + " |")
     times = " · ".join(
         f"{LABELS[m]} " + "/".join(f"{r.decision_ms[m]:.3g}" for r in table if m in r.decision_ms) for m in methods
     )
     note = (
         f"Mean average task-group completion time over the {table[0].episodes} test episodes of each scale (the "
         "calibrated model, the same instances and noise as Table I), ± its 95% CI; in brackets, the paired "
-        "difference to MinInterfere with its 95% CI. Last column: the policy against the classical scheduler with "
-        "the lowest mean at that scale (paired 95% CI). Columns marked (ours) are additions to the paper. "
+        "difference to MinInterfere with its 95% CI. Last columns: each learned policy against the classical "
+        "scheduler with the lowest mean at that scale (paired 95% CI). Columns marked (ours) are additions to the "
+        "paper. "
         f"Mean decision time in ms, scale by scale: {times}."
     )
     return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"

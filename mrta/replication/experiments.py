@@ -13,18 +13,18 @@ import os
 import platform
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.evaluate import CheckpointPolicy, EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.io import atomic_write_text
 from mrta.replication import paper
-from mrta.schedulers import Scheduler
 
 POLICY = "policy"
 """The learned policy's method label in every table."""
+EXTENDED = "extended"
+"""The extended policy's label (our addition: decision features and srpt's advice, cloning srpt then PPO)."""
 
 
 def paper_column(method: str) -> str:
@@ -32,20 +32,9 @@ def paper_column(method: str) -> str:
     return "ours" if method == POLICY else method
 
 
-def _checkpoint_scheduler(path: str, greedy: bool = True) -> Scheduler:
-    import torch
-
-    from mrta.nn.policy import PolicyScheduler
-    from mrta.train import load_policy
-
-    torch.set_num_threads(1)  # one process per core already
-    policy, _ = load_policy(path)
-    return PolicyScheduler(policy, greedy=greedy, name=POLICY)
-
-
 def policy_factory(checkpoint: str | os.PathLike, greedy: bool = True):
     """A picklable factory of the checkpoint's policy, for the harness's worker processes."""
-    return partial(_checkpoint_scheduler, str(checkpoint), greedy)
+    return CheckpointPolicy(checkpoint, name=POLICY, greedy=greedy)
 
 
 def run_scales(
@@ -151,7 +140,13 @@ def table1_csv(rows: Sequence[Table1Row]) -> str:
     return out.getvalue()
 
 
-LABELS = {"random": "Random", "gch": "GCH", "mininterfere": "MinInterfere", POLICY: "Policy ('Ours')"}
+LABELS = {
+    "random": "Random",
+    "gch": "GCH",
+    "mininterfere": "MinInterfere",
+    POLICY: "Policy ('Ours')",
+    EXTENDED: "Extended policy (ours)",
+}
 
 
 def _paper_best_baseline(row: Table1Row) -> str | None:

@@ -138,30 +138,41 @@ STRONG_MARGIN = 0.20
 beyond -20%."""
 
 
-def claim_o1(strength: list[dict], sweep: list[dict]) -> Claim:
-    """Ours: the policy beats the strongest classical scheduler (paired 95% CI below zero), Table I's scales
-    and Figure 4's sizes."""
+def _learned_beats_classical(key: str, method: str, who: str, strength: list[dict], sweep: list[dict]) -> Claim:
+    """A learned policy beats the strongest classical scheduler (paired 95% CI below zero) at Table I's scales,
+    with its record on Figure 4's sizes as evidence."""
     statement = (
-        "The learned policy beats the strongest classical scheduler at every Table I scale (criterion: paired 95% "
-        "CI of policy - best classical below zero)."
+        f"{who} beats the strongest classical scheduler at every Table I scale (criterion: paired 95% CI of "
+        f"{method} - best classical below zero)."
     )
-    if not strength or not strength[0].get("policy_vs_best"):
-        return Claim("O1", statement, False, "no policy results")
+    column = f"{method}_vs_best"
+    if not strength or not strength[0].get(column):
+        return Claim(key, statement, False, f"no {method} results")
     lines, won = [], 0
     for row in strength:
-        rel, half = float(row["policy_vs_best"]), float(row["policy_vs_best_ci95"])
+        rel, half = float(row[column]), float(row[f"{column}_ci95"])
         won += rel + half < 0
         word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "not significantly different")
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} vs {row['best_classical']} ({word})")
     evidence = "; ".join(lines)
-    if sweep and sweep[0].get("policy_vs_best"):
-        better = [r for r in sweep if float(r["policy_vs_best"]) + float(r["policy_vs_best_ci95"]) < 0]
-        worse = [r for r in sweep if float(r["policy_vs_best"]) - float(r["policy_vs_best_ci95"]) > 0]
+    if sweep and sweep[0].get(column):
+        better = [r for r in sweep if float(r[column]) + float(r[f"{column}_ci95"]) < 0]
+        worse = [r for r in sweep if float(r[column]) - float(r[f"{column}_ci95"]) > 0]
         evidence += (
             f"; at 20 robots and {sweep[0]['scale'].split('x')[1]}..{sweep[-1]['scale'].split('x')[1]} groups: "
             f"better at {len(better)}, worse at {len(worse)} of {len(sweep)} sizes"
         )
-    return Claim("O1", statement, won == len(strength), evidence)
+    return Claim(key, statement, won == len(strength), evidence)
+
+
+def claim_o1(strength: list[dict], sweep: list[dict]) -> Claim:
+    """Ours: the paper's policy beats the strongest classical scheduler."""
+    return _learned_beats_classical("O1", "policy", "The learned policy (the paper's network)", strength, sweep)
+
+
+def claim_o3(strength: list[dict], sweep: list[dict]) -> Claim:
+    """Ours: the extended policy beats the strongest classical scheduler."""
+    return _learned_beats_classical("O3", "extended", "The extended policy (ours)", strength, sweep)
 
 
 def claim_o2(strength: list[dict]) -> Claim:
@@ -188,8 +199,9 @@ def gap_summary(gaps: list[dict]) -> str:
         present = [m for m in METHODS if row.get(f"{m}_gap")]
         best = min(present, key=lambda m: float(row[f"{m}_gap"]))
         text = f"{row['scale']}: best {best} {100 * float(row[f'{best}_gap']):+.0f}%"
-        if row.get("policy_gap"):
-            text += f", policy {100 * float(row['policy_gap']):+.0f}%"
+        for learned in ("policy", "extended"):
+            if row.get(f"{learned}_gap") and learned != best:
+                text += f", {learned} {100 * float(row[f'{learned}_gap']):+.0f}%"
         parts.append(text + f" (CP-SAT: {row['cpsat_statuses']})")
     return (
         "Noise-free gap to the best lower bound, `result / bound - 1` (an upper limit on the distance to optimal): "
@@ -204,7 +216,7 @@ def our_claims(results: Path) -> list[Claim]:
         return []
     strength = _read_csv(results / "strength.csv")
     sweep = _read_csv(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
-    return [claim_o1(strength, sweep), claim_o2(strength)]
+    return [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
 
 
 def claims(results: Path) -> list[Claim]:
@@ -231,22 +243,27 @@ def calibration_summary(results: Path) -> str:
 
 
 def training_summary(checkpoints: Path) -> str:
-    """One line per shipped checkpoint: iterations, phases and training time, read from its log."""
+    """One line per shipped checkpoint, paper policy then extended: iterations, phases, training time."""
     lines = []
-    for m, n in paper.SCALES:
-        log = checkpoints / f"{m}x{n}.csv"
-        if not log.exists():
-            lines.append(f"- {m}x{n}: no checkpoint")
-            continue
-        rows = _read_csv(log)
-        hours = sum(float(r["time/seconds"]) for r in rows) / 3600
-        imitation = sum(r.get("train/phase") == "imitation" for r in rows)
-        validated = [float(r["validation/average_completion"]) for r in rows if r["validation/average_completion"]]
-        lines.append(
-            f"- {m}x{n}: {len(rows)} iterations ({imitation} imitation, {len(rows) - imitation} REINFORCE; "
-            f"the paper: {paper.TRAINING_ITERATIONS} REINFORCE), {hours:.2f} h on this machine's CPU, "
-            f"best greedy validation {min(validated):.0f}"
-        )
+    for label, folder in (("paper policy", checkpoints), ("extended policy (ours)", checkpoints / "extended")):
+        for m, n in paper.SCALES:
+            log = folder / f"{m}x{n}.csv"
+            if not log.exists():
+                lines.append(f"- {label} {m}x{n}: no checkpoint")
+                continue
+            rows = _read_csv(log)
+            hours = sum(float(r["time/seconds"]) for r in rows) / 3600
+            phases = {p: sum(r.get("train/phase") == p for r in rows) for p in ("imitation", "reinforce", "ppo")}
+            spent = ", ".join(f"{k} {v}" for k, v in phases.items() if v)
+            validated = [float(r["validation/average_completion"]) for r in rows if r["validation/average_completion"]]
+            config = folder / f"{m}x{n}.config.json"
+            start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
+            lines.append(
+                f"- {label} {m}x{n}: {len(rows)} iterations ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
+                f"REINFORCE), {hours:.2f} h on this machine's CPU"
+                + (f" after starting from {start}" if start else "")
+                + f", best greedy validation {min(validated):.0f}"
+            )
     return "\n".join(lines)
 
 

@@ -6,6 +6,7 @@ from mrta.evaluate import evaluate, run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import (
+    ADVICE_START,
     DECISION_FEATURES,
     GLOBAL_FEATURES,
     ROBOT_SCALE,
@@ -144,7 +145,10 @@ def test_incremental_view_falls_back_to_the_full_pass_when_a_changed_task_has_an
     assert unstarted.view(batch._replace(x=x)).known is None
 
 
-EXTENDED = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16, decision_features=True))
+EXTENDED = SchedulingPolicy(
+    PolicyConfig(embed_channels=16, hidden_channels=16, decision_features=True, rule_advice=True)
+)
+FEATURES_ONLY = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16, decision_features=True))
 WITHOUT_FREE_INPUT = SchedulingPolicy(PolicyConfig(embed_channels=16, hidden_channels=16, free_robot_input=False))
 
 
@@ -177,8 +181,9 @@ def test_decision_features_match_the_strong_schedulers_keys():
 def test_every_network_variant_batches_exactly_and_respects_its_masks():
     generator = torch.Generator().manual_seed(0)
     observations = visited_observations(robots=4, groups=3, seed=5)
-    for policy in (EXTENDED, WITHOUT_FREE_INPUT):
-        states = extended_states(observations) if policy is EXTENDED else [encode(o) for o in observations]
+    for policy in (EXTENDED, FEATURES_ONLY, WITHOUT_FREE_INPUT):
+        extended = policy.config.decision_features
+        states = extended_states(observations) if extended else [encode(o) for o in observations]
         batch = collate(states)
         with torch.no_grad():
             together = policy(batch)
@@ -214,3 +219,14 @@ def test_extended_policy_schedules_through_the_harness_in_float64():
     assert first.schedule == again.schedule and first.decisions == instance.num_tasks
     sampled = run_episode(instance, PolicyScheduler(EXTENDED, greedy=False), seed=0, scheduler_seed=1)[0]
     assert sampled.decisions == instance.num_tasks
+
+
+def test_a_network_without_advice_ignores_the_advice_columns():
+    obs = visited_observations(robots=5, groups=4, seed=4)[2]
+    batch = single(encode(obs, NominalTables.of(obs.instance, obs.model)))
+    scrambled = batch.decision_x.clone()
+    scrambled[:, ADVICE_START:] = torch.rand_like(scrambled[:, ADVICE_START:])
+    other = batch._replace(decision_x=scrambled)
+    with torch.no_grad():
+        assert torch.equal(FEATURES_ONLY(batch).task_logits, FEATURES_ONLY(other).task_logits)
+        assert not torch.equal(EXTENDED(batch).task_logits, EXTENDED(other).task_logits)

@@ -27,22 +27,26 @@ def test_strength_table_pairs_every_method_with_mininterfere_and_the_policy_with
             "srpt": [40000.0, 48000.0, 44000.0],
             "cpath": [41000.0, 49000.0, 45000.0],
             "policy": [42000.0, 50000.0, 46000.0],
+            "extended": [39000.0, 47500.0, 43000.0],
         }
     )
     (row,) = beyond.strength_table(rows)
     assert row.best_classical == "srpt"
     rel, half = row.vs_mininterfere["srpt"]
     assert rel == pytest.approx(-11000 / 55000) and half > 0
-    rel, half = row.policy_vs_best
+    rel, half = row.learned_vs_best["policy"]
     assert rel == pytest.approx(2000 / 44000) and half == pytest.approx(0.0, abs=1e-9)
+    rel, half = row.learned_vs_best["extended"]
+    assert rel + half < 0
     text = beyond.strength_markdown([row], "cmd")
-    assert "SRPT (ours)" in text and "**worse**" in text and "Made by: `cmd`" in text
-    assert "srpt_vs_mininterfere" in beyond.strength_csv([row]).splitlines()[0]
+    assert "SRPT (ours)" in text and "**worse**" in text and "**better**" in text and "Made by: `cmd`" in text
+    header = beyond.strength_csv([row]).splitlines()[0]
+    assert "srpt_vs_mininterfere" in header and "policy_vs_best" in header and "extended_vs_best_ci95" in header
 
 
-def test_without_a_policy_the_last_column_is_empty():
+def test_without_a_learned_policy_there_is_no_comparison_column():
     (row,) = beyond.strength_table(episodes({"mininterfere": [5.0, 6.0], "srpt": [4.0, 5.0]}))
-    assert row.policy_vs_best is None and "| - |" in beyond.strength_markdown([row], "cmd")
+    assert row.learned_vs_best == {} and "strongest classical" not in beyond.strength_markdown([row], "cmd")
 
 
 def test_gaps_are_per_instance_ratios_to_the_best_bound():
@@ -109,6 +113,7 @@ def strength_csv_rows(policy_rel, policy_half, srpt_rel=-0.25, srpt_half=0.02):
 
 def test_our_claims_follow_their_criteria():
     assert verdict.claim_o1(strength_csv_rows(-0.05, 0.02), []).reproduced
+    assert not verdict.claim_o3(strength_csv_rows(-0.05, 0.02), []).reproduced  # no extended policy results
     lost = verdict.claim_o1(strength_csv_rows(0.10, 0.02), [])
     assert not lost.reproduced and "(worse)" in lost.evidence
     assert verdict.claim_o2(strength_csv_rows(0.1, 0.02)).reproduced

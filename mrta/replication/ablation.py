@@ -1,0 +1,126 @@
+"""The ablation (our addition): from the paper's policy to the extended one, one change at a time.
+
+Each :class:`Variant` is a shipped checkpoint (``make train``'s presets
+``ablation-KEY-SCALE``, the paper policy's and the extended policy's own), evaluated
+greedily on the scale's fixed test set beside the strongest classical schedulers,
+with the same instances and noise (common random numbers). Each row gives its mean,
+its paired difference to the paper policy and to the strongest classical scheduler,
+and what its training cost.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from mrta.evaluate import EpisodeRecord, evaluate, paired_difference, summarize
+from mrta.generate import instance_set
+from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+
+CLASSICAL = ("srpt", "cpath")
+"""The strongest classical schedulers of notebook 06 (the reference of the last column)."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One row of the ablation: a change on top of the row before, and where its checkpoint lies."""
+
+    key: str
+    change: str
+    checkpoint: str
+    """Relative to the checkpoints folder, with ``{scale}`` for the scale."""
+
+
+VARIANTS: tuple[Variant, ...] = (
+    Variant("paper-no-free-input", "the paper network as first shipped: free robots only in the masks",
+            "ablation/paper-no-free-input/{scale}.pt"),
+    Variant(POLICY, "+ free robots and group busy as inputs (the paper's state; Table I's 'Ours')", "{scale}.pt"),
+    Variant("features", "+ decision features (work, paths, locality, coalition times), no advice",
+            "ablation/features/{scale}.pt"),
+    Variant("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}.pt"),
+    Variant("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}.pt"),
+    Variant("advice-srpt-imitation-only", "same inputs, imitation only (40 iterations, no RL)",
+            "ablation/advice-srpt-imitation-only/{scale}.pt"),
+    Variant(EXTENDED, "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}.pt"),
+)  # fmt: skip
+
+
+def checkpoint_of(variant: Variant, checkpoints: str | os.PathLike, scale: str) -> Path:
+    return Path(checkpoints) / variant.checkpoint.format(scale=scale)
+
+
+def run(
+    scale: tuple[int, int], checkpoints: str | os.PathLike, instances: int, workers: int | None = None
+) -> list[EpisodeRecord]:
+    """Every variant with a checkpoint, and the classical references, on the scale's test set (noise seed 0)."""
+    name = f"{scale[0]}x{scale[1]}"
+    methods: dict = {m: m for m in CLASSICAL}
+    for v in VARIANTS:
+        path = checkpoint_of(v, checkpoints, name)
+        if path.exists():
+            methods[v.key] = policy_factory(path)
+    return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
+
+
+def _training(path: Path) -> tuple[int, float]:
+    log = path.with_suffix(".csv")
+    if not log.exists():
+        return 0, 0.0
+    with log.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return len(rows), sum(float(r["time/seconds"]) for r in rows) / 3600
+
+
+def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
+    """One dict per variant present: mean, CI, paired differences (relative) and training cost."""
+    robots, groups = rows[0].robots, rows[0].groups
+    scale = f"{robots}x{groups}"
+    summary = {s.method: s for s in summarize(rows)}
+    best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+    out = []
+    for v in VARIANTS:
+        if v.key not in summary:
+            continue
+        row = {"scale": scale, "variant": v.key, "change": v.change, "mean": summary[v.key].mean}
+        row["ci95"] = summary[v.key].ci95
+        for label, reference in (("paper", POLICY), ("best_classical", best)):
+            if reference in summary and reference != v.key:
+                diff, half = paired_difference(rows, v.key, reference)
+                row[f"vs_{label}"] = diff / summary[reference].mean
+                row[f"vs_{label}_ci95"] = half / summary[reference].mean
+        row["best_classical"] = best
+        row["iterations"], row["hours"] = _training(checkpoint_of(v, checkpoints, scale))
+        out.append(row)
+    return out
+
+
+def _versus(row: dict, key: str) -> str:
+    if f"vs_{key}" not in row:
+        return "-"
+    rel, half = row[f"vs_{key}"], row[f"vs_{key}_ci95"]
+    word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "n.s.")
+    return f"{100 * rel:+.1f}% ± {100 * half:.1f} ({word})"
+
+
+def markdown(rows: Sequence[dict], command: str) -> str:
+    best = rows[0]["best_classical"]
+    lines = [
+        f"| change (each on top of the row above) | mean ± 95% CI | vs paper policy | vs {best} | iterations | hours |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['change']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {_versus(r, 'paper')} | "
+            f"{_versus(r, 'best_classical')} | {r['iterations']} | {r['hours']:.2f} |"
+        )
+    note = (
+        f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "
+        "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
+        "numbers), relative to the reference's mean, with their 95% CI; n.s.: the CI contains zero. Hours: training "
+        "time on this machine's 2-core CPU (the 15x15 and 20x20 extended runs start from the 10x10 one). All rows "
+        "are our additions except the paper network's."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"

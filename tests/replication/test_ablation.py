@@ -1,0 +1,29 @@
+import pytest
+
+from mrta.evaluate import EpisodeRecord
+from mrta.replication import ablation
+
+
+def rows(values):
+    return [EpisodeRecord(m, 5, 5, i, 0, v, v, 30, 0.1) for m, vs in values.items() for i, v in enumerate(vs)]
+
+
+def test_each_variant_is_paired_with_the_paper_policy_and_the_best_classical(tmp_path):
+    episodes = rows(
+        {
+            "srpt": [100.0, 110.0, 120.0],
+            "cpath": [101.0, 111.0, 125.0],
+            "policy": [110.0, 121.0, 133.0],
+            "extended": [99.0, 108.0, 118.0],
+        }
+    )
+    (tmp_path / "extended").mkdir()
+    (tmp_path / "extended" / "5x5.csv").write_text("iteration,time/seconds\n1,1800\n2,1800\n")
+    table = ablation.table(episodes, tmp_path)
+    assert [r["variant"] for r in table] == ["policy", "extended"]
+    paper, extended = table
+    assert "vs_paper" not in paper and paper["vs_best_classical"] == pytest.approx(11.333 / 110, rel=1e-3)
+    assert extended["vs_best_classical"] == pytest.approx(-5 / 3 / 110) and extended["best_classical"] == "srpt"
+    assert (extended["iterations"], extended["hours"]) == (2, 1.0)
+    text = ablation.markdown(table, "cmd")
+    assert "vs srpt" in text and "(worse)" in text and "Made by: `cmd`" in text
