@@ -55,8 +55,9 @@ DECISION_FEATURES = (
 """Per-task inputs of the extended policy's heads, all from the observation and the nominal model.
 
 The last three (from :data:`ADVICE_START` on) are the advice of the strongest classical rule,
-``srpt`` (a deterministic function of the observation): with them the network can start from the rule and learn where to depart from it, the
-idea of residual policy learning (Silver et al. 2018; Johannink et al. 2019)."""
+``srpt`` (a deterministic function of the observation): with them the network can start from the
+rule and learn where to depart from it, the idea of residual policy learning (Silver et al. 2018;
+Johannink et al. 2019)."""
 
 ADVICE_START = DECISION_FEATURES.index("srpt_first")
 """Where the rule's advice begins in :data:`DECISION_FEATURES` (a network without advice reads the columns before)."""
