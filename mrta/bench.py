@@ -56,12 +56,19 @@ class DecisionBenchmark:
     robots: int
     groups: int
     target_ms: float
+    extended: bool = False
+    """Time the extended policy (decision features and srpt's advice) instead of the paper's network."""
 
 
 DECISION_BENCHMARKS = (
-    DecisionBenchmark("policy decision 20x20", 20, 20, 1.5),
-    DecisionBenchmark("policy decision 20 robots x 80 groups", 20, 80, 3.0),
+    DecisionBenchmark("paper policy decision 20x20", 20, 20, 1.5),
+    DecisionBenchmark("paper policy decision 20 robots x 80 groups", 20, 80, 3.0),
+    DecisionBenchmark("extended policy decision 20x20", 20, 20, 2.0, extended=True),
 )
+
+TRAINING_TARGET = 1000.0
+"""Env steps per second of a 20x20 paper-preset training iteration on one thread: 1.5x the 600 to 700 measured
+before the fast collation (issue of the learned scheduler)."""
 
 
 def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[float, float]:
@@ -70,11 +77,12 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     The network's weights do not change its cost, so a freshly initialised policy is timed."""
     import torch
 
-    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
+    from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    policy = PolicyScheduler(SchedulingPolicy())
+    config = PolicyConfig(decision_features=True, rule_advice=True) if bench.extended else PolicyConfig()
+    policy = PolicyScheduler(SchedulingPolicy(config))
     baseline = make_scheduler("mininterfere")
     instances = instance_set("test", bench.robots, bench.groups, episodes)
     run_episode(instances[0], policy, seed=0, record_schedule=False)  # warm-up
@@ -86,13 +94,17 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
 
 
 def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[float, float]:
-    """Environment steps per second of whole REINFORCE iterations (rollouts and update), and seconds per
-    iteration, medians over ``iterations`` after a warm-up; the default threads (both cores)."""
+    """Environment steps per second of whole REINFORCE iterations (rollouts and update, the paper preset's 8
+    rollouts), and seconds per iteration, medians over ``iterations`` after a warm-up, on one thread (as ``mrta
+    train`` runs by default)."""
     import tempfile
     from pathlib import Path
 
+    import torch
+
     from mrta.train import TrainConfig, train
 
+    torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as folder:
         config = TrainConfig(
             robots=robots, groups=groups, iterations=iterations + 1, validate_every=10**9, validation_instances=1
@@ -128,5 +140,9 @@ def main(repeats: int = 30) -> int:
     print("(the paper: 5.9 ms per decision for its policy and 1.8 ms for MinInterfere at 20x20, i9-9900k + RTX 3090)")
     print()
     steps, seconds = training_throughput(20, 20)
-    print(f"training 20x20 (8 rollouts, batched update): {steps:.0f} env steps/s, {seconds:.1f} s per iteration")
+    verdict = "meets target" if steps >= TRAINING_TARGET else "MISSES target"
+    print(
+        f"training 20x20 (8 rollouts, batched update, one thread): {steps:.0f} env steps/s (target "
+        f"{TRAINING_TARGET:.0f}), {seconds:.1f} s per iteration  {verdict}"
+    )
     return 0

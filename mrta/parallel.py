@@ -38,14 +38,27 @@ def _init_worker(parent: int) -> None:
 
 
 def parallel_map(
-    function: Callable[[Job], Result], jobs: Sequence[Job], workers: int, chunksize: int = 1
+    function: Callable[[Job], Result],
+    jobs: Sequence[Job],
+    workers: int,
+    chunksize: int = 1,
+    progress: str | None = None,
 ) -> list[Result]:
-    """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one)."""
+    """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one).
+    ``progress``: the label of a progress bar on stderr (none by default)."""
+
+    def shown(results):
+        if progress is None:
+            return results
+        from tqdm import tqdm
+
+        return tqdm(results, total=len(jobs), desc=progress, mininterval=5.0)
+
     if workers <= 1 or len(jobs) <= 1:
-        return [function(job) for job in jobs]
+        return [function(job) for job in shown(jobs)]
     executor = ProcessPoolExecutor(min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(),))
     try:
-        results = list(executor.map(function, jobs, chunksize=chunksize))
+        results = list(shown(executor.map(function, jobs, chunksize=chunksize)))
     except BaseException:
         # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
         # idle worker holds its task queue's lock, which is why this is an executor.)

@@ -230,7 +230,55 @@ class GraphBatch(NamedTuple):
 
 
 def collate(states: list[SchedulingState]) -> GraphBatch:
-    """Many observations as one batch, through PyG's ``Batch``."""
+    """Many observations as one batch: what PyG's ``Batch.from_data_list`` gives for these fields
+    (:func:`pyg_collate`, tested equal), without its generic per-attribute machinery, which profiling showed
+    to take about a third of a 20x20 training iteration (one collation per lockstep step)."""
+    nodes = torch.tensor([s.num_nodes for s in states])
+    groups = torch.tensor([s.group_busy.numel() for s in states])
+    edges = torch.tensor([s.edge_index.size(1) for s in states])
+    ptr = torch.cat([torch.zeros(1, dtype=torch.long), nodes.cumsum(0)])
+    group_ptr = torch.cat([torch.zeros(1, dtype=torch.long), groups.cumsum(0)])
+    graphs = torch.arange(len(states))
+    edge_index = torch.cat([s.edge_index for s in states], dim=1) + ptr[:-1].repeat_interleave(edges)
+    task_group = torch.cat([s.task_group for s in states]) + group_ptr[:-1].repeat_interleave(nodes)
+
+    def cat(name: str) -> torch.Tensor | None:
+        parts = [getattr(s, name, None) for s in states]
+        return None if parts[0] is None else torch.cat(parts)
+
+    widths = (
+        {s.coalition_time.size(1) for s in states} if getattr(states[0], "coalition_time", None) is not None else set()
+    )
+    coalition = cat("coalition_time") if len(widths) <= 1 else _padded_coalition_times(states, max(widths))
+    return GraphBatch(
+        cat("x"),
+        edge_index,
+        cat("level"),
+        task_group,
+        cat("executable"),
+        cat("task_id"),
+        cat("group_busy"),
+        cat("num_robots"),
+        graphs.repeat_interleave(nodes),
+        ptr,
+        graphs.repeat_interleave(groups),
+        len(states),
+        cat("free_robots"),
+        cat("decision_x"),
+        coalition,
+        cat("global_x"),
+    )
+
+
+def _padded_coalition_times(states: list[SchedulingState], width: int) -> torch.Tensor:
+    """Coalition times of instances with different robot counts, each row padded with its last value (the
+    robot head masks every ``p`` beyond a state's own robots)."""
+    rows = [s.coalition_time for s in states]
+    return torch.cat([torch.cat([r, r[:, -1:].expand(-1, width - r.size(1))], dim=1) for r in rows])
+
+
+def pyg_collate(states: list[SchedulingState]) -> GraphBatch:
+    """:func:`collate` through PyG's ``Batch.from_data_list`` (the reference it is tested against)."""
     b = Batch.from_data_list(states, follow_batch=["group_busy"])
     return GraphBatch(
         b.x,

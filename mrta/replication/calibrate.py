@@ -118,21 +118,31 @@ def _grid_point(args: tuple[Profile, int]) -> CalibrationPoint:
 
 
 def grid_search(
-    grid: Mapping[str, Sequence] = DEFAULT_GRID, instances_per_scale: int = 10, workers: int | None = None
+    grid: Mapping[str, Sequence] = DEFAULT_GRID,
+    instances_per_scale: int = 10,
+    workers: int | None = None,
+    progress: bool = False,
 ) -> list[CalibrationPoint]:
-    """Every combination of the grid's values, best first."""
+    """Every combination of the grid's values, best first (``progress``: a bar on stderr)."""
     names = list(grid)
     profiles = [Profile(**dict(zip(names, values, strict=True))) for values in itertools.product(*grid.values())]
     workers = workers or os.cpu_count() or 1
     jobs = [(p, instances_per_scale) for p in profiles]
-    points = parallel_map(_grid_point, jobs, workers, chunksize=4)
+    points = parallel_map(_grid_point, jobs, workers, chunksize=4, progress="calibrate: grid" if progress else None)
     return sorted(points, key=lambda p: p.loss)
 
 
 def refine(
-    start: Profile, instances_per_scale: int = 50, max_evaluations: int = 120, workers: int | None = None
+    start: Profile,
+    instances_per_scale: int = 50,
+    max_evaluations: int = 120,
+    workers: int | None = None,
+    progress: bool = False,
 ) -> tuple[CalibrationPoint, list[CalibrationPoint]]:
     """Nelder-Mead over :data:`STEPS` from ``start``; returns the best point and every point tried."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=max_evaluations, desc="calibrate: Nelder-Mead", disable=not progress, mininterval=5.0)
     workers = workers or os.cpu_count() or 1
     names = list(STEPS)
     steps = np.array([STEPS[n] for n in names])
@@ -146,6 +156,8 @@ def refine(
         )
         point = evaluate_profile(profile, instances_per_scale, workers)
         tried.append(point)
+        bar.update()
+        bar.set_postfix(best=f"{min(p.loss for p in tried):.4f}")
         return point.loss
 
     simplex = np.vstack([np.zeros(len(names)), np.eye(len(names))])
@@ -155,6 +167,7 @@ def refine(
         method="Nelder-Mead",
         options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-2, "fatol": 1e-4},
     )
+    bar.close()
     return min(tried, key=lambda p: p.loss), tried
 
 
@@ -212,10 +225,11 @@ def calibrate(
     refine_instances: int = 50,
     max_evaluations: int = 120,
     workers: int | None = None,
+    progress: bool = False,
 ) -> CalibrationResult:
-    """The whole fit: grid, then Nelder-Mead from the best grid point."""
-    points = grid_search(grid, grid_instances, workers)
-    best, tried = refine(points[0].profile, refine_instances, max_evaluations, workers)
+    """The whole fit: grid, then Nelder-Mead from the best grid point (``progress``: bars on stderr)."""
+    points = grid_search(grid, grid_instances, workers, progress)
+    best, tried = refine(points[0].profile, refine_instances, max_evaluations, workers, progress)
     return CalibrationResult(points, tried, best, grid_instances, refine_instances)
 
 

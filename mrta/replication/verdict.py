@@ -298,6 +298,8 @@ SECTIONS = (
         "figure4_strength.png",
     ),
     ("Beyond the paper (ours): other semantics", "sensitivity.md", None),
+    ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
+    ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""
 
@@ -358,7 +360,7 @@ def headline(results: Path, checkpoints: Path) -> str:
         "Checkpoints:",
         training_summary(checkpoints),
         "",
-        "Details, Table II, Figure 4, the optimality gaps and the other semantics: "
+        "Details, Table II, Figure 4, the optimality gaps, the other semantics and the ablation: "
         "[results/README.md](results/README.md).",
     ]
     return "\n".join(parts)

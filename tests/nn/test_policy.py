@@ -11,8 +11,10 @@ from mrta.nn.encode import (
     GLOBAL_FEATURES,
     ROBOT_SCALE,
     WORKLOAD_SCALE,
+    GraphBatch,
     collate,
     encode,
+    pyg_collate,
     single,
 )
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
@@ -230,3 +232,14 @@ def test_a_network_without_advice_ignores_the_advice_columns():
     with torch.no_grad():
         assert torch.equal(FEATURES_ONLY(batch).task_logits, FEATURES_ONLY(other).task_logits)
         assert not torch.equal(EXTENDED(batch).task_logits, EXTENDED(other).task_logits)
+
+
+def test_fast_collation_equals_pygs_batch_for_every_field():
+    observations = visited_observations(robots=4, groups=3, seed=6)
+    for states in ([encode(o) for o in observations], extended_states(observations)):
+        fast, reference = collate(states), pyg_collate(states)
+        for name, a, b in zip(GraphBatch._fields, fast, reference, strict=True):
+            if isinstance(a, torch.Tensor):
+                assert torch.equal(a, b), name
+            else:
+                assert a == b, name
