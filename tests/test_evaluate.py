@@ -88,3 +88,14 @@ def test_mean_ci_matches_student_t():
     assert mean == 2.5
     assert half == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
     assert mean_ci([5.0]) == (5.0, 0.0)
+
+
+def test_a_scheduler_instance_a_factory_and_a_name_are_all_methods():
+    instances = instance_set("test", 3, 3, 2)
+    instance_rows = evaluate({"mine": make_scheduler("srpt")}, instances, workers=2)
+    factory_rows = evaluate({"mine": lambda: make_scheduler("srpt")}, instances, workers=1)
+    named_rows = evaluate(["srpt"], instances, workers=1)
+    assert [r.average_completion for r in instance_rows] == [r.average_completion for r in factory_rows]
+    assert [r.average_completion for r in instance_rows] == [r.average_completion for r in named_rows]
+    with pytest.raises(TypeError, match="registry name, a Scheduler or a function"):
+        evaluate({"bad": 3}, instances, workers=1)

@@ -91,6 +91,16 @@ class SchedulingState(Data):
 def encode(obs: Observation, tables: NominalTables | None = None) -> SchedulingState:
     """The graph of one observation's unfinished tasks; with ``tables`` (the nominal tables of its
     instance and model), also the extended policy's decision features."""
+    return SchedulingState(**state_fields(obs, tables))
+
+
+def encode_single(obs: Observation, tables: NominalTables | None = None) -> GraphBatch:
+    """``single(encode(obs, tables))`` without building the PyG ``Data`` (the per-decision path)."""
+    return single(state_fields(obs, tables))
+
+
+def state_fields(obs: Observation, tables: NominalTables | None = None) -> dict:
+    """The fields of :func:`encode`'s state, by name."""
     inst = obs.instance
     keep = obs.task_state != DONE
     kept = np.flatnonzero(keep)
@@ -100,7 +110,7 @@ def encode(obs: Observation, tables: NominalTables | None = None) -> SchedulingS
     open_groups = np.flatnonzero(~obs.group_done)
     task_group = np.searchsorted(open_groups, inst.task_group[kept])
     extra = {} if tables is None else decision_features(obs, tables, kept, open_groups)
-    return SchedulingState(
+    return dict(
         x=scaled_features(obs.task_features()[kept]),
         edge_index=torch.from_numpy(edges.reshape(2, -1)),
         level=torch.from_numpy(inst.task_levels[kept]),
@@ -300,24 +310,25 @@ def pyg_collate(states: list[SchedulingState]) -> GraphBatch:
     )
 
 
-def single(state: SchedulingState) -> GraphBatch:
-    """One observation as a batch of one, without the generic collation (the per-decision path)."""
-    n, g = state.num_nodes, state.group_busy.numel()
+def single(state: SchedulingState | dict) -> GraphBatch:
+    """One observation (a state, or its fields) as a batch of one, without the generic collation."""
+    get = state.get if isinstance(state, dict) else lambda name: getattr(state, name, None)
+    n, g = get("num_nodes"), get("group_busy").numel()
     return GraphBatch(
-        state.x,
-        state.edge_index,
-        state.level,
-        state.task_group,
-        state.executable,
-        state.task_id,
-        state.group_busy,
-        state.num_robots,
+        get("x"),
+        get("edge_index"),
+        get("level"),
+        get("task_group"),
+        get("executable"),
+        get("task_id"),
+        get("group_busy"),
+        get("num_robots"),
         torch.zeros(n, dtype=torch.long),
         torch.tensor([0, n]),
         torch.zeros(g, dtype=torch.long),
         1,
-        state.free_robots,
-        getattr(state, "decision_x", None),
-        getattr(state, "coalition_time", None),
-        getattr(state, "global_x", None),
+        get("free_robots"),
+        get("decision_x"),
+        get("coalition_time"),
+        get("global_x"),
     )

@@ -33,9 +33,8 @@ from mrta.nn.encode import (
     GLOBAL_FEATURES,
     ROBOT_SCALE,
     GraphBatch,
-    encode,
+    encode_single,
     initial_features,
-    single,
 )
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 from mrta.nominal import NominalTables
@@ -318,7 +317,7 @@ class PolicyScheduler(Scheduler):
         if self._unstarted is None or self._unstarted.instance is not obs.instance:
             self._unstarted = UnstartedEmbeddings(self.policy, obs.instance)
             self._tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
-        batch = as_dtype(self._unstarted.view(single(encode(obs, self._tables))), self.dtype)
+        batch = as_dtype(self._unstarted.view(encode_single(obs, self._tables)), self.dtype)
         if self.greedy:
             node, limit = self.policy.greedy_action(batch)
         else:

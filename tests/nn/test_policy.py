@@ -14,6 +14,7 @@ from mrta.nn.encode import (
     GraphBatch,
     collate,
     encode,
+    encode_single,
     pyg_collate,
     single,
 )
@@ -243,3 +244,12 @@ def test_fast_collation_equals_pygs_batch_for_every_field():
                 assert torch.equal(a, b), name
             else:
                 assert a == b, name
+
+
+def test_the_per_decision_encoding_equals_the_state_path():
+    observations = visited_observations(robots=4, groups=3, seed=7)
+    tables = NominalTables.of(observations[0].instance, observations[0].model)
+    for obs in observations[::3]:
+        for t in (None, tables):
+            for name, a, b in zip(GraphBatch._fields, encode_single(obs, t), single(encode(obs, t)), strict=True):
+                assert (a is None and b is None) or (torch.equal(a, b) if isinstance(a, torch.Tensor) else a == b), name
