@@ -59,6 +59,8 @@ VERSION_2_DEFAULTS = {
     "config": {"update_epochs": 1, "clip_ratio": 0.2, "init_from": ""},
 }
 """What a version-2 checkpoint's config means in the fields added since: the network and update it was made with."""
+LATER_DEFAULTS = {"policy": {"rule_advice": False}, "config": {"init_from": ""}}
+"""Fields added to version 3 after its first files were written, with the value those files were made with."""
 CHECKPOINT_KEYS = (
     "format",
     "version",
@@ -532,9 +534,10 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
     missing = [k for k in CHECKPOINT_KEYS if k not in data]
     if missing:
         raise CheckpointError(f"{path}: incomplete checkpoint, missing {', '.join(missing)}")
-    if data["version"] == 2 and isinstance(data["config"], dict) and isinstance(data["config"].get("policy"), dict):
-        data["config"] = {**VERSION_2_DEFAULTS["config"], **data["config"]}
-        data["config"]["policy"] = {**VERSION_2_DEFAULTS["policy"], **data["config"]["policy"]}
+    if isinstance(data["config"], dict) and isinstance(data["config"].get("policy"), dict):
+        defaults = VERSION_2_DEFAULTS if data["version"] == 2 else LATER_DEFAULTS
+        data["config"] = {**defaults["config"], **data["config"]}
+        data["config"]["policy"] = {**defaults["policy"], **data["config"]["policy"]}
     try:
         config = TrainConfig.from_dict(data["config"])
     except (ConfigError, TypeError) as exc:

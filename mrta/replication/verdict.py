@@ -146,18 +146,21 @@ def _learned_beats_classical(key: str, method: str, who: str, strength: list[dic
         f"{method} - best classical below zero)."
     )
     column = f"{method}_vs_best"
-    if not strength or not strength[0].get(column):
+    if not any(row.get(column) for row in strength):
         return Claim(key, statement, False, f"no {method} results")
     lines, won = [], 0
     for row in strength:
+        if not row.get(column):
+            lines.append(f"{row['scale']}: no {method} checkpoint")
+            continue
         rel, half = float(row[column]), float(row[f"{column}_ci95"])
         won += rel + half < 0
         word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "not significantly different")
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} vs {row['best_classical']} ({word})")
     evidence = "; ".join(lines)
     if sweep and sweep[0].get(column):
-        better = [r for r in sweep if float(r[column]) + float(r[f"{column}_ci95"]) < 0]
-        worse = [r for r in sweep if float(r[column]) - float(r[f"{column}_ci95"]) > 0]
+        better = [r for r in sweep if r[column] and float(r[column]) + float(r[f"{column}_ci95"]) < 0]
+        worse = [r for r in sweep if r[column] and float(r[column]) - float(r[f"{column}_ci95"]) > 0]
         evidence += (
             f"; at 20 robots and {sweep[0]['scale'].split('x')[1]}..{sweep[-1]['scale'].split('x')[1]} groups: "
             f"better at {len(better)}, worse at {len(worse)} of {len(sweep)} sizes"

@@ -118,3 +118,10 @@ def test_our_claims_follow_their_criteria():
     assert not lost.reproduced and "(worse)" in lost.evidence
     assert verdict.claim_o2(strength_csv_rows(0.1, 0.02)).reproduced
     assert not verdict.claim_o2(strength_csv_rows(0.1, 0.02, srpt_rel=-0.21, srpt_half=0.03)).reproduced
+
+
+def test_a_scale_without_the_learned_policy_says_so_and_fails_the_claim():
+    rows = strength_csv_rows(-0.05, 0.02)
+    rows[1]["policy_vs_best"] = rows[1]["policy_vs_best_ci95"] = ""
+    claim = verdict.claim_o1(rows, [])
+    assert not claim.reproduced and "10x10: no policy checkpoint" in claim.evidence
