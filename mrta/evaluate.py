@@ -217,6 +217,13 @@ def summarize(rows: Sequence[EpisodeRecord]) -> list[Summary]:
     return out
 
 
+def compared(difference: float, half_width: float) -> str:
+    """A paired difference (lower is better) in words: "better" or "worse" when its 95% CI excludes zero."""
+    if difference + half_width < 0:
+        return "better"
+    return "worse" if difference - half_width > 0 else "no significant difference"
+
+
 def paired_difference(rows: Sequence[EpisodeRecord], method: str, reference: str) -> tuple[float, float]:
     """Mean and 95% CI half-width of ``method - reference`` over the episodes both ran
     (the same instance and seed: common random numbers make the pairing meaningful)."""

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, evaluate, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, compared, evaluate, paired_difference, summarize
 from mrta.generate import instance_set
 from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
 
@@ -101,7 +101,7 @@ def _versus(row: dict, key: str) -> str:
     if f"vs_{key}" not in row:
         return "-"
     rel, half = row[f"vs_{key}"], row[f"vs_{key}_ci95"]
-    word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "n.s.")
+    word = compared(rel, half)
     return f"{100 * rel:+.1f}% ± {100 * half:.1f} ({word})"
 
 
@@ -119,7 +119,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     note = (
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "
         "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
-        "numbers), relative to the reference's mean, with their 95% CI; n.s.: the CI contains zero. Hours: training "
+        "numbers), relative to the reference's mean, with their 95% CI. Hours: training "
         "time on this machine's 2-core CPU (the 15x15 and 20x20 extended runs start from the 10x10 one). All rows "
         "are our additions except the paper network's."
     )

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
-from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, compared, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.parallel import parallel_map
@@ -167,7 +167,7 @@ def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
                 cells.append("-")
                 continue
             rel, half = r.learned_vs_best[m]
-            word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "no significant difference")
+            word = compared(rel, half)
             cells.append(f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{word}**")
         lines.append(f"| {r.scale} | " + " | ".join(cells) + " |")
     times = " · ".join(

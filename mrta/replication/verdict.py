@@ -13,6 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from mrta.evaluate import compared
 from mrta.replication import paper
 from mrta.replication.beyond import METHODS, OURS
 
@@ -155,7 +156,7 @@ def _learned_beats_classical(key: str, method: str, who: str, strength: list[dic
             continue
         rel, half = float(row[column]), float(row[f"{column}_ci95"])
         won += rel + half < 0
-        word = "better" if rel + half < 0 else ("worse" if rel - half > 0 else "not significantly different")
+        word = compared(rel, half)
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} vs {row['best_classical']} ({word})")
     evidence = "; ".join(lines)
     if sweep and sweep[0].get(column):
