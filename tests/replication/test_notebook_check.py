@@ -33,3 +33,14 @@ def test_errors_stray_warnings_and_missing_copies_are_reported(tmp_path):
     found = check(executed, source)
     assert any("'IProgress not found'" in f for f in found) and any("ValueError: bad" in f for f in found)
     assert any("b.ipynb: missing" in f for f in found)
+
+
+def test_every_notebook_declares_the_parameters_make_reproduce_passes_to_all():
+    """papermill infers the parameters from the tagged cell; a comment it cannot parse hides them (as once in 00)."""
+    from pathlib import Path
+
+    import papermill
+
+    for path in sorted(Path("notebooks").glob("*.ipynb")):
+        declared = papermill.inspect_notebook(str(path))
+        assert {"quick", "out_dir"} <= set(declared), path
