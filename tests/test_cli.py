@@ -104,3 +104,14 @@ def test_bound_prints_both_bounds_below_a_noise_free_run(tmp_path, capsys):
     assert main(["run", "--instance", str(inst), "--method", "srpt", "--noise-std", "0"]) == 0
     run = float(next(line for line in capsys.readouterr().out.splitlines() if "average" in line).split()[-1])
     assert all(float(r[1]) <= run for r in rows)
+
+
+def test_evaluate_compares_checkpoints_with_methods_by_file_name(tmp_path, capsys):
+    code = main(
+        ["evaluate", "--checkpoint", "results/checkpoints/ablation/paper-no-free-input/5x5.pt", "--methods", "srpt"]
+        + ["--robots", "5", "--groups", "5", "--instances", "2", "--workers", "1"]
+    )
+    out = capsys.readouterr().out
+    assert code == 0 and "5x5.pt" in out and "srpt" in out
+    assert main(["evaluate", "--checkpoint", str(tmp_path / "none.pt"), "--instances", "2"]) == 2
+    assert "none.pt" in capsys.readouterr().err

@@ -10,6 +10,7 @@ from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import collate
+from mrta.nn.policy import PolicyConfig
 from mrta.schedulers import make_scheduler
 from mrta.sim import SetParallelism
 from mrta.train import (
@@ -165,3 +166,23 @@ def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):
     state = train(config, tmp_path / "bc.pt", progress=False)
     assert likelihood(state.policy) > before
     assert {row["train/phase"] for row in state.log} == {"imitation"}
+
+
+def test_extended_policy_trains_with_imitation_then_ppo_and_resumes_exactly(tmp_path):
+    extended = PolicyConfig(embed_channels=8, hidden_channels=8, decision_features=True, rule_advice=True)
+    config = TrainConfig(
+        iterations=4, imitation_iterations=2, imitation_expert="srpt", update_epochs=3, policy=extended, **TINY
+    )
+    whole = train(config, tmp_path / "whole.pt", progress=False)
+    assert [r["train/phase"] for r in whole.log] == ["imitation", "imitation", "ppo", "ppo"]
+    train(config, tmp_path / "part.pt", progress=False, stop_after=3)
+    resumed = train(config, tmp_path / "part.pt", resume=True, progress=False)
+    for k, v in weights(whole).items():
+        assert torch.equal(v, resumed.policy.state_dict()[k])
+    policy, stored = load_policy(tmp_path / "whole.pt")
+    assert stored.policy.rule_advice and stored.update_epochs == 3
+
+
+def test_version_2_checkpoints_read_as_the_network_without_the_new_inputs():
+    policy, config = load_policy("results/checkpoints/ablation/paper-no-free-input/5x5.pt")
+    assert not config.policy.free_robot_input and not config.policy.decision_features and config.update_epochs == 1
