@@ -42,7 +42,7 @@ VARIANTS: tuple[Variant, ...] = (
             "ablation/features/{scale}.pt"),
     Variant("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}.pt"),
     Variant("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}.pt"),
-    Variant("advice-srpt-imitation-only", "same inputs, imitation only (40 iterations, no RL)",
+    Variant("advice-srpt-imitation-only", "+ srpt's advice, cloning srpt only (40 iterations, no RL)",
             "ablation/advice-srpt-imitation-only/{scale}.pt"),
     Variant(EXTENDED, "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}.pt"),
 )  # fmt: skip
