@@ -347,7 +347,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         refine_instances=args.refine_instances,
         max_evaluations=args.max_evaluations,
         workers=args.workers,
-        progress=True,
+        progress=sys.stderr.isatty(),  # bars for a person watching; none in logs and pipes
     )
     write_result(result, args.out)
     best = result.best
