@@ -64,7 +64,9 @@ def parallel_map(
         # idle worker holds its task queue's lock, which is why this is an executor.)
         for child in multiprocessing.active_children():
             child.kill()
-        executor.shutdown(wait=False, cancel_futures=True)
+        # Not cancel_futures: the executor's thread then fails the pending futures as a broken pool itself;
+        # cancelling them first races with it (InvalidStateError printed from that thread).
+        executor.shutdown(wait=False)
         raise
     executor.shutdown()
     return results
