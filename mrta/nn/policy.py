@@ -159,7 +159,7 @@ class SchedulingPolicy(nn.Module):
         free = batch.free_robots.to(dtype)
         return torch.stack([free / ROBOT_SCALE, free / batch.num_robots.to(dtype)], dim=-1)
 
-    def _head_inputs(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> list[Tensor]:
+    def _head_inputs(self, batch: GraphBatch, z: Tensor, nodes: Tensor) -> list[Tensor]:
         """What both heads read about the tasks ``nodes``, after ``(h_v,) y_i, z``: the state's free robots and
         the decision features, as the config says."""
         graph = batch.batch[nodes]
@@ -174,7 +174,7 @@ class SchedulingPolicy(nn.Module):
     def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
         """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable."""
         nodes = torch.arange(len(h), device=h.device)
-        inputs = [h, y[batch.task_group], z[batch.batch], *self._head_inputs(batch, h, y, z, nodes)]
+        inputs = [h, y[batch.task_group], z[batch.batch], *self._head_inputs(batch, z, nodes)]
         score = self.task_head(torch.cat(inputs, dim=-1)).squeeze(-1)
         return score.masked_fill(~batch.executable, float("-inf"))
 
@@ -190,7 +190,7 @@ class SchedulingPolicy(nn.Module):
             context.append((batch.group_busy[group].to(y.dtype) / ROBOT_SCALE).unsqueeze(-1))
         if self.config.decision_features:
             context.append(h[nodes])
-        context += self._head_inputs(batch, h, y, z, nodes)
+        context += self._head_inputs(batch, z, nodes)
         per_p = [(p.to(y.dtype) / ROBOT_SCALE).unsqueeze(-1)]
         if self.config.decision_features:
             k = torch.minimum(p - busy, batch.free_robots[graph].unsqueeze(-1)).clamp(min=1)
