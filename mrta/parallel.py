@@ -4,6 +4,12 @@
 parent handles it) and are killed at once when the map fails or is interrupted,
 rather than left to finish their jobs. A worker also ends itself when the parent
 dies without that chance (SIGKILL): it watches its parent's pid from a daemon thread.
+
+The function and the jobs reach each worker once, when it starts; the pool's call
+pipe carries only chunk bounds. This is what lets an interrupted map end at once:
+items of a few bytes never fill that pipe, so after its readers are killed the
+executor's feeder thread is never left blocked on it, and the interpreter's exit
+(which joins that thread) cannot hang.
 """
 
 from __future__ import annotations
@@ -15,13 +21,16 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import TypeVar
+from typing import Any, TypeVar
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
 
 PARENT_CHECK_SECONDS = 0.5
 """How often a worker checks that its parent is alive."""
+
+_work: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
+"""In a worker: the map's function and jobs, set once by ``_init_worker``."""
 
 
 def _orphan_watch(parent: int) -> None:
@@ -31,10 +40,18 @@ def _orphan_watch(parent: int) -> None:
             os._exit(1)  # the parent is gone: nobody will read our results
 
 
-def _init_worker(parent: int) -> None:
+def _init_worker(parent: int, function: Callable[[Any], Any], jobs: Sequence[Any]) -> None:
+    global _work
+    _work = (function, jobs)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker must not inherit the CLI's handler
     threading.Thread(target=_orphan_watch, args=(parent,), daemon=True).start()
+
+
+def _run_chunk(start: int, stop: int) -> list[Any]:
+    assert _work is not None, "a chunk runs only in a worker started by parallel_map"
+    function, jobs = _work
+    return [function(jobs[index]) for index in range(start, stop)]
 
 
 def parallel_map(
@@ -46,27 +63,43 @@ def parallel_map(
 ) -> list[Result]:
     """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one).
     ``progress``: the label of a progress bar on stderr (none by default)."""
-
-    def shown(results):
-        if progress is None:
-            return results
+    bar = None
+    if progress is not None:
         from tqdm import tqdm
 
-        return tqdm(results, total=len(jobs), desc=progress, mininterval=5.0)
-
+        bar = tqdm(total=len(jobs), desc=progress, mininterval=5.0)
     if workers <= 1 or len(jobs) <= 1:
-        return [function(job) for job in shown(jobs)]
-    executor = ProcessPoolExecutor(min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(),))
+        results = []
+        for job in jobs:
+            results.append(function(job))
+            if bar is not None:
+                bar.update()
+        if bar is not None:
+            bar.close()
+        return results
+    executor = ProcessPoolExecutor(
+        min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(), function, jobs)
+    )
     try:
-        results = list(shown(executor.map(function, jobs, chunksize=chunksize)))
+        bounds = [(start, min(start + chunksize, len(jobs))) for start in range(0, len(jobs), chunksize)]
+        futures = [executor.submit(_run_chunk, start, stop) for start, stop in bounds]
+        results = []
+        for future in futures:
+            chunk = future.result()
+            results.extend(chunk)
+            if bar is not None:
+                bar.update(len(chunk))
     except BaseException:
         # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
-        # idle worker holds its task queue's lock, which is why this is an executor.)
+        # idle worker holds its task queue's lock, which is why this is an executor.) Nothing is cancelled here:
+        # the executor's thread sees its workers die and fails the pending futures itself, and cancelling them
+        # first would race with it.
         for child in multiprocessing.active_children():
             child.kill()
-        # Not cancel_futures: the executor's thread then fails the pending futures as a broken pool itself;
-        # cancelling them first races with it (InvalidStateError printed from that thread).
         executor.shutdown(wait=False)
         raise
+    finally:
+        if bar is not None:
+            bar.close()
     executor.shutdown()
     return results
