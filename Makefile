@@ -5,10 +5,10 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train reproduce lab clean FORCE
+.PHONY: help install test lint bench train train-seeds train-ablation reproduce lab clean FORCE
 
 help: ## Show this help
-	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
+	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,30 @@ train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoi
 		echo "$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt"; \
 		$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt || exit 1; \
 	done
+
+# Training variance (our addition): two more seeds of both policies at 20x20, each trained as its shipped seed-0
+# checkpoint was (the extended one through its own 10x10 run). Notebook 07 reports the three seeds' spread.
+SEEDS := 1 2
+train-seeds: $(STAMP) ## Train (or continue) the seed runs of both policies at 20x20 (results/checkpoints/seeds)
+	@for seed in $(SEEDS); do \
+		dir=$(CHECKPOINTS)/seeds; \
+		for run in "20x20 paper/20x20-seed$$seed" "extended-10x10 extended/10x10-seed$$seed" \
+			"extended-20x20 extended/20x20-seed$$seed --init-from $$dir/extended/10x10-seed$$seed.pt"; do \
+			set -- $$run; preset=$$1; out=$$2; shift 2; \
+			echo "$(BIN)/mrta train --preset $$preset --seed $$seed $$* --resume --out $$dir/$$out.pt"; \
+			$(BIN)/mrta train --preset $$preset --seed $$seed $$* --resume --out $$dir/$$out.pt || exit 1; \
+		done; \
+	done
+
+# The ablation's runs (our addition, notebook 07): one change at a time from the paper policy's preset.
+ABLATION := features features-srpt advice-srpt advice-srpt-imitation-only
+ABLATION_SCALES := 20x20 10x10
+train-ablation: $(STAMP) ## Train (or continue) the ablation's runs (results/checkpoints/ablation)
+	@for scale in $(ABLATION_SCALES); do for key in $(ABLATION); do \
+		echo "$(BIN)/mrta train --preset ablation-$$key-$$scale --resume --out $(CHECKPOINTS)/ablation/$$key/$$scale.pt"; \
+		$(BIN)/mrta train --preset ablation-$$key-$$scale --resume --out $(CHECKPOINTS)/ablation/$$key/$$scale.pt \
+			|| exit 1; \
+	done; done
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

@@ -300,7 +300,10 @@ def _train(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UsageError(f"{_option(exc.field)}: {exc.problem}") from None
     _set_threads(args.threads)
-    state = train(config, out, resume=args.resume, overwrite=args.overwrite)
+    try:
+        state = train(config, out, resume=args.resume, overwrite=args.overwrite)
+    except ConfigError as exc:  # found when the run starts, e.g. an --init-from checkpoint with another network
+        raise UsageError(f"{_option(exc.field)} {exc.problem}") from None
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
     print(f"wrote {out}")
     return 0
@@ -463,6 +466,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--update-epochs", type=COUNT, help="gradient steps per iteration's experience (1: REINFORCE; more: PPO)"
     )
     p.add_argument("--clip-ratio", type=_number(0.0, strict=True), help="PPO's clipping range")
+    p.add_argument(
+        "--init-from",
+        metavar="CHECKPOINT",
+        help="start from this checkpoint's best weights (same network) instead of random ones: a curriculum",
+    )
     p.add_argument("--embed", type=COUNT, help="embedding size")
     p.add_argument("--hidden", type=COUNT, help="hidden width of every MLP")
     p.add_argument(

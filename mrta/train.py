@@ -255,7 +255,10 @@ def _ablation_presets(m: int) -> dict[str, TrainConfig]:
         "features": replace(paper_run, policy=features),
         "features-srpt": replace(paper_run, policy=features, imitation_expert="srpt"),
         "advice-srpt": replace(paper_run, policy=advice, imitation_expert="srpt"),
-        "advice-srpt-imitation-only": replace(PRESETS[f"extended-{m}x{m}"], iterations=40),
+        # The extended recipe's warm start alone, at this scale (the 20x20 extended run itself starts from 10x10).
+        "advice-srpt-imitation-only": replace(
+            EXTENDED, robots=m, groups=m, iterations=EXTENDED.imitation_iterations
+        ),
     }
 
 
@@ -455,9 +458,12 @@ class TrainingState:
         if config.init_from:
             start, start_config = load_policy(config.init_from)
             if start_config.policy != config.policy:
-                raise ConfigError(
-                    "init_from", f"{config.init_from}: its network ({start_config.policy}) is not this run's"
+                differences = ", ".join(
+                    f"{f.name} {getattr(start_config.policy, f.name)} (this run: {getattr(config.policy, f.name)})"
+                    for f in fields(PolicyConfig)
+                    if getattr(start_config.policy, f.name) != getattr(config.policy, f.name)
                 )
+                raise ConfigError("init_from", f"{config.init_from}: its network differs from this run's: {differences}")
             policy.load_state_dict(start.state_dict())
         optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
         return cls(config, policy, optimizer, best_policy=_copy_state(policy))

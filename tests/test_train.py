@@ -186,3 +186,19 @@ def test_extended_policy_trains_with_imitation_then_ppo_and_resumes_exactly(tmp_
 def test_version_2_checkpoints_read_as_the_network_without_the_new_inputs():
     policy, config = load_policy("results/checkpoints/ablation/paper-no-free-input/5x5.pt")
     assert not config.policy.free_robot_input and not config.policy.decision_features and config.update_epochs == 1
+
+
+def test_cli_init_from_starts_from_a_checkpoint_and_resumes_with_it(tmp_path, capsys):
+    tiny = ["--robots", "3", "--groups", "2", "--rollouts", "2", "--embed", "8", "--hidden", "8"]
+    start = tmp_path / "start.pt"
+    assert main(["train", *tiny, "--iterations", "1", "--out", str(start)]) == 0
+    follow = tmp_path / "follow.pt"
+    options = ["train", *tiny, "--robots", "4", "--init-from", str(start), "--out", str(follow)]
+    assert main([*options, "--iterations", "1"]) == 0
+    assert json.loads(follow.with_suffix(".config.json").read_text())["init_from"] == str(start)
+    assert main([*options, "--iterations", "2", "--resume"]) == 0  # the same --init-from resumes
+    assert main(["train", "--iterations", "3", "--resume", "--out", str(follow)]) == 0  # or with no option at all
+    other = ["train", *tiny, "--embed", "16", "--iterations", "1", "--init-from", str(start), "--out"]
+    assert main([*other, str(tmp_path / "other.pt")]) == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err.startswith("mrta train: error: --init-from ") and "embed_channels 8 (this run: 16)" in err, err
