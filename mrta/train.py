@@ -256,9 +256,7 @@ def _ablation_presets(m: int) -> dict[str, TrainConfig]:
         "features-srpt": replace(paper_run, policy=features, imitation_expert="srpt"),
         "advice-srpt": replace(paper_run, policy=advice, imitation_expert="srpt"),
         # The extended recipe's warm start alone, at this scale (the 20x20 extended run itself starts from 10x10).
-        "advice-srpt-imitation-only": replace(
-            EXTENDED, robots=m, groups=m, iterations=EXTENDED.imitation_iterations
-        ),
+        "advice-srpt-imitation-only": replace(EXTENDED, robots=m, groups=m, iterations=EXTENDED.imitation_iterations),
     }
 
 
@@ -463,7 +461,8 @@ class TrainingState:
                     for f in fields(PolicyConfig)
                     if getattr(start_config.policy, f.name) != getattr(config.policy, f.name)
                 )
-                raise ConfigError("init_from", f"{config.init_from}: its network differs from this run's: {differences}")
+                problem = f"{config.init_from}: its network differs from this run's: {differences}"
+                raise ConfigError("init_from", problem)
             policy.load_state_dict(start.state_dict())
         optimizer = torch.optim.Adam(policy.parameters(), lr=config.learning_rate)
         return cls(config, policy, optimizer, best_policy=_copy_state(policy))
