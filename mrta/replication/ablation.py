@@ -11,6 +11,7 @@ and what its training cost.
 from __future__ import annotations
 
 import csv
+import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -65,13 +66,25 @@ def run(
     return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
 
 
-def _training(path: Path) -> tuple[int, float]:
-    log = path.with_suffix(".csv")
-    if not log.exists():
-        return 0, 0.0
-    with log.open() as fh:
-        rows = list(csv.DictReader(fh))
-    return len(rows), sum(float(r["time/seconds"]) for r in rows) / 3600
+def training_cost(path: Path) -> tuple[int, float]:
+    """Iterations and hours of the run that wrote ``path`` (from its log), with those of the run it started from
+    (its config's ``init_from``, followed back), since a curriculum's later stage costs its earlier ones too."""
+    iterations, hours = 0, 0.0
+    seen = set()
+    while path not in seen:
+        seen.add(path)
+        log = path.with_suffix(".csv")
+        if log.exists():
+            with log.open() as fh:
+                rows = list(csv.DictReader(fh))
+            iterations += len(rows)
+            hours += sum(float(r["time/seconds"]) for r in rows) / 3600
+        config = path.with_suffix(".config.json")
+        start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
+        if not start:
+            break
+        path = Path(start)
+    return iterations, hours
 
 
 def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
@@ -92,7 +105,7 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
                 row[f"vs_{label}"] = diff / summary[reference].mean
                 row[f"vs_{label}_ci95"] = half / summary[reference].mean
         row["best_classical"] = best
-        row["iterations"], row["hours"] = _training(checkpoint_of(v, checkpoints, scale))
+        row["iterations"], row["hours"] = training_cost(checkpoint_of(v, checkpoints, scale))
         out.append(row)
     return out
 
@@ -119,8 +132,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     note = (
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "
         "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
-        "numbers), relative to the reference's mean, with their 95% CI. Hours: training "
-        "time on this machine's 2-core CPU (the 15x15 and 20x20 extended runs start from the 10x10 one). All rows "
-        "are our additions except the paper network's."
+        "numbers), relative to the reference's mean, with their 95% CI. Hours: training time on this machine's "
+        "2-core CPU, with the run it started from (the 15x15 and 20x20 extended runs continue the 10x10 one). All "
+        "rows are our additions except the paper network's."
     )
     return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"

@@ -27,3 +27,15 @@ def test_each_variant_is_paired_with_the_paper_policy_and_the_best_classical(tmp
     assert (extended["iterations"], extended["hours"]) == (2, 1.0)
     text = ablation.markdown(table, "cmd")
     assert "vs srpt" in text and "(worse)" in text and "Made by: `cmd`" in text
+
+
+def test_training_cost_follows_the_curriculum_back_to_its_start(tmp_path):
+    start, follow = tmp_path / "start.pt", tmp_path / "follow.pt"
+    start.with_suffix(".csv").write_text("iteration,time/seconds\n1,3600\n")
+    start.with_suffix(".config.json").write_text('{"init_from": ""}')
+    follow.with_suffix(".csv").write_text("iteration,time/seconds\n1,1800\n2,1800\n")
+    follow.with_suffix(".config.json").write_text(f'{{"init_from": "{start}"}}')
+    assert ablation.training_cost(follow) == (3, 2.0)
+    assert ablation.training_cost(start) == (1, 1.0)
+    start.with_suffix(".config.json").write_text(f'{{"init_from": "{follow}"}}')  # a cycle ends, counted once
+    assert ablation.training_cost(follow) == (3, 2.0)

@@ -1,0 +1,117 @@
+"""Training variance (our addition): both learned policies trained with three seeds at one scale.
+
+Seed 0 is the shipped checkpoint (``results/checkpoints/SCALE.pt``, ``extended/SCALE.pt``);
+seeds 1 and 2 are ``make train-seeds``'s runs in ``seeds/{paper,extended}/SCALE-seedS.pt``,
+trained by the same presets (the extended one through its own 10x10 run). The seed
+changes the initial weights, the training instances, the noise and the sampling; the
+test set and its noise stay the same, so every checkpoint is paired with the strongest
+classical scheduler on identical episodes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from scipy import stats
+
+from mrta.evaluate import EpisodeRecord, compared, evaluate, paired_difference, summarize
+from mrta.generate import instance_set
+from mrta.replication.ablation import CLASSICAL, training_cost
+from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+
+SEEDS = (0, 1, 2)
+POLICIES = (POLICY, EXTENDED)
+_FOLDER = {POLICY: "paper", EXTENDED: "extended"}
+
+
+def checkpoint_of(policy: str, seed: int, checkpoints: str | os.PathLike, scale: str) -> Path:
+    if seed == 0:
+        return Path(checkpoints) / ("" if policy == POLICY else "extended") / f"{scale}.pt"
+    return Path(checkpoints) / "seeds" / _FOLDER[policy] / f"{scale}-seed{seed}.pt"
+
+
+def label(policy: str, seed: int) -> str:
+    return f"{policy}-seed{seed}"
+
+
+def run(
+    scale: tuple[int, int], checkpoints: str | os.PathLike, instances: int, workers: int | None = None
+) -> list[EpisodeRecord]:
+    """Every seed's checkpoint that exists, and the classical references, on the scale's test set (noise seed 0)."""
+    name = f"{scale[0]}x{scale[1]}"
+    methods: dict = {m: m for m in CLASSICAL}
+    for policy in POLICIES:
+        for seed in SEEDS:
+            path = checkpoint_of(policy, seed, checkpoints, name)
+            if path.exists():
+                methods[label(policy, seed)] = policy_factory(path)
+    return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
+
+
+def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
+    """One row per seed (mean, CI, paired difference to the strongest classical scheduler, training cost), then one
+    per policy over its seeds: the mean of the seeds' means, their standard deviation and a t-interval."""
+    scale = f"{rows[0].robots}x{rows[0].groups}"
+    summary = {s.method: s for s in summarize(rows)}
+    best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+    reference = summary[best].mean
+    out = []
+    for policy in POLICIES:
+        seeds = [s for s in SEEDS if label(policy, s) in summary]
+        per_seed = []
+        for seed in seeds:
+            s = summary[label(policy, seed)]
+            diff, half = paired_difference(rows, s.method, best)
+            iterations, hours = training_cost(checkpoint_of(policy, seed, checkpoints, scale))
+            per_seed.append(
+                {"scale": scale, "policy": policy, "seed": str(seed), "mean": s.mean, "ci95": s.ci95,
+                 "vs_best": diff / reference, "vs_best_ci95": half / reference, "best_classical": best,
+                 "iterations": iterations, "hours": hours}
+            )  # fmt: skip
+        out += per_seed
+        if len(per_seed) >= 2:
+            means = [r["mean"] for r in per_seed]
+            mean = sum(means) / len(means)
+            std = math.sqrt(sum((m - mean) ** 2 for m in means) / (len(means) - 1))
+            half = stats.t.ppf(0.975, len(means) - 1) * std / math.sqrt(len(means))
+            wins = sum(r["vs_best"] + r["vs_best_ci95"] < 0 for r in per_seed)
+            out.append(
+                {"scale": scale, "policy": policy, "seed": "all", "mean": mean, "ci95": half, "std": std,
+                 "vs_best": (mean - reference) / reference, "best_classical": best, "seeds_better": wins,
+                 "seeds": len(per_seed), "hours": sum(r["hours"] for r in per_seed)}
+            )  # fmt: skip
+    return out
+
+
+def markdown(rows: Sequence[dict], command: str) -> str:
+    best = rows[0]["best_classical"]
+    lines = [
+        f"| policy | training seed | mean ± 95% CI | vs {best} (paired) | iterations | hours |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r["seed"] == "all":
+            versus = f"{100 * r['vs_best']:+.1f}%; {r['seeds_better']} of {r['seeds']} seeds better"
+            lines.append(
+                f"| **{r['policy']}** | **{r['seeds']} seeds** | **{r['mean']:.0f} ± {r['ci95']:.0f}** "
+                f"(std {r['std']:.0f}) | {versus} | | {r['hours']:.2f} |"
+            )
+        else:
+            word = compared(r["vs_best"], r["vs_best_ci95"])
+            versus = f"{100 * r['vs_best']:+.1f}% ± {100 * r['vs_best_ci95']:.1f} ({word})"
+            lines.append(
+                f"| {r['policy']} | {r['seed']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus} | "
+                f"{r['iterations']} | {r['hours']:.2f} |"
+            )
+    note = (
+        f"{rows[0]['scale']}: each seed's checkpoint on the same test episodes (greedy decoding, common random numbers "
+        "with the classical schedulers). A seed's row: its mean with the 95% CI over episodes, and its paired "
+        "difference to the strongest classical scheduler. A policy's bold row: the mean of its seeds' means with a "
+        "t-interval over seeds (training variance) and their standard deviation. Seed 0 is the shipped checkpoint. "
+        "Iterations and hours: training on this machine's 2 cores, the extended policy's including its own 10x10 "
+        "start."
+    )
+    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
