@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from scipy import stats
@@ -21,6 +22,7 @@ from mrta.evaluate import EpisodeRecord, compared, evaluate, paired_difference, 
 from mrta.generate import instance_set
 from mrta.replication.ablation import CLASSICAL, training_cost
 from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+from mrta.train import PRESETS, TrainConfig
 
 SEEDS = (0, 1, 2)
 POLICIES = (POLICY, EXTENDED)
@@ -31,6 +33,20 @@ def checkpoint_of(policy: str, seed: int, checkpoints: str | os.PathLike, scale:
     if seed == 0:
         return Path(checkpoints) / ("" if policy == POLICY else "extended") / f"{scale}.pt"
     return Path(checkpoints) / "seeds" / _FOLDER[policy] / f"{scale}-seed{seed}.pt"
+
+
+def training_runs(policy: str, seed: int, checkpoints: str | os.PathLike, scale: str) -> list[tuple[TrainConfig, Path]]:
+    """The runs, in order, that train ``policy`` with ``seed`` as its shipped checkpoint was trained (seeds 1 and
+    up; ``make train-seeds`` gives the same commands): the paper policy's preset, or the extended policy's 10x10
+    preset followed by its ``scale`` preset started from that 10x10 run."""
+    out = checkpoint_of(policy, seed, checkpoints, scale)
+    if policy == POLICY:
+        return [(replace(PRESETS[scale], seed=seed), out)]
+    start = checkpoint_of(policy, seed, checkpoints, "10x10")
+    return [
+        (replace(PRESETS["extended-10x10"], seed=seed), start),
+        (replace(PRESETS[f"extended-{scale}"], seed=seed, init_from=str(start)), out),
+    ]
 
 
 def label(policy: str, seed: int) -> str:
