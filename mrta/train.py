@@ -46,7 +46,7 @@ from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
 from mrta.generate import instance_set
 from mrta.instance import Instance
 from mrta.io import atomic_write_bytes, atomic_write_text
-from mrta.nn.encode import SchedulingState, collate, encode
+from mrta.nn.encode import collate, state_fields
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
 from mrta.nominal import NominalTables
 from mrta.sim import MRTAEnv, SetParallelism
@@ -268,7 +268,8 @@ PRESETS.update({f"ablation-{k}-{m}x{m}": c for m in (10, 20) for k, c in _ablati
 class Rollouts:
     """One iteration's experience: states, the choices made in them, and advantages."""
 
-    states: list[SchedulingState]
+    states: list[dict]
+    """Each decision's :func:`~mrta.nn.encode.state_fields` (what ``collate`` batches)."""
     task_choice: torch.Tensor
     limit_choice: torch.Tensor
     advantage: torch.Tensor
@@ -318,7 +319,7 @@ def collect_rollouts(
     tables = nominal_tables(policy, instance, model)
     envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
     obs = [env.reset(seed=noise_seed)[0] for env in envs]
-    states: list[list[SchedulingState]] = [[] for _ in envs]
+    states: list[list[dict]] = [[] for _ in envs]
     tasks: list[list[int]] = [[] for _ in envs]
     limits: list[list[int]] = [[] for _ in envs]
     rewards: list[list[float]] = [[] for _ in envs]
@@ -327,7 +328,7 @@ def collect_rollouts(
     with torch.no_grad():
         unstarted = UnstartedEmbeddings(policy, instance)  # the weights stay fixed during the rollouts
     while active:
-        encoded = [encode(obs[i], tables) for i in active]
+        encoded = [state_fields(obs[i], tables) for i in active]
         batch = collate(encoded)
         with torch.no_grad():
             decision = policy.decide(unstarted.view(batch), generator=generator)
@@ -381,9 +382,9 @@ def expert_demonstrations(
         done = False
         while not done:
             action = expert.act(obs)
-            state = encode(obs, tables)
+            state = state_fields(obs, tables)
             states.append(state)
-            tasks.append(int(np.searchsorted(state.task_id.numpy(), action.task)))
+            tasks.append(int(np.searchsorted(state["task_id"].numpy(), action.task)))
             limits.append(int(obs.group_busy[instance.task_group[action.task]]) + action.robots)
             obs, _, done, _, _ = env.step(action)
         completion.append(env.result().average_completion)

@@ -22,6 +22,7 @@ unstarted task's input to stay as it was.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -239,27 +240,27 @@ class GraphBatch(NamedTuple):
     level-0 tasks are the sinks."""
 
 
-def collate(states: list[SchedulingState]) -> GraphBatch:
-    """Many observations as one batch: what PyG's ``Batch.from_data_list`` gives for these fields
-    (:func:`pyg_collate`, tested equal), without its generic per-attribute machinery, which profiling showed
-    to take about a third of a 20x20 training iteration (one collation per lockstep step)."""
-    nodes = torch.tensor([s.num_nodes for s in states])
-    groups = torch.tensor([s.group_busy.numel() for s in states])
-    edges = torch.tensor([s.edge_index.size(1) for s in states])
+def collate(states: Sequence[SchedulingState | dict]) -> GraphBatch:
+    """Many observations (states, or their :func:`state_fields`) as one batch: what PyG's
+    ``Batch.from_data_list`` gives for these fields (:func:`pyg_collate`, tested equal), without its generic
+    per-attribute machinery, which profiling showed to take about a third of a 20x20 training iteration (one
+    collation per lockstep step). Training stores field dicts, which also skips building a ``Data`` per step."""
+    fields = [s if isinstance(s, dict) else s.to_dict() for s in states]
+    nodes = torch.tensor([f["x"].size(0) for f in fields])
+    groups = torch.tensor([f["group_busy"].numel() for f in fields])
+    edges = torch.tensor([f["edge_index"].size(1) for f in fields])
     ptr = torch.cat([torch.zeros(1, dtype=torch.long), nodes.cumsum(0)])
     group_ptr = torch.cat([torch.zeros(1, dtype=torch.long), groups.cumsum(0)])
-    graphs = torch.arange(len(states))
-    edge_index = torch.cat([s.edge_index for s in states], dim=1) + ptr[:-1].repeat_interleave(edges)
-    task_group = torch.cat([s.task_group for s in states]) + group_ptr[:-1].repeat_interleave(nodes)
+    graphs = torch.arange(len(fields))
+    edge_index = torch.cat([f["edge_index"] for f in fields], dim=1) + ptr[:-1].repeat_interleave(edges)
+    task_group = torch.cat([f["task_group"] for f in fields]) + group_ptr[:-1].repeat_interleave(nodes)
 
     def cat(name: str) -> torch.Tensor | None:
-        parts = [getattr(s, name, None) for s in states]
+        parts = [f.get(name) for f in fields]
         return None if parts[0] is None else torch.cat(parts)
 
-    widths = (
-        {s.coalition_time.size(1) for s in states} if getattr(states[0], "coalition_time", None) is not None else set()
-    )
-    coalition = cat("coalition_time") if len(widths) <= 1 else _padded_coalition_times(states, max(widths))
+    widths = {f["coalition_time"].size(1) for f in fields} if "coalition_time" in fields[0] else set()
+    coalition = cat("coalition_time") if len(widths) <= 1 else _padded_coalition_times(fields, max(widths))
     return GraphBatch(
         cat("x"),
         edge_index,
@@ -280,10 +281,10 @@ def collate(states: list[SchedulingState]) -> GraphBatch:
     )
 
 
-def _padded_coalition_times(states: list[SchedulingState], width: int) -> torch.Tensor:
+def _padded_coalition_times(fields: list[dict], width: int) -> torch.Tensor:
     """Coalition times of instances with different robot counts, each row padded with its last value (the
     robot head masks every ``p`` beyond a state's own robots)."""
-    rows = [s.coalition_time for s in states]
+    rows = [f["coalition_time"] for f in fields]
     return torch.cat([torch.cat([r, r[:, -1:].expand(-1, width - r.size(1))], dim=1) for r in rows])
 
 

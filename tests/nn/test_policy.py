@@ -235,15 +235,16 @@ def test_a_network_without_advice_ignores_the_advice_columns():
         assert not torch.equal(EXTENDED(batch).task_logits, EXTENDED(other).task_logits)
 
 
-def test_fast_collation_equals_pygs_batch_for_every_field():
+def test_fast_collation_of_states_or_their_fields_equals_pygs_batch_for_every_field():
     observations = visited_observations(robots=4, groups=3, seed=6)
     for states in ([encode(o) for o in observations], extended_states(observations)):
-        fast, reference = collate(states), pyg_collate(states)
-        for name, a, b in zip(GraphBatch._fields, fast, reference, strict=True):
-            if isinstance(a, torch.Tensor):
-                assert torch.equal(a, b), name
-            else:
-                assert a == b, name
+        reference = pyg_collate(states)
+        for fast in (collate(states), collate([s.to_dict() for s in states])):
+            for name, a, b in zip(GraphBatch._fields, fast, reference, strict=True):
+                if isinstance(a, torch.Tensor):
+                    assert torch.equal(a, b), name
+                else:
+                    assert a == b, name
 
 
 def test_the_per_decision_encoding_equals_the_state_path():
