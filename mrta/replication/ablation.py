@@ -66,10 +66,26 @@ def run(
     return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
 
 
-def training_cost(path: Path) -> tuple[int, float]:
-    """Iterations and hours of the run that wrote ``path`` (from its log), with those of the run it started from
-    (its config's ``init_from``, followed back), since a curriculum's later stage costs its earlier ones too."""
-    iterations, hours = 0, 0.0
+@dataclass(frozen=True)
+class TrainingCost:
+    """What a checkpoint's training took, from its logs, with the runs it started from."""
+
+    iterations: int
+    """Iterations logged so far."""
+    planned: int
+    """Iterations its configs ask for (more than ``iterations`` while a run is still under way)."""
+    hours: float
+
+    def iterations_text(self) -> str:
+        if self.iterations >= self.planned:
+            return str(self.iterations)
+        return f"{self.iterations} of {self.planned} (still training)"
+
+
+def training_cost(path: Path) -> TrainingCost:
+    """The cost of the run that wrote ``path`` (its log and config), with that of the run it started from (its
+    config's ``init_from``, followed back), since a curriculum's later stage costs its earlier ones too."""
+    iterations, planned, hours = 0, 0, 0.0
     seen = set()
     while path not in seen:
         seen.add(path)
@@ -80,11 +96,12 @@ def training_cost(path: Path) -> tuple[int, float]:
             iterations += len(rows)
             hours += sum(float(r["time/seconds"]) for r in rows) / 3600
         config = path.with_suffix(".config.json")
-        start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
-        if not start:
+        settings = json.loads(config.read_text()) if config.exists() else {}
+        planned += int(settings.get("iterations", 0))
+        if not settings.get("init_from"):
             break
-        path = Path(start)
-    return iterations, hours
+        path = Path(settings["init_from"])
+    return TrainingCost(iterations, max(planned, iterations), hours)
 
 
 def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
@@ -105,7 +122,9 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
                 row[f"vs_{label}"] = diff / summary[reference].mean
                 row[f"vs_{label}_ci95"] = half / summary[reference].mean
         row["best_classical"] = best
-        row["iterations"], row["hours"] = training_cost(checkpoint_of(v, checkpoints, scale))
+        cost = training_cost(checkpoint_of(v, checkpoints, scale))
+        row["iterations"], row["planned_iterations"], row["hours"] = cost.iterations, cost.planned, cost.hours
+        row["iterations_text"] = cost.iterations_text()
         out.append(row)
     return out
 
@@ -127,7 +146,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     for r in rows:
         lines.append(
             f"| {r['change']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {_versus(r, 'paper')} | "
-            f"{_versus(r, 'best_classical')} | {r['iterations']} | {r['hours']:.2f} |"
+            f"{_versus(r, 'best_classical')} | {r['iterations_text']} | {r['hours']:.2f} |"
         )
     note = (
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "

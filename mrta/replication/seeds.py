@@ -81,11 +81,12 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
         for seed in seeds:
             s = summary[label(policy, seed)]
             diff, half = paired_difference(rows, s.method, best)
-            iterations, hours = training_cost(checkpoint_of(policy, seed, checkpoints, scale))
+            cost = training_cost(checkpoint_of(policy, seed, checkpoints, scale))
             per_seed.append(
                 {"scale": scale, "policy": policy, "seed": str(seed), "mean": s.mean, "ci95": s.ci95,
                  "vs_best": diff / reference, "vs_best_ci95": half / reference, "best_classical": best,
-                 "iterations": iterations, "hours": hours}
+                 "iterations": cost.iterations, "planned_iterations": cost.planned, "hours": cost.hours,
+                 "iterations_text": cost.iterations_text()}
             )  # fmt: skip
         out += per_seed
         if len(per_seed) >= 2:
@@ -120,7 +121,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
             versus = f"{100 * r['vs_best']:+.1f}% ± {100 * r['vs_best_ci95']:.1f} ({word})"
             lines.append(
                 f"| {r['policy']} | {r['seed']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus} | "
-                f"{r['iterations']} | {r['hours']:.2f} |"
+                f"{r['iterations_text']} | {r['hours']:.2f} |"
             )
     note = (
         f"{rows[0]['scale']}: each seed's checkpoint on the same test episodes (greedy decoding, common random numbers "
