@@ -196,6 +196,24 @@ def claim_o2(strength: list[dict]) -> Claim:
     )
 
 
+def seed_summary(rows: list[dict]) -> str:
+    """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
+    its seeds beat the strongest classical scheduler."""
+    parts = []
+    for row in rows:
+        if row["seed"] != "all":
+            continue
+        parts.append(
+            f"{row['policy']} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
+            f"{100 * float(row['vs_best']):+.1f}% vs {row['best_classical']}, {row['seeds_better']} of "
+            f"{row['seeds']} seeds better)"
+        )
+    if not parts:
+        return "fewer than two training seeds of any policy."
+    scale = rows[0]["scale"]
+    return f"at {scale}, the mean over training seeds with a 95% t-interval over seeds: " + "; ".join(parts) + "."
+
+
 def gap_summary(gaps: list[dict]) -> str:
     """Ours: how far the best method and the policy are from the lower bound without noise, per scale."""
     parts = []
@@ -287,7 +305,13 @@ def _verdict_lines(results: Path) -> list[str]:
             ]
         if (results / "gaps.csv").exists():
             lines += [f"- **Gap to the bound (ours).** {gap_summary(_read_csv(results / 'gaps.csv'))}", ""]
+        if (results / SEEDS_FILE).exists():
+            lines += [f"- **Training variance (ours).** {seed_summary(_read_csv(results / SEEDS_FILE))}", ""]
     return lines
+
+
+SEEDS_FILE = "seeds_20x20.csv"
+"""Notebook 07's training-seed table, summarized in the verdict."""
 
 
 SECTIONS = (
@@ -304,6 +328,7 @@ SECTIONS = (
     ("Beyond the paper (ours): other semantics", "sensitivity.md", None),
     ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
     ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
+    ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""
 
@@ -357,6 +382,8 @@ def headline(results: Path, checkpoints: Path) -> str:
         )
     if (results / "gaps.csv").exists():
         parts.append(f"- Gap to the bound (ours): {gap_summary(_read_csv(results / 'gaps.csv'))}")
+    if (results / SEEDS_FILE).exists():
+        parts.append(f"- Training variance (ours): {seed_summary(_read_csv(results / SEEDS_FILE))}")
     parts += [
         "",
         f"Simulator calibration: {calibration_summary(results)}",
@@ -364,7 +391,7 @@ def headline(results: Path, checkpoints: Path) -> str:
         "Checkpoints:",
         training_summary(checkpoints),
         "",
-        "Details, Table II, Figure 4, the optimality gaps, the other semantics and the ablation: "
+        "Details, Table II, Figure 4, the optimality gaps, the other semantics, the ablation and the seeds: "
         "[results/README.md](results/README.md).",
     ]
     return "\n".join(parts)

@@ -76,3 +76,17 @@ def test_readme_block_is_replaced_between_markers(tmp_path):
     readme.write_text("no markers")
     with pytest.raises(ValueError, match="no <!-- results:begin -->"):
         verdict.update_readme(readme, "x")
+
+
+def test_seed_summary_reads_the_spread_rows_only():
+    rows = [
+        {"scale": "20x20", "policy": "extended", "seed": "0", "mean": "37000"},
+        {"scale": "20x20", "policy": "extended", "seed": "all", "mean": "37100.4", "ci95": "300.2", "std": "120.9",
+         "vs_best": "-0.0151", "best_classical": "srpt", "seeds_better": "2", "seeds": "3"},
+    ]  # fmt: skip
+    text = verdict.seed_summary(rows)
+    assert text == (
+        "at 20x20, the mean over training seeds with a 95% t-interval over seeds: "
+        "extended 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
+    )
+    assert verdict.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
