@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,17 +53,23 @@ def checkpoint_of(variant: Variant, checkpoints: str | os.PathLike, scale: str) 
     return Path(checkpoints) / variant.checkpoint.format(scale=scale)
 
 
+def beside_classical(
+    paths: Mapping[str, Path], scale: tuple[int, int], instances: int, workers: int | None = None
+) -> list[EpisodeRecord]:
+    """The checkpoints among ``paths`` (label: file) that exist, greedily, and the classical references, on the
+    scale's test set (noise seed 0, common random numbers)."""
+    methods: dict = {m: m for m in CLASSICAL}
+    methods.update({key: policy_factory(path) for key, path in paths.items() if path.exists()})
+    return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
+
+
 def run(
     scale: tuple[int, int], checkpoints: str | os.PathLike, instances: int, workers: int | None = None
 ) -> list[EpisodeRecord]:
-    """Every variant with a checkpoint, and the classical references, on the scale's test set (noise seed 0)."""
+    """Every variant with a checkpoint, and the classical references, on the scale's test set."""
     name = f"{scale[0]}x{scale[1]}"
-    methods: dict = {m: m for m in CLASSICAL}
-    for v in VARIANTS:
-        path = checkpoint_of(v, checkpoints, name)
-        if path.exists():
-            methods[v.key] = policy_factory(path)
-    return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
+    paths = {v.key: checkpoint_of(v, checkpoints, name) for v in VARIANTS}
+    return beside_classical(paths, scale, instances, workers)
 
 
 @dataclass(frozen=True)

@@ -18,10 +18,9 @@ from pathlib import Path
 
 from scipy import stats
 
-from mrta.evaluate import EpisodeRecord, compared, evaluate, paired_difference, summarize
-from mrta.generate import instance_set
-from mrta.replication.ablation import CLASSICAL, training_cost
-from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+from mrta.evaluate import EpisodeRecord, compared, paired_difference, summarize
+from mrta.replication.ablation import CLASSICAL, beside_classical, training_cost
+from mrta.replication.experiments import EXTENDED, POLICY
 from mrta.train import PRESETS, TrainConfig
 
 SEEDS = (0, 1, 2)
@@ -56,15 +55,10 @@ def label(policy: str, seed: int) -> str:
 def run(
     scale: tuple[int, int], checkpoints: str | os.PathLike, instances: int, workers: int | None = None
 ) -> list[EpisodeRecord]:
-    """Every seed's checkpoint that exists, and the classical references, on the scale's test set (noise seed 0)."""
+    """Every seed's checkpoint that exists, and the classical references, on the scale's test set."""
     name = f"{scale[0]}x{scale[1]}"
-    methods: dict = {m: m for m in CLASSICAL}
-    for policy in POLICIES:
-        for seed in SEEDS:
-            path = checkpoint_of(policy, seed, checkpoints, name)
-            if path.exists():
-                methods[label(policy, seed)] = policy_factory(path)
-    return evaluate(methods, instance_set("test", *scale, size=instances), workers=workers)
+    paths = {label(p, s): checkpoint_of(p, s, checkpoints, name) for p in POLICIES for s in SEEDS}
+    return beside_classical(paths, scale, instances, workers)
 
 
 def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
