@@ -8,8 +8,8 @@ dies without that chance (SIGKILL): it watches its parent's pid from a daemon th
 The function and the jobs reach each worker once, when it starts; the pool's call
 pipe carries only chunk bounds. This is what lets an interrupted map end at once:
 items of a few bytes never fill that pipe, so after its readers are killed the
-executor's feeder thread is never left blocked on it, and the interpreter's exit
-(which joins that thread) cannot hang.
+executor's feeder thread is never left blocked on it, and the executor winds down
+at once (the map waits for it, so nothing of it is left for the interpreter's exit).
 """
 
 from __future__ import annotations
@@ -93,10 +93,11 @@ def parallel_map(
         # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
         # idle worker holds its task queue's lock, which is why this is an executor.) Nothing is cancelled here:
         # the executor's thread sees its workers die and fails the pending futures itself, and cancelling them
-        # first would race with it.
+        # first would race with it. Then wait for that thread to finish: left running, it could close its wakeup
+        # pipe while the interpreter's exit writes to it (EBADF printed at exit, Python 3.11).
         for child in multiprocessing.active_children():
             child.kill()
-        executor.shutdown(wait=False)
+        executor.shutdown(wait=True)
         raise
     finally:
         if bar is not None:
