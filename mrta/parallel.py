@@ -68,27 +68,27 @@ def parallel_map(
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), desc=progress, mininterval=5.0)
-    if workers <= 1 or len(jobs) <= 1:
-        results = []
-        for job in jobs:
-            results.append(function(job))
-            if bar is not None:
-                bar.update()
+    try:
+        if workers <= 1 or len(jobs) <= 1:
+            return [_counted(bar, [function(job)])[0] for job in jobs]
+        return _on_workers(function, jobs, min(workers, len(jobs)), chunksize, bar)
+    finally:
         if bar is not None:
             bar.close()
-        return results
-    executor = ProcessPoolExecutor(
-        min(workers, len(jobs)), initializer=_init_worker, initargs=(os.getpid(), function, jobs)
-    )
+
+
+def _counted(bar, results: list) -> list:
+    if bar is not None:
+        bar.update(len(results))
+    return results
+
+
+def _on_workers(function: Callable, jobs: Sequence, workers: int, chunksize: int, bar) -> list:
+    executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(os.getpid(), function, jobs))
     try:
         bounds = [(start, min(start + chunksize, len(jobs))) for start in range(0, len(jobs), chunksize)]
         futures = [executor.submit(_run_chunk, start, stop) for start, stop in bounds]
-        results = []
-        for future in futures:
-            chunk = future.result()
-            results.extend(chunk)
-            if bar is not None:
-                bar.update(len(chunk))
+        results = [result for future in futures for result in _counted(bar, future.result())]
     except BaseException:
         # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
         # idle worker holds its task queue's lock, which is why this is an executor.) Nothing is cancelled here:
@@ -99,8 +99,5 @@ def parallel_map(
             child.kill()
         executor.shutdown(wait=True)
         raise
-    finally:
-        if bar is not None:
-            bar.close()
     executor.shutdown()
     return results
