@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, compared, evaluate, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, Summary, compared, evaluate, paired_difference, summarize
 from mrta.generate import instance_set
 from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
 
@@ -87,6 +87,16 @@ class TrainingCost:
             return str(self.iterations)
         return f"{self.iterations} of {self.planned} (still training)"
 
+    def columns(self) -> dict:
+        """The table columns of this cost."""
+        return {"iterations": self.iterations, "planned_iterations": self.planned, "hours": self.hours,
+                "iterations_text": self.iterations_text()}  # fmt: skip
+
+
+def best_classical(summary: Mapping[str, Summary]) -> str:
+    """The classical reference with the lowest mean among those in ``summary`` (method: summary)."""
+    return min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+
 
 def training_cost(path: Path) -> TrainingCost:
     """The cost of the run that wrote ``path`` (its log and config), with that of the run it started from (its
@@ -115,7 +125,7 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
     robots, groups = rows[0].robots, rows[0].groups
     scale = f"{robots}x{groups}"
     summary = {s.method: s for s in summarize(rows)}
-    best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+    best = best_classical(summary)
     out = []
     for v in VARIANTS:
         if v.key not in summary:
@@ -128,14 +138,13 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
                 row[f"vs_{label}"] = diff / summary[reference].mean
                 row[f"vs_{label}_ci95"] = half / summary[reference].mean
         row["best_classical"] = best
-        cost = training_cost(checkpoint_of(v, checkpoints, scale))
-        row["iterations"], row["planned_iterations"], row["hours"] = cost.iterations, cost.planned, cost.hours
-        row["iterations_text"] = cost.iterations_text()
+        row.update(training_cost(checkpoint_of(v, checkpoints, scale)).columns())
         out.append(row)
     return out
 
 
-def _versus(row: dict, key: str) -> str:
+def versus_text(row: dict, key: str) -> str:
+    """``vs_KEY`` and its CI as ``+1.2% ± 0.3 (worse)``; ``-`` when the row has none."""
     if f"vs_{key}" not in row:
         return "-"
     rel, half = row[f"vs_{key}"], row[f"vs_{key}_ci95"]
@@ -151,8 +160,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['change']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {_versus(r, 'paper')} | "
-            f"{_versus(r, 'best_classical')} | {r['iterations_text']} | {r['hours']:.2f} |"
+            f"| {r['change']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus_text(r, 'paper')} | "
+            f"{versus_text(r, 'best_classical')} | {r['iterations_text']} | {r['hours']:.2f} |"
         )
     note = (
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "

@@ -10,16 +10,14 @@ classical scheduler on identical episodes.
 
 from __future__ import annotations
 
-import math
 import os
+import statistics
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from scipy import stats
-
-from mrta.evaluate import EpisodeRecord, compared, paired_difference, summarize
-from mrta.replication.ablation import CLASSICAL, beside_classical, training_cost
+from mrta.evaluate import EpisodeRecord, mean_ci, paired_difference, summarize
+from mrta.replication.ablation import beside_classical, best_classical, training_cost, versus_text
 from mrta.replication.experiments import EXTENDED, POLICY
 from mrta.train import PRESETS, TrainConfig
 
@@ -66,7 +64,7 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
     per policy over its seeds: the mean of the seeds' means, their standard deviation and a t-interval."""
     scale = f"{rows[0].robots}x{rows[0].groups}"
     summary = {s.method: s for s in summarize(rows)}
-    best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
+    best = best_classical(summary)
     reference = summary[best].mean
     out = []
     for policy in POLICIES:
@@ -75,19 +73,16 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
         for seed in seeds:
             s = summary[label(policy, seed)]
             diff, half = paired_difference(rows, s.method, best)
-            cost = training_cost(checkpoint_of(policy, seed, checkpoints, scale))
             per_seed.append(
                 {"scale": scale, "policy": policy, "seed": str(seed), "mean": s.mean, "ci95": s.ci95,
                  "vs_best": diff / reference, "vs_best_ci95": half / reference, "best_classical": best,
-                 "iterations": cost.iterations, "planned_iterations": cost.planned, "hours": cost.hours,
-                 "iterations_text": cost.iterations_text()}
+                 **training_cost(checkpoint_of(policy, seed, checkpoints, scale)).columns()}
             )  # fmt: skip
         out += per_seed
         if len(per_seed) >= 2:
             means = [r["mean"] for r in per_seed]
-            mean = sum(means) / len(means)
-            std = math.sqrt(sum((m - mean) ** 2 for m in means) / (len(means) - 1))
-            half = stats.t.ppf(0.975, len(means) - 1) * std / math.sqrt(len(means))
+            mean, half = mean_ci(means)
+            std = statistics.stdev(means)
             wins = sum(r["vs_best"] + r["vs_best_ci95"] < 0 for r in per_seed)
             out.append(
                 {"scale": scale, "policy": policy, "seed": "all", "mean": mean, "ci95": half, "std": std,
@@ -111,10 +106,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
                 f"(std {r['std']:.0f}) | {versus} | | {r['hours']:.2f} |"
             )
         else:
-            word = compared(r["vs_best"], r["vs_best_ci95"])
-            versus = f"{100 * r['vs_best']:+.1f}% ± {100 * r['vs_best_ci95']:.1f} ({word})"
             lines.append(
-                f"| {r['policy']} | {r['seed']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus} | "
+                f"| {r['policy']} | {r['seed']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus_text(r, 'best')} | "
                 f"{r['iterations_text']} | {r['hours']:.2f} |"
             )
     note = (
