@@ -405,14 +405,20 @@ def update_loss(
     batch,
     rollouts: Rollouts,
     imitating: bool,
+    instance: Instance,
 ) -> tuple[torch.Tensor, torch.Tensor, float]:
     """The loss of one gradient step on an iteration's experience, its mean normalized entropy and weight.
+
+    Every state is of ``instance``, so the network reads them through its :class:`UnstartedEmbeddings`, computed
+    here with gradients: the same function as the full pass over every state's graph (tested equal), with the
+    unstarted tasks' embeddings computed once instead of once per state.
 
     Imitation: the negative log-likelihood of the expert's actions. Otherwise the policy-gradient loss with
     the per-step mean baseline and the entropy bonus: REINFORCE's ``-A log pi`` with one update epoch, PPO's
     clipped surrogate ``-min(r A, clip(r, 1 - eps, 1 + eps) A)`` with more (``r = pi / pi_old``; on the first
     epoch ``r = 1`` and both have the same gradient)."""
-    decision = policy.decide(batch, task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice)
+    view = UnstartedEmbeddings(policy, instance).view(batch)
+    decision = policy.decide(view, task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice)
     entropy = decision.normalized_entropy().mean()
     if imitating:
         return -decision.log_prob.mean(), entropy, 0.0
@@ -654,7 +660,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         batch = collate(rollouts.states)
         epochs = config.update_epochs  # imitation too: several steps per batch of demonstrations
         for _ in range(epochs):
-            loss, entropy, weight = update_loss(state.policy, config, iteration, batch, rollouts, imitating)
+            loss, entropy, weight = update_loss(state.policy, config, iteration, batch, rollouts, imitating, instance)
             state.optimizer.zero_grad()
             loss.backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)

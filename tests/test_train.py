@@ -10,19 +10,22 @@ from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import collate
-from mrta.nn.policy import PolicyConfig
+from mrta.nn.policy import PolicyConfig, SchedulingPolicy
 from mrta.schedulers import make_scheduler
 from mrta.sim import SetParallelism
 from mrta.train import (
     PRESETS,
     TrainConfig,
     TrainingState,
+    collect_rollouts,
     config_path,
+    entropy_weight,
     expert_demonstrations,
     load_policy,
     log_path,
     train,
     training_instance,
+    update_loss,
 )
 
 TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
@@ -202,3 +205,26 @@ def test_cli_init_from_starts_from_a_checkpoint_and_resumes_with_it(tmp_path, ca
     assert main([*other, str(tmp_path / "other.pt")]) == 2
     err = capsys.readouterr().err.splitlines()[-1]
     assert err.startswith("mrta train: error: --init-from ") and "embed_channels 8 (this run: 16)" in err, err
+
+
+@pytest.mark.parametrize("decision_features", [False, True])
+def test_the_update_through_unstarted_embeddings_has_the_full_pass_loss_and_gradients(decision_features):
+    policy_config = PolicyConfig(embed_channels=8, hidden_channels=8, decision_features=decision_features)
+    config = TrainConfig(**TINY, policy=policy_config, iterations=2)
+    policy = SchedulingPolicy(policy_config)
+    instance = training_instance(config, 0)
+    model = config.execution_model()
+    rollouts = collect_rollouts(policy, instance, model, 3, noise_seed=1, generator=torch.Generator().manual_seed(0))
+    batch = collate(rollouts.states)
+    incremental, *_ = update_loss(policy, config, 1, batch, rollouts, False, instance)
+    incremental.backward()
+    gradients = [p.grad.clone() for p in policy.parameters()]
+    policy.zero_grad()
+    decision = policy.decide(batch, task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice)
+    entropy = decision.normalized_entropy().mean()
+    weight = entropy_weight(config, 1)
+    full = -(rollouts.advantage * decision.log_prob).mean() - weight * entropy
+    full.backward()
+    torch.testing.assert_close(incremental, full)
+    for ours, reference in zip(gradients, (p.grad for p in policy.parameters()), strict=True):
+        torch.testing.assert_close(ours, reference)

@@ -120,8 +120,8 @@ def state_fields(obs: Observation, tables: NominalTables | None = None) -> dict:
         task_id=torch.from_numpy(kept),
         group_busy=torch.from_numpy(obs.group_busy[open_groups]),
         group_id=torch.from_numpy(open_groups),
-        num_robots=torch.tensor([inst.num_robots]),
-        free_robots=torch.tensor([obs.num_free]),
+        num_robots=torch.full((1,), inst.num_robots),  # torch.full: a third of torch.tensor's time
+        free_robots=torch.full((1,), obs.num_free),
         num_nodes=len(kept),
         **extra,
     )
@@ -238,6 +238,10 @@ class GraphBatch(NamedTuple):
     known: torch.Tensor | None = None
     """Embeddings of the level-0 tasks from an earlier pass (see :class:`TaskAttentionConv`); ``None``: the
     level-0 tasks are the sinks."""
+    known_score: torch.Tensor | None = None
+    """With ``known``: the level-0 tasks' attention scores in their group's pooling (``AttentionPooling.members``)."""
+    known_value: torch.Tensor | None = None
+    """With ``known``: the level-0 tasks' ``MLP_5`` outputs in their group's pooling."""
 
 
 def collate(states: Sequence[SchedulingState | dict]) -> GraphBatch:

@@ -22,19 +22,22 @@ class MLP(nn.Sequential):
     """``Linear -> ReLU`` hidden layers and a plain linear output, as an ``nn.Sequential``.
 
     Its forward calls the linear maps directly instead of dispatching through every
-    child module: the same result, a fraction of the per-call overhead that dominates
-    small graphs."""
+    child module, and reads their weights from each layer's parameter dict instead of
+    through ``Module.__getattr__``: the same result, a fraction of the per-call overhead
+    that dominates small graphs (about half of a one-row forward)."""
 
     def __init__(self, *layers: nn.Module):
         super().__init__(*layers)
-        # A plain attribute (not a registered submodule): the forward's list of linear maps.
-        self.__dict__["_linears"] = tuple(m for m in layers if isinstance(m, nn.Linear))
+        # A plain attribute (not a registered submodule): each linear map's own parameter dict, which loading,
+        # dtype conversion and deep copies keep current.
+        self.__dict__["_linears"] = tuple(m._parameters for m in layers if isinstance(m, nn.Linear))
 
     def forward(self, x: Tensor) -> Tensor:
         linears = self._linears
         for layer in linears[:-1]:
-            x = F.linear(x, layer.weight, layer.bias).relu_()  # in place: linear's backward does not need its output
-        return F.linear(x, linears[-1].weight, linears[-1].bias)
+            # in place: linear's backward does not need its output
+            x = F.linear(x, layer["weight"], layer["bias"]).relu_()
+        return F.linear(x, linears[-1]["weight"], linears[-1]["bias"])
 
 
 def mlp(in_channels: int, hidden_channels: int, out_channels: int, num_hidden: int = NUM_HIDDEN_LAYERS) -> MLP:
@@ -79,7 +82,8 @@ class TaskAttentionConv(MessagePassing):
 
     ``level`` may be any stratification in which every node lies above all its
     successors. Its level-0 nodes take their embeddings from ``known`` when given
-    (default: they are sinks); a sink is always :math:`\mathbf{h} = \mathbf{s}`. Since
+    (default: they are sinks, :math:`\mathbf{h} = \mathbf{s}`), and only the nodes
+    above are evaluated (a sink among them is :math:`\mathbf{h} = \mathbf{s}`). Since
     :math:`\mathbf{h}_v` depends only on the features of :math:`v` and its
     descendants, embeddings from an earlier pass stay exact for every node whose
     descendants are unchanged: marking those level 0 recomputes only the others.
@@ -136,15 +140,19 @@ class TaskAttentionConv(MessagePassing):
         known: Tensor | None = None,
         return_attention_weights: bool = False,
     ) -> Tensor | tuple[Tensor, tuple[Tensor, Tensor]]:
-        own = self.mlp_self(x)
-        own_score = (own * self.att_self).sum(-1)  # a^T [h_u || s_v] splits into two dot products
         if known is None:
+            own = self.mlp_self(x)
             h = own  # the sinks are level 0; rows above are replaced level by level
         else:
+            # Only the rows above level 0 are evaluated, MLP_3 included: the others are read from known.
+            above = level > 0
+            rows = above.nonzero().squeeze(-1)
+            own = torch.zeros_like(known).index_copy(0, rows, self.mlp_self(x[rows]))
             sink = torch.ones(x.size(0), dtype=torch.bool, device=x.device)
             sink[edge_index[0]] = False
-            h = torch.where(sink.unsqueeze(-1), own, known)
+            h = torch.where((sink & above).unsqueeze(-1), own, known)
             level = level.masked_fill(sink, 0)
+        own_score = (own * self.att_self).sum(-1)  # a^T [h_u || s_v] splits into two dot products
         # Messages go successor -> predecessor: source j = successor u, target i = task v.
         flow = edge_index.flip(0)
         edge_level = level[flow[1]]
@@ -229,9 +237,20 @@ class AttentionPooling(nn.Module):
     def forward(
         self, x: Tensor, index: Tensor, num_sets: int, return_attention_weights: bool = False
     ) -> Tensor | tuple[Tensor, Tensor]:
-        score = F.leaky_relu((x * self.att).sum(-1), self.negative_slope)
+        return self.pool(*self.members(x), index, num_sets, return_attention_weights)
+
+    def members(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """What each member contributes, a function of its own embedding only: its attention score
+        ``LeakyReLU(a_DAG^T h_u)``, ``(M,)``, and ``MLP_5(h_u)``, ``(M, F_out)`` (kept for members that did not
+        change, see :class:`~mrta.nn.policy.UnstartedEmbeddings`)."""
+        return F.leaky_relu((x * self.att).sum(-1), self.negative_slope), self.mlp_member(x)
+
+    def pool(
+        self, score: Tensor, value: Tensor, index: Tensor, num_sets: int, return_attention_weights: bool = False
+    ) -> Tensor | tuple[Tensor, Tensor]:
+        """The pooled embeddings from the members' :meth:`members`."""
         beta = softmax(score, index, num_nodes=num_sets)
-        pooled = scatter(beta.unsqueeze(-1) * self.mlp_member(x), index, dim=0, dim_size=num_sets, reduce="sum")
+        pooled = scatter(beta.unsqueeze(-1) * value, index, dim=0, dim_size=num_sets, reduce="sum")
         out = self.mlp_out(pooled)
         return (out, beta) if return_attention_weights else out
 

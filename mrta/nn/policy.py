@@ -23,8 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import Tensor, nn
-from torch.distributions import Categorical
-from torch_geometric.utils import to_dense_batch
 
 from mrta.instance import Instance
 from mrta.nn.encode import (
@@ -151,7 +149,14 @@ class SchedulingPolicy(nn.Module):
     def embed(self, batch: GraphBatch) -> tuple[Tensor, Tensor, Tensor]:
         """Task, group and global embeddings ``(h, y, z)``."""
         h = self.task_conv(batch.x, batch.edge_index, batch.level, batch.known)
-        y = self.group_pool(h, batch.task_group, batch.group_busy.numel())
+        if batch.known is None:
+            score, value = self.group_pool.members(h)
+        else:  # as in the task level, the rows above level 0 are the only ones evaluated
+            rows = (batch.level > 0).nonzero().squeeze(-1)
+            fresh_score, fresh_value = self.group_pool.members(h[rows])
+            score = batch.known_score.index_copy(0, rows, fresh_score)
+            value = batch.known_value.index_copy(0, rows, fresh_value)
+        y = self.group_pool.pool(score, value, batch.task_group, batch.group_busy.numel())
         z = self.global_pool(y, batch.group_graph, batch.num_graphs)
         return h, y, z
 
@@ -172,11 +177,14 @@ class SchedulingPolicy(nn.Module):
         return parts
 
     def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
-        """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable."""
-        nodes = torch.arange(len(h), device=h.device)
-        inputs = [h, y[batch.task_group], z[batch.batch], *self._head_inputs(batch, z, nodes)]
-        score = self.task_head(torch.cat(inputs, dim=-1)).squeeze(-1)
-        return score.masked_fill(~batch.executable, float("-inf"))
+        """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable.
+
+        The head runs on the executable tasks only (typically a few of every ten unfinished ones): the others'
+        scores would be masked anyway."""
+        nodes = batch.executable.nonzero().squeeze(-1)
+        inputs = [h[nodes], y[batch.task_group[nodes]], z[batch.batch[nodes]], *self._head_inputs(batch, z, nodes)]
+        score = h.new_full((len(h),), float("-inf"))
+        return score.index_put((nodes,), self.task_head(torch.cat(inputs, dim=-1)).squeeze(-1))
 
     def limit_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> Tensor:
         """``eta_p`` of eq. 8 for the groups of the tasks ``nodes`` and ``p = 1..max robots of the batch``,
@@ -208,7 +216,7 @@ class SchedulingPolicy(nn.Module):
     def forward(self, batch: GraphBatch) -> PolicyOutput:
         h, y, z = self.embed(batch)
         task_score = self.task_scores(batch, h, y, z)
-        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
+        task_logits = per_graph(task_score, batch)
         limit_logits = self.limit_scores(batch, h, y, z, torch.arange(len(h), device=h.device))
         return PolicyOutput(task_logits, limit_logits)
 
@@ -229,32 +237,44 @@ class SchedulingPolicy(nn.Module):
     ) -> Decision:
         """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state."""
         h, y, z = self.embed(batch)
-        task_score = self.task_scores(batch, h, y, z)
-        task_logits, _ = to_dense_batch(task_score, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
-        task_dist = Categorical(logits=task_logits, validate_args=False)
-        if task_choice is None:
-            if greedy:
-                task_choice = task_logits.argmax(-1)
-            else:
-                task_choice = torch.multinomial(task_dist.probs, 1, generator=generator).squeeze(-1)
+        task_logits = per_graph(self.task_scores(batch, h, y, z), batch)
+        task_choice, task_log_prob, task_entropy = _choose(task_logits, task_choice, greedy, generator)
         node = batch.ptr[:-1] + task_choice
         limit_logits = self.limit_scores(batch, h, y, z, node)
-        limit_dist = Categorical(logits=limit_logits, validate_args=False)
-        if limit_choice is None:
-            if greedy:
-                limit_choice = limit_logits.argmax(-1) + 1
-            else:
-                limit_choice = torch.multinomial(limit_dist.probs, 1, generator=generator).squeeze(-1) + 1
-        log_prob = task_dist.log_prob(task_choice) + limit_dist.log_prob(limit_choice - 1)
+        limit_index = None if limit_choice is None else limit_choice - 1
+        limit_index, limit_log_prob, limit_entropy = _choose(limit_logits, limit_index, greedy, generator)
         return Decision(
             task_node=node,
-            limit=limit_choice,
-            log_prob=log_prob,
-            task_entropy=task_dist.entropy(),
-            limit_entropy=limit_dist.entropy(),
+            limit=limit_index + 1,
+            log_prob=task_log_prob + limit_log_prob,
+            task_entropy=task_entropy,
+            limit_entropy=limit_entropy,
             num_tasks=torch.isfinite(task_logits).sum(-1),
             num_limits=torch.isfinite(limit_logits).sum(-1),
         )
+
+
+def per_graph(values: Tensor, batch: GraphBatch) -> Tensor:
+    """A per-task vector as ``(num_graphs, max tasks of a graph)`` rows, ``-inf`` past each graph's tasks: PyG's
+    ``to_dense_batch(values, batch.batch, -inf)`` (tested equal) from the batch's offsets, a quarter of its time."""
+    counts = batch.ptr[1:] - batch.ptr[:-1]
+    out = values.new_full((batch.num_graphs, int(counts.max())), float("-inf"))
+    position = torch.arange(len(values), device=values.device) - batch.ptr[batch.batch]
+    return out.index_put((batch.batch, position), values)
+
+
+def _choose(
+    logits: Tensor, choice: Tensor | None, greedy: bool, generator: torch.Generator | None
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Per row of masked ``logits``: the choice (given, greedy or sampled), its log-probability and the entropy,
+    as ``torch.distributions.Categorical`` gives them, without its generic machinery."""
+    log_p = logits.log_softmax(-1)
+    p = log_p.exp()
+    if choice is None:
+        choice = logits.argmax(-1) if greedy else torch.multinomial(p, 1, generator=generator).squeeze(-1)
+    log_prob = log_p.gather(-1, choice.unsqueeze(-1)).squeeze(-1)
+    entropy = -(p * log_p.clamp(min=torch.finfo(log_p.dtype).min)).sum(-1)  # 0 log 0 = 0 where masked
+    return choice, log_prob, entropy
 
 
 class UnstartedEmbeddings:
@@ -265,7 +285,9 @@ class UnstartedEmbeddings:
     wait for it), and an unstarted task's features are those it had at the start, so its
     embedding is the one computed here, once, for the whole instance. In any state only the
     started, unfinished tasks differ; their successors are all unstarted, so one round of
-    message passing recomputes them. Valid while the policy's weights stay as they were."""
+    message passing recomputes them. What a task contributes to its group's pooling
+    (:meth:`AttentionPooling.members`) is a function of its embedding alone, so it is kept too.
+    Valid while the policy's weights stay as they were."""
 
     def __init__(self, policy: SchedulingPolicy, instance: Instance):
         self.instance = instance
@@ -273,6 +295,7 @@ class UnstartedEmbeddings:
         edges = torch.from_numpy(np.ascontiguousarray(instance.edge_index))
         dtype = next(policy.parameters()).dtype
         self.embeddings = policy.task_conv(self.features.to(dtype), edges, torch.from_numpy(instance.task_levels))
+        self.member_score, self.member_value = policy.group_pool.members(self.embeddings)
 
     def view(self, batch: GraphBatch) -> GraphBatch:
         """``batch`` (states of this instance) with the unchanged tasks' embeddings known and the others at level 1."""
@@ -280,7 +303,12 @@ class UnstartedEmbeddings:
         changed = (batch.x != self.features[ids]).any(-1)
         if bool(changed[batch.edge_index[1]].any()):
             return batch  # a changed task below an unfinished one: not a simulator state, so recompute everything
-        return batch._replace(level=changed.long(), known=self.embeddings[ids])
+        return batch._replace(
+            level=changed.long(),
+            known=self.embeddings[ids],
+            known_score=self.member_score[ids],
+            known_value=self.member_value[ids],
+        )
 
 
 def _int_seed(seed: int | tuple[int, ...] | None) -> int:
@@ -328,5 +356,5 @@ class PolicyScheduler(Scheduler):
 
 def as_dtype(batch: GraphBatch, dtype: torch.dtype) -> GraphBatch:
     """``batch`` with its floating-point inputs in ``dtype``."""
-    names = ("x", "decision_x", "coalition_time", "global_x", "known")
+    names = ("x", "decision_x", "coalition_time", "global_x", "known", "known_score", "known_value")
     return batch._replace(**{n: getattr(batch, n).to(dtype) for n in names if getattr(batch, n) is not None})

@@ -83,8 +83,9 @@ def test_normalized_messages_keep_embeddings_bounded_on_a_deep_chain():
     for message_norm, bounded in ((True, True), (False, False)):
         conv = TaskAttentionConv(3, 8, message_norm=message_norm)
         with torch.no_grad():
-            for layer in conv.mlp_update._linears + conv.mlp_message._linears:
-                layer.weight.mul_(3.0)  # a gain above one per level, as a diverging training run reaches
+            for layer in [*conv.mlp_update, *conv.mlp_message]:
+                if isinstance(layer, torch.nn.Linear):
+                    layer.weight.mul_(3.0)  # a gain above one per level, as a diverging training run reaches
             norms = conv(x, chain, level).norm(dim=-1)
         assert bool(norms[-1] < 10 * norms[:5].max()) == bounded
 
@@ -130,3 +131,24 @@ def test_every_mlp_has_three_hidden_layers():
     conv = TaskAttentionConv(3, 8, hidden_channels=5)
     linear = [m for m in conv.mlp_self if isinstance(m, torch.nn.Linear)]
     assert len(linear) == 4 and [m.out_features for m in linear] == [5, 5, 5, 8]
+
+
+def test_mlp_follows_its_parameters_through_copies_conversions_and_loading():
+    import copy
+
+    from mrta.nn.layers import mlp
+
+    net = mlp(3, 5, 2)
+    x = torch.randn(4, 3)
+
+    def reference(module, inputs):  # the same layers called one by one, as nn.Sequential does
+        for layer in module:
+            inputs = layer(inputs)
+        return inputs
+
+    double = copy.deepcopy(net).double()
+    torch.testing.assert_close(double(x.double()), reference(double, x.double()))
+    other = mlp(3, 5, 2)
+    other.load_state_dict(net.state_dict())
+    torch.testing.assert_close(other(x), net(x))
+    torch.testing.assert_close(net(x), reference(net, x))

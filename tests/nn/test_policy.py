@@ -1,6 +1,8 @@
 import numpy as np
 import torch
 from conftest import RandomParallelism
+from torch.distributions import Categorical
+from torch_geometric.utils import to_dense_batch
 
 from mrta.evaluate import evaluate, run_episode
 from mrta.execution import ExecutionModel
@@ -18,7 +20,7 @@ from mrta.nn.encode import (
     pyg_collate,
     single,
 )
-from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
+from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings, _choose, per_graph
 from mrta.nominal import NominalTables, group_remaining_work
 from mrta.sim import DONE, MRTAEnv
 
@@ -254,3 +256,24 @@ def test_the_per_decision_encoding_equals_the_state_path():
         for t in (None, tables):
             for name, a, b in zip(GraphBatch._fields, encode_single(obs, t), single(encode(obs, t)), strict=True):
                 assert (a is None and b is None) or (torch.equal(a, b) if isinstance(a, torch.Tensor) else a == b), name
+
+
+def test_per_graph_rows_equal_pygs_dense_batch():
+    batch = collate([encode(o) for o in visited_observations()[:6]])
+    values = torch.randn(len(batch.x))
+    dense, _ = to_dense_batch(values, batch.batch, fill_value=float("-inf"), batch_size=batch.num_graphs)
+    assert torch.equal(per_graph(values, batch), dense)
+
+
+def test_choices_log_probs_and_entropies_equal_torch_categorical():
+    logits = torch.randn(5, 7, dtype=torch.float64)
+    logits[:, 3:] = float("-inf")  # masked choices
+    logits[4, 1:] = float("-inf")  # a row with one choice
+    reference = Categorical(logits=logits)
+    generator = torch.Generator().manual_seed(0)
+    choice, log_prob, entropy = _choose(logits, None, False, generator)
+    assert bool((choice < 3).all()) and int(choice[4]) == 0
+    torch.testing.assert_close(log_prob, reference.log_prob(choice))
+    torch.testing.assert_close(entropy, reference.entropy())
+    greedy, _, _ = _choose(logits, None, True, None)
+    assert torch.equal(greedy, logits.argmax(-1))
