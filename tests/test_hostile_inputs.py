@@ -329,10 +329,21 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _default_sigint() -> None:
+    # A test run started in the background (`make test &`) inherits an ignored SIGINT, which the command would
+    # rightly keep ignoring: give it the default that an interactive Ctrl-C meets.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
-        [sys.executable, "-m", "mrta.cli", *args], cwd=cwd, stderr=subprocess.PIPE, text=True, env=env
+        [sys.executable, "-m", "mrta.cli", *args],
+        cwd=cwd,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=_default_sigint,
     )
 
 
