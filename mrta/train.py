@@ -243,8 +243,8 @@ PRESETS.update(
 )
 """The extended policy's checkpoints in ``results/checkpoints/extended`` (our addition): decision features with
 srpt's advice, a warm start by cloning ``srpt``, then PPO with a larger entropy bonus and 16 rollouts, at 10x10;
-5x5, 15x15 and 20x20 continue from the 10x10 policy instead of cloning again (at 5x5, the run trained there from
-its own cloning only tied srpt, while the 10x10 policy already beat it on the 5x5 test set)."""
+5x5, 15x15 and 20x20 continue from the 10x10 policy instead of cloning again (at 5x5, the run cloning there only
+tied srpt on the validation set; the continued one beats it there)."""
 
 
 def _ablation_presets(m: int) -> dict[str, TrainConfig]:
