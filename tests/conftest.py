@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Sequence
 
 from mrta.schedulers import Scheduler
@@ -42,3 +43,10 @@ class RandomParallelism(Scheduler):
         task = int(self._rng.choice(obs.executable))
         feasible = [p for p, ok in enumerate(obs.limit_mask(int(obs.instance.task_group[task])), start=1) if ok]
         return SetParallelism(task, int(self._rng.choice(feasible)))
+
+
+def default_sigint() -> None:
+    """A child process's ``preexec_fn``: the default SIGINT. A test run started in the background (``make test &``)
+    gives its children an ignored SIGINT, which a command rightly keeps ignoring; tests of Ctrl-C need the default
+    that an interactive Ctrl-C meets."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

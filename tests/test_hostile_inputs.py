@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import default_sigint
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -329,12 +330,6 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-def _default_sigint() -> None:
-    # A test run started in the background (`make test &`) inherits an ignored SIGINT, which the command would
-    # rightly keep ignoring: give it the default that an interactive Ctrl-C meets.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
@@ -343,7 +338,7 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         env=env,
-        preexec_fn=_default_sigint,
+        preexec_fn=default_sigint,
     )
 
 

@@ -1,11 +1,11 @@
 """parallel_map: order, errors, and an interrupted map that ends at once even when its jobs are large."""
 
-import signal
 import subprocess
 import sys
 import textwrap
 
 import pytest
+from conftest import default_sigint
 
 from mrta.parallel import parallel_map
 
@@ -51,8 +51,6 @@ INTERRUPTED = textwrap.dedent(
 
 
 def test_an_interrupted_map_with_large_jobs_exits_at_once():
-    # The default SIGINT, even when the tests run in the background (which ignores it in children).
-    default_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
     done = subprocess.run(
         [sys.executable, "-c", INTERRUPTED], capture_output=True, text=True, timeout=30, preexec_fn=default_sigint
     )
