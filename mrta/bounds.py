@@ -45,6 +45,14 @@ dropped; dropping them can only lower the objective. With ``D = 0`` read ``q D``
   lowered by the rounding of ``C_g`` to an integer. The solver's proven bound is a lower
   bound. The relaxation's best schedule is an upper bound on the *relaxation's* optimum
   only, never on the real problem: it is reported apart, as ``relaxation_schedule``.
+
+  With a decision interval below one time unit, ticks are finer than the model's integer
+  time, so CP-SAT solves the event-driven relaxation instead (decisions at any time): every
+  periodic schedule is also a schedule of it, so its bound still holds, only weaker. CP-SAT
+  takes instances of at most :data:`CPSAT_MAX_TASKS` tasks and :data:`CPSAT_MAX_GROUPS`
+  groups (the closed form takes any instance), and at most :data:`CPSAT_MAX_WORKERS` search
+  workers. Ctrl-C (or SIGTERM through the CLI) stops the search at once and is raised as
+  ``KeyboardInterrupt``: no bound is reported from an interrupted search.
 """
 
 from __future__ import annotations
@@ -58,6 +66,15 @@ import numpy as np
 
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
+
+CPSAT_MAX_TASKS = 10_000
+"""The most tasks of an instance given to CP-SAT (its model has an interval per task and coalition size)."""
+CPSAT_MAX_GROUPS = 1_000
+"""The most groups of an instance given to CP-SAT (its model has a cut per pair of groups)."""
+CPSAT_MAX_WORKERS = 256
+"""The most CP-SAT search workers."""
+_CPSAT_MAX_HORIZON = 2**50
+"""CP-SAT's integer variables and sums must stay well inside int64."""
 
 Status = Literal["closed-form", "optimal", "feasible", "bound only"]
 _EPS = 1e-9  # a duration that is a whole number of ticks up to rounding counts as whole
@@ -83,7 +100,7 @@ class Bound:
 
 def nominal_model(model: ExecutionModel) -> ExecutionModel:
     """The model the bounds speak of: ``model`` without noise and without hidden congestion."""
-    return replace(model, noise_std=0.0, congestion_spread=0.0)
+    return model.nominal()
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +192,37 @@ def closed_form_bound(instance: Instance, model: ExecutionModel | None = None) -
     return Bound("closed-form", value, "closed-form", seconds=time.perf_counter() - started)
 
 
+def _interruptible_solve(solver, cp) -> int:
+    """``solver.solve(cp)``, stopped at once by Ctrl-C. CP-SAT's own SIGINT handler would end the search and
+    return its best bound as if the time limit had come (the command would go on and exit 0), and Python's
+    handlers do not run while the main thread is inside the solver: so the solver runs in a thread, the main
+    thread waits where signals reach it, and an interrupt stops the search and is raised."""
+    import threading
+
+    solver.parameters.catch_sigint_signal = False
+    answer: list = []
+    failure: list = []
+
+    def solve() -> None:
+        try:
+            answer.append(solver.solve(cp))
+        except BaseException as exc:  # re-raised in the caller's thread
+            failure.append(exc)
+
+    worker = threading.Thread(target=solve, name="cp-sat", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+    except BaseException:
+        solver.stop_search()
+        worker.join()
+        raise
+    if failure:
+        raise failure[0]
+    return answer[0]
+
+
 def cpsat_bound(
     instance: Instance,
     model: ExecutionModel | None = None,
@@ -192,7 +240,18 @@ def cpsat_bound(
     from ortools.sat.python import cp_model
 
     started = time.perf_counter()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not 1 <= workers <= CPSAT_MAX_WORKERS:
+        raise ValueError(f"cp-sat workers must be an integer from 1 to {CPSAT_MAX_WORKERS}, got {workers!r}")
+    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not 0 < time_limit < math.inf:
+        raise ValueError(f"cp-sat time_limit must be a positive number of seconds, got {time_limit!r}")
+    if instance.num_tasks > CPSAT_MAX_TASKS or instance.num_groups > CPSAT_MAX_GROUPS:
+        raise ValueError(
+            f"cp-sat takes instances of at most {CPSAT_MAX_TASKS} tasks and {CPSAT_MAX_GROUPS} groups; this one has "
+            f"{instance.num_tasks} tasks in {instance.num_groups} groups (use the closed form alone)"
+        )
     model = model if model is not None else ExecutionModel()
+    if 0 < model.decision_interval < 1:  # ticks finer than integer time: the event-driven relaxation (docstring)
+        model = replace(model, decision_interval=0.0)
     relax = Relaxation.of(instance, model)
     m, n_groups = instance.num_robots, instance.num_groups
     tick, release = relax.tick, relax.release
@@ -204,6 +263,11 @@ def cpsat_bound(
     earliest = 0 if periodic else math.floor(release)
     horizon = earliest + int(sum(int(max(q[0], f[0])) for q, f in zip(ticks, first, strict=True))) + 1
     time_horizon = unit * horizon + math.ceil(release) + int(max(float(x.max()) for x in relax.delta)) + 1
+    if time_horizon * n_groups > _CPSAT_MAX_HORIZON:
+        raise ValueError(
+            f"cp-sat: this instance's time horizon ({time_horizon:.3g} time units over {n_groups} groups) is too long "
+            "for CP-SAT's integers (use the closed form alone)"
+        )
 
     cp = cp_model.CpModel()
     assigned, freed, ends, intervals, demands = [], [], [], [], []
@@ -255,9 +319,9 @@ def cpsat_bound(
         solver.parameters.max_deterministic_time = time_limit
     else:
         solver.parameters.max_time_in_seconds = time_limit
-    solver.parameters.num_workers = workers
+    solver.parameters.num_workers = int(workers)
     solver.parameters.random_seed = seed
-    code = solver.solve(cp)
+    code = _interruptible_solve(solver, cp)
     if code == cp_model.OPTIMAL:
         status: Status = "optimal"
     elif code == cp_model.FEASIBLE:

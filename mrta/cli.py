@@ -9,14 +9,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import fields, replace
 from pathlib import Path
 
-from mrta.execution import ExecutionModel, USLDuration
-from mrta.instance import MAX_ROBOTS
+# Only light modules here: the package's heavy imports (numpy, scipy, torch) happen inside main, so that a
+# Ctrl-C while they load is handled like any other.
+from mrta.files import Output, OutputError, check_output
+from mrta.parallel import WorkerDied
+from mrta.seeding import MAX_SEED
 
 
 class UsageError(ValueError):
@@ -37,9 +41,10 @@ def _integer(low: int, high: int | None = None) -> Callable[[str], int]:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < low or (high is not None and value > high):
-            bound = f"at least {low}" if high is None else f"from {low} to {high}"
-            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {value}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high}, got {value}")
         return value
 
     return parse
@@ -65,40 +70,92 @@ def _number(low: float | None = None, strict: bool = False, high: float | None =
 
 
 COUNT = _integer(1)
-SEED = _integer(0)
-SCALE = _integer(1, MAX_ROBOTS)
+SEED = _integer(0, MAX_SEED)
+MAX_THREADS = 256
+"""The most torch threads or worker processes an option accepts (far more than any machine has cores)."""
+THREADS = _integer(1, MAX_THREADS)
+WORKERS = _integer(1, MAX_THREADS)
+GANTT_MAX_ROBOTS = 500
+"""The most robots a Gantt chart draws (one row each; a taller figure does not fit in memory)."""
 
 
 # ------------------------------------------------------------------ execution model options
-MODEL_OPTIONS: dict[str, tuple[str, Callable[[str], float]]] = {
-    "alpha": ("USL contention", _number(0.0)),
-    "beta": ("USL crosstalk", _number(0.0)),
-    "rate": ("workload per robot per time unit", _number(0.0, strict=True)),
-    "noise_std": ("the paper's mu", _number(0.0)),
-    "transfer_time": ("travel between groups", _number(0.0)),
-    "depot_transfer_time": ("travel from the depot", _number(0.0)),
-    "decision_interval": ("period of the decision epochs, 0 for event-driven", _number(0.0)),
-    "congestion_spread": ("log-std of the hidden per-task congestion factor", _number(0.0)),
-}
-"""The numeric execution-model options, by field (``alpha``, ``beta`` and ``rate`` are the USL's)."""
 USL_FIELDS = ("alpha", "beta", "rate")
 
 
+def model_options() -> dict[str, tuple[str, Callable[[str], float]]]:
+    """The numeric execution-model options, by field (``alpha``, ``beta`` and ``rate`` are the USL's), each
+    parsed within the range :class:`~mrta.execution.ExecutionModel` accepts."""
+    from mrta.execution import CONGESTION_SPREAD_LIMIT, TIME_LIMIT, USL_LIMITS
+
+    def usl(name: str) -> Callable[[str], float]:
+        low, high = USL_LIMITS[name]
+        return _number(low, high=high)
+
+    time = _number(0.0, high=TIME_LIMIT)
+    return {
+        "alpha": ("USL contention", usl("alpha")),
+        "beta": ("USL crosstalk", usl("beta")),
+        "rate": ("workload per robot per time unit", usl("rate")),
+        "noise_std": ("the paper's mu", time),
+        "transfer_time": ("travel between groups", time),
+        "depot_transfer_time": ("travel from the depot", time),
+        "decision_interval": ("period of the decision epochs, 0 for event-driven", time),
+        "congestion_spread": (
+            "log-std of the hidden per-task congestion factor",
+            _number(0.0, high=CONGESTION_SPREAD_LIMIT),
+        ),
+    }
+
+
 def _model_options(parser: argparse.ArgumentParser, base: str = "the calibrated profile") -> None:
+    from mrta.execution import ExecutionModel
+
     d = ExecutionModel()
-    defaults = {f: getattr(d.duration, f) if f in USL_FIELDS else getattr(d, f) for f in MODEL_OPTIONS}
+    options = model_options()
+    defaults = {f: getattr(d.duration, f) if f in USL_FIELDS else getattr(d, f) for f in options}
     g = parser.add_argument_group(f"execution model (left out: {base}, see README)")
-    for name, (meaning, kind) in MODEL_OPTIONS.items():
+    for name, (meaning, kind) in options.items():
         g.add_argument(f"--{name.replace('_', '-')}", type=kind, help=f"{meaning} (calibrated: {defaults[name]:g})")
     g.add_argument("--release", choices=["robot", "coalition"], help=f"when robots are freed (calibrated: {d.release})")
 
 
-def _model(args: argparse.Namespace, base: ExecutionModel | None = None) -> ExecutionModel:
-    """``base`` (default: the calibrated profile) with the model options that were given."""
+def _model(args: argparse.Namespace, base=None):
+    """``base`` (default: the calibrated profile) with the model options that were given; a value the model
+    refuses (checked once, in :class:`~mrta.execution.ExecutionModel`) is a usage error naming its option."""
+    from mrta.execution import ExecutionModel, USLDuration
+
     base = base if base is not None else ExecutionModel()
-    given = {f: getattr(args, f) for f in (*MODEL_OPTIONS, "release") if getattr(args, f) is not None}
+    options = model_options()
+    given = {f: getattr(args, f) for f in (*options, "release") if getattr(args, f) is not None}
     usl = {f: given.pop(f, getattr(base.duration, f)) for f in USL_FIELDS}
-    return replace(base, duration=USLDuration(**usl), **given)
+    try:
+        return replace(base, duration=USLDuration(**usl), **given)
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        field = next((f for f in options if text.startswith(f)), None)
+        raise UsageError(f"--{field.replace('_', '-')}{text[len(field) :]}" if field else text) from None
+
+
+def _output(args: argparse.Namespace, option: str, inputs: Sequence[str | None] = ()) -> Output | None:
+    """The command's output file of ``option`` (``--out``, ``--gantt``), checked by the rule of
+    :mod:`mrta.files` before any work starts, or ``None`` when the option was not given."""
+    path = getattr(args, option.lstrip("-").replace("-", "_"))
+    if path is None:
+        return None
+    try:
+        return check_output(path, option, [p for p in inputs if p], force=getattr(args, "force", False))
+    except OutputError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _check_scale(robots: int, groups: int) -> None:
+    from mrta.generate import check_scale
+
+    try:
+        check_scale(robots, groups)
+    except ValueError as exc:
+        raise UsageError(f"--robots {robots} --groups {groups}: {exc}") from None
 
 
 def _set_threads(threads: int) -> None:
@@ -128,10 +185,12 @@ def _generate(args: argparse.Namespace) -> int:
     from mrta.generate import GeneratorConfig, generate_instance
     from mrta.instance import save_instance
 
+    out = _output(args, "--out")
+    _check_scale(args.robots, args.groups)
     config = GeneratorConfig(edge_probability=args.edge_probability)
     instance = generate_instance(args.robots, args.groups, args.seed, config)
-    save_instance(instance, args.out)
-    print(f"wrote {args.out}: {instance.num_robots} robots, {instance.num_groups} groups, {instance.num_tasks} tasks")
+    save_instance(instance, out.target, replace=args.force)
+    print(f"{out.wrote()}: {instance.num_robots} robots, {instance.num_groups} groups, {instance.num_tasks} tasks")
     return 0
 
 
@@ -144,9 +203,15 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError("--method and --checkpoint exclude each other (a checkpoint schedules with its policy)")
     if args.sample and not args.checkpoint:
         raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
-    if args.gantt:
+    gantt_out = _output(args, "--gantt", [args.instance, args.checkpoint])
+    if gantt_out is not None:
         _check_image_path("--gantt", args.gantt)
     instance = load_instance(args.instance)
+    if gantt_out is not None and instance.num_robots > GANTT_MAX_ROBOTS:
+        raise UsageError(
+            f"--gantt: a chart has one row per robot, and {args.instance} has {instance.num_robots} robots "
+            f"(at most {GANTT_MAX_ROBOTS})"
+        )
     model = _model(args)
     if args.checkpoint:
         from mrta.nn.policy import PolicyScheduler
@@ -170,8 +235,9 @@ def _run(args: argparse.Namespace) -> int:
         from mrta.plots import gantt, save_figure
 
         title = f"{scheduler.name}: average completion {result.average_completion:.0f}"
-        save_figure(gantt(result.schedule, instance.num_robots, title=title), args.gantt, close=True)
-        print(f"wrote {args.gantt}")
+        chart = gantt(result.schedule, instance.num_robots, title=title)
+        save_figure(chart, gantt_out.target, close=True, replace=args.force)
+        print(gantt_out.wrote())
     return 0
 
 
@@ -184,16 +250,23 @@ def _evaluate(args: argparse.Namespace) -> int:
     duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
     if duplicates:
         raise UsageError(f"--seeds: {', '.join(map(str, duplicates))} given more than once (each seed is one episode)")
+    twice = sorted({m for m in args.methods or [] if args.methods.count(m) > 1})
+    if twice:
+        raise UsageError(f"--methods: {', '.join(twice)} given more than once")
+    out = _output(args, "--out", [*(args.instance or []), *(args.checkpoint or [])])
+    model = _model(args)
     if args.instance:
         clashing = [f"--{n}" for n in ("robots", "groups", "instances", "set") if getattr(args, n) is not None]
         if clashing:
             raise UsageError(f"--instance excludes {', '.join(clashing)} (those choose a generated set)")
+        _refuse_repeated_files("--instance", args.instance)
         instances = [load_instance(p) for p in args.instance]
     else:
+        _check_scale(args.robots or 5, args.groups or 5)
         instances = instance_set(args.set or "test", args.robots or 5, args.groups or 5, args.instances or 50)
     methods: dict = {m: m for m in args.methods or ([] if args.checkpoint else sorted(SCHEDULERS))}
-    methods.update(_checkpoint_methods(args.checkpoint or []))
-    rows = evaluate(methods, instances, _model(args), seeds=args.seeds, workers=args.workers)
+    methods.update(_checkpoint_methods(args.checkpoint or [], set(SCHEDULERS)))
+    rows = evaluate(methods, instances, model, seeds=args.seeds, workers=args.workers)
     width = max(14, *(len(m) + 2 for m in methods))
     print(f"{'method':<{width}}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
     for s in summarize(rows):
@@ -201,25 +274,37 @@ def _evaluate(args: argparse.Namespace) -> int:
             f"{s.method:<{width}}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
             f"{s.mean_decision_ms:>13.3f}"
         )
-    if args.out:
-        write_csv(rows, args.out)
-        print(f"wrote {args.out}")
+    if out is not None:
+        write_csv(rows, out.target, replace=args.force)
+        print(out.wrote())
     return 0
 
 
-def _checkpoint_methods(paths: list[str]) -> dict:
-    """``--checkpoint`` files as methods labelled by file name (by path where two names clash), each checked
-    here so that a bad file is one line before any episode runs."""
+def _refuse_repeated_files(option: str, paths: list[str]) -> None:
+    """The same file twice (by any name) would count its episodes twice and shrink the CI."""
+    seen: dict[str, str] = {}
+    for path in paths:
+        key = os.path.realpath(path)
+        if key in seen:
+            raise UsageError(f"{option} {path}: given more than once (also as {seen[key]})")
+        seen[key] = path
+
+
+def _checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
+    """``--checkpoint`` files as methods labelled by file name (by path where that name is taken by a registered
+    method or another checkpoint: a label never shadows a method), each checked here so that a bad file is one
+    line before any episode runs."""
     from mrta.evaluate import CheckpointPolicy
     from mrta.train import load_policy
 
+    _refuse_repeated_files("--checkpoint", paths)
     names = [Path(p).name for p in paths]
     out = {}
     for path, name in zip(paths, names, strict=True):
-        if path in (c.path for c in out.values()):
-            raise UsageError(f"--checkpoint {path}: given more than once")
         load_policy(path)
-        label = name if names.count(name) == 1 else path
+        candidates = [name] if names.count(name) == 1 else []
+        candidates += [path, f"checkpoint {path}"]
+        label = next(c for c in candidates if c not in taken and c not in out)
         out[label] = CheckpointPolicy(path, label)
     return out
 
@@ -272,17 +357,33 @@ def _config_differences(wanted, stored) -> list[str]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from mrta.train import PRESETS, ConfigError, TrainConfig, read_checkpoint, train
+    from mrta.train import (
+        PRESETS,
+        ConfigError,
+        TrainConfig,
+        check_outputs,
+        existing_outputs,
+        read_checkpoint,
+        train,
+    )
 
     out = Path(args.out)
     if args.preset is not None and args.preset not in PRESETS:
         raise UsageError(f"--preset {args.preset!r}: unknown; the presets are {', '.join(PRESETS)}")
-    if args.resume and args.overwrite:
-        raise UsageError("--resume and --overwrite exclude each other")
-    if out.is_dir():
-        raise UsageError(f"--out {out}: is a directory; give a checkpoint file name such as run.pt")
-    if out.exists() and not (args.resume or args.overwrite):
-        raise UsageError(f"--out {out}: exists already; add --resume to continue it or --overwrite to replace it")
+    if args.resume and args.force:
+        raise UsageError("--resume and --force (--overwrite) exclude each other")
+    _output(replace_force(args), "--out")  # the rule's name, folder and special-file checks; existence below
+    try:
+        check_outputs(out, resume=args.resume, overwrite=args.force)
+    except FileExistsError:
+        existing = existing_outputs(out)
+        names = ", ".join(str(p) for p in existing)
+        verb = "exists" if len(existing) == 1 else "exist"
+        raise UsageError(
+            f"--out {out}: {names} {verb} already; add --resume to continue the run or --force to replace it"
+        ) from None
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--out {exc}") from None
     try:
         if args.resume and out.exists():
             _, stored = read_checkpoint(out)
@@ -299,14 +400,21 @@ def _train(args: argparse.Namespace) -> int:
             config = _train_config(args, PRESETS[args.preset] if args.preset else TrainConfig())
     except ConfigError as exc:
         raise UsageError(f"{_option(exc.field)}: {exc.problem}") from None
+    if config.init_from and os.path.realpath(config.init_from) == os.path.realpath(out):
+        raise UsageError(f"--init-from {config.init_from}: is the --out of this run; it is never replaced")
     _set_threads(args.threads)
     try:
-        state = train(config, out, resume=args.resume, overwrite=args.overwrite)
+        state = train(config, out, resume=args.resume, overwrite=args.force)
     except ConfigError as exc:  # found when the run starts, e.g. an --init-from checkpoint with another network
         raise UsageError(f"{_option(exc.field)} {exc.problem}") from None
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
     print(f"wrote {out}")
     return 0
+
+
+def replace_force(args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` with ``force`` set: for the output rule's checks other than existence (train decides that)."""
+    return argparse.Namespace(**{**vars(args), "force": True})
 
 
 def _methods(args: argparse.Namespace) -> int:
@@ -345,6 +453,7 @@ def _bound(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     from mrta.replication.calibrate import calibrate, write_result
 
+    out = _output(args, "--out")  # before the fit, which takes minutes
     result = calibrate(
         grid_instances=args.grid_instances,
         refine_instances=args.refine_instances,
@@ -352,13 +461,13 @@ def _calibrate(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=sys.stderr.isatty(),  # bars for a person watching; none in logs and pipes
     )
-    write_result(result, args.out)
+    write_result(result, out.target, replace=args.force)
     best = result.best
     print(f"best loss (RMS log ratio over 12 cells): {best.loss:.4f}")
     print(f"profile: {best.profile}")
     for method, errors in best.relative_errors().items():
         print(f"  {method:<13}" + "  ".join(f"{100 * e:+6.1f}%" for e in errors))
-    print(f"wrote {args.out}")
+    print(out.wrote())
     return 0
 
 
@@ -375,30 +484,50 @@ def _kept_nothing(args: argparse.Namespace) -> str:
 
 
 def _kept_training(args: argparse.Namespace) -> str:
+    from mrta.train import read_checkpoint
+
+    try:
+        data, _ = read_checkpoint(args.out)
+    except (OSError, ValueError):
+        return f"no iteration was completed; nothing was written ({args.out} is as it was)"
+    done = data["iteration"]
     return (
-        f"{args.out} holds every completed iteration (written atomically after each one); "
+        f"{args.out} holds {done} completed iteration{'s' * (done != 1)} (written atomically after each one); "
         f"continue with: mrta train --resume --out {args.out}"
     )
 
 
 def build_parser() -> argparse.ArgumentParser:
     from mrta import __version__
+    from mrta.bounds import CPSAT_MAX_WORKERS
     from mrta.generate import GeneratorConfig
+    from mrta.instance import MAX_ROBOTS
     from mrta.schedulers import SCHEDULERS
 
     parser = _Parser(prog="mrta", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"mrta {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    scale = _integer(1, MAX_ROBOTS)
+
     def threads(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--threads", type=COUNT, default=1, help="torch intra-op threads (default %(default)s)")
+        p.add_argument(
+            "--threads",
+            type=THREADS,
+            default=1,
+            help=f"torch intra-op threads, 1 to {MAX_THREADS} (default %(default)s)",
+        )
+
+    def force(p: argparse.ArgumentParser, *aliases: str) -> None:
+        p.add_argument("--force", *aliases, dest="force", action="store_true", help="replace an existing output file")
 
     p = sub.add_parser("generate", help="write a random instance in the paper's setting")
-    p.add_argument("--robots", type=SCALE, required=True)
-    p.add_argument("--groups", type=SCALE, required=True)
+    p.add_argument("--robots", type=scale, required=True)
+    p.add_argument("--groups", type=scale, required=True)
     p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--edge-probability", type=_number(0.0, high=1.0), default=GeneratorConfig().edge_probability)
     p.add_argument("--out", required=True, help="instance file to write (JSON)")
+    force(p)
     p.set_defaults(func=_generate, kept=_kept_nothing)
 
     p = sub.add_parser("run", help="schedule one instance with one method")
@@ -408,6 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise")
     p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")
+    force(p)
     threads(p)
     _model_options(p)
     p.set_defaults(func=_run, kept=_kept_nothing)
@@ -427,12 +557,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
     p.add_argument("--set", choices=["test", "validation"], help="the generated set (default test)")
-    p.add_argument("--robots", type=SCALE, help="robots of the generated set (default 5)")
-    p.add_argument("--groups", type=SCALE, help="groups of the generated set (default 5)")
+    p.add_argument("--robots", type=scale, help="robots of the generated set (default 5)")
+    p.add_argument("--groups", type=scale, help="groups of the generated set (default 5)")
     p.add_argument("--instances", type=COUNT, help="size of the generated set (default 50)")
     p.add_argument("--seeds", type=SEED, nargs="+", default=[0], help="noise seeds, one episode per instance each")
-    p.add_argument("--workers", type=COUNT, default=None, help="processes (default: one per core)")
+    p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
     p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
+    force(p)
     _model_options(p)
     p.set_defaults(func=_evaluate, kept=_kept_nothing)
 
@@ -447,8 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="the settings of a shipped checkpoint: the paper policy by its scale (20x20), the extended one as "
         "extended-20x20",
     )
-    p.add_argument("--robots", type=SCALE)
-    p.add_argument("--groups", type=SCALE)
+    p.add_argument("--robots", type=scale)
+    p.add_argument("--groups", type=scale)
     p.add_argument("--iterations", type=COUNT)
     p.add_argument("--rollouts", type=_integer(2), help="episodes per iteration (the baseline's sample; at least 2)")
     p.add_argument("--validate-every", type=COUNT)
@@ -498,7 +629,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=SEED)
     p.add_argument("--out", required=True, help="checkpoint file; its log (.csv) and config (.config.json) go beside")
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out with a new run")
+    p.add_argument(
+        "--force",
+        "--overwrite",
+        dest="force",
+        action="store_true",
+        help="replace an existing --out (and its log and config) with a new run",
+    )
     threads(p)
     _model_options(p, base="the preset's, the checkpoint's or the calibrated profile")
     p.set_defaults(func=_train, kept=_kept_training)
@@ -516,7 +653,12 @@ def build_parser() -> argparse.ArgumentParser:
         "default %(default)s)",
     )
     p.add_argument("--wall-time", action="store_true", help="read --time-limit as wall seconds (not reproducible)")
-    p.add_argument("--workers", type=COUNT, default=1, help="CP-SAT search workers (default %(default)s)")
+    p.add_argument(
+        "--workers",
+        type=_integer(1, CPSAT_MAX_WORKERS),
+        default=1,
+        help=f"CP-SAT search workers, 1 to {CPSAT_MAX_WORKERS} (default %(default)s)",
+    )
     _model_options(p)
     p.set_defaults(func=_bound, kept=_kept_nothing)
 
@@ -524,8 +666,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid-instances", type=COUNT, default=10, help="instances per scale in the grid stage")
     p.add_argument("--refine-instances", type=COUNT, default=50, help="instances per scale in the Nelder-Mead stage")
     p.add_argument("--max-evaluations", type=COUNT, default=120, help="Nelder-Mead budget")
-    p.add_argument("--workers", type=COUNT, default=None)
+    p.add_argument("--workers", type=WORKERS, default=None)
     p.add_argument("--out", default="results/calibration.json")
+    force(p)
     p.set_defaults(func=_calibrate, kept=_kept_nothing)
 
     p = sub.add_parser("bench", help="simulator speed against the project's targets")
@@ -539,9 +682,14 @@ def _terminate(signum: int, frame: object) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, _terminate)  # first: a SIGTERM while the package loads is handled too
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("mrta: interrupted before it started; nothing was written", file=sys.stderr)
+        signal.signal(signal.SIGTERM, previous)
+        return 130
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -550,8 +698,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as exc:  # InstanceError and CheckpointError are ValueErrors
-        print(f"mrta: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, WorkerDied) as exc:  # InstanceError, CheckpointError, OutputError are ValueErrors
+        print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"mrta {args.command}: error: out of memory; nothing was written", file=sys.stderr)
         return 2
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -21,10 +21,11 @@ import numpy as np
 from scipy import stats
 
 from mrta.execution import ExecutionModel
+from mrta.files import atomic_write_text
 from mrta.instance import Instance
-from mrta.io import atomic_write_text
 from mrta.parallel import parallel_map
 from mrta.schedulers import Scheduler, make_scheduler
+from mrta.seeding import check_seeds
 from mrta.sim import EpisodeResult, MRTAEnv
 
 SchedulerFactory = Callable[[], Scheduler]
@@ -146,9 +147,24 @@ def evaluate(
     number of cores. Instance ``i`` keeps index ``i`` in the table.
     """
     model = model if model is not None else ExecutionModel()
+    if not isinstance(model, ExecutionModel):
+        raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
     named = dict(methods) if isinstance(methods, Mapping) else {m: m for m in methods}
+    if not named:
+        raise ValueError("methods: give at least one method")
+    if not isinstance(methods, Mapping) and len(named) < len(methods):
+        raise ValueError("methods: a method is given more than once")
     for method in named.values():
         _resolve(method)  # refuse a wrong kind here, not in a worker
+    instances = list(instances)
+    if not instances:
+        raise ValueError("instances: give at least one instance")
+    for i, instance in enumerate(instances):
+        if not isinstance(instance, Instance):
+            raise TypeError(f"instances: item {i} is a {type(instance).__name__}, not an Instance")
+    seeds = check_seeds(seeds)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be a positive integer or None (one per core), got {workers!r}")
     workers = workers or os.cpu_count() or 1
     indexed = list(enumerate(instances))
     chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))
@@ -170,9 +186,9 @@ def to_csv(rows: Iterable[EpisodeRecord]) -> str:
     return out.getvalue()
 
 
-def write_csv(rows: Iterable[EpisodeRecord], path: str | os.PathLike) -> None:
-    """Write the tidy table atomically."""
-    atomic_write_text(path, to_csv(rows))
+def write_csv(rows: Iterable[EpisodeRecord], path: str | os.PathLike, replace: bool = True) -> None:
+    """Write the tidy table atomically (``replace=False``: never over an existing file)."""
+    atomic_write_text(path, to_csv(rows), replace)
 
 
 def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:

@@ -31,7 +31,8 @@ task and slot get the same uniform whatever the coalition size.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -40,15 +41,44 @@ from scipy.special import ndtr, ndtri
 Release = Literal["robot", "coalition"]
 DEPOT = -1
 """Location of a robot before its first task."""
+_BELOW_ONE = float(np.nextafter(1.0, 0.0))
 
 
-def _finite(name: str, value: object) -> float:
-    """``value`` as a float: a real number (not a bool or a string), finite."""
+TIME_LIMIT = 1e12
+"""The largest travel time, noise standard deviation or decision interval a model accepts (time units)."""
+SHORTEST_INTERVAL = 1e-6
+"""The shortest periodic decision interval (0, event-driven, is also accepted): below it a float clock of
+ordinary episode lengths could not tell one tick from the next."""
+USL_LIMITS = {"alpha": (0.0, 1e3), "beta": (0.0, 1e3), "rate": (1e-6, 1e6)}
+"""The USL parameters' accepted ranges: with workloads of at most ``MAX_WORKLOAD`` every duration stays finite."""
+CONGESTION_SPREAD_LIMIT = 3.0
+"""The largest log-standard deviation of the hidden congestion factor (``exp(3 z)`` is still finite for any draw)."""
+
+
+def _finite(name: str, value: object, low: float = -math.inf, high: float = math.inf) -> float:
+    """``value`` as a float: a real number (not a bool or a string), finite, in ``[low, high]``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name} must be a number, got {value!r}")
     if not np.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value}")
+    if not low <= value <= high:
+        raise ValueError(f"{name} must lie in [{low:g}, {high:g}], got {value:g}")
     return float(value)
+
+
+def check_duration(value, workload, k):
+    """``value`` (a time, or an array of times) if every one is usable (finite and positive), else a
+    ``ValueError`` that says where it came from: a custom :class:`DurationModel` is checked where its
+    times are used."""
+    if type(value) is float:  # the common case, per decision: no numpy call
+        if 0.0 < value < math.inf:  # NaN fails too
+            return value
+    elif np.all((np.asarray(value) > 0) & (np.asarray(value) < math.inf)):
+        return value
+    raise ValueError(
+        f"the duration model gave {value!r} for workload {workload!r} with {k!r} robot(s): "
+        "a duration must be finite and positive"
+    )
 
 
 @runtime_checkable
@@ -72,10 +102,8 @@ class USLDuration:
     """Workload one robot completes per time unit."""
 
     def __post_init__(self) -> None:
-        for name in ("alpha", "beta", "rate"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        if self.alpha < 0 or self.beta < 0 or self.rate <= 0:
-            raise ValueError("USLDuration needs alpha >= 0, beta >= 0 and rate > 0")
+        for name, (low, high) in USL_LIMITS.items():
+            object.__setattr__(self, name, _finite(name, getattr(self, name), low, high))
 
     def mean_time(self, workload: float, k: int, congestion: float = 1.0) -> float:
         penalty = 1.0 + congestion * (self.alpha * (k - 1) + self.beta * k * (k - 1))
@@ -97,7 +125,14 @@ class ExecutionModel:
     The defaults are the profile fitted to the paper's Table I baseline columns
     (``mrta calibrate``, rounded to three or four significant digits), except
     ``transfer_time``, which the paper states, and ``congestion_spread`` and
-    ``min_time_fraction``, which the paper's numbers cannot identify."""
+    ``min_time_fraction``, which the paper's numbers cannot identify.
+
+    Every parameter is checked here, once, so the library, the CLI and the Gymnasium env refuse
+    the same values with the same message: times (``noise_std``, the transfers, the interval)
+    lie in ``[0, TIME_LIMIT]``, a periodic interval is at least ``SHORTEST_INTERVAL``,
+    ``congestion_spread`` lies in ``[0, CONGESTION_SPREAD_LIMIT]``, the USL's parameters in
+    ``USL_LIMITS``. Within them every duration is finite; a custom duration law's times are
+    checked where they are computed (:func:`check_duration`)."""
 
     duration: DurationModel = CALIBRATED_DURATION
     """``delta(d, k)``: the coalition's mean per-robot time (default: the calibrated USL)."""
@@ -122,24 +157,41 @@ class ExecutionModel:
     def __post_init__(self) -> None:
         if not isinstance(self.duration, DurationModel):
             raise TypeError("duration must provide mean_time(workload, k, congestion)")
-        for name in ("noise_std", "transfer_time", "depot_transfer_time", "congestion_spread", "decision_interval"):
-            value = _finite(name, getattr(self, name))
-            if value < 0:
-                raise ValueError(f"{name} must be finite and non-negative, got {value}")
-            object.__setattr__(self, name, value)
+        for name in ("noise_std", "transfer_time", "depot_transfer_time", "decision_interval"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name), 0.0, TIME_LIMIT))
+        object.__setattr__(
+            self,
+            "congestion_spread",
+            _finite("congestion_spread", self.congestion_spread, 0.0, CONGESTION_SPREAD_LIMIT),
+        )
+        if 0.0 < self.decision_interval < SHORTEST_INTERVAL:
+            raise ValueError(
+                f"decision_interval must be 0 (event-driven) or at least {SHORTEST_INTERVAL:g}, "
+                f"got {self.decision_interval:g}"
+            )
         if self.release not in ("robot", "coalition"):
             raise ValueError(f"release must be 'robot' or 'coalition', not {self.release!r}")
-        if not 0.0 < self.min_time_fraction < 1.0:
-            raise ValueError("min_time_fraction must lie in (0, 1)")
+        fraction = _finite("min_time_fraction", self.min_time_fraction)
+        if not 0.0 < fraction < 1.0:
+            raise ValueError(f"min_time_fraction must lie in (0, 1), got {fraction:g}")
+        object.__setattr__(self, "min_time_fraction", fraction)
 
     @classmethod
     def with_usl(cls, alpha: float, beta: float, rate: float = 1.0, **fields) -> ExecutionModel:
         """A model whose duration law is ``USLDuration(alpha, beta, rate)``; other fields by name."""
         return cls(duration=USLDuration(alpha, beta, rate), **fields)
 
+    def nominal(self) -> ExecutionModel:
+        """The scheduler-visible model: this one without noise and without hidden congestion."""
+        return replace(self, noise_std=0.0, congestion_spread=0.0)
+
     def nominal_time(self, workload: float, k: int) -> float:
         """The scheduler-visible estimate ``delta(d, k)`` (no hidden factor, no noise)."""
-        return self.duration.mean_time(workload, k, 1.0)
+        return check_duration(self.duration.mean_time(workload, k, 1.0), workload, k)
+
+    def mean_time(self, workload: float, k: int, congestion: float) -> float:
+        """The mean per-robot time with the task's hidden factor ``congestion`` (checked)."""
+        return check_duration(self.duration.mean_time(workload, k, congestion), workload, k)
 
     def transfer(self, origin: int, group: int) -> float:
         """Travel time from location ``origin`` (a group, or :data:`DEPOT`) to a task of ``group``."""
@@ -166,7 +218,8 @@ class ExecutionModel:
             return np.full(uniforms.shape, mean)
         floor = self.min_time_fraction * mean
         low = ndtr((floor - mean) / self.noise_std)
-        times = mean + self.noise_std * ndtri(low + uniforms * (1.0 - low))
+        # A uniform just below 1 can round the argument to 1, where ndtri is infinite: stay below it.
+        times = mean + self.noise_std * ndtri(np.minimum(low + uniforms * (1.0 - low), _BELOW_ONE))
         return np.maximum(times, floor)
 
 

@@ -30,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 
-from mrta.instance import Instance, TaskGroup
+from mrta.instance import MAX_ROBOTS, MAX_TASK_ROBOT_PAIRS, MAX_TASKS, Instance, TaskGroup
 
 TEST_SEED = 2022_0001
 """Seed of the Table I / Figure 4 test sets (50 instances per scale, as in the paper)."""
@@ -103,6 +103,21 @@ def generate_group(rng: np.random.Generator, config: GeneratorConfig = Generator
     return TaskGroup(tuple(float(w) for w in workloads), tuple(sorted(edges)))
 
 
+def check_scale(num_robots: int, num_groups: int, config: GeneratorConfig = GeneratorConfig()) -> None:
+    """Refuse (``ValueError``) a scale whose instances could exceed the instance limits, before generating any:
+    with ``max_tasks`` tasks per group, ``num_groups`` groups and ``num_robots`` robots."""
+    for name, value, high in (("robots", num_robots, MAX_ROBOTS), ("groups", num_groups, MAX_TASKS)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= high:
+            raise ValueError(f"{name} must be an integer from 1 to {high}, got {value!r}")
+    tasks = num_groups * config.max_tasks
+    if tasks > MAX_TASKS or tasks * num_robots > MAX_TASK_ROBOT_PAIRS:
+        raise ValueError(
+            f"{num_robots} robots and {num_groups} groups of up to {config.max_tasks} tasks give up to {tasks} tasks "
+            f"and {tasks * num_robots:.3g} task-robot pairs (the limits: {MAX_TASKS} tasks, "
+            f"{MAX_TASK_ROBOT_PAIRS:.0e} pairs)"
+        )
+
+
 def generate_instance(
     num_robots: int,
     num_groups: int,
@@ -110,6 +125,7 @@ def generate_instance(
     config: GeneratorConfig = GeneratorConfig(),
 ) -> Instance:
     """A random instance; the same seed gives the same instance."""
+    check_scale(num_robots, num_groups, config)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     groups = tuple(generate_group(rng, config) for _ in range(num_groups))
     return Instance(num_robots, groups)

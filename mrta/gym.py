@@ -57,11 +57,10 @@ import numpy as np
 from gymnasium import spaces
 
 from mrta.execution import ExecutionModel
-from mrta.generate import GeneratorConfig, generate_instance
+from mrta.generate import GeneratorConfig, check_scale, generate_instance
 from mrta.instance import MAX_WORKLOAD, Instance
 from mrta.sim import EXECUTABLE, MRTAEnv, Observation, SetParallelism
 
-ENV_ID = "mrta/MRTA-v0"
 PADDING = 4
 """``task_state`` of the padding entries beyond the instance's tasks."""
 
@@ -84,9 +83,7 @@ class MRTAGymEnv(gymnasium.Env):
         if instance is None:
             if robots is None or groups is None:
                 raise ValueError("give either an instance, or robots and groups for the generator")
-            for name, value in (("robots", robots), ("groups", groups)):
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                    raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            check_scale(robots, groups, generator)  # the generator's largest instance must fit the limits
             self.num_robots, self.num_groups = int(robots), int(groups)
             self.max_tasks = self.num_groups * generator.max_tasks
             self.max_edges = self.num_groups * generator.max_tasks * (generator.max_tasks - 1) // 2
@@ -101,6 +98,10 @@ class MRTAGymEnv(gymnasium.Env):
         self.fixed_instance = instance
         self.model = model if model is not None else ExecutionModel()
         self.generator = generator
+        if isinstance(reward_scale, bool) or not isinstance(reward_scale, (int, float, np.integer, np.floating)):
+            raise TypeError(f"reward_scale must be a number, got {reward_scale!r}")
+        if not 0 < reward_scale < np.inf:
+            raise ValueError(f"reward_scale must be finite and positive, got {reward_scale!r}")
         self.reward_scale = float(reward_scale)
         self._first_seed = seed
         self._core: MRTAEnv | None = None
@@ -163,6 +164,10 @@ class MRTAGymEnv(gymnasium.Env):
     def limit_mask(self, task: int) -> np.ndarray:
         """The feasible ``p - 1`` for executable ``task``."""
         obs = self._require_obs()
+        if isinstance(task, (bool, np.bool_)) or not isinstance(task, (int, np.integer)):
+            raise TypeError(f"limit_mask: task must be an integer, got {task!r}")
+        if not 0 <= task < obs.instance.num_tasks:
+            raise ValueError(f"limit_mask: task {task} is outside 0..{obs.instance.num_tasks - 1}")
         return obs.limit_mask(int(obs.instance.task_group[task]))
 
     @property
@@ -221,9 +226,3 @@ class MRTAGymEnv(gymnasium.Env):
             "group_busy": obs.group_busy.astype(np.int64),
             "time": np.array([obs.time], dtype=np.float64),
         }
-
-
-def register() -> None:
-    """Register ``mrta/MRTA-v0`` with Gymnasium (done on ``import mrta``; repeated calls do nothing)."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="mrta.gym:MRTAGymEnv")

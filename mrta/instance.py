@@ -26,7 +26,8 @@ Limits (far beyond the paper's 20 robots and workloads up to 10000, and small
 enough that every time stays exact to well under one unit in float64 and the
 simulator's per-(task, robot) arrays fit in memory): at most
 :data:`MAX_ROBOTS` robots, workloads at most :data:`MAX_WORKLOAD`, at most
-:data:`MAX_TASKS` tasks in all.
+:data:`MAX_TASKS` tasks in all, and at most :data:`MAX_TASK_ROBOT_PAIRS` tasks times robots
+(the simulator draws one noise number per task and robot: 80 MB at the limit).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mrta.io import atomic_write_text
+from mrta.files import atomic_write_text, read_bounded
 
 FORMAT_NAME = "mrta-instance"
 FORMAT_VERSION = 1
@@ -51,6 +52,8 @@ MAX_WORKLOAD = 1e9
 """The largest workload a task may have."""
 MAX_TASKS = 100_000
 """The most tasks an instance may have, over all its groups."""
+MAX_TASK_ROBOT_PAIRS = 10_000_000
+"""The most tasks times robots an instance may have (the simulator's per-(task, robot) arrays)."""
 MAX_FILE_BYTES = 64 * 2**20
 """Instance files larger than this are refused before parsing."""
 
@@ -253,6 +256,11 @@ class Instance:
         total = sum(g.num_tasks for g in self.groups)
         if total > MAX_TASKS:
             raise InstanceError(f"groups: {total} tasks in all (at most {MAX_TASKS})")
+        if total * self.num_robots > MAX_TASK_ROBOT_PAIRS:
+            raise InstanceError(
+                f"{total} tasks x {self.num_robots} robots = {total * self.num_robots:.3g} task-robot pairs, above "
+                f"the limit {MAX_TASK_ROBOT_PAIRS:.0e} (the simulator keeps one noise draw per task and robot)"
+            )
 
     @property
     def num_groups(self) -> int:
@@ -380,15 +388,17 @@ class _DuplicateKey(ValueError):
 
 def load_instance(path: str | os.PathLike) -> Instance:
     """Read and validate an instance file; errors name the file and the problem."""
+    if not os.fspath(path):
+        raise InstanceError("'': an empty file name, not an instance file")
     path = Path(path)
     try:
         if path.is_dir():
             raise InstanceError(f"{path}: is a directory, not an instance file")
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise InstanceError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MiB; not read")
-        raw = path.read_bytes()
+        raw = read_bounded(path, MAX_FILE_BYTES)
     except OSError as exc:
         raise InstanceError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except ValueError as exc:  # too large, or endless (a device or a pipe)
+        raise InstanceError(f"{path}: {exc}; not read") from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -406,6 +416,6 @@ def load_instance(path: str | os.PathLike) -> Instance:
     return instance_from_dict(data, where=str(path))
 
 
-def save_instance(instance: Instance, path: str | os.PathLike) -> None:
-    """Write an instance file atomically."""
-    atomic_write_text(path, json.dumps(instance.to_dict(), indent=1) + "\n")
+def save_instance(instance: Instance, path: str | os.PathLike, replace: bool = True) -> None:
+    """Write an instance file atomically (``replace=False``: never over an existing file)."""
+    atomic_write_text(path, json.dumps(instance.to_dict(), indent=1) + "\n", replace)

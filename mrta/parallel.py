@@ -21,6 +21,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
 Job = TypeVar("Job")
@@ -31,6 +32,10 @@ PARENT_CHECK_SECONDS = 0.5
 
 _work: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
 """In a worker: the map's function and jobs, set once by ``_init_worker``."""
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without its results (killed, or out of memory); the message names the jobs."""
 
 
 def _orphan_watch(parent: int) -> None:
@@ -88,7 +93,15 @@ def _on_workers(function: Callable, jobs: Sequence, workers: int, chunksize: int
     try:
         bounds = [(start, min(start + chunksize, len(jobs))) for start in range(0, len(jobs), chunksize)]
         futures = [executor.submit(_run_chunk, start, stop) for start, stop in bounds]
-        results = [result for future in futures for result in _counted(bar, future.result())]
+        results = []
+        for (start, _stop), future in zip(bounds, futures, strict=True):
+            try:
+                results += _counted(bar, future.result())
+            except BrokenProcessPool:
+                raise WorkerDied(
+                    f"a worker process died (killed, or out of memory) with job {start} of {len(jobs)} and later "
+                    "ones unfinished; the work was abandoned and nothing was written"
+                ) from None
     except BaseException:
         # An error or an interrupt: kill the workers now. (multiprocessing.Pool's terminate() can hang while an
         # idle worker holds its task queue's lock, which is why this is an executor.) Nothing is cancelled here:

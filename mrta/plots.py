@@ -19,7 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from mrta.io import atomic_write_bytes
+from mrta.files import atomic_write_bytes
 from mrta.sim import SchedulePart
 
 FIGURE_FORMATS = ("png", "svg")
@@ -77,11 +77,14 @@ def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = N
     return ax
 
 
-def save_figure(figure: Axes | Figure, path: str | os.PathLike, close: bool = False) -> list[Path]:
+def save_figure(
+    figure: Axes | Figure, path: str | os.PathLike, close: bool = False, replace: bool = True
+) -> list[Path]:
     """Write a figure (or the figure of axes) atomically and return the files written.
 
     A path with a suffix gets that one format; a path without one gets a file per
-    :data:`FIGURE_FORMATS`. The figure stays open (a notebook then shows it) unless ``close``."""
+    :data:`FIGURE_FORMATS`. The figure stays open (a notebook then shows it) unless ``close``. ``replace=False``:
+    never over an existing file."""
     fig = figure.figure if isinstance(figure, Axes) else figure
     fig.tight_layout()
     path = Path(path)
@@ -89,7 +92,7 @@ def save_figure(figure: Axes | Figure, path: str | os.PathLike, close: bool = Fa
     for target in targets:
         buffer = io.BytesIO()
         fig.savefig(buffer, format=target.suffix.lstrip("."), dpi=120)
-        atomic_write_bytes(target, buffer.getvalue())
+        atomic_write_bytes(target, buffer.getvalue(), replace)
     if close:
         plt.close(fig)
     return targets

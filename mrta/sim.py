@@ -37,6 +37,8 @@ from mrta.instance import Instance
 
 WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
 """Task states, as stored in :attr:`Observation.task_state`."""
+CLOCK_RESOLUTION = 1e-12
+"""Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
 
 
 def _index(value: object, what: str, smallest: int) -> int:
@@ -135,8 +137,10 @@ class Observation:
         running = self.task_state == RUNNING
         if running.any():
             span = self.task_expected_end[running] - self.task_start[running]
-            left = 1.0 - (self.time - self.task_start[running]) / span
-            out[running] = workload[running] * np.clip(left, 0.0, 1.0)
+            elapsed = self.time - self.task_start[running]
+            # A span that rounds to 0 (a tiny workload) is over at once: no 0/0.
+            fraction = np.divide(elapsed, span, out=np.ones_like(span), where=span > 0)
+            out[running] = workload[running] * np.clip(1.0 - fraction, 0.0, 1.0)
         return out
 
     def task_features(self) -> np.ndarray:
@@ -276,10 +280,8 @@ class MRTAEnv:
         that has passed); the robots on it, whose identities the observation does not give, take the ids that
         are not free, and stand at its group. Groups finished before ``obs.time`` have a ``nan`` completion
         time. The copy records no schedule and counts decisions from zero."""
-        from dataclasses import replace
-
         if model is None:
-            model = replace(obs.model, noise_std=0.0, congestion_spread=0.0)
+            model = obs.model.nominal()
         env = cls(obs.instance, model, record_schedule=False)
         env.reset(seed=0)  # fresh episode bookkeeping; the state below comes from the observation
         inst = obs.instance
@@ -343,8 +345,10 @@ class MRTAEnv:
         self._free.sort(key=lambda r: (transfer(self._location[r], group), r))
         chosen, self._free = self._free[:k], self._free[k:]
         workload = self._workloads[task]
-        mean = model.duration.mean_time(workload, k, float(self._congestion[task]))
+        mean = model.mean_time(workload, k, float(self._congestion[task]))
         times = model.robot_times(mean, self._uniforms[task, :k]).tolist()
+        if not all(0.0 < x < math.inf for x in times):  # only a custom noise law can get here
+            raise ValueError(f"task {task}: the noise law gave the times {times}: each must be finite and positive")
         longest_transfer = 0.0
         for robot, work in zip(chosen, times, strict=True):
             travel = transfer(self._location[robot], group)
@@ -383,14 +387,16 @@ class MRTAEnv:
                 self._finish_part(robot, task)
 
     def _next_tick(self, interval: float) -> float:
-        """The first decision tick at or after now. A time that is a tick up to the rounding of
-        ``time / interval`` counts as that tick (so the clock neither skips a period nor moves back);
-        otherwise the next multiple of ``interval``, never earlier than now."""
-        periods = self.time / interval
-        nearest = round(periods)
-        if abs(periods - nearest) <= 1e-12 * max(1.0, nearest):
-            return self.time
-        return max(self.time, math.ceil(periods) * interval)
+        """The first decision tick at or after now. A time within the clock's resolution of a tick
+        (:data:`CLOCK_RESOLUTION` of the time itself, which absorbs the rounding of sums of durations)
+        counts as that tick, so the clock neither skips a period nor moves back; otherwise the next
+        multiple of ``interval``, never earlier than now. The tolerance is relative to the clock, not
+        to the interval: a huge interval does not make times far from any tick count as one."""
+        now = self.time
+        periods = now / interval
+        if abs(now - round(periods) * interval) <= CLOCK_RESOLUTION * now:
+            return now
+        return max(now, math.ceil(periods) * interval)
 
     def _move_clock(self, t: float) -> None:
         self._cost_since_decision += (t - self.time) * self._unfinished_groups

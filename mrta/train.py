@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import pickle
 import time
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -43,12 +44,13 @@ from tqdm import tqdm
 from mrta import generate
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
-from mrta.generate import instance_set
-from mrta.instance import Instance
-from mrta.io import atomic_write_bytes, atomic_write_text
+from mrta.files import atomic_write_bytes, atomic_write_text
+from mrta.generate import check_scale, instance_set
+from mrta.instance import MAX_ROBOTS, MAX_TASKS, Instance
 from mrta.nn.encode import collate, state_fields
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
 from mrta.nominal import NominalTables
+from mrta.seeding import MAX_SEED, derive_seed
 from mrta.sim import MRTAEnv, SetParallelism
 
 CHECKPOINT_FORMAT = "mrta-checkpoint"
@@ -87,6 +89,30 @@ class ConfigError(ValueError):
 
 class CheckpointError(ValueError):
     """A checkpoint file cannot be used; the message names the file and the problem."""
+
+
+INTEGER_RANGES = {
+    "robots": (1, MAX_ROBOTS),
+    "groups": (1, MAX_TASKS),
+    "iterations": (1, 10**7),
+    "rollouts": (2, 1024),  # the baseline is the mean of the others: one rollout has no advantage
+    "entropy_decay_iterations": (0, 10**7),
+    "validate_every": (1, 10**7),
+    "validation_instances": (1, 10_000),
+    "imitation_iterations": (0, 10**7),
+    "update_epochs": (1, 100),
+    "seed": (0, MAX_SEED),
+}
+"""The accepted range of each integer setting of :class:`TrainConfig`."""
+NUMBER_RANGES = {
+    "learning_rate": (0.0, 1.0),  # Adam's steps are about the learning rate: above 1 the weights blow up
+    "max_grad_norm": (0.0, 1e6),
+    "clip_ratio": (0.0, 10.0),
+    "entropy_start": (0.0, 10.0),
+    "entropy_end": (0.0, 10.0),
+}
+"""The accepted range of each real setting (the lower end excluded for the :data:`POSITIVE` ones)."""
+POSITIVE = {"learning_rate", "max_grad_norm", "clip_ratio"}
 
 
 @dataclass
@@ -138,36 +164,26 @@ class TrainConfig:
     def __post_init__(self) -> None:
         from mrta.schedulers import SCHEDULERS
 
-        at_least = {
-            "robots": 1,
-            "groups": 1,
-            "iterations": 1,
-            "rollouts": 2,  # the baseline is the mean of the others: one rollout has no advantage
-            "entropy_decay_iterations": 0,
-            "validate_every": 1,
-            "validation_instances": 1,
-            "imitation_iterations": 0,
-            "update_epochs": 1,
-            "seed": 0,
-        }
-        for name, low in at_least.items():
+        for name, (low, high) in INTEGER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise ConfigError(name, f"expected an integer, got {value!r}")
             if value < low:
                 raise ConfigError(name, f"must be at least {low}, got {value}")
-        for name, positive in (
-            ("learning_rate", True),
-            ("max_grad_norm", True),
-            ("clip_ratio", True),
-            ("entropy_start", False),
-            ("entropy_end", False),
-        ):
+            if value > high:
+                raise ConfigError(name, f"must be at most {high}, got {value}")
+        for name, (low, high) in NUMBER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
                 raise ConfigError(name, f"expected a finite number, got {value!r}")
-            if value < 0 or (positive and value == 0):
-                raise ConfigError(name, f"must be {'positive' if positive else 'non-negative'}, got {value}")
+            if value < low or (low == 0 and name in POSITIVE and value == 0):
+                raise ConfigError(name, f"must be {'positive' if name in POSITIVE else 'non-negative'}, got {value}")
+            if value > high:
+                raise ConfigError(name, f"must be at most {high:g}, got {value:g}")
+        try:
+            check_scale(self.robots, self.groups)
+        except ValueError as exc:
+            raise ConfigError("robots", str(exc)) from None
         if self.imitation_expert not in SCHEDULERS:
             raise ConfigError("imitation_expert", f"unknown method {self.imitation_expert!r}")
         if not isinstance(self.init_from, str):
@@ -293,10 +309,6 @@ LOG_FIELDS = [
     "time/seconds",
     "time/env_steps_per_second",
 ]
-
-
-def _seed(*parts: int) -> int:
-    return int(np.random.SeedSequence(list(parts)).generate_state(1, dtype=np.uint64)[0] >> 1)
 
 
 def training_instance(config: TrainConfig, iteration: int) -> Instance:
@@ -564,7 +576,37 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
             raise CheckpointError(f"{path}: {key} has non-finite weights (in {', '.join(bad[:3])})")
     if isinstance(data["iteration"], bool) or not isinstance(data["iteration"], int) or data["iteration"] < 0:
         raise CheckpointError(f"{path}: iteration {data['iteration']!r} is not a count")
+    best = data["best_validation"]
+    if isinstance(best, bool) or not isinstance(best, (int, float)) or math.isnan(best) or best < 0:
+        raise CheckpointError(f"{path}: best_validation {_first_line(repr(best), 60)} is not a completion time")
+    _check_log(data["log"], data["iteration"], path)
+    _check_optimizer(data["optimizer"], path)
+    if not isinstance(data["torch_rng"], torch.Tensor) or data["torch_rng"].dtype != torch.uint8:
+        raise CheckpointError(f"{path}: torch_rng is not a random-number generator state")
     return data, config
+
+
+def _check_log(log: object, iteration: int, path: str | Path) -> None:
+    """The training log: a list of rows, one per completed iteration, with no column outside :data:`LOG_FIELDS`."""
+    if not isinstance(log, list) or not all(isinstance(row, dict) for row in log):
+        raise CheckpointError(f"{path}: its log is not a list of rows")
+    if len(log) != iteration:
+        raise CheckpointError(f"{path}: its log has {len(log)} rows for {iteration} completed iterations")
+    unknown = sorted({key for row in log for key in row} - set(LOG_FIELDS))
+    if unknown:
+        raise CheckpointError(f"{path}: its log has unknown column(s) {unknown}")
+
+
+def _check_optimizer(state: object, path: str | Path) -> None:
+    """Adam's state: the shape ``torch.optim`` writes, every moment finite (a NaN one would poison the next step)."""
+    if not isinstance(state, dict) or not isinstance(state.get("state"), dict) or "param_groups" not in state:
+        raise CheckpointError(f"{path}: optimizer is not an optimizer state")
+    for moments in state["state"].values():
+        if not isinstance(moments, dict):
+            raise CheckpointError(f"{path}: optimizer is not an optimizer state")
+        for name, value in moments.items():
+            if isinstance(value, torch.Tensor) and value.is_floating_point() and not torch.isfinite(value).all():
+                raise CheckpointError(f"{path}: optimizer state has non-finite values (in {name})")
 
 
 def _policy_from(config: TrainConfig, weights: dict, path: str | Path) -> SchedulingPolicy:
@@ -598,6 +640,42 @@ def _write_log(rows: list[dict], path: Path) -> None:
     atomic_write_text(path, out.getvalue())
 
 
+class RunLocked(FileExistsError):
+    """Another process is training into the same checkpoint."""
+
+
+class TrainingDiverged(ValueError):
+    """An update made the weights non-finite; the checkpoint keeps the iterations before it."""
+
+
+def outputs(checkpoint: str | Path) -> list[Path]:
+    """The files a run writes: its checkpoint, its log and its config."""
+    return [Path(checkpoint), log_path(checkpoint), config_path(checkpoint)]
+
+
+def check_outputs(out: str | Path, resume: bool = False, overwrite: bool = False) -> None:
+    """Refuse (``FileExistsError``, ``ValueError``) an ``out`` whose run would replace a file unasked: a checkpoint
+    name must end in ``.pt`` (its log and config go beside it under other names); a new run never replaces an
+    existing checkpoint, log or config unless ``overwrite``; ``resume`` continues the checkpoint and its files."""
+    out = Path(out)
+    if out.suffix != ".pt":
+        raise ValueError(f"{out}: a checkpoint's name ends in .pt (its log {out.stem}.csv and config go beside it)")
+    if out.is_dir():
+        raise IsADirectoryError(f"{out}: is a directory, not a checkpoint file")
+    if resume and out.exists() or overwrite:
+        return
+    existing = existing_outputs(out)
+    if existing:
+        names = ", ".join(str(p) for p in existing)
+        verb = "exists" if len(existing) == 1 else "exist"
+        raise FileExistsError(f"{names}: {verb} already; resume the run, or overwrite it explicitly")
+
+
+def existing_outputs(out: str | Path) -> list[Path]:
+    """Those of the run's files (:func:`outputs`) that exist already."""
+    return [p for p in outputs(out) if p.exists() or p.is_symlink()]
+
+
 def train(
     config: TrainConfig,
     out: str | Path,
@@ -609,21 +687,31 @@ def train(
     """Train (or, with ``resume``, continue training) and checkpoint to ``out`` after every iteration.
 
     An existing ``out`` is continued with ``resume``, replaced with ``overwrite``, and otherwise refused,
-    before anything is written. ``stop_after`` ends this call after that many iterations (the run stays
-    resumable).
-    Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
+    before anything is written (:func:`check_outputs`); while the run lasts it holds a lock beside ``out``
+    (``.NAME.pt.lock``), so a second run into the same file is refused (:class:`RunLocked`) instead of
+    racing it. The log and config are written with the first checkpoint, so a run stopped before its first
+    iteration leaves nothing. ``stop_after`` ends this call after that many iterations (the run stays
+    resumable). Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
     pass otherwise sum in a thread-dependent order, and resumed runs would drift by rounding."""
+    from filelock import FileLock, Timeout
+
     out = Path(out)
-    if out.exists() and not resume and not overwrite:
-        raise FileExistsError(f"{out}: a checkpoint exists already; resume it, or overwrite it explicitly")
-    if out.is_dir():
-        raise IsADirectoryError(f"{out}: is a directory, not a checkpoint file")
+    check_outputs(out, resume, overwrite)
+    lock = FileLock(out.parent / f".{out.name}.lock", timeout=0)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        lock.acquire()
+    except Timeout:
+        raise RunLocked(
+            f"{out}: another training run is writing it now; wait for it, or train to another file"
+        ) from None
     previous = torch.are_deterministic_algorithms_enabled()
     torch.use_deterministic_algorithms(True)
     try:
         return _train(config, out, resume, progress, stop_after)
     finally:
         torch.use_deterministic_algorithms(previous)
+        lock.release()
 
 
 def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_after: int | None) -> TrainingState:
@@ -633,9 +721,9 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
     else:
         state = TrainingState.fresh(config)
     config = state.config
-    atomic_write_text(config_path(out), json.dumps(config.to_dict(), indent=1) + "\n")
     model = config.execution_model()
     validation_set = instance_set("validation", config.robots, config.groups, config.validation_instances)
+    start = state.iteration
     end = config.iterations if stop_after is None else min(config.iterations, state.iteration + stop_after)
 
     bar = tqdm(
@@ -647,9 +735,9 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
     )
     for iteration in bar:
         started = time.perf_counter()
-        generator = torch.Generator().manual_seed(_seed(config.seed, iteration, 1))
+        generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1)))
         instance = training_instance(config, iteration)
-        noise_seed = _seed(config.seed, iteration, 2)
+        noise_seed = derive_seed((config.seed, iteration, 2))
         imitating = iteration < config.imitation_iterations
         if imitating:
             tables = nominal_tables(state.policy, instance, model)
@@ -667,6 +755,11 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
             grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
             if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
                 state.optimizer.step()
+        if not all(torch.isfinite(p).all() for p in state.policy.parameters()):
+            raise TrainingDiverged(
+                f"iteration {iteration + 1}: the update made the policy's weights non-finite (is the learning rate "
+                f"too large?); {out} keeps the {iteration} iterations before it"
+            )
         state.iteration = iteration + 1
 
         validation = ""
@@ -694,5 +787,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         )
         state.save(out)
         _write_log(state.log, log_path(out))
+        if iteration == start:  # with the first checkpoint of this call, so that an early stop leaves nothing
+            atomic_write_text(config_path(out), json.dumps(config.to_dict(), indent=1) + "\n")
         bar.set_postfix(train=f"{rollouts.average_completion.mean():.0f}", best=f"{state.best_validation:.0f}")
     return state

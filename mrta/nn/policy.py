@@ -37,9 +37,14 @@ from mrta.nn.encode import (
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 from mrta.nominal import NominalTables
 from mrta.schedulers.base import Scheduler
+from mrta.seeding import derive_seed
 from mrta.sim import Observation, SetParallelism
 
 NUM_FEATURES = 3
+
+
+MAX_CHANNELS = 1024
+"""The widest embedding or hidden layer a :class:`PolicyConfig` accepts (the shipped networks use 32)."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,10 @@ class PolicyConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+            if value > MAX_CHANNELS:
+                raise ValueError(
+                    f"{name}: at most {MAX_CHANNELS} (the network's size grows with its square), got {value}"
+                )
         for name in ("message_norm", "free_robot_input", "decision_features", "rule_advice"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
@@ -311,10 +320,6 @@ class UnstartedEmbeddings:
         )
 
 
-def _int_seed(seed: int | tuple[int, ...] | None) -> int:
-    return int(np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0] >> 1)
-
-
 class PolicyScheduler(Scheduler):
     """The learned policy behind the scheduler interface: greedy or sampled decoding.
 
@@ -336,7 +341,7 @@ class PolicyScheduler(Scheduler):
         self._tables: NominalTables | None = None
 
     def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
-        self._generator = torch.Generator().manual_seed(_int_seed(seed))
+        self._generator = torch.Generator().manual_seed(derive_seed(seed))
         self._unstarted = None
         self._tables = None
 

@@ -27,8 +27,8 @@ from scipy.optimize import minimize
 
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel, Release
+from mrta.files import atomic_write_text
 from mrta.generate import instance_set
-from mrta.io import atomic_write_text
 from mrta.parallel import parallel_map
 from mrta.replication import paper
 
@@ -233,5 +233,5 @@ def calibrate(
     return CalibrationResult(points, tried, best, grid_instances, refine_instances)
 
 
-def write_result(result: CalibrationResult, path: str | os.PathLike) -> None:
-    atomic_write_text(path, result.to_json() + "\n")
+def write_result(result: CalibrationResult, path: str | os.PathLike, replace: bool = True) -> None:
+    atomic_write_text(path, result.to_json() + "\n", replace)

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from mrta.evaluate import CheckpointPolicy, EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
+from mrta.files import atomic_write_text
 from mrta.generate import instance_set
-from mrta.io import atomic_write_text
 from mrta.replication import paper
 
 POLICY = "policy"

@@ -361,7 +361,7 @@ def update_readme(readme: Path, block: str) -> None:
     pattern = re.compile(re.escape(README_BEGIN) + ".*?" + re.escape(README_END), re.S)
     if not pattern.search(text):
         raise ValueError(f"{readme}: no {README_BEGIN} ... {README_END} block to update")
-    from mrta.io import atomic_write_text
+    from mrta.files import atomic_write_text
 
     atomic_write_text(readme, pattern.sub(lambda _: f"{README_BEGIN}\n{block}\n{README_END}", text))
 

@@ -20,8 +20,6 @@ microseconds (the harness measures it).
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from mrta.instance import Instance
@@ -50,7 +48,7 @@ class Lookahead(Scheduler):
 
     def _nominal_model(self, obs: Observation):
         if self._nominal is None or self._nominal[0] is not obs.model:
-            self._nominal = (obs.model, replace(obs.model, noise_std=0.0, congestion_spread=0.0))
+            self._nominal = (obs.model, obs.model.nominal())
         return self._nominal[1]
 
     def act(self, obs: Observation) -> Assign:
