@@ -1,14 +1,16 @@
 """mrta: multi-robot task allocation with precedence constraints and uncertain execution times.
 
 The names below load on first use (PEP 562), so that ``import mrta`` and the ``mrta``
-command start fast and a Ctrl-C while they load is the command's to handle. Importing
-``mrta`` registers the Gymnasium environment ``mrta/MRTA-v0`` (by name: its module loads
-when an environment is made).
+command start in milliseconds and a Ctrl-C while the command loads is the command's to
+handle. The Gymnasium environment ``mrta/MRTA-v0`` is registered by ``import mrta.gym``,
+and by ``import mrta`` when Gymnasium is already imported (``import gymnasium`` first, as
+scripts usually do); ``gymnasium.make("mrta.gym:mrta/MRTA-v0")`` works from anywhere.
 """
 
 from __future__ import annotations
 
 import importlib
+import sys
 
 __version__ = "0.1.0"
 
@@ -46,12 +48,14 @@ def __dir__() -> list[str]:
     return sorted({*globals(), *_EXPORTS})
 
 
-def _register_gymnasium_env() -> None:
-    """``gymnasium.make("mrta/MRTA-v0", ...)`` works after ``import mrta``; repeated calls do nothing."""
+def register_gymnasium_env() -> None:
+    """Register ``mrta/MRTA-v0`` by name (its module loads when an environment is made); repeated calls do
+    nothing. Called by ``import mrta.gym``."""
     import gymnasium
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="mrta.gym:MRTAGymEnv")
 
 
-_register_gymnasium_env()
+if "gymnasium" in sys.modules:  # free then; otherwise importing Gymnasium would cost the CLI's start 0.15 s
+    register_gymnasium_env()

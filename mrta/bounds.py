@@ -192,6 +192,15 @@ def closed_form_bound(instance: Instance, model: ExecutionModel | None = None) -
     return Bound("closed-form", value, "closed-form", seconds=time.perf_counter() - started)
 
 
+def check_cpsat_size(instance: Instance) -> None:
+    """Refuse (``ValueError``) an instance larger than CP-SAT takes here (:data:`CPSAT_MAX_TASKS`, ...)."""
+    if instance.num_tasks > CPSAT_MAX_TASKS or instance.num_groups > CPSAT_MAX_GROUPS:
+        raise ValueError(
+            f"{instance.num_tasks} tasks in {instance.num_groups} groups; CP-SAT takes at most {CPSAT_MAX_TASKS} "
+            f"tasks and {CPSAT_MAX_GROUPS} groups"
+        )
+
+
 def _interruptible_solve(solver, cp) -> int:
     """``solver.solve(cp)``, stopped at once by Ctrl-C. CP-SAT's own SIGINT handler would end the search and
     return its best bound as if the time limit had come (the command would go on and exit 0), and Python's
@@ -244,11 +253,7 @@ def cpsat_bound(
         raise ValueError(f"cp-sat workers must be an integer from 1 to {CPSAT_MAX_WORKERS}, got {workers!r}")
     if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not 0 < time_limit < math.inf:
         raise ValueError(f"cp-sat time_limit must be a positive number of seconds, got {time_limit!r}")
-    if instance.num_tasks > CPSAT_MAX_TASKS or instance.num_groups > CPSAT_MAX_GROUPS:
-        raise ValueError(
-            f"cp-sat takes instances of at most {CPSAT_MAX_TASKS} tasks and {CPSAT_MAX_GROUPS} groups; this one has "
-            f"{instance.num_tasks} tasks in {instance.num_groups} groups (use the closed form alone)"
-        )
+    check_cpsat_size(instance)
     model = model if model is not None else ExecutionModel()
     if 0 < model.decision_interval < 1:  # ticks finer than integer time: the event-driven relaxation (docstring)
         model = replace(model, decision_interval=0.0)

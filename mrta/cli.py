@@ -333,7 +333,12 @@ def _train_config(args: argparse.Namespace, base):
     if args.rule_advice:
         policy["rule_advice"] = True
     model = model_to_dict(_model(args, model_from_dict(base.model)))
-    return replace(base, **given, policy=replace(base.policy, **policy), model=model)
+    try:
+        network = replace(base.policy, **policy)
+    except ValueError as exc:  # PolicyConfig's messages start with the field
+        field, _, problem = str(exc).partition(": ")
+        raise UsageError(f"{_option(field)}: {problem}") from None
+    return replace(base, **given, policy=network, model=model)
 
 
 def _config_differences(wanted, stored) -> list[str]:
@@ -430,13 +435,20 @@ def _methods(args: argparse.Namespace) -> int:
 
 
 def _bound(args: argparse.Namespace) -> int:
-    from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
+    from mrta.bounds import check_cpsat_size, closed_form_bound, cpsat_bound, nominal_model
     from mrta.instance import load_instance
 
     model = nominal_model(_model(args))
+    _refuse_repeated_files("--instance", args.instance)
+    instances = [load_instance(path) for path in args.instance]  # every file checked before any bound
+    for path, instance in zip(args.instance, instances, strict=True):
+        if args.time_limit > 0:
+            try:
+                check_cpsat_size(instance)
+            except ValueError as exc:
+                raise UsageError(f"--instance {path}: {exc}; --time-limit 0 gives the closed form alone") from None
     print(f"{'method':<13}{'lower bound':>13}{'status':>12}{'relaxation':>12}{'seconds':>9}  instance")
-    for path in args.instance:
-        instance = load_instance(path)
+    for path, instance in zip(args.instance, instances, strict=True):
         bounds = [closed_form_bound(instance, model)]
         if args.time_limit > 0:
             bounds.append(cpsat_bound(instance, model, args.time_limit, args.workers, deterministic=not args.wall_time))
@@ -677,36 +689,64 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _terminate(signum: int, frame: object) -> None:
+_interrupted = False
+"""Set by the signal handlers: an error raised after an interrupt is that interrupt (an extension interrupted
+while it loads, for one, raises ImportError)."""
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    global _interrupted
+    _interrupted = True
     raise KeyboardInterrupt  # SIGTERM ends a command like Ctrl-C: cleanly, with the same farewell
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    previous = signal.signal(signal.SIGTERM, _terminate)  # first: a SIGTERM while the package loads is handled too
+    """The command: its exit status (0; 2 for a refusal or an error, in one line; 130 when interrupted)."""
+    global _interrupted
+    _interrupted = False
+    # First of all, so that an interrupt while the package loads is handled too. An ignored SIGINT (a job started
+    # in the background) stays ignored.
+    previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _interrupt)}
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
+    command = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-    except KeyboardInterrupt:
-        print("mrta: interrupted before it started; nothing was written", file=sys.stderr)
-        signal.signal(signal.SIGTERM, previous)
-        return 130
-    try:
+        command = args
         return args.func(args)
-    except KeyboardInterrupt:
-        print(f"mrta {args.command}: interrupted; {args.kept(args)}", file=sys.stderr)
-        return 130
-    except UsageError as exc:
-        print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except (ValueError, OSError, WorkerDied) as exc:  # InstanceError, CheckpointError, OutputError are ValueErrors
-        print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print(f"mrta {args.command}: error: out of memory; nothing was written", file=sys.stderr)
-        return 2
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt) or (_interrupted and isinstance(exc, Exception)):
+            kept = command.kept(command) if command is not None else "nothing was written"
+            name = f"mrta {command.command}" if command is not None else "mrta"
+            print(f"{name}: interrupted; {kept}", file=sys.stderr)
+            return 130
+        if isinstance(exc, SystemExit) or not isinstance(exc, Exception | MemoryError):
+            raise
+        name = f"mrta {command.command}" if command is not None else "mrta"
+        if isinstance(exc, MemoryError):
+            print(f"{name}: error: out of memory; nothing was written", file=sys.stderr)
+            return 2
+        if isinstance(exc, UsageError | ValueError | OSError | WorkerDied):  # InstanceError, CheckpointError, ...
+            print(f"{name}: error: {exc}", file=sys.stderr)
+            return 2
+        raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def run() -> None:
+    """The ``mrta`` console script: :func:`main`, then exit with its status. After an interrupt, exit at once:
+    an interrupt inside an extension module's code can leave CPython set to kill itself with SIGINT at exit,
+    whatever the status."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if code == 130:
+        os._exit(130)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -4,7 +4,7 @@
 Gymnasium's spaces, seeding and checks::
 
     import gymnasium
-    import mrta  # registers mrta/MRTA-v0
+    import mrta.gym  # registers mrta/MRTA-v0
 
     env = gymnasium.make("mrta/MRTA-v0", robots=20, groups=20, seed=0)
 
@@ -56,6 +56,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from mrta import register_gymnasium_env
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, check_scale, generate_instance
 from mrta.instance import MAX_WORKLOAD, Instance
@@ -226,3 +227,6 @@ class MRTAGymEnv(gymnasium.Env):
             "group_busy": obs.group_busy.astype(np.int64),
             "time": np.array([obs.time], dtype=np.float64),
         }
+
+
+register_gymnasium_env()  # gymnasium.make("mrta/MRTA-v0", ...) works after ``import mrta.gym``

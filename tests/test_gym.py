@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import mrta  # noqa: F401  (registers mrta/MRTA-v0)
+import mrta.gym  # noqa: F401  (registers mrta/MRTA-v0)
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.gym import PADDING, MRTAGymEnv

@@ -12,17 +12,15 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from conftest import default_sigint
+from conftest import alive, assert_refused, children, cli, start_cli, wait_for
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mrta.cli import main
 from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
 from mrta.generate import GeneratorConfig, generate_instance
@@ -37,30 +35,6 @@ VALID = {
     "robots": 2,
     "groups": [{"workloads": [3000, 1000], "edges": [[0, 1]]}],
 }
-
-
-def snapshot(folder: Path) -> dict:
-    return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in folder.rglob("*") if p.is_file()}
-
-
-def cli(capsys, *args: str) -> tuple[int, str]:
-    """Run the CLI in-process; return its exit status and its stderr."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exc:  # argparse's usage errors
-        code = exc.code
-    return code, capsys.readouterr().err
-
-
-def assert_refused(capsys, folder: Path, args, *needles: str, code: int = 2) -> None:
-    before = snapshot(folder)
-    status, err = cli(capsys, *args)
-    assert status == code, err
-    assert err.count("\n") == 1 and err.endswith("\n"), f"not one line: {err!r}"
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in err, f"{needle!r} not in {err!r}"
-    assert snapshot(folder) == before, "a file was created or changed"
 
 
 @pytest.fixture(scope="module")
@@ -310,57 +284,18 @@ def test_a_file_that_is_no_checkpoint_is_named(tmp_path, capsys, instance_file, 
     assert_refused(capsys, tmp_path, ["run", "--instance", instance_file, "--checkpoint", tmp_path], "is a directory")
 
 
-def _children(pid: int) -> list[int]:
-    out = []
-    for status in Path("/proc").glob("[0-9]*/status"):
-        try:
-            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
-        except OSError:
-            continue
-        if fields.get("PPid", "").strip() == str(pid):
-            out.append(int(status.parent.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/status").read_text().split("State:\t", 1)[1][0]
-    except (OSError, IndexError):
-        return False
-    return state != "Z"
-
-
-def _start(args: list[str], cwd: Path) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen(
-        [sys.executable, "-m", "mrta.cli", *args],
-        cwd=cwd,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        preexec_fn=default_sigint,
-    )
-
-
-def _wait_for(condition, seconds: float = 60.0) -> None:
-    deadline = time.monotonic() + seconds
-    while not condition():
-        assert time.monotonic() < deadline, "timed out"
-        time.sleep(0.1)
-
-
 EVALUATE = ["evaluate", "--robots", "20", "--groups", "40", "--instances", "50", "--workers", "2", "--seeds", "0", "1"]
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_evaluate_workers_end_with_their_parent(tmp_path, signum):
-    proc = _start([*EVALUATE, "--out", "rows.csv"], tmp_path)
-    _wait_for(lambda: len(_children(proc.pid)) >= 2)
-    workers = _children(proc.pid)
+    proc = start_cli([*EVALUATE, "--out", "rows.csv"], tmp_path)
+    wait_for(lambda: len(children(proc.pid)) >= 2)
+    workers = children(proc.pid)
     proc.send_signal(signum)
     proc.wait(30)
-    _wait_for(lambda: not any(_alive(w) for w in workers), seconds=10)
+    wait_for(lambda: not any(alive(w) for w in workers), seconds=10)
     if signum != signal.SIGKILL:
         err = proc.stderr.read()
         assert proc.returncode == 130 and err.count("\n") == 1, err
@@ -371,8 +306,8 @@ def test_evaluate_workers_end_with_their_parent(tmp_path, signum):
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
     args = ["train", "--robots", "3", "--groups", "2", "--iterations", "10000", "--rollouts", "2", "--out", "run.pt"]
-    proc = _start(args, tmp_path)
-    _wait_for(lambda: (tmp_path / "run.csv").exists())
+    proc = start_cli(args, tmp_path)
+    wait_for(lambda: (tmp_path / "run.csv").exists())
     proc.send_signal(signal.SIGTERM)
     proc.wait(30)
     err = proc.stderr.read().strip().splitlines()[-1]
@@ -383,12 +318,12 @@ def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_interrupted_calibration_writes_nothing(tmp_path):
-    proc = _start(["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"], tmp_path)
-    _wait_for(lambda: len(_children(proc.pid)) >= 2)
-    workers = _children(proc.pid)
+    proc = start_cli(["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"], tmp_path)
+    wait_for(lambda: len(children(proc.pid)) >= 2)
+    workers = children(proc.pid)
     proc.send_signal(signal.SIGINT)
     proc.wait(30)
-    _wait_for(lambda: not any(_alive(w) for w in workers), seconds=10)
+    wait_for(lambda: not any(alive(w) for w in workers), seconds=10)
     err = proc.stderr.read()
     assert proc.returncode == 130 and err.count("\n") == 1, err
     assert "mrta calibrate: interrupted; nothing was written (fit.json is as it was)" in err
