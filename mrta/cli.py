@@ -19,7 +19,6 @@ from pathlib import Path
 # Only light modules here: the package's heavy imports (numpy, scipy, torch) happen inside main, so that a
 # Ctrl-C while they load is handled like any other.
 from mrta.files import Output, OutputError, check_output
-from mrta.parallel import WorkerDied
 from mrta.seeding import MAX_SEED
 
 
@@ -377,7 +376,7 @@ def _train(args: argparse.Namespace) -> int:
         raise UsageError(f"--preset {args.preset!r}: unknown; the presets are {', '.join(PRESETS)}")
     if args.resume and args.force:
         raise UsageError("--resume and --force (--overwrite) exclude each other")
-    _output(replace_force(args), "--out")  # the rule's name, folder and special-file checks; existence below
+    _output(_with_force(args), "--out")  # the rule's name, folder and special-file checks; existence below
     try:
         check_outputs(out, resume=args.resume, overwrite=args.force)
     except FileExistsError:
@@ -417,7 +416,7 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def replace_force(args: argparse.Namespace) -> argparse.Namespace:
+def _with_force(args: argparse.Namespace) -> argparse.Namespace:
     """``args`` with ``force`` set: for the output rule's checks other than existence (train decides that)."""
     return argparse.Namespace(**{**vars(args), "force": True})
 
@@ -727,6 +726,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(exc, MemoryError):
             print(f"{name}: error: out of memory; nothing was written", file=sys.stderr)
             return 2
+        from mrta.parallel import WorkerDied  # here: the module loads multiprocessing, which main need not wait for
+
         if isinstance(exc, UsageError | ValueError | OSError | WorkerDied):  # InstanceError, CheckpointError, ...
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
