@@ -78,7 +78,7 @@ def check_output(
             raise OutputError(f"{option} {given}: is also an input of this command ({source}); it is never replaced")
     if target.exists() and not force:
         raise OutputError(f"{option} {given}: exists already; add --force to replace it")
-    folder, new_folder = target.parent, None
+    folder, new_folder = (target if given.is_symlink() else given).parent, None  # said as the user named it
     while not folder.exists():
         new_folder, folder = folder, folder.parent
     if not folder.is_dir():

@@ -507,6 +507,8 @@ def test_an_interrupt_while_the_command_loads_is_one_line(tmp_path):
     ],
 )
 def test_a_full_disk_names_the_file_and_keeps_what_was_there(folder, args, name):
+    import matplotlib.font_manager  # noqa: F401  (builds matplotlib's font cache now, not under the child's limit)
+
     before = snapshot(folder)
 
     def small_files() -> None:
