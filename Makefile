@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train train-seeds train-ablation reproduce lab clean FORCE
+.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -32,46 +32,20 @@ lint: $(STAMP) ## Check the code with ruff
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
 
-# The shipped checkpoints, from the presets in mrta/train.py; resumable at any point. The paper policy: warm
-# start by cloning MinInterfere, then REINFORCE. The extended policy (ours): cloning srpt, then PPO; its 15x15 and
-# 20x20 runs start from the 10x10 one, so 10x10 comes first.
-CHECKPOINTS := results/checkpoints
-SCALES := 5x5 10x10 15x15 20x20
-EXTENDED_SCALES := 10x10 5x5 15x15 20x20
-
+# The shipped checkpoints: every run, its recipe and its checkpoint are listed once, in mrta/replication/runs.py.
+# `mrta train --runs GROUP` trains a group's runs into results/checkpoints, each after the run it continues (the
+# extended 5x5, 15x15 and 20x20 start from 10x10), resuming where each stopped; rerunning it finishes what is left.
 train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints
-	@for scale in $(SCALES); do \
-		echo "$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt"; \
-		$(BIN)/mrta train --preset $$scale --resume --out $(CHECKPOINTS)/$$scale.pt || exit 1; \
-	done
-	@for scale in $(EXTENDED_SCALES); do \
-		echo "$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt"; \
-		$(BIN)/mrta train --preset extended-$$scale --resume --out $(CHECKPOINTS)/extended/$$scale.pt || exit 1; \
-	done
+	$(BIN)/mrta train --runs paper extended
 
-# Training variance (our addition): two more seeds of both policies at 20x20, each trained as its shipped seed-0
-# checkpoint was (the extended one through its own 10x10 run). Notebook 07 reports the three seeds' spread.
-SEEDS := 1 2
-train-seeds: $(STAMP) ## Train (or continue) the seed runs of both policies at 20x20 (results/checkpoints/seeds)
-	@for seed in $(SEEDS); do \
-		dir=$(CHECKPOINTS)/seeds; \
-		for run in "20x20 paper/20x20-seed$$seed" "extended-10x10 extended/10x10-seed$$seed" \
-			"extended-20x20 extended/20x20-seed$$seed --init-from $$dir/extended/10x10-seed$$seed.pt"; do \
-			set -- $$run; preset=$$1; out=$$2; shift 2; \
-			echo "$(BIN)/mrta train --preset $$preset --seed $$seed $$* --resume --out $$dir/$$out.pt"; \
-			$(BIN)/mrta train --preset $$preset --seed $$seed $$* --resume --out $$dir/$$out.pt || exit 1; \
-		done; \
-	done
+train-seeds: $(STAMP) ## Train (or continue) both policies' training seeds 1 and 2 at 20x20 (results/checkpoints/seeds)
+	$(BIN)/mrta train --runs seeds
 
-# The ablation's runs (our addition, notebook 07): one change at a time from the paper policy's preset.
-ABLATION := features features-srpt advice-srpt advice-srpt-imitation-only
-ABLATION_SCALES := 20x20 10x10
 train-ablation: $(STAMP) ## Train (or continue) the ablation's runs (results/checkpoints/ablation)
-	@for scale in $(ABLATION_SCALES); do for key in $(ABLATION); do \
-		echo "$(BIN)/mrta train --preset ablation-$$key-$$scale --resume --out $(CHECKPOINTS)/ablation/$$key/$$scale.pt"; \
-		$(BIN)/mrta train --preset ablation-$$key-$$scale --resume --out $(CHECKPOINTS)/ablation/$$key/$$scale.pt \
-			|| exit 1; \
-	done; done
+	$(BIN)/mrta train --runs ablation
+
+train-paper-budget: $(STAMP) ## Continue the paper policy at 5x5 and 10x10 to the paper's 12000 iterations (hours)
+	$(BIN)/mrta train --runs paper-budget
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

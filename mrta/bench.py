@@ -102,7 +102,8 @@ def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[
 
     import torch
 
-    from mrta.train import TrainConfig, train
+    from mrta.training.config import TrainConfig
+    from mrta.training.loop import train
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as folder:

@@ -85,26 +85,6 @@ def _resolve(method: Method) -> SchedulerFactory:
     )
 
 
-class CheckpointPolicy:
-    """A picklable factory of a checkpoint's policy, greedy or sampled (loaded in the process that runs it)."""
-
-    def __init__(self, path: str | os.PathLike, name: str | None = None, greedy: bool = True, threads: int = 1):
-        self.path = os.fspath(path)
-        self.name = name or os.path.basename(self.path)
-        self.greedy = greedy
-        self.threads = threads
-
-    def __call__(self) -> Scheduler:
-        import torch
-
-        from mrta.nn.policy import PolicyScheduler
-        from mrta.train import load_policy
-
-        torch.set_num_threads(self.threads)  # tiny graphs: more threads only contend (see mrta run --threads)
-        policy, _ = load_policy(self.path)
-        return PolicyScheduler(policy, greedy=self.greedy, name=self.name)
-
-
 def _run_jobs(
     job: tuple[str, Method, list[tuple[int, Instance]], Sequence[int], ExecutionModel],
 ) -> list[EpisodeRecord]:

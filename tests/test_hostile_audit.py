@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,9 @@ from mrta.gym import MRTAGymEnv
 from mrta.instance import MAX_TASK_ROBOT_PAIRS, Instance, InstanceError, TaskGroup, save_instance
 from mrta.schedulers import make_scheduler
 from mrta.sim import RUNNING, MRTAEnv, SetParallelism
-from mrta.train import RunLocked, TrainConfig, read_checkpoint, train
+from mrta.training.checkpoint import RunLocked, read_checkpoint
+from mrta.training.config import TrainConfig
+from mrta.training.loop import train
 
 TINY = ["--robots", "2", "--groups", "2", "--iterations", "1", "--rollouts", "2"]
 LINUX = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
@@ -139,7 +142,7 @@ def test_two_runs_into_one_checkpoint_cannot_both_write_it(tmp_path):
     def second() -> None:
         started.wait()
         try:
-            train(TrainConfig(**{**config.to_dict(), "policy": config.policy, "seed": 2}), out, progress=False)
+            train(replace(config, seed=2), out, progress=False)
         except BaseException as exc:
             errors.append(exc)
 
@@ -345,7 +348,7 @@ def test_resume_refuses_a_damaged_checkpoint_before_advancing(folder, capsys, ch
 
 
 def test_a_diverging_update_stops_before_its_checkpoint(tmp_path, monkeypatch):
-    import mrta.train as training
+    import mrta.training.loop as training
 
     config = TrainConfig(robots=2, groups=2, iterations=3, rollouts=2, validation_instances=1)
     out = tmp_path / "run.pt"

@@ -27,7 +27,9 @@ from mrta.generate import GeneratorConfig, generate_instance
 from mrta.instance import Instance, InstanceError, TaskGroup, load_instance
 from mrta.schedulers import make_scheduler
 from mrta.sim import Assign, MRTAEnv, SetParallelism
-from mrta.train import TrainConfig, load_policy, read_checkpoint, train
+from mrta.training.checkpoint import load_policy, read_checkpoint
+from mrta.training.config import TrainConfig
+from mrta.training.loop import train
 
 VALID = {
     "format": "mrta-instance",

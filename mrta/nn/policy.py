@@ -18,7 +18,7 @@ embedding and, per ``p``, the coalition size it gives and its nominal time.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -51,25 +51,37 @@ MAX_CHANNELS = 1024
 class PolicyConfig:
     """Sizes and options of the policy network."""
 
-    embed_channels: int = 32
-    """Size of the task, group and global embeddings."""
-    hidden_channels: int = 32
-    """Width of every MLP's three hidden layers."""
-    message_norm: bool = True
-    """Layer-normalize successors' embeddings before the task level's message MLP (an addition to the paper
-    that keeps embeddings bounded however deep the DAG; see :class:`TaskAttentionConv`)."""
-    free_robot_input: bool = True
-    """The state's number of free robots (Section IV-B: "the list of available robots") enters both heads, and
-    the robots busy in the chosen task's group the robot head, whose ``p`` assigns ``min(free, p - busy)``.
-    False: the network of the first checkpoints, which saw free robots only through the masks."""
-    decision_features: bool = False
-    """The extended policy (our addition): the heads also read :data:`~mrta.nn.encode.DECISION_FEATURES`,
-    :data:`~mrta.nn.encode.GLOBAL_FEATURES`, the chosen task's embedding and, per ``p``, the coalition it
-    gives and its nominal time. States must then be encoded with the instance's nominal tables."""
-    rule_advice: bool = False
-    """With ``decision_features``: also srpt's advice (its first task, priority rank and coalition size, and per
-    ``p`` whether it gives srpt's coalition), so that the network starts from the strongest classical rule and
-    learns where to depart from it (residual policy learning). Without: the features only."""
+    embed_channels: int = field(default=32, metadata={"help": "size of the task, group and global embeddings"})
+    hidden_channels: int = field(default=32, metadata={"help": "width of every MLP's three hidden layers"})
+    message_norm: bool = field(
+        default=True,
+        metadata={
+            "help": "layer-normalize successors' embeddings before the task level's message MLP (an addition to "
+            "the paper that keeps embeddings bounded however deep the DAG; see TaskAttentionConv)"
+        },
+    )
+    free_robot_input: bool = field(
+        default=True,
+        metadata={
+            "help": "the state's free robots (Section IV-B: 'the list of available robots') enter both heads and "
+            "the chosen group's busy robots the robot head; off: the first checkpoints' network, which saw free "
+            "robots only through the masks"
+        },
+    )
+    decision_features: bool = field(
+        default=False,
+        metadata={
+            "help": "the extended policy (ours): the heads also read the decision features (mrta.nn.encode), the "
+            "chosen task's embedding and, per p, the coalition it gives and its nominal time"
+        },
+    )
+    rule_advice: bool = field(
+        default=False,
+        metadata={
+            "help": "with decision features: also srpt's advice (its first task, priority rank and coalition size), "
+            "so that the network learns where to depart from the strongest classical rule (residual learning)"
+        },
+    )
 
     def __post_init__(self) -> None:
         for name in ("embed_channels", "hidden_channels"):

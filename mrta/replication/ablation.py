@@ -10,8 +10,6 @@ and what its training cost.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -19,7 +17,9 @@ from pathlib import Path
 
 from mrta.evaluate import EpisodeRecord, Summary, compared, evaluate, paired_difference, summarize
 from mrta.generate import instance_set
+from mrta.replication import runs
 from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+from mrta.training.checkpoint import run_cost
 
 CLASSICAL = ("srpt", "cpath")
 """The strongest classical schedulers of notebook 06 (the reference of the last column)."""
@@ -27,30 +27,31 @@ CLASSICAL = ("srpt", "cpath")
 
 @dataclass(frozen=True)
 class Variant:
-    """One row of the ablation: a change on top of the row before, and where its checkpoint lies."""
+    """One row of the ablation: a change on top of the row before, and the shipped run of its checkpoint."""
 
     key: str
     change: str
-    checkpoint: str
-    """Relative to the checkpoints folder, with ``{scale}`` for the scale."""
+    run: str
+    """The run's name in :mod:`mrta.replication.runs`, with ``{scale}`` for the scale."""
 
 
 VARIANTS: tuple[Variant, ...] = (
     Variant("paper-no-free-input", "the paper network as first shipped: free robots only in the masks",
-            "ablation/paper-no-free-input/{scale}.pt"),
-    Variant(POLICY, "+ free robots and group busy as inputs (the paper's state; Table I's 'Ours')", "{scale}.pt"),
+            "ablation/paper-no-free-input/{scale}"),
+    Variant(POLICY, "+ free robots and group busy as inputs (the paper's state; Table I's 'Ours')", "{scale}"),
     Variant("features", "+ decision features (work, paths, locality, coalition times), no advice",
-            "ablation/features/{scale}.pt"),
-    Variant("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}.pt"),
-    Variant("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}.pt"),
+            "ablation/features/{scale}"),
+    Variant("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}"),
+    Variant("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}"),
     Variant("advice-srpt-imitation-only", "+ srpt's advice, cloning srpt only (40 iterations, no RL)",
-            "ablation/advice-srpt-imitation-only/{scale}.pt"),
-    Variant(EXTENDED, "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}.pt"),
+            "ablation/advice-srpt-imitation-only/{scale}"),
+    Variant(EXTENDED, "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}"),
 )  # fmt: skip
 
 
 def checkpoint_of(variant: Variant, checkpoints: str | os.PathLike, scale: str) -> Path:
-    return Path(checkpoints) / variant.checkpoint.format(scale=scale)
+    """The variant's checkpoint at ``scale``, with the checkpoints folder at ``checkpoints``."""
+    return runs.relocated(runs.run(variant.run.format(scale=scale)), checkpoints)[1]
 
 
 def beside_classical(
@@ -72,52 +73,9 @@ def run(
     return beside_classical(paths, scale, instances, workers)
 
 
-@dataclass(frozen=True)
-class TrainingCost:
-    """What a checkpoint's training took, from its logs, with the runs it started from."""
-
-    iterations: int
-    """Iterations logged so far."""
-    planned: int
-    """Iterations its configs ask for (more than ``iterations`` while a run is still under way)."""
-    hours: float
-
-    def iterations_text(self) -> str:
-        if self.iterations >= self.planned:
-            return str(self.iterations)
-        return f"{self.iterations} of {self.planned} (still training)"
-
-    def columns(self) -> dict:
-        """The table columns of this cost."""
-        return {"iterations": self.iterations, "planned_iterations": self.planned, "hours": self.hours,
-                "iterations_text": self.iterations_text()}  # fmt: skip
-
-
 def best_classical(summary: Mapping[str, Summary]) -> str:
     """The classical reference with the lowest mean among those in ``summary`` (method: summary)."""
     return min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
-
-
-def training_cost(path: Path) -> TrainingCost:
-    """The cost of the run that wrote ``path`` (its log and config), with that of the run it started from (its
-    config's ``init_from``, followed back), since a curriculum's later stage costs its earlier ones too."""
-    iterations, planned, hours = 0, 0, 0.0
-    seen = set()
-    while path not in seen:
-        seen.add(path)
-        log = path.with_suffix(".csv")
-        if log.exists():
-            with log.open() as fh:
-                rows = list(csv.DictReader(fh))
-            iterations += len(rows)
-            hours += sum(float(r["time/seconds"]) for r in rows) / 3600
-        config = path.with_suffix(".config.json")
-        settings = json.loads(config.read_text()) if config.exists() else {}
-        planned += int(settings.get("iterations", 0))
-        if not settings.get("init_from"):
-            break
-        path = Path(settings["init_from"])
-    return TrainingCost(iterations, max(planned, iterations), hours)
 
 
 def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list[dict]:
@@ -138,7 +96,7 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
                 row[f"vs_{label}"] = diff / summary[reference].mean
                 row[f"vs_{label}_ci95"] = half / summary[reference].mean
         row["best_classical"] = best
-        row.update(training_cost(checkpoint_of(v, checkpoints, scale)).columns())
+        row.update(run_cost(checkpoint_of(v, checkpoints, scale)).columns())
         out.append(row)
     return out
 

@@ -15,11 +15,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import CheckpointPolicy, EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import instance_set
 from mrta.replication import paper
+from mrta.training.checkpoint import CheckpointPolicy
 
 POLICY = "policy"
 """The learned policy's method label in every table."""

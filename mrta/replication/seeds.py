@@ -13,37 +13,29 @@ from __future__ import annotations
 import os
 import statistics
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 
 from mrta.evaluate import EpisodeRecord, mean_ci, paired_difference, summarize
-from mrta.replication.ablation import beside_classical, best_classical, training_cost, versus_text
+from mrta.replication import runs
+from mrta.replication.ablation import beside_classical, best_classical, versus_text
 from mrta.replication.experiments import EXTENDED, POLICY
-from mrta.train import PRESETS, TrainConfig
+from mrta.training.checkpoint import run_cost
 
-SEEDS = (0, 1, 2)
+SEEDS = (0, *runs.TRAINING_SEEDS)
 POLICIES = (POLICY, EXTENDED)
 _FOLDER = {POLICY: "paper", EXTENDED: "extended"}
 
 
-def checkpoint_of(policy: str, seed: int, checkpoints: str | os.PathLike, scale: str) -> Path:
+def run_name(policy: str, seed: int, scale: str) -> str:
+    """The shipped run of ``policy`` trained with ``seed`` at ``scale`` (:mod:`mrta.replication.runs`)."""
     if seed == 0:
-        return Path(checkpoints) / ("" if policy == POLICY else "extended") / f"{scale}.pt"
-    return Path(checkpoints) / "seeds" / _FOLDER[policy] / f"{scale}-seed{seed}.pt"
+        return scale if policy == POLICY else f"extended/{scale}"
+    return f"seeds/{_FOLDER[policy]}/{scale}-seed{seed}"
 
 
-def training_runs(policy: str, seed: int, checkpoints: str | os.PathLike, scale: str) -> list[tuple[TrainConfig, Path]]:
-    """The runs, in order, that train ``policy`` with ``seed`` as its shipped checkpoint was trained (seeds 1 and
-    up; ``make train-seeds`` gives the same commands): the paper policy's preset, or the extended policy's 10x10
-    preset followed by its ``scale`` preset started from that 10x10 run."""
-    out = checkpoint_of(policy, seed, checkpoints, scale)
-    if policy == POLICY:
-        return [(replace(PRESETS[scale], seed=seed), out)]
-    start = checkpoint_of(policy, seed, checkpoints, "10x10")
-    return [
-        (replace(PRESETS["extended-10x10"], seed=seed), start),
-        (replace(PRESETS[f"extended-{scale}"], seed=seed, init_from=str(start)), out),
-    ]
+def checkpoint_of(policy: str, seed: int, checkpoints: str | os.PathLike, scale: str) -> Path:
+    """Its checkpoint, with the checkpoints folder at ``checkpoints``."""
+    return runs.relocated(runs.run(run_name(policy, seed, scale)), checkpoints)[1]
 
 
 def label(policy: str, seed: int) -> str:
@@ -76,7 +68,7 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
             per_seed.append(
                 {"scale": scale, "policy": policy, "seed": str(seed), "mean": s.mean, "ci95": s.ci95,
                  "vs_best": diff / reference, "vs_best_ci95": half / reference, "best_classical": best,
-                 **training_cost(checkpoint_of(policy, seed, checkpoints, scale)).columns()}
+                 **run_cost(checkpoint_of(policy, seed, checkpoints, scale)).columns()}
             )  # fmt: skip
         out += per_seed
         if len(per_seed) >= 2:

@@ -27,17 +27,3 @@ def test_each_variant_is_paired_with_the_paper_policy_and_the_best_classical(tmp
     assert (extended["iterations"], extended["hours"], extended["iterations_text"]) == (2, 1.0, "2")
     text = ablation.markdown(table, "cmd")
     assert "vs srpt" in text and "(worse)" in text and "Made by: `cmd`" in text
-
-
-def test_training_cost_follows_the_curriculum_back_to_its_start(tmp_path):
-    start, follow = tmp_path / "start.pt", tmp_path / "follow.pt"
-    start.with_suffix(".csv").write_text("iteration,time/seconds\n1,3600\n")
-    start.with_suffix(".config.json").write_text('{"iterations": 1, "init_from": ""}')
-    follow.with_suffix(".csv").write_text("iteration,time/seconds\n1,1800\n2,1800\n")
-    follow.with_suffix(".config.json").write_text(f'{{"iterations": 5, "init_from": "{start}"}}')
-    assert ablation.training_cost(follow) == ablation.TrainingCost(3, 6, 2.0)
-    assert ablation.training_cost(follow).iterations_text() == "3 of 6 (still training)"
-    assert ablation.training_cost(start) == ablation.TrainingCost(1, 1, 1.0)
-    assert ablation.training_cost(start).iterations_text() == "1"
-    start.with_suffix(".config.json").write_text(f'{{"iterations": 1, "init_from": "{follow}"}}')  # a cycle ends
-    assert ablation.training_cost(follow) == ablation.TrainingCost(3, 6, 2.0)

@@ -5,7 +5,8 @@ import pytest
 
 from mrta.replication import experiments as ex
 from mrta.replication import paper
-from mrta.train import TrainConfig, train
+from mrta.training.config import TrainConfig
+from mrta.training.loop import train
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,8 @@
-from dataclasses import replace
-
 import pytest
 from scipy import stats
 
 from mrta.evaluate import EpisodeRecord
 from mrta.replication import seeds
-from mrta.train import PRESETS
 
 
 def rows(values):
@@ -48,12 +45,3 @@ def test_each_seed_is_paired_with_the_best_classical_and_seeds_are_summarized(tm
     assert table[2]["vs_best"] == pytest.approx(-7 / 3 / 110)
     text = seeds.markdown(table, "cmd")
     assert "1 of 3 seeds better" in text and "vs srpt (paired)" in text and "Made by: `cmd`" in text
-
-
-def test_training_runs_repeat_the_shipped_recipe_with_another_seed(tmp_path):
-    ((paper, out),) = seeds.training_runs("policy", 1, tmp_path, "20x20")
-    assert paper == replace(PRESETS["20x20"], seed=1) and out == tmp_path / "seeds/paper/20x20-seed1.pt"
-    (start, start_out), (follow, follow_out) = seeds.training_runs("extended", 2, tmp_path, "20x20")
-    assert start == replace(PRESETS["extended-10x10"], seed=2) and start_out.name == "10x10-seed2.pt"
-    assert follow.init_from == str(start_out) and follow.seed == 2 and follow_out.name == "20x20-seed2.pt"
-    assert replace(follow, init_from="") == replace(PRESETS["extended-20x20"], seed=2, init_from="")

@@ -11,18 +11,15 @@ from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import collate
 from mrta.nn.policy import PolicyConfig, SchedulingPolicy
+from mrta.replication import runs
 from mrta.schedulers import make_scheduler
 from mrta.sim import SetParallelism
-from mrta.train import (
-    PRESETS,
-    TrainConfig,
-    TrainingState,
+from mrta.training.checkpoint import TrainingState, config_path, load_policy, log_path
+from mrta.training.config import TrainConfig
+from mrta.training.loop import (
     collect_rollouts,
-    config_path,
     entropy_weight,
     expert_demonstrations,
-    load_policy,
-    log_path,
     train,
     training_instance,
     update_loss,
@@ -125,14 +122,14 @@ def test_cli_preset_gives_the_shipped_settings_and_options_override_them(tmp_pat
     overrides = ["--iterations", "1", "--rollouts", "2", "--embed", "8", "--hidden", "8", "--out", str(out)]
     assert main(["train", "--preset", "5x5", *overrides]) == 0
     config = json.loads(out.with_suffix(".config.json").read_text())
-    shipped = PRESETS["5x5"]
+    shipped = runs.run("5x5").config
     assert (config["robots"], config["groups"]) == (shipped.robots, shipped.groups)
     assert config["imitation_iterations"] == shipped.imitation_iterations
     assert config["validate_every"] == shipped.validate_every
     assert (config["iterations"], config["rollouts"], config["policy"]["embed_channels"]) == (1, 2, 8)
     assert main(["train", "--iterations", "1", "--out", str(out)]) == 2
     assert main(["train", "--preset", "7x7", "--out", str(out)]) == 2
-    assert "the presets are 5x5" in capsys.readouterr().err
+    assert "unknown; the runs are 5x5" in capsys.readouterr().err
 
 
 def test_expert_actions_become_equivalent_parallelism_actions():
@@ -213,7 +210,7 @@ def test_the_update_through_unstarted_embeddings_has_the_full_pass_loss_and_grad
     config = TrainConfig(**TINY, policy=policy_config, iterations=2)
     policy = SchedulingPolicy(policy_config)
     instance = training_instance(config, 0)
-    model = config.execution_model()
+    model = config.model
     rollouts = collect_rollouts(policy, instance, model, 3, noise_seed=1, generator=torch.Generator().manual_seed(0))
     batch = collate(rollouts.states)
     incremental, *_ = update_loss(policy, config, 1, batch, rollouts, False, instance)

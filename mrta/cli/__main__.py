@@ -1,0 +1,5 @@
+"""``python -m mrta.cli``: the ``mrta`` command."""
+
+from mrta.cli import run
+
+run()

@@ -1,0 +1,336 @@
+"""The commands other than ``train``: generate, run, evaluate, methods, bound, calibrate, bench.
+
+Each command is a function ``args -> exit status`` and an ``add_*`` that declares its options
+(every one with its help and default). Every check happens before anything runs or is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mrta.cli.options import (
+    COUNT,
+    SEED,
+    WORKERS,
+    UsageError,
+    add_force,
+    add_model_options,
+    add_threads,
+    check_image_path,
+    check_scale,
+    integer,
+    kept_nothing,
+    model_from_args,
+    number,
+    output,
+    refuse_repeated_files,
+)
+
+GANTT_MAX_ROBOTS = 500
+"""The most robots a Gantt chart draws (one row each; a taller figure does not fit in memory)."""
+
+
+def _scale():
+    from mrta.instance import MAX_ROBOTS
+
+    return integer(1, MAX_ROBOTS)
+
+
+def generate(args: argparse.Namespace) -> int:
+    from mrta.generate import GeneratorConfig, generate_instance
+    from mrta.instance import save_instance
+
+    out = output(args, "--out")
+    check_scale(args.robots, args.groups)
+    config = GeneratorConfig(edge_probability=args.edge_probability)
+    instance = generate_instance(args.robots, args.groups, args.seed, config)
+    save_instance(instance, out.target, replace=args.force)
+    print(f"{out.wrote()}: {instance.num_robots} robots, {instance.num_groups} groups, {instance.num_tasks} tasks")
+    return 0
+
+
+def add_generate(sub) -> None:
+    from mrta.generate import GeneratorConfig
+
+    p = sub.add_parser("generate", help="write a random instance in the paper's setting")
+    p.add_argument("--robots", type=_scale(), required=True, help="robots of the instance")
+    p.add_argument("--groups", type=_scale(), required=True, help="task groups of the instance")
+    p.add_argument("--seed", type=SEED, default=0, help="the generator's seed (default %(default)s)")
+    p.add_argument(
+        "--edge-probability",
+        type=number(0.0, high=1.0),
+        default=GeneratorConfig().edge_probability,
+        help="probability of each extra precedence edge (default %(default)s)",
+    )
+    p.add_argument("--out", required=True, help="instance file to write (JSON)")
+    add_force(p)
+    p.set_defaults(func=generate, kept=kept_nothing)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mrta.evaluate import run_episode
+    from mrta.instance import load_instance
+    from mrta.schedulers import make_scheduler
+
+    if args.checkpoint and args.method:
+        raise UsageError("--method and --checkpoint exclude each other (a checkpoint schedules with its policy)")
+    if args.sample and not args.checkpoint:
+        raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
+    gantt_out = output(args, "--gantt", [args.instance, args.checkpoint])
+    if gantt_out is not None:
+        check_image_path("--gantt", args.gantt)
+    instance = load_instance(args.instance)
+    if gantt_out is not None and instance.num_robots > GANTT_MAX_ROBOTS:
+        raise UsageError(
+            f"--gantt: a chart has one row per robot, and {args.instance} has {instance.num_robots} robots "
+            f"(at most {GANTT_MAX_ROBOTS})"
+        )
+    model = model_from_args(args)
+    if args.checkpoint:
+        from mrta.training.checkpoint import CheckpointPolicy
+
+        name = f"policy ({args.checkpoint})"
+        scheduler = CheckpointPolicy(args.checkpoint, name, greedy=not args.sample, threads=args.threads)()
+    else:
+        scheduler = make_scheduler(args.method or "mininterfere")
+    result, times = run_episode(instance, scheduler, model, seed=args.seed)
+    print(f"method              {scheduler.name}")
+    print(f"average completion  {result.average_completion:.1f}")
+    print(f"makespan            {result.makespan:.1f}")
+    print(f"decisions           {result.decisions}")
+    print(f"mean decision time  {times.mean() * 1e3:.3f} ms")
+    if args.gantt:
+        import matplotlib
+
+        matplotlib.use("Agg")  # a file is written; no screen is assumed
+        from mrta.plots import gantt, save_figure
+
+        title = f"{scheduler.name}: average completion {result.average_completion:.0f}"
+        chart = gantt(result.schedule, instance.num_robots, title=title)
+        save_figure(chart, gantt_out.target, close=True, replace=args.force)
+        print(gantt_out.wrote())
+    return 0
+
+
+def add_run(sub) -> None:
+    from mrta.schedulers import SCHEDULERS
+
+    p = sub.add_parser("run", help="schedule one instance with one method")
+    p.add_argument("--instance", required=True, help="instance file (JSON)")
+    p.add_argument("--method", choices=sorted(SCHEDULERS), help="a registered scheduler (default: mininterfere)")
+    p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of a --method")
+    p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise (default %(default)s)")
+    p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")
+    add_force(p)
+    add_threads(p)
+    add_model_options(p)
+    p.set_defaults(func=run, kept=kept_nothing)
+
+
+def evaluate(args: argparse.Namespace) -> int:
+    from mrta.evaluate import evaluate, summarize, write_csv
+    from mrta.generate import instance_set
+    from mrta.instance import load_instance
+    from mrta.schedulers import SCHEDULERS
+
+    duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
+    if duplicates:
+        raise UsageError(f"--seeds: {', '.join(map(str, duplicates))} given more than once (each seed is one episode)")
+    twice = sorted({m for m in args.methods or [] if args.methods.count(m) > 1})
+    if twice:
+        raise UsageError(f"--methods: {', '.join(twice)} given more than once")
+    out = output(args, "--out", [*(args.instance or []), *(args.checkpoint or [])])
+    model = model_from_args(args)
+    if args.instance:
+        clashing = [f"--{n}" for n in ("robots", "groups", "instances", "set") if getattr(args, n) is not None]
+        if clashing:
+            raise UsageError(f"--instance excludes {', '.join(clashing)} (those choose a generated set)")
+        refuse_repeated_files("--instance", args.instance)
+        instances = [load_instance(p) for p in args.instance]
+    else:
+        check_scale(args.robots or 5, args.groups or 5)
+        instances = instance_set(args.set or "test", args.robots or 5, args.groups or 5, args.instances or 50)
+    methods: dict = {m: m for m in args.methods or ([] if args.checkpoint else sorted(SCHEDULERS))}
+    methods.update(checkpoint_methods(args.checkpoint or [], set(SCHEDULERS)))
+    rows = evaluate(methods, instances, model, seeds=args.seeds, workers=args.workers)
+    width = max(14, *(len(m) + 2 for m in methods))
+    print(f"{'method':<{width}}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
+    for s in summarize(rows):
+        print(
+            f"{s.method:<{width}}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
+            f"{s.mean_decision_ms:>13.3f}"
+        )
+    if out is not None:
+        write_csv(rows, out.target, replace=args.force)
+        print(out.wrote())
+    return 0
+
+
+def checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
+    """``--checkpoint`` files as methods labelled by file name (by path where that name is taken by a registered
+    method or another checkpoint: a label never shadows a method), each checked here so that a bad file is one
+    line before any episode runs."""
+    from mrta.training.checkpoint import CheckpointPolicy
+
+    refuse_repeated_files("--checkpoint", paths)
+    names = [Path(p).name for p in paths]
+    out = {}
+    for path, name in zip(paths, names, strict=True):
+        candidates = [name] if names.count(name) == 1 else []
+        candidates += [path, f"checkpoint {path}"]
+        label = next(c for c in candidates if c not in taken and c not in out)
+        out[label] = CheckpointPolicy(path, label)  # reads and checks the file, once
+    return out
+
+
+def add_evaluate(sub) -> None:
+    from mrta.schedulers import SCHEDULERS
+
+    p = sub.add_parser("evaluate", help="compare methods on instance files or a named instance set")
+    p.add_argument(
+        "--methods",
+        nargs="+",
+        choices=sorted(SCHEDULERS),
+        help="registered schedulers (default: all of them, or none when --checkpoint is given)",
+    )
+    p.add_argument(
+        "--checkpoint",
+        action="append",
+        metavar="PATH",
+        help="also evaluate the greedy policy of this checkpoint, labelled by its file name (repeatable)",
+    )
+    p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
+    p.add_argument("--set", choices=["test", "validation"], help="the generated set (default test)")
+    p.add_argument("--robots", type=_scale(), help="robots of the generated set (default 5)")
+    p.add_argument("--groups", type=_scale(), help="groups of the generated set (default 5)")
+    p.add_argument("--instances", type=COUNT, help="size of the generated set (default 50)")
+    p.add_argument(
+        "--seeds", type=SEED, nargs="+", default=[0], help="noise seeds, one episode per instance each (default 0)"
+    )
+    p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
+    p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
+    add_force(p)
+    add_model_options(p)
+    p.set_defaults(func=evaluate, kept=kept_nothing)
+
+
+def methods(args: argparse.Namespace) -> int:
+    from mrta.replication import paper
+    from mrta.schedulers import SCHEDULERS, describe
+
+    width = max(map(len, SCHEDULERS))
+    for name in SCHEDULERS:
+        origin = "paper" if name in paper.BASELINES else "ours"
+        print(f"{name:<{width}}  {'[' + origin + ']':<8} {describe(name)}")
+    print(f"{'(policy)':<{width}}  {'[paper]':<8} the learned policy: mrta run --checkpoint PATH")
+    return 0
+
+
+def add_methods(sub) -> None:
+    p = sub.add_parser("methods", help="list every registered scheduler with its one-line description")
+    p.set_defaults(func=methods, kept=kept_nothing)
+
+
+def bound(args: argparse.Namespace) -> int:
+    from mrta.bounds import check_cpsat_size, closed_form_bound, cpsat_bound, nominal_model
+    from mrta.instance import load_instance
+
+    model = nominal_model(model_from_args(args))
+    refuse_repeated_files("--instance", args.instance)
+    instances = [load_instance(path) for path in args.instance]  # every file checked before any bound
+    for path, instance in zip(args.instance, instances, strict=True):
+        if args.time_limit > 0:
+            try:
+                check_cpsat_size(instance)
+            except ValueError as exc:
+                raise UsageError(f"--instance {path}: {exc}; --time-limit 0 gives the closed form alone") from None
+    print(f"{'method':<13}{'lower bound':>13}{'status':>12}{'relaxation':>12}{'seconds':>9}  instance")
+    for path, instance in zip(args.instance, instances, strict=True):
+        bounds = [closed_form_bound(instance, model)]
+        if args.time_limit > 0:
+            bounds.append(cpsat_bound(instance, model, args.time_limit, args.workers, deterministic=not args.wall_time))
+        for b in bounds:
+            relaxation = "-" if b.relaxation_schedule is None else f"{b.relaxation_schedule:.1f}"
+            print(f"{b.method:<13}{b.value:>13.1f}{b.status:>12}{relaxation:>12}{b.seconds:>9.2f}  {path}")
+    print(
+        "Lower bounds on the average group completion time without noise (mrta run --noise-std 0 to compare). "
+        "'relaxation': the relaxation's best schedule, an upper bound on the relaxation only, not on the problem."
+    )
+    return 0
+
+
+def add_bound(sub) -> None:
+    from mrta.bounds import CPSAT_MAX_WORKERS
+
+    p = sub.add_parser("bound", help="lower bounds on an instance's average completion time (noise-free)")
+    p.add_argument("--instance", nargs="+", required=True, help="instance files (JSON)")
+    p.add_argument(
+        "--time-limit",
+        type=number(0.0),
+        default=2.0,
+        help="CP-SAT time limit per instance, in CP-SAT's deterministic seconds (0: closed form only; "
+        "default %(default)s)",
+    )
+    p.add_argument("--wall-time", action="store_true", help="read --time-limit as wall seconds (not reproducible)")
+    p.add_argument(
+        "--workers",
+        type=integer(1, CPSAT_MAX_WORKERS),
+        default=1,
+        help=f"CP-SAT search workers, 1 to {CPSAT_MAX_WORKERS} (default %(default)s)",
+    )
+    add_model_options(p)
+    p.set_defaults(func=bound, kept=kept_nothing)
+
+
+def calibrate(args: argparse.Namespace) -> int:
+    from mrta.replication.calibrate import calibrate, write_result
+
+    out = output(args, "--out")  # before the fit, which takes minutes
+    result = calibrate(
+        grid_instances=args.grid_instances,
+        refine_instances=args.refine_instances,
+        max_evaluations=args.max_evaluations,
+        workers=args.workers,
+        progress=sys.stderr.isatty(),  # bars for a person watching; none in logs and pipes
+    )
+    write_result(result, out.target, replace=args.force)
+    best = result.best
+    print(f"best loss (RMS log ratio over 12 cells): {best.loss:.4f}")
+    print(f"profile: {best.profile}")
+    for method, errors in best.relative_errors().items():
+        print(f"  {method:<13}" + "  ".join(f"{100 * e:+6.1f}%" for e in errors))
+    print(out.wrote())
+    return 0
+
+
+def add_calibrate(sub) -> None:
+    p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
+    p.add_argument(
+        "--grid-instances", type=COUNT, default=10, help="instances per scale in the grid stage (default %(default)s)"
+    )
+    p.add_argument(
+        "--refine-instances",
+        type=COUNT,
+        default=50,
+        help="instances per scale in the Nelder-Mead stage (default %(default)s)",
+    )
+    p.add_argument("--max-evaluations", type=COUNT, default=120, help="Nelder-Mead budget (default %(default)s)")
+    p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
+    p.add_argument("--out", default="results/calibration.json", help="the fit's JSON file (default %(default)s)")
+    add_force(p)
+    p.set_defaults(func=calibrate, kept=kept_nothing)
+
+
+def bench(args: argparse.Namespace) -> int:
+    from mrta.bench import main as bench_main
+
+    return bench_main(repeats=args.repeats)
+
+
+def add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="simulator speed against the project's targets")
+    p.add_argument("--repeats", type=COUNT, default=30, help="timed repeats of each case (default %(default)s)")
+    p.set_defaults(func=bench, kept=kept_nothing)

@@ -1,0 +1,143 @@
+"""The replication's figures: calibration, training curves, Figure 4, the gaps to the bounds, the ablation.
+
+Every method keeps its one colour (:func:`mrta.plots.method_colour`); :func:`mrta.plots.save_figure` writes them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+
+from mrta.plots import method_colour
+
+
+def calibration_fit(
+    means: dict[str, list[float]], reported: dict[str, tuple[float, ...]], scales: Sequence[str], ax: Axes | None = None
+) -> Axes:
+    """Simulated (bars) against reported (markers) baseline means per scale."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4))
+    width = 0.8 / len(means)
+    for i, (method, values) in enumerate(means.items()):
+        x = [j + (i - (len(means) - 1) / 2) * width for j in range(len(scales))]
+        ax.bar(x, values, width=width, alpha=0.6, label=f"{method} (simulated)", color=method_colour(method))
+        ax.plot(x, reported[method], "k_", markersize=18, markeredgewidth=2)
+    ax.plot([], [], "k_", markersize=12, markeredgewidth=2, label="paper (Table I)")
+    ax.set_xticks(range(len(scales)))
+    ax.set_xticklabels(scales)
+    ax.set_ylabel("average group completion time")
+    ax.legend(fontsize="small")
+    return ax
+
+
+def loss_landscape(points, x: str, y: str, ax: Axes | None = None) -> Axes:
+    """Best loss over every other parameter, on the grid of two parameters."""
+    xs = sorted({getattr(p.profile, x) for p in points})
+    ys = sorted({getattr(p.profile, y) for p in points})
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for p in points:
+        i, j = ys.index(getattr(p.profile, y)), xs.index(getattr(p.profile, x))
+        grid[i, j] = np.nanmin([grid[i, j], p.loss])
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    image = ax.imshow(grid, origin="lower", cmap="viridis_r", aspect="auto")
+    ax.set_xticks(range(len(xs)))
+    ax.set_xticklabels([f"{v:g}" for v in xs])
+    ax.set_yticks(range(len(ys)))
+    ax.set_yticklabels([f"{v:g}" for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=7, color="white")
+    ax.figure.colorbar(image, ax=ax, label="RMS log error (best over other parameters)")
+    return ax
+
+
+def training_curves(logs: dict, references: dict[str, dict[str, float]] | None = None, axes=None):
+    """Per scale (``scale: read_log(checkpoint)``): training episodes' average completion (smoothed) and greedy
+    validation, with the reference methods' validation means in their colours."""
+    if axes is None:
+        _, axes = plt.subplots(1, len(logs), figsize=(4 * len(logs), 3.5), squeeze=False)
+        axes = axes[0]
+    for ax, (scale, log) in zip(axes, logs.items(), strict=True):
+        it = log["iteration"].to_numpy()
+        train = log["train/average_completion"].to_numpy(dtype=float)
+        window = max(1, len(train) // 20)
+        smooth = np.convolve(train, np.ones(window) / window, mode="valid")
+        ax.plot(it[window - 1 :], smooth, label="training episodes (moving mean)", alpha=0.7)
+        validated = log.dropna(subset=["validation/average_completion"])
+        if len(validated):
+            ax.plot(validated["iteration"], validated["validation/average_completion"], "o-", color="k",
+                    label="greedy, validation set")  # fmt: skip
+        imitation = log.loc[log["train/phase"] == "imitation", "iteration"]
+        if len(imitation):
+            ax.axvspan(0, imitation.max(), color="grey", alpha=0.15, label="imitation warm start")
+        for method, value in (references or {}).get(scale, {}).items():
+            ax.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
+        ax.set_title(scale)
+        ax.set_xlabel("iteration")
+    axes[0].set_ylabel("average group completion time")
+    axes[0].legend(fontsize="x-small")
+    return axes
+
+
+def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
+    """Mean average completion time against the number of groups, with 95% CI bands."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    groups = np.array([row["groups"] for row in summary])
+    for method in methods:
+        if f"{method}_mean" not in summary[0]:
+            continue
+        mean = np.array([row[f"{method}_mean"] for row in summary])
+        half = np.array([row[f"{method}_ci95"] for row in summary])
+        ax.plot(groups, mean, "o-", color=method_colour(method), label=labels.get(method, method))
+        ax.fill_between(groups, mean - half, mean + half, color=method_colour(method), alpha=0.2)
+    ax.set_xlabel("task groups (20 robots)")
+    ax.set_ylabel("average group completion time")
+    ax.legend()
+    return ax
+
+
+def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
+    """Each method's noise-free average completion relative to the lower bound, per scale (mean, 95% CI)."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    scales = [row["scale"] for row in table]
+    present = [m for m in methods if any(f"{m}_gap" in row for row in table)]
+    width = 0.8 / max(1, len(present))
+    for i, method in enumerate(present):
+        x = [j + (i - (len(present) - 1) / 2) * width for j, row in enumerate(table) if f"{method}_gap" in row]
+        ratio = [1 + row[f"{method}_gap"] for row in table if f"{method}_gap" in row]
+        half = [row[f"{method}_gap_ci95"] for row in table if f"{method}_gap" in row]
+        ax.bar(x, ratio, width=width, yerr=half, color=method_colour(method), label=labels.get(method, method))
+    ax.axhline(1.0, color="k", lw=1, label="lower bound")
+    ax.set_xticks(range(len(scales)))
+    ax.set_xticklabels(scales)
+    ax.set_ylabel("noise-free average completion / lower bound")
+    ax.set_ylim(bottom=0.9)
+    ax.legend(fontsize="small", ncol=2)
+    return ax
+
+
+def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:
+    """Each ablation variant's paired difference to the strongest classical scheduler (95% CI), top to bottom."""
+    present = [r for r in rows if "vs_best_classical" in r]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 0.45 * len(present) + 1.2))
+    y = np.arange(len(present))
+    rel = np.array([100 * r["vs_best_classical"] for r in present])
+    half = np.array([100 * r["vs_best_classical_ci95"] for r in present])
+    colours = [method_colour("extended" if r["variant"] == "extended" else "policy") for r in present]
+    ax.barh(y, rel, xerr=half, color=colours, alpha=0.8)
+    ax.axvline(0.0, color="k", lw=1)
+    ax.set_yticks(y)
+    ax.set_yticklabels([r["change"] for r in present], fontsize="small")
+    ax.invert_yaxis()
+    best = present[0]["best_classical"] if present else "best classical"
+    ax.set_xlabel(f"% difference to {best} (paired, 95% CI); below 0 is better")
+    return ax

@@ -1,0 +1,187 @@
+"""The one registry of the shipped training runs: each checkpoint in ``results/checkpoints``, its recipe and its place.
+
+A run's name is its checkpoint's path under :data:`CHECKPOINTS` without ``.pt``
+(``extended/20x20`` is ``results/checkpoints/extended/20x20.pt``), and it is also the
+``mrta train --preset`` that repeats its recipe elsewhere (``extended-20x20`` is accepted
+too). ``mrta train --runs GROUP ...`` and the Makefile's train targets train the runs of a
+group (or named runs) into their checkpoints, each after the run it continues
+(``init_from``), resuming where each stopped. The tables (the ablation, the training
+seeds) and notebook 06 read their checkpoints from here; nothing else lists runs or paths.
+Adding a run is one entry in :func:`_registry`.
+
+Groups:
+
+* ``paper``: the paper policy at 5x5 .. 20x20 (Table I's "Ours"): the MinInterfere warm
+  start (40 iterations, our addition), then the paper's REINFORCE, 500 iterations in all.
+* ``extended`` (ours): decision features with srpt's advice, cloning srpt, then PPO at
+  10x10; 5x5, 15x15 and 20x20 continue the 10x10 run (at 5x5 the run cloning there only
+  tied srpt on the validation set; the continued one beats it there).
+* ``seeds`` (ours): both policies' seeds 1 and 2 at 20x20, each trained as its seed-0 run
+  (the extended one through its own 10x10 run).
+* ``ablation`` (ours): one change at a time from the paper policy towards the extended one.
+  ``paper-no-free-input`` is the paper network as first shipped (free robots only in the
+  masks): its checkpoints are version-2 files of an earlier trainer, kept as they were made;
+  its recipe here is that network on the paper preset.
+* ``paper-budget`` (ours): the paper policy's 5x5 and 10x10 runs continued to the paper's
+  12000 iterations (the same recipe; a resumed run is bit-identical to an uninterrupted one).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from mrta.nn.policy import PolicyConfig
+from mrta.training.config import TrainConfig
+
+CHECKPOINTS = Path("results/checkpoints")
+"""Where the shipped checkpoints lie, relative to the repository root."""
+SCALES = ("5x5", "10x10", "15x15", "20x20")
+ABLATION_SCALES = ("10x10", "20x20")
+SEED_SCALE = "20x20"
+TRAINING_SEEDS = (1, 2)
+"""The seeds beside each shipped seed-0 run."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One shipped training run."""
+
+    name: str
+    """Its checkpoint's path under :data:`CHECKPOINTS`, without ``.pt``."""
+    group: str
+    config: TrainConfig
+
+    @property
+    def path(self) -> Path:
+        return CHECKPOINTS / f"{self.name}.pt"
+
+    @property
+    def after(self) -> str | None:
+        """The run whose checkpoint this one starts from (``init_from``), if any."""
+        if not self.config.init_from:
+            return None
+        return Path(self.config.init_from).relative_to(CHECKPOINTS).with_suffix("").as_posix()
+
+
+def _square(scale: str) -> int:
+    return int(scale.split("x")[0])
+
+
+def _registry() -> list[Run]:
+    paper = {s: TrainConfig(robots=_square(s), groups=_square(s), iterations=500, imitation_iterations=40,
+                            validate_every=20) for s in SCALES}  # fmt: skip
+    extended = TrainConfig(
+        iterations=250,
+        imitation_iterations=40,
+        imitation_expert="srpt",
+        rollouts=16,
+        update_epochs=4,
+        entropy_start=0.05,
+        entropy_end=0.005,
+        entropy_decay_iterations=300,
+        validate_every=10,
+        policy=PolicyConfig(decision_features=True, rule_advice=True),
+    )
+
+    def continued(scale: str, start: str, **changes) -> TrainConfig:
+        """The extended recipe at ``scale``, continuing run ``start`` for 80 PPO iterations."""
+        m = _square(scale)
+        continuing = dict(iterations=80, imitation_iterations=0, entropy_decay_iterations=80)
+        return replace(
+            extended, robots=m, groups=m, init_from=str(CHECKPOINTS / f"{start}.pt"), **continuing, **changes
+        )
+
+    runs = [Run(s, "paper", c) for s, c in paper.items()]
+    runs.append(Run("extended/10x10", "extended", replace(extended, robots=10, groups=10)))
+    runs += [Run(f"extended/{s}", "extended", continued(s, "extended/10x10")) for s in ("5x5", "15x15", "20x20")]
+
+    for seed in TRAINING_SEEDS:
+        start = f"seeds/extended/10x10-seed{seed}"
+        runs.append(Run(f"seeds/paper/{SEED_SCALE}-seed{seed}", "seeds", replace(paper[SEED_SCALE], seed=seed)))
+        runs.append(Run(start, "seeds", replace(extended, robots=10, groups=10, seed=seed)))
+        runs.append(Run(f"seeds/extended/{SEED_SCALE}-seed{seed}", "seeds", continued(SEED_SCALE, start, seed=seed)))
+
+    features = PolicyConfig(decision_features=True)
+    advice = PolicyConfig(decision_features=True, rule_advice=True)
+    for s in SCALES:
+        runs.append(Run(f"ablation/paper-no-free-input/{s}", "ablation",
+                        replace(paper[s], policy=PolicyConfig(free_robot_input=False))))  # fmt: skip
+    for s in ABLATION_SCALES:
+        m = _square(s)
+        ablation = {
+            "features": replace(paper[s], policy=features),
+            "features-srpt": replace(paper[s], policy=features, imitation_expert="srpt"),
+            "advice-srpt": replace(paper[s], policy=advice, imitation_expert="srpt"),
+            # The extended recipe's warm start alone, at this scale (the 20x20 extended run itself starts from 10x10).
+            "advice-srpt-imitation-only": replace(
+                extended, robots=m, groups=m, iterations=extended.imitation_iterations
+            ),
+        }
+        runs += [Run(f"ablation/{key}/{s}", "ablation", config) for key, config in ablation.items()]
+
+    runs += [Run(f"paper-budget/{s}", "paper-budget", replace(paper[s], iterations=12000)) for s in ("5x5", "10x10")]
+    return runs
+
+
+RUNS: dict[str, Run] = {run.name: run for run in _registry()}
+GROUPS: tuple[str, ...] = tuple(dict.fromkeys(run.group for run in RUNS.values()))
+
+
+def run(name: str) -> Run:
+    """The run named ``name`` (or its ``-`` spelling, ``extended-20x20``); a ``KeyError`` naming the choices."""
+    aliases = {n.replace("/", "-"): n for n in RUNS}
+    key = name if name in RUNS else aliases.get(name)
+    if key is None:
+        raise KeyError(f"{name!r}: unknown; the runs are {', '.join(RUNS)}")
+    return RUNS[key]
+
+
+def checkpoint(name: str) -> Path:
+    """The checkpoint file of run ``name``."""
+    return run(name).path
+
+
+def selected(names: list[str]) -> list[Run]:
+    """The runs of the given groups or names, each after the run it continues (which is included, as training
+    it is needed first): the order in which ``mrta train --runs`` trains them."""
+    chosen: dict[str, Run] = {}
+    for name in names:
+        for r in [r for r in RUNS.values() if r.group == name] if name in GROUPS else [run(name)]:
+            chain = [r]
+            while chain[-1].after is not None:
+                chain.append(RUNS[chain[-1].after])
+            for link in reversed(chain):
+                chosen.setdefault(link.name, link)
+    return list(chosen.values())
+
+
+def relocated(run: Run, root: str | os.PathLike = CHECKPOINTS) -> tuple[TrainConfig, Path]:
+    """``run``'s config and checkpoint with the checkpoints folder at ``root`` (a run it continues included)."""
+    root = Path(root)
+    config = run.config
+    if run.after is not None:
+        config = replace(config, init_from=str(root / f"{run.after}.pt"))
+    return config, root / f"{run.name}.pt"
+
+
+def smoke(config: TrainConfig) -> TrainConfig:
+    """The quick path's stand-in of a recipe: three iterations of two rollouts (the warm start kept if any)."""
+    return replace(config, iterations=3, imitation_iterations=min(2, config.imitation_iterations), rollouts=2,
+                   validation_instances=2)  # fmt: skip
+
+
+def train_runs(names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False) -> list[Path]:
+    """Train (or continue) the runs of ``names`` (:func:`selected`) into ``root``, each after the run it continues;
+    ``quick``: their :func:`smoke` versions (never into the shipped checkpoints). Returns the checkpoints."""
+    from mrta.training.loop import train
+
+    if quick and Path(root).resolve() == CHECKPOINTS.resolve():
+        raise ValueError("the quick path's runs never go into the shipped checkpoints; give another root")
+    paths = []
+    for r in selected(names):
+        config, path = relocated(r, root)
+        train(smoke(config) if quick else config, path, resume=True)
+        paths.append(path)
+    return paths

@@ -1,0 +1,57 @@
+"""The registry of shipped runs: one place for every checkpoint, its recipe and its order."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from mrta.replication import ablation, runs, seeds
+from mrta.training.checkpoint import read_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_committed_checkpoint_has_a_run_and_every_run_its_recipe():
+    committed = {p.relative_to(ROOT / runs.CHECKPOINTS).with_suffix("").as_posix()
+                 for p in (ROOT / runs.CHECKPOINTS).rglob("*.pt")}  # fmt: skip
+    assert committed == set(runs.RUNS)
+    for run in runs.RUNS.values():  # the recipe is what the checkpoint was trained with (a longer run may stop early)
+        _, stored = read_checkpoint(ROOT / run.path)
+        assert replace(stored, iterations=run.config.iterations) == run.config, run.name
+
+
+def test_seed_runs_repeat_the_shipped_recipe_with_another_seed():
+    paper, start, follow = (runs.run(n) for n in ("seeds/paper/20x20-seed1", "seeds/extended/10x10-seed2",
+                                                  "seeds/extended/20x20-seed2"))  # fmt: skip
+    assert paper.config == replace(runs.run("20x20").config, seed=1)
+    assert start.config == replace(runs.run("extended/10x10").config, seed=2)
+    assert follow.after == start.name and follow.config.seed == 2
+    assert replace(follow.config, init_from="") == replace(runs.run("extended/20x20").config, seed=2, init_from="")
+
+
+def test_selected_runs_come_after_the_runs_they_continue():
+    names = [r.name for r in runs.selected(["extended/20x20", "seeds"])]
+    assert names[:2] == ["extended/10x10", "extended/20x20"]
+    for run in runs.selected(["seeds"]):
+        if run.after:
+            assert names.index(run.after) < names.index(run.name)
+    assert runs.run("extended-20x20") is runs.run("extended/20x20")
+    with pytest.raises(KeyError, match="unknown; the runs are"):
+        runs.run("7x7")
+
+
+def test_relocated_runs_continue_their_relocated_start(tmp_path):
+    config, path = runs.relocated(runs.run("extended/15x15"), tmp_path)
+    assert path == tmp_path / "extended/15x15.pt" and config.init_from == str(tmp_path / "extended/10x10.pt")
+    assert runs.smoke(config).iterations == 3
+
+
+def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
+    assert ablation.checkpoint_of(ablation.VARIANTS[2], tmp_path, "20x20") == tmp_path / "ablation/features/20x20.pt"
+    assert seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
+    assert seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
+
+
+def test_the_quick_path_never_trains_into_the_shipped_checkpoints():
+    with pytest.raises(ValueError, match="never go into the shipped checkpoints"):
+        runs.train_runs(["paper"], runs.CHECKPOINTS, quick=True)
