@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
-from scipy import stats
 
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
@@ -169,63 +167,3 @@ def to_csv(rows: Iterable[EpisodeRecord]) -> str:
 def write_csv(rows: Iterable[EpisodeRecord], path: str | os.PathLike, replace: bool = True) -> None:
     """Write the tidy table atomically (``replace=False``: never over an existing file)."""
     atomic_write_text(path, to_csv(rows), replace)
-
-
-def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
-    """Mean and the half-width of its Student-t confidence interval (0 for one value)."""
-    x = np.asarray(values, dtype=np.float64)
-    if len(x) < 2:
-        return float(x.mean()), 0.0
-    half = stats.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
-    return float(x.mean()), float(half)
-
-
-@dataclass(frozen=True)
-class Summary:
-    method: str
-    robots: int
-    groups: int
-    episodes: int
-    mean: float
-    ci95: float
-    std: float
-    mean_decision_ms: float
-
-
-def summarize(rows: Sequence[EpisodeRecord]) -> list[Summary]:
-    """Mean, std and 95% CI of the average completion time per (method, robots, groups)."""
-    keys = list(dict.fromkeys((r.method, r.robots, r.groups) for r in rows))
-    out = []
-    for key in keys:
-        sel = [r for r in rows if (r.method, r.robots, r.groups) == key]
-        values = [r.average_completion for r in sel]
-        mean, half = mean_ci(values)
-        out.append(
-            Summary(
-                *key,
-                episodes=len(sel),
-                mean=mean,
-                ci95=half,
-                std=float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
-                mean_decision_ms=float(np.mean([r.mean_decision_ms for r in sel])),
-            )
-        )
-    return out
-
-
-def compared(difference: float, half_width: float) -> str:
-    """A paired difference (lower is better) in words: "better" or "worse" when its 95% CI excludes zero."""
-    if difference + half_width < 0:
-        return "better"
-    return "worse" if difference - half_width > 0 else "no significant difference"
-
-
-def paired_difference(rows: Sequence[EpisodeRecord], method: str, reference: str) -> tuple[float, float]:
-    """Mean and 95% CI half-width of ``method - reference`` over the episodes both ran
-    (the same instance and seed: common random numbers make the pairing meaningful)."""
-    a = {(r.robots, r.groups, r.instance, r.seed): r.average_completion for r in rows if r.method == method}
-    b = {(r.robots, r.groups, r.instance, r.seed): r.average_completion for r in rows if r.method == reference}
-    common = sorted(set(a) & set(b))
-    if not common:
-        raise ValueError(f"no episodes shared by {method!r} and {reference!r}")
-    return mean_ci([a[k] - b[k] for k in common])

@@ -3,10 +3,11 @@ import csv
 import numpy as np
 import pytest
 
-from mrta.evaluate import evaluate, mean_ci, paired_difference, run_episode, summarize, write_csv
+from mrta.evaluate import evaluate, run_episode, write_csv
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.schedulers import make_scheduler
+from mrta.stats import mean_ci, paired_difference, summarize
 
 INSTANCES = instance_set("test", 4, 4, 4)
 MODEL = ExecutionModel(noise_std=500.0)

@@ -131,10 +131,11 @@ def add_run(sub) -> None:
 
 
 def evaluate(args: argparse.Namespace) -> int:
-    from mrta.evaluate import evaluate, summarize, write_csv
+    from mrta.evaluate import evaluate, write_csv
     from mrta.generate import instance_set
     from mrta.instance import load_instance
     from mrta.schedulers import SCHEDULERS
+    from mrta.stats import summarize
 
     duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
     if duplicates:

@@ -15,10 +15,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, Summary, compared, evaluate, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+from mrta.stats import Summary, compared, paired_difference, summarize
+from mrta.stats import markdown as table_markdown
 from mrta.training.checkpoint import run_cost
 
 CLASSICAL = ("srpt", "cpath")
@@ -112,15 +114,19 @@ def versus_text(row: dict, key: str) -> str:
 
 def markdown(rows: Sequence[dict], command: str) -> str:
     best = rows[0]["best_classical"]
-    lines = [
-        f"| change (each on top of the row above) | mean ± 95% CI | vs paper policy | vs {best} | iterations | hours |",
-        "|---|---|---|---|---|---|",
+    header = ["change (each on top of the row above)", "mean ± 95% CI", "vs paper policy", f"vs {best}", "iterations",
+              "hours"]  # fmt: skip
+    cells = [
+        [
+            r["change"],
+            f"{r['mean']:.0f} ± {r['ci95']:.0f}",
+            versus_text(r, "paper"),
+            versus_text(r, "best_classical"),
+            r["iterations_text"],
+            f"{r['hours']:.2f}",
+        ]  # fmt: skip
+        for r in rows
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['change']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus_text(r, 'paper')} | "
-            f"{versus_text(r, 'best_classical')} | {r['iterations_text']} | {r['hours']:.2f} |"
-        )
     note = (
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "
         "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
@@ -128,4 +134,4 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         "2-core CPU, with the run it started from (the 5x5, 15x15 and 20x20 extended runs continue the 10x10 one). All "
         "rows are our additions except the paper network's."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

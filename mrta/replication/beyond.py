@@ -11,23 +11,21 @@ numbers) and nothing is run twice.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
 from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
-from mrta.evaluate import EpisodeRecord, compared, evaluate, mean_ci, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.parallel import parallel_map
 from mrta.replication import experiments, paper
 from mrta.replication.calibrate import Profile
 from mrta.replication.experiments import EXTENDED, POLICY
+from mrta.stats import compared, markdown, mean_ci, paired_difference, summarize, table_csv
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
 """The strong classical schedulers (our additions)."""
@@ -38,14 +36,6 @@ LEARNED: tuple[str, ...] = (POLICY, EXTENDED)
 """The learned policies: the paper's network and our extended one."""
 METHODS: tuple[str, ...] = (*CLASSICAL, *LEARNED)
 LABELS = {**experiments.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
-
-
-def read_rows(path: str | os.PathLike) -> list[EpisodeRecord]:
-    """The tidy per-episode table written by :func:`mrta.evaluate.write_csv`."""
-    types = {f.name: f.type for f in fields(EpisodeRecord)}
-    cast = {"str": str, "int": int, "float": float}
-    with Path(path).open() as fh:
-        return [EpisodeRecord(**{k: cast[types[k]](v) for k, v in row.items()}) for row in csv.DictReader(fh)]
 
 
 def run_on_test_sets(
@@ -118,58 +108,50 @@ def _present(rows: Sequence, attribute: str = "means") -> list[str]:
 
 
 def strength_csv(table: Sequence[StrengthRow]) -> str:
+    """The strength table as CSV: per method its mean, CI, decision time and difference to MinInterfere, then the
+    learned policies against the strongest classical scheduler."""
     methods = _present(table)
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(
-        ["scale", "episodes"]
-        + [
-            f"{m}_{k}"
-            for m in methods
-            for k in ("mean", "ci95", "decision_ms", "vs_mininterfere", "vs_mininterfere_ci95")
-        ]
-        + ["best_classical"]
-        + [f"{m}_vs_best{k}" for m in LEARNED for k in ("", "_ci95")]
-    )
+    records = []
     for r in table:
-        cells: list = [r.scale, r.episodes]
+        record: dict = {"scale": r.scale, "episodes": r.episodes}
         for m in methods:
-            rel, half = r.vs_mininterfere.get(m, ("", ""))
-            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.decision_ms.get(m, ""), rel, half]
-        cells += [r.best_classical] + [v for m in LEARNED for v in r.learned_vs_best.get(m, ("", ""))]
-        writer.writerow(cells)
-    return out.getvalue()
+            rel, half = r.vs_mininterfere.get(m, (None, None))
+            record |= {f"{m}_mean": r.means.get(m), f"{m}_ci95": r.ci95.get(m),
+                       f"{m}_decision_ms": r.decision_ms.get(m), f"{m}_vs_mininterfere": rel,
+                       f"{m}_vs_mininterfere_ci95": half}  # fmt: skip
+        record["best_classical"] = r.best_classical
+        for m in LEARNED:
+            rel, half = r.learned_vs_best.get(m, (None, None))
+            record |= {f"{m}_vs_best": rel, f"{m}_vs_best_ci95": half}
+        records.append(record)
+    return table_csv(records)
 
 
 def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
     methods = _present(table)
     learned = [m for m in LEARNED if any(m in r.learned_vs_best for r in table)]
-    lines = [
-        "| scale | "
-        + " | ".join(LABELS[m] for m in methods)
-        + "".join(f" | {LABELS[m]} vs strongest classical" for m in learned)
-        + " |",
-        "|" + "---|" * (len(methods) + len(learned) + 1),
-    ]
+    cells = []
     for r in table:
-        cells = []
+        line = [r.scale]
         for m in methods:
             if m not in r.means:
-                cells.append("-")
+                line.append("-")
                 continue
             cell = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
             if m in r.vs_mininterfere:
                 rel, half = r.vs_mininterfere[m]
                 cell += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
-            cells.append(cell)
+            line.append(cell)
         for m in learned:
             if m not in r.learned_vs_best:
-                cells.append("-")
+                line.append("-")
                 continue
             rel, half = r.learned_vs_best[m]
-            word = compared(rel, half)
-            cells.append(f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{word}**")
-        lines.append(f"| {r.scale} | " + " | ".join(cells) + " |")
+            line.append(
+                f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{compared(rel, half)}**"
+            )
+        cells.append(line)
+    header = ["scale", *(LABELS[m] for m in methods), *(f"{LABELS[m]} vs strongest classical" for m in learned)]
     times = " · ".join(
         f"{LABELS[m]} " + "/".join(f"{r.decision_ms[m]:.3g}" for r in table if m in r.decision_ms) for m in methods
     )
@@ -181,7 +163,7 @@ def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
         "paper. "
         f"Mean decision time in ms, scale by scale: {times}."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def sweep_points(table: Sequence[StrengthRow]) -> list[dict]:
@@ -258,18 +240,13 @@ def gap_table(noise_free: Sequence[EpisodeRecord], bounds: Sequence[dict]) -> li
 
 def gap_markdown(table: Sequence[dict], command: str) -> str:
     methods = [m for m in METHODS if any(f"{m}_gap" in r for r in table)]
-    lines = [
-        "| scale | best lower bound | CP-SAT | " + " | ".join(LABELS[m] for m in methods) + " |",
-        "|" + "---|" * (len(methods) + 3),
-    ]
+    cells = []
     for r in table:
         lift = "" if r["cpsat_lift_mean"] == "" else f"; {100 * r['cpsat_lift_mean']:+.2f}% over the closed form"
-        cells = [
+        gaps = [
             f"{100 * r[f'{m}_gap']:+.0f}% ± {100 * r[f'{m}_gap_ci95']:.0f}" if f"{m}_gap" in r else "-" for m in methods
         ]
-        lines.append(
-            f"| {r['scale']} | {r['bound_mean']:.0f} | {r['cpsat_statuses']}{lift} | " + " | ".join(cells) + " |"
-        )
+        cells.append([r["scale"], f"{r['bound_mean']:.0f}", f"{r['cpsat_statuses']}{lift}", *gaps])
     note = (
         "Noise-free optimality gap (ours, not in the paper): every method run with the execution noise off on the "
         f"{table[0]['instances']} test instances of each scale, as `result / lower bound - 1` per instance, mean ± 95% "
@@ -277,7 +254,8 @@ def gap_markdown(table: Sequence[dict], command: str) -> str:
         "relaxation of `mrta.bounds`; it ignores travel between groups and idle robots, so the true optimum lies "
         "somewhere between the bound and the best method: a gap is an upper limit on how far a method is from optimal."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    header = ["scale", "best lower bound", "CP-SAT", *(LABELS[m] for m in methods)]
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 # ------------------------------------------------------------------------------------------- sensitivity
@@ -327,21 +305,19 @@ def sensitivity_table(rows_by_profile: Mapping[str, Sequence[EpisodeRecord]]) ->
 
 
 def sensitivity_markdown(table: Sequence[dict], calibrated: Sequence[StrengthRow], command: str) -> str:
-    lines = ["| profile | scale | ranking (lowest mean first) | best vs MinInterfere |", "|---|---|---|---|"]
+    cells = []
     for r in calibrated:
         ranking = sorted((m for m in r.means if m in CLASSICAL), key=r.means.get)
         rel, half = r.vs_mininterfere.get(ranking[0], (np.nan, np.nan))
-        lines.append(
-            f"| calibrated (default) | {r.scale} | {' < '.join(ranking)} | {100 * rel:+.1f}% ± {100 * half:.1f} |"
-        )
+        cells.append(["calibrated (default)", r.scale, " < ".join(ranking), f"{100 * rel:+.1f}% ± {100 * half:.1f}"])
     for r in table:
-        lines.append(
-            f"| {r['profile']} | {r['scale']} | {r['ranking']} | "
-            f"{100 * r['best_vs_mininterfere']:+.1f}% ± {100 * r['best_vs_mininterfere_ci95']:.1f} |"
-        )
+        margin = f"{100 * r['best_vs_mininterfere']:+.1f}% ± {100 * r['best_vs_mininterfere_ci95']:.1f}"
+        cells.append([r["profile"], r["scale"], r["ranking"], margin])
     note = (
         "The classical schedulers under the semantics the calibration rejected (ours): the calibration grid's best "
         "event-driven and best coalition-release profiles, read from `calibration.json`, on the same test instances "
         "and noise seeds (the lookahead is left out for its cost). The policy is not retrained for them."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return markdown(["profile", "scale", "ranking (lowest mean first)", "best vs MinInterfere"], cells) + (
+        f"\n\n{note}\n\nMade by: `{command}`\n"
+    )

@@ -7,19 +7,18 @@ from a checkpoint and decoded greedily.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 import platform
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, evaluate, mean_ci, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import instance_set
 from mrta.replication import paper
+from mrta.stats import markdown, mean_ci, paired_difference, summarize, table_csv
 from mrta.training.checkpoint import CheckpointPolicy
 
 POLICY = "policy"
@@ -119,26 +118,21 @@ def _method_order(rows: Sequence[Table1Row]) -> list[str]:
 
 
 def table1_csv(rows: Sequence[Table1Row]) -> str:
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
+    """Table I as CSV: per method its mean, CI and the paper's number, then the improvement columns."""
     methods = _method_order(rows)
-    writer.writerow(
-        ["scale"]
-        + [f"{m}_{k}" for m in methods for k in ("mean", "ci95", "paper")]
-        + ["best_baseline", "improvement", "improvement_ci95", "paper_improvement"]
-    )
+    records = []
     for r in rows:
-        cells = [r.scale]
+        record: dict = {"scale": r.scale}
         for m in methods:
-            cells += [r.means.get(m, ""), r.ci95.get(m, ""), r.reported.get(paper_column(m), "")]
-        cells += [
-            r.best_baseline,
-            "" if r.improvement is None else r.improvement,
-            "" if r.improvement_ci95 is None else r.improvement_ci95,
-            r.reported_improvement,
-        ]
-        writer.writerow(cells)
-    return out.getvalue()
+            record |= {
+                f"{m}_mean": r.means.get(m),
+                f"{m}_ci95": r.ci95.get(m),
+                f"{m}_paper": r.reported.get(paper_column(m)),
+            }
+        record |= {"best_baseline": r.best_baseline, "improvement": r.improvement,
+                   "improvement_ci95": r.improvement_ci95, "paper_improvement": r.reported_improvement}  # fmt: skip
+        records.append(record)
+    return table_csv(records)
 
 
 LABELS = {
@@ -158,29 +152,26 @@ def _paper_best_baseline(row: Table1Row) -> str | None:
 
 def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
     methods = _method_order(rows)
-    head = "| scale | " + " | ".join(LABELS[m] for m in methods) + " | improvement over best baseline |"
-    lines = [head, "|" + "---|" * (len(methods) + 2)]
+    cells = []
     for r in rows:
-        cells = []
+        line = [r.scale]
         for m in methods:
             if m not in r.means:
-                cells.append("-")
+                line.append("-")
                 continue
             reported = r.reported.get(paper_column(m))
-            cells.append(
-                f"{r.means[m]:.0f} ± {r.ci95[m]:.0f} (paper {reported:.0f})"
-                if reported
-                else f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
-            )
+            value = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
+            line.append(f"{value} (paper {reported:.0f})" if reported else value)
         paper_best = _paper_best_baseline(r)
         quoted = f"paper {100 * r.reported_improvement:+.1f}% vs {LABELS[paper_best]}" if paper_best else "paper -"
         if r.improvement is None:
-            imp = f"- ({quoted})"
+            line.append(f"- ({quoted})")
         else:
-            imp = (
+            line.append(
                 f"{100 * r.improvement:+.1f}% ± {100 * r.improvement_ci95:.1f} vs {LABELS[r.best_baseline]} ({quoted})"
             )
-        lines.append(f"| {r.scale} | " + " | ".join(cells) + f" | {imp} |")
+        cells.append(line)
+    header = ["scale", *(LABELS[m] for m in methods), "improvement over best baseline"]
     episodes = "/".join(str(e) for e in sorted({r.episodes for r in rows}))
     note = (
         f"Mean average task-group completion time over the {episodes} test episodes of each scale, ± the half-width "
@@ -188,7 +179,7 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
         "best baseline at that scale (common random numbers), with its 95% CI; in brackets the paper's Ours "
         "against the paper's best baseline at that scale, which may be another one. The policy is decoded greedily."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def hardware() -> str:
@@ -216,31 +207,30 @@ def table2_markdown(rows: Sequence[EpisodeRecord], command: str) -> str:
     times = decision_times(rows)
     scales = list(dict.fromkeys((r.robots, r.groups) for r in rows))
     methods = [m for m in (*paper.BASELINES, POLICY) if any(r.method == m for r in rows)]
-    lines = ["| scale | " + " | ".join(LABELS[m] for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
+    cells = []
     for scale in scales:
-        cells = []
+        line = [f"{scale[0]}x{scale[1]}"]
         for m in methods:
             if (m, scale) not in times:
-                cells.append("-")
+                line.append("-")
                 continue
             mean, half, reported = times[(m, scale)]
-            cells.append(f"{mean:.3f} ± {half:.3f}" + (f" (paper {reported})" if reported else ""))
-        lines.append(f"| {scale[0]}x{scale[1]} | " + " | ".join(cells) + " |")
+            line.append(f"{mean:.3f} ± {half:.3f}" + (f" (paper {reported})" if reported else ""))
+        cells.append(line)
     note = (
         f"Mean wall time of one decision in ms (± 95% CI over instances), measured around every `act` call. "
         f"Here: {hardware()}. Paper: {paper.TABLE2_HARDWARE}."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return markdown(["scale", *(LABELS[m] for m in methods)], cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def table2_csv(rows: Sequence[EpisodeRecord]) -> str:
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["scale", "method", "mean_decision_ms", "ci95", "paper_ms", "hardware"])
     where = hardware()
-    for (method, (robots, groups)), (mean, half, reported) in decision_times(rows).items():
-        writer.writerow([f"{robots}x{groups}", method, mean, half, reported, where])
-    return out.getvalue()
+    return table_csv(
+        {"scale": f"{robots}x{groups}", "method": method, "mean_decision_ms": mean, "ci95": half,
+         "paper_ms": reported, "hardware": where}
+        for (method, (robots, groups)), (mean, half, reported) in decision_times(rows).items()
+    )  # fmt: skip
 
 
 def figure4_summary(rows: Sequence[EpisodeRecord]) -> list[dict]:
@@ -263,34 +253,23 @@ def figure4_summary(rows: Sequence[EpisodeRecord]) -> list[dict]:
 def figure4_markdown(summary: Sequence[dict], command: str) -> str:
     """Figure 4's numbers: each method's mean per number of groups, and the policy against the best baseline."""
     methods = [m for m in (*paper.BASELINES, POLICY) if f"{m}_mean" in summary[0]]
-    lines = [
-        "| groups | " + " | ".join(LABELS[m] for m in methods) + " | policy - best baseline |",
-        "|" + "---|" * (len(methods) + 2),
-    ]
+    cells = []
     for row in summary:
-        cells = [f"{row[f'{m}_mean']:.0f} ± {row[f'{m}_ci95']:.0f}" for m in methods]
         diff = "-"
         if "policy_minus_best" in row:
             diff = f"{row['policy_minus_best']:+.0f} ± {row['policy_minus_best_ci95']:.0f}"
             diff += f" vs {LABELS[row['best_baseline']]}"
-        lines.append(f"| {row['groups']} | " + " | ".join(cells) + f" | {diff} |")
+        cells.append([row["groups"], *(f"{row[f'{m}_mean']:.0f} ± {row[f'{m}_ci95']:.0f}" for m in methods), diff])
     note = (
         "20 robots; mean average completion time ± 95% CI over the test instances; last column the paired "
         "difference of the 20x20 policy to the best baseline at that size, with its 95% CI. The paper gives "
         "Figure 4 as an image only, so there are no paper numbers to set beside these."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
-
-
-def dicts_to_csv(rows: Sequence[dict]) -> str:
-    out = io.StringIO()
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    writer = csv.DictWriter(out, fieldnames=keys, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return out.getvalue()
+    header = ["groups", *(LABELS[m] for m in methods), "policy - best baseline"]
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def write(path: str | os.PathLike, text: str) -> Path:
+    """``text`` written atomically to ``path`` (a table's CSV or markdown)."""
     atomic_write_text(path, text)
     return Path(path)

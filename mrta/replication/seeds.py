@@ -15,10 +15,12 @@ import statistics
 from collections.abc import Sequence
 from pathlib import Path
 
-from mrta.evaluate import EpisodeRecord, mean_ci, paired_difference, summarize
+from mrta.evaluate import EpisodeRecord
 from mrta.replication import runs
 from mrta.replication.ablation import beside_classical, best_classical, versus_text
 from mrta.replication.experiments import EXTENDED, POLICY
+from mrta.stats import markdown as table_markdown
+from mrta.stats import mean_ci, paired_difference, summarize
 from mrta.training.checkpoint import run_cost
 
 SEEDS = (0, *runs.TRAINING_SEEDS)
@@ -86,22 +88,16 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
 
 def markdown(rows: Sequence[dict], command: str) -> str:
     best = rows[0]["best_classical"]
-    lines = [
-        f"| policy | training seed | mean ± 95% CI | vs {best} (paired) | iterations | hours |",
-        "|---|---|---|---|---|---|",
-    ]
+    cells = []
     for r in rows:
         if r["seed"] == "all":
             versus = f"{100 * r['vs_best']:+.1f}%; {r['seeds_better']} of {r['seeds']} seeds better"
-            lines.append(
-                f"| **{r['policy']}** | **{r['seeds']} seeds** | **{r['mean']:.0f} ± {r['ci95']:.0f}** "
-                f"(std {r['std']:.0f}) | {versus} | | {r['hours']:.2f} |"
-            )
+            mean = f"**{r['mean']:.0f} ± {r['ci95']:.0f}** (std {r['std']:.0f})"
+            cells.append([f"**{r['policy']}**", f"**{r['seeds']} seeds**", mean, versus, "", f"{r['hours']:.2f}"])
         else:
-            lines.append(
-                f"| {r['policy']} | {r['seed']} | {r['mean']:.0f} ± {r['ci95']:.0f} | {versus_text(r, 'best')} | "
-                f"{r['iterations_text']} | {r['hours']:.2f} |"
-            )
+            cells.append([r["policy"], r["seed"], f"{r['mean']:.0f} ± {r['ci95']:.0f}", versus_text(r, "best"),
+                          r["iterations_text"], f"{r['hours']:.2f}"])  # fmt: skip
+    header = ["policy", "training seed", "mean ± 95% CI", f"vs {best} (paired)", "iterations", "hours"]
     note = (
         f"{rows[0]['scale']}: each seed's checkpoint on the same test episodes (greedy decoding, common random numbers "
         "with the classical schedulers). A seed's row: its mean with the 95% CI over episodes, and its paired "
@@ -110,4 +106,4 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         "Iterations and hours: training on this machine's 2 cores, the extended policy's including its own 10x10 "
         "start."
     )
-    return "\n".join(lines) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

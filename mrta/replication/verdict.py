@@ -7,15 +7,14 @@ read from ``table1.csv``, ``table2.csv``, ``figure4.csv`` and ``calibration.json
 
 from __future__ import annotations
 
-import csv
 import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from mrta.evaluate import compared
 from mrta.replication import paper
 from mrta.replication.beyond import METHODS, OURS
+from mrta.stats import compared, read_table
 
 FLAT_TOLERANCE = 0.15
 """C2: a method is flat when its largest mean over the four scales is within 15% of its smallest."""
@@ -31,11 +30,6 @@ class Claim:
     statement: str
     reproduced: bool
     evidence: str
-
-
-def _read_csv(path: Path) -> list[dict]:
-    with path.open() as fh:
-        return list(csv.DictReader(fh))
 
 
 def claim_c1(table1: list[dict]) -> Claim:
@@ -236,18 +230,18 @@ def our_claims(results: Path) -> list[Claim]:
     """The claims of our own (not the paper's), where notebook 06's files exist."""
     if not (results / "strength.csv").exists():
         return []
-    strength = _read_csv(results / "strength.csv")
-    sweep = _read_csv(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
+    strength = read_table(results / "strength.csv")
+    sweep = read_table(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
     return [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
 
 
 def claims(results: Path) -> list[Claim]:
-    table1 = _read_csv(results / "table1.csv")
+    table1 = read_table(results / "table1.csv")
     return [
         claim_c1(table1),
         claim_c2(table1),
-        claim_c3(_read_csv(results / "table2.csv")),
-        claim_c4(_read_csv(results / "figure4.csv")),
+        claim_c3(read_table(results / "table2.csv")),
+        claim_c4(read_table(results / "figure4.csv")),
     ]
 
 
@@ -273,7 +267,7 @@ def training_summary(checkpoints: Path) -> str:
             if not log.exists():
                 lines.append(f"- {label} {m}x{n}: no checkpoint")
                 continue
-            rows = _read_csv(log)
+            rows = read_table(log)
             hours = sum(float(r["time/seconds"]) for r in rows) / 3600
             phases = {p: sum(r.get("train/phase") == p for r in rows) for p in ("imitation", "reinforce", "ppo")}
             spent = ", ".join(f"{k} {v}" for k, v in phases.items() if v)
@@ -304,9 +298,9 @@ def _verdict_lines(results: Path) -> list[str]:
                 "",
             ]
         if (results / "gaps.csv").exists():
-            lines += [f"- **Gap to the bound (ours).** {gap_summary(_read_csv(results / 'gaps.csv'))}", ""]
+            lines += [f"- **Gap to the bound (ours).** {gap_summary(read_table(results / 'gaps.csv'))}", ""]
         if (results / SEEDS_FILE).exists():
-            lines += [f"- **Training variance (ours).** {seed_summary(_read_csv(results / SEEDS_FILE))}", ""]
+            lines += [f"- **Training variance (ours).** {seed_summary(read_table(results / SEEDS_FILE))}", ""]
     return lines
 
 
@@ -381,9 +375,9 @@ def headline(results: Path, checkpoints: Path) -> str:
             f"Measured: {claim.evidence}."
         )
     if (results / "gaps.csv").exists():
-        parts.append(f"- Gap to the bound (ours): {gap_summary(_read_csv(results / 'gaps.csv'))}")
+        parts.append(f"- Gap to the bound (ours): {gap_summary(read_table(results / 'gaps.csv'))}")
     if (results / SEEDS_FILE).exists():
-        parts.append(f"- Training variance (ours): {seed_summary(_read_csv(results / SEEDS_FILE))}")
+        parts.append(f"- Training variance (ours): {seed_summary(read_table(results / SEEDS_FILE))}")
     parts += [
         "",
         f"Simulator calibration: {calibration_summary(results)}",

@@ -4,6 +4,7 @@ import pytest
 
 from mrta.evaluate import EpisodeRecord, write_csv
 from mrta.replication import beyond, verdict
+from mrta.stats import read_episodes
 
 
 def record(method, instance, value, groups=5, ms=0.01):
@@ -17,7 +18,7 @@ def episodes(values: dict[str, list[float]], groups=5) -> list[EpisodeRecord]:
 def test_episode_files_read_back_exactly(tmp_path):
     rows = episodes({"mininterfere": [50000.5, 51000.25], "srpt": [40000.0, 41000.0]})
     write_csv(rows, tmp_path / "rows.csv")
-    assert beyond.read_rows(tmp_path / "rows.csv") == rows
+    assert read_episodes(tmp_path / "rows.csv") == rows
 
 
 def test_strength_table_pairs_every_method_with_mininterfere_and_the_policy_with_the_best():

@@ -1,10 +1,12 @@
 import csv
 import io
+import re
 
 import pytest
 
 from mrta.replication import experiments as ex
 from mrta.replication import paper
+from mrta.stats import table_csv
 from mrta.training.config import TrainConfig
 from mrta.training.loop import train
 
@@ -33,7 +35,7 @@ def test_table1_puts_the_paper_beside_every_cell(checkpoint):
     parsed = list(csv.DictReader(io.StringIO(ex.table1_csv(table))))
     assert parsed[0]["policy_paper"] == "49079.7" and parsed[1]["policy_mean"] == ""
     table2 = ex.table2_markdown(rows, "cmd")
-    assert "(paper 5.0)" in table2 and "| 10x10 |" in table2 and "- |" in table2
+    assert "(paper 5.0)" in table2 and re.search(r"\| 10x10 +\|", table2) and re.search(r"\| - +\|", table2)
 
 
 def test_figure4_summary_pairs_the_policy_with_the_best_baseline(checkpoint):
@@ -44,4 +46,4 @@ def test_figure4_summary_pairs_the_policy_with_the_best_baseline(checkpoint):
         best = s["best_baseline"]
         assert s[f"{best}_mean"] == min(s[f"{m}_mean"] for m in paper.BASELINES)
         assert s["policy_minus_best"] == pytest.approx(s["policy_mean"] - s[f"{best}_mean"])
-    assert ex.dicts_to_csv(summary).startswith("robots,groups,best_baseline")
+    assert table_csv(summary).startswith("robots,groups,best_baseline")
