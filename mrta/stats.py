@@ -108,7 +108,9 @@ def read_episodes(path: str | os.PathLike) -> list[EpisodeRecord]:
 
 def table_csv(rows: Sequence[dict] | pd.DataFrame) -> str:
     """A table (a DataFrame, or dicts whose keys are its columns, in first-seen order) as CSV; missing cells empty."""
-    frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows))
+    # Records keep their Python values (dtype object): an int stays an int beside missing cells, a float is written
+    # as its shortest repr, and None as an empty cell.
+    frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows), dtype=object)
     buffer = io.StringIO()
     frame.to_csv(buffer, index=False, lineterminator="\n")
     return buffer.getvalue()

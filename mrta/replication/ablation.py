@@ -18,13 +18,13 @@ from pathlib import Path
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
-from mrta.replication.experiments import EXTENDED, POLICY, policy_factory
+from mrta.replication.paper_tables import EXTENDED, POLICY, policy_factory
 from mrta.stats import Summary, compared, paired_difference, summarize
 from mrta.stats import markdown as table_markdown
 from mrta.training.checkpoint import run_cost
 
 CLASSICAL = ("srpt", "cpath")
-"""The strongest classical schedulers of notebook 06 (the reference of the last column)."""
+"""The strongest classical schedulers of notebook 05 (the reference of the last column)."""
 
 
 @dataclass(frozen=True)

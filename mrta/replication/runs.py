@@ -6,7 +6,7 @@ A run's name is its checkpoint's path under :data:`CHECKPOINTS` without ``.pt``
 too). ``mrta train --runs GROUP ...`` and the Makefile's train targets train the runs of a
 group (or named runs) into their checkpoints, each after the run it continues
 (``init_from``), resuming where each stopped. The tables (the ablation, the training
-seeds) and notebook 06 read their checkpoints from here; nothing else lists runs or paths.
+seeds) and the notebooks read their checkpoints from here; nothing else lists runs or paths.
 Adding a run is one entry in :func:`_registry`.
 
 Groups:
@@ -185,3 +185,25 @@ def train_runs(names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: b
         train(smoke(config) if quick else config, path, resume=True)
         paths.append(path)
     return paths
+
+
+REPOSITORY = Path(__file__).resolve().parents[2]
+"""The repository's root: relative paths of the replication are read from it, whatever the working directory
+(``make lab`` runs its kernels in ``notebooks/``)."""
+
+
+def in_repository(path: str | os.PathLike) -> Path:
+    """``path`` itself if absolute, else the same path under :data:`REPOSITORY`."""
+    path = Path(path)
+    return path if path.is_absolute() else REPOSITORY / path
+
+
+def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], Path]:
+    """The shipped checkpoint of ``policy`` (``paper`` or ``extended``) at each scale, under ``root``: a missing one
+    is a ``FileNotFoundError`` naming it (a table never loses its policy column silently)."""
+    prefix = {"paper": "", "extended": "extended/"}[policy]
+    out = {(m, n): in_repository(relocated(run(f"{prefix}{m}x{n}"), root)[1]) for m, n in scales}
+    missing = [str(p) for p in out.values() if not p.exists()]
+    if missing:
+        raise FileNotFoundError(f"missing checkpoint(s): {', '.join(missing)} (make train writes them)")
+    return out

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from mrta.replication import ablation, runs, seeds
+from mrta.replication import ablation, runs, training_seeds
 from mrta.training.checkpoint import read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -48,8 +48,8 @@ def test_relocated_runs_continue_their_relocated_start(tmp_path):
 
 def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
     assert ablation.checkpoint_of(ablation.VARIANTS[2], tmp_path, "20x20") == tmp_path / "ablation/features/20x20.pt"
-    assert seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
-    assert seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
+    assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
+    assert training_seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
 
 
 def test_the_quick_path_never_trains_into_the_shipped_checkpoints():

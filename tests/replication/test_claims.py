@@ -1,8 +1,6 @@
 import csv
 
-import pytest
-
-from mrta.replication import verdict
+from mrta.replication import claims
 
 
 def write_csv(path, rows):
@@ -31,12 +29,12 @@ def test_c1_and_c2_follow_their_criteria():
         table1_row(s, 60000 + 10000 * i, 55000 + 9000 * i, 50000 + 500 * i, 48000, 0.04, 0.01)
         for i, s in enumerate(["5x5", "10x10", "15x15", "20x20"])
     ]
-    assert verdict.claim_c1(good).reproduced and verdict.claim_c2(good).reproduced
+    assert claims.claim_c1(good).reproduced and claims.claim_c2(good).reproduced
     not_significant = [dict(r, improvement_ci95=0.05) for r in good]
-    assert not verdict.claim_c1(not_significant).reproduced
+    assert not claims.claim_c1(not_significant).reproduced
     rising_mini = [dict(r, mininterfere_mean=40000 + 5000 * i) for i, r in enumerate(good)]
-    assert not verdict.claim_c2(rising_mini).reproduced
-    assert "spread" in verdict.claim_c2(rising_mini).evidence
+    assert not claims.claim_c2(rising_mini).reproduced
+    assert "spread" in claims.claim_c2(rising_mini).evidence
 
 
 def test_c3_compares_growth_and_multiple():
@@ -45,9 +43,9 @@ def test_c3_compares_growth_and_multiple():
         for m in (5, 10, 15, 20)
         for method, ms in [("random", 1.0), ("gch", 1.2), ("mininterfere", 1.1), ("policy", 4.0 + m / 20)]
     ]
-    assert verdict.claim_c3(rows).reproduced
+    assert claims.claim_c3(rows).reproduced
     fast_heuristics = [dict(r, mean_decision_ms=0.01) if r["method"] != "policy" else r for r in rows]
-    claim = verdict.claim_c3(fast_heuristics)
+    claim = claims.claim_c3(fast_heuristics)
     assert not claim.reproduced and "microseconds" in claim.evidence
 
 
@@ -62,20 +60,10 @@ def test_c4_needs_every_size(tmp_path):
         }
         for g in (25, 30)
     ]
-    assert verdict.claim_c4(rows).reproduced
+    assert claims.claim_c4(rows).reproduced
     rows[1]["policy_minus_best_ci95"] = 2000.0
-    claim = verdict.claim_c4(rows)
+    claim = claims.claim_c4(rows)
     assert not claim.reproduced and "not at 30 groups" in claim.evidence
-
-
-def test_readme_block_is_replaced_between_markers(tmp_path):
-    readme = tmp_path / "README.md"
-    readme.write_text(f"intro\n{verdict.README_BEGIN}\nold\n{verdict.README_END}\nrest\n")
-    verdict.update_readme(readme, "new table")
-    assert readme.read_text() == f"intro\n{verdict.README_BEGIN}\nnew table\n{verdict.README_END}\nrest\n"
-    readme.write_text("no markers")
-    with pytest.raises(ValueError, match="no <!-- results:begin -->"):
-        verdict.update_readme(readme, "x")
 
 
 def test_seed_summary_reads_the_spread_rows_only():
@@ -84,9 +72,9 @@ def test_seed_summary_reads_the_spread_rows_only():
         {"scale": "20x20", "policy": "extended", "seed": "all", "mean": "37100.4", "ci95": "300.2", "std": "120.9",
          "vs_best": "-0.0151", "best_classical": "srpt", "seeds_better": "2", "seeds": "3"},
     ]  # fmt: skip
-    text = verdict.seed_summary(rows)
+    text = claims.seed_summary(rows)
     assert text == (
         "at 20x20, the mean over training seeds with a 95% t-interval over seeds: "
         "extended 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
     )
-    assert verdict.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
+    assert claims.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."

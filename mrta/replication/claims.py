@@ -1,19 +1,18 @@
-"""The verdict on each claim of the paper, computed from the result files.
+"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O3), from the result files.
 
-Each claim has a stated criterion; the verdict says *reproduced* or *not
-reproduced* with the measured numbers. Nothing here is typed by hand: it is all
-read from ``table1.csv``, ``table2.csv``, ``figure4.csv`` and ``calibration.json``.
+Each claim has a stated criterion; the judgement says *reproduced* (ours: *holds*) or not,
+with the measured numbers. Nothing here is typed by hand: it is all read from the tables
+in ``results/`` (``table1.csv``, ``table2.csv``, ``figure4.csv``, ``strength.csv``, ...).
+:mod:`mrta.replication.report` renders them.
 """
 
 from __future__ import annotations
 
-import json
-import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mrta.replication import paper
-from mrta.replication.beyond import METHODS, OURS
+from mrta.replication.baselines import METHODS, OURS
 from mrta.stats import compared, read_table
 
 FLAT_TOLERANCE = 0.15
@@ -30,6 +29,18 @@ class Claim:
     statement: str
     reproduced: bool
     evidence: str
+    ours: bool = False
+    """A claim of our own, not the paper's (worded "holds" rather than "reproduced")."""
+
+    @property
+    def status(self) -> str:
+        if self.ours:
+            return "holds" if self.reproduced else "does not hold"
+        return "reproduced" if self.reproduced else "not reproduced"
+
+    def line(self) -> str:
+        """The claim as one markdown bullet: what results/README.md and the README both show."""
+        return f"- **{self.key}{' (ours)' if self.ours else ''}, {self.status}.** {self.statement} {self.evidence}."
 
 
 def claim_c1(table1: list[dict]) -> Claim:
@@ -227,12 +238,12 @@ def gap_summary(gaps: list[dict]) -> str:
 
 
 def our_claims(results: Path) -> list[Claim]:
-    """The claims of our own (not the paper's), where notebook 06's files exist."""
+    """The claims of our own (not the paper's), where notebook 05's files exist."""
     if not (results / "strength.csv").exists():
         return []
     strength = read_table(results / "strength.csv")
     sweep = read_table(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
-    return [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
+    return [replace(c, ours=True) for c in (claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep))]
 
 
 def claims(results: Path) -> list[Claim]:
@@ -243,149 +254,3 @@ def claims(results: Path) -> list[Claim]:
         claim_c3(read_table(results / "table2.csv")),
         claim_c4(read_table(results / "figure4.csv")),
     ]
-
-
-def calibration_summary(results: Path) -> str:
-    data = json.loads((results / "calibration.json").read_text())
-    best = data["best"]
-    profile = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in best["profile"].items())
-    cells = "; ".join(
-        f"{m}: " + " / ".join(f"{100 * e:+.1f}%" for e in errors) for m, errors in best["relative_errors"].items()
-    )
-    return (
-        f"Best fit (RMS log ratio {best['loss']:.4f} over the 12 baseline cells of Table I): {profile}. "
-        f"Relative error per cell (5x5 / 10x10 / 15x15 / 20x20): {cells}."
-    )
-
-
-def training_summary(checkpoints: Path) -> str:
-    """One line per shipped checkpoint, paper policy then extended: iterations, phases, training time."""
-    lines = []
-    for label, folder in (("paper policy", checkpoints), ("extended policy (ours)", checkpoints / "extended")):
-        for m, n in paper.SCALES:
-            log = folder / f"{m}x{n}.csv"
-            if not log.exists():
-                lines.append(f"- {label} {m}x{n}: no checkpoint")
-                continue
-            rows = read_table(log)
-            hours = sum(float(r["time/seconds"]) for r in rows) / 3600
-            phases = {p: sum(r.get("train/phase") == p for r in rows) for p in ("imitation", "reinforce", "ppo")}
-            spent = ", ".join(f"{k} {v}" for k, v in phases.items() if v)
-            validated = [float(r["validation/average_completion"]) for r in rows if r["validation/average_completion"]]
-            config = folder / f"{m}x{n}.config.json"
-            start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
-            lines.append(
-                f"- {label} {m}x{n}: {len(rows)} iterations ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
-                f"REINFORCE), {hours:.2f} h on this machine's CPU"
-                + (f" after starting from {start}" if start else "")
-                + f", best greedy validation {min(validated):.0f}"
-            )
-    return "\n".join(lines)
-
-
-def _verdict_lines(results: Path) -> list[str]:
-    lines = []
-    for claim in claims(results):
-        status = "reproduced" if claim.reproduced else "not reproduced"
-        lines += [f"- **{claim.key}, {status}.** {claim.statement} {claim.evidence}.", ""]
-    ours = our_claims(results)
-    if ours:
-        lines += ["Claims of our own, not the paper's:", ""]
-        for claim in ours:
-            lines += [
-                f"- **{claim.key} (ours), {'holds' if claim.reproduced else 'does not hold'}.** "
-                f"{claim.statement} {claim.evidence}.",
-                "",
-            ]
-        if (results / "gaps.csv").exists():
-            lines += [f"- **Gap to the bound (ours).** {gap_summary(read_table(results / 'gaps.csv'))}", ""]
-        if (results / SEEDS_FILE).exists():
-            lines += [f"- **Training variance (ours).** {seed_summary(read_table(results / SEEDS_FILE))}", ""]
-    return lines
-
-
-SEEDS_FILE = "seeds_20x20.csv"
-"""Notebook 07's training-seed table, summarized in the verdict."""
-
-
-SECTIONS = (
-    ("Table I", "table1.md", None),
-    ("Table II", "table2.md", None),
-    ("Figure 4", "figure4.md", "figure4.png"),
-    ("Beyond the paper (ours): Table I with strong classical schedulers", "strength.md", None),
-    ("Beyond the paper (ours): optimality gaps without noise", "gaps.md", "gaps.png"),
-    (
-        "Beyond the paper (ours): Figure 4's sizes with strong classical schedulers",
-        "figure4_strength.md",
-        "figure4_strength.png",
-    ),
-    ("Beyond the paper (ours): other semantics", "sensitivity.md", None),
-    ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
-    ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
-    ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
-)
-"""The result files shown in ``results/README.md``, in order, each with its figure."""
-
-
-def markdown(results: Path, command: str, checkpoints: Path) -> str:
-    lines = [
-        "# Results: the verdict on the paper's claims",
-        "",
-        f"Generated by `{command}` from the files in this folder.",
-        "",
-        *_verdict_lines(results),
-    ]
-    lines += ["## Calibration", "", calibration_summary(results), ""]
-    lines += ["## Training", "", training_summary(checkpoints), ""]
-    for title, table, figure in SECTIONS:
-        if (results / table).exists():
-            lines += [f"## {title}", "", (results / table).read_text(), ""]
-        if figure and (results / figure).exists():
-            lines += [f"![{title}]({figure})", ""]
-    return "\n".join(lines)
-
-
-README_BEGIN = "<!-- results:begin -->"
-README_END = "<!-- results:end -->"
-
-
-def update_readme(readme: Path, block: str) -> None:
-    """Replace the generated block of the project README (between the two markers) with ``block``."""
-    text = readme.read_text()
-    pattern = re.compile(re.escape(README_BEGIN) + ".*?" + re.escape(README_END), re.S)
-    if not pattern.search(text):
-        raise ValueError(f"{readme}: no {README_BEGIN} ... {README_END} block to update")
-    from mrta.files import atomic_write_text
-
-    atomic_write_text(readme, pattern.sub(lambda _: f"{README_BEGIN}\n{block}\n{README_END}", text))
-
-
-def headline(results: Path, checkpoints: Path) -> str:
-    """The README's first-screen summary: Table I, the strong classical schedulers, one line per claim."""
-    parts = [(results / "table1.md").read_text(), ""]
-    if (results / "strength.md").exists():
-        parts += ["Beyond the paper (ours): the same episodes with classical schedulers aimed at the objective.", ""]
-        parts += [(results / "strength.md").read_text(), ""]
-    for claim in claims(results):
-        why = "" if claim.reproduced else f" Measured: {claim.evidence}."
-        parts.append(f"- {claim.key}: {'reproduced' if claim.reproduced else 'not reproduced'}. {claim.statement}{why}")
-    for claim in our_claims(results):
-        parts.append(
-            f"- {claim.key} (ours): {'holds' if claim.reproduced else 'does not hold'}. {claim.statement} "
-            f"Measured: {claim.evidence}."
-        )
-    if (results / "gaps.csv").exists():
-        parts.append(f"- Gap to the bound (ours): {gap_summary(read_table(results / 'gaps.csv'))}")
-    if (results / SEEDS_FILE).exists():
-        parts.append(f"- Training variance (ours): {seed_summary(read_table(results / SEEDS_FILE))}")
-    parts += [
-        "",
-        f"Simulator calibration: {calibration_summary(results)}",
-        "",
-        "Checkpoints:",
-        training_summary(checkpoints),
-        "",
-        "Details, Table II, Figure 4, the optimality gaps, the other semantics, the ablation and the seeds: "
-        "[results/README.md](results/README.md).",
-    ]
-    return "\n".join(parts)

@@ -3,7 +3,7 @@
 import pytest
 
 from mrta.evaluate import EpisodeRecord, write_csv
-from mrta.replication import beyond, verdict
+from mrta.replication import baselines, claims
 from mrta.stats import read_episodes
 
 
@@ -31,7 +31,7 @@ def test_strength_table_pairs_every_method_with_mininterfere_and_the_policy_with
             "extended": [39000.0, 47500.0, 43000.0],
         }
     )
-    (row,) = beyond.strength_table(rows)
+    (row,) = baselines.strength_table(rows)
     assert row.best_classical == "srpt"
     rel, half = row.vs_mininterfere["srpt"]
     assert rel == pytest.approx(-11000 / 55000) and half > 0
@@ -39,15 +39,15 @@ def test_strength_table_pairs_every_method_with_mininterfere_and_the_policy_with
     assert rel == pytest.approx(2000 / 44000) and half == pytest.approx(0.0, abs=1e-9)
     rel, half = row.learned_vs_best["extended"]
     assert rel + half < 0
-    text = beyond.strength_markdown([row], "cmd")
+    text = baselines.strength_markdown([row], "cmd")
     assert "SRPT (ours)" in text and "**worse**" in text and "**better**" in text and "Made by: `cmd`" in text
-    header = beyond.strength_csv([row]).splitlines()[0]
+    header = baselines.strength_csv([row]).splitlines()[0]
     assert "srpt_vs_mininterfere" in header and "policy_vs_best" in header and "extended_vs_best_ci95" in header
 
 
 def test_without_a_learned_policy_there_is_no_comparison_column():
-    (row,) = beyond.strength_table(episodes({"mininterfere": [5.0, 6.0], "srpt": [4.0, 5.0]}))
-    assert row.learned_vs_best == {} and "strongest classical" not in beyond.strength_markdown([row], "cmd")
+    (row,) = baselines.strength_table(episodes({"mininterfere": [5.0, 6.0], "srpt": [4.0, 5.0]}))
+    assert row.learned_vs_best == {} and "strongest classical" not in baselines.strength_markdown([row], "cmd")
 
 
 def test_gaps_are_per_instance_ratios_to_the_best_bound():
@@ -72,11 +72,11 @@ def test_gaps_are_per_instance_ratios_to_the_best_bound():
             "best": 40000.0,
         },
     ]
-    (row,) = beyond.gap_table(noise_free, bounds)
+    (row,) = baselines.gap_table(noise_free, bounds)
     assert row["srpt_gap"] == pytest.approx((30000 / 25000 + 44000 / 40000) / 2 - 1)
     assert row["bound_mean"] == 32500.0 and row["cpsat_statuses"] == "1 feasible"
     assert row["cpsat_lift_mean"] == pytest.approx(0.25)
-    assert "+15%" in beyond.gap_markdown([row], "cmd")
+    assert "+15%" in baselines.gap_markdown([row], "cmd")
 
 
 def test_sensitivity_takes_the_best_grid_points_of_each_kind():
@@ -89,11 +89,11 @@ def test_sensitivity_takes_the_best_grid_points_of_each_kind():
             {"profile": {**point, "release": "coalition", "decision_interval": 500.0}, "loss": 0.37},
         ]
     }
-    profiles = beyond.sensitivity_profiles(calibration)
+    profiles = baselines.sensitivity_profiles(calibration)
     assert [p.beta for p in profiles.values()] == [0.01, 0.05]
     assert [p.decision_interval for p in profiles.values()] == [0.0, 500.0]
     assert list(profiles.values())[1].release == "coalition"
-    assert beyond.sensitivity_profiles({"grid": calibration["grid"][:1]}) == {}
+    assert baselines.sensitivity_profiles({"grid": calibration["grid"][:1]}) == {}
 
 
 def strength_csv_rows(policy_rel, policy_half, srpt_rel=-0.25, srpt_half=0.02):
@@ -113,16 +113,16 @@ def strength_csv_rows(policy_rel, policy_half, srpt_rel=-0.25, srpt_half=0.02):
 
 
 def test_our_claims_follow_their_criteria():
-    assert verdict.claim_o1(strength_csv_rows(-0.05, 0.02), []).reproduced
-    assert not verdict.claim_o3(strength_csv_rows(-0.05, 0.02), []).reproduced  # no extended policy results
-    lost = verdict.claim_o1(strength_csv_rows(0.10, 0.02), [])
+    assert claims.claim_o1(strength_csv_rows(-0.05, 0.02), []).reproduced
+    assert not claims.claim_o3(strength_csv_rows(-0.05, 0.02), []).reproduced  # no extended policy results
+    lost = claims.claim_o1(strength_csv_rows(0.10, 0.02), [])
     assert not lost.reproduced and "(worse)" in lost.evidence
-    assert verdict.claim_o2(strength_csv_rows(0.1, 0.02)).reproduced
-    assert not verdict.claim_o2(strength_csv_rows(0.1, 0.02, srpt_rel=-0.21, srpt_half=0.03)).reproduced
+    assert claims.claim_o2(strength_csv_rows(0.1, 0.02)).reproduced
+    assert not claims.claim_o2(strength_csv_rows(0.1, 0.02, srpt_rel=-0.21, srpt_half=0.03)).reproduced
 
 
 def test_a_scale_without_the_learned_policy_says_so_and_fails_the_claim():
     rows = strength_csv_rows(-0.05, 0.02)
     rows[1]["policy_vs_best"] = rows[1]["policy_vs_best_ci95"] = ""
-    claim = verdict.claim_o1(rows, [])
+    claim = claims.claim_o1(rows, [])
     assert not claim.reproduced and "10x10: no policy checkpoint" in claim.evidence

@@ -4,8 +4,8 @@ import re
 
 import pytest
 
-from mrta.replication import experiments as ex
 from mrta.replication import paper
+from mrta.replication import paper_tables as ex
 from mrta.stats import table_csv
 from mrta.training.config import TrainConfig
 from mrta.training.loop import train

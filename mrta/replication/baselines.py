@@ -22,9 +22,9 @@ from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.parallel import parallel_map
-from mrta.replication import experiments, paper
+from mrta.replication import paper, paper_tables
 from mrta.replication.calibrate import Profile
-from mrta.replication.experiments import EXTENDED, POLICY
+from mrta.replication.paper_tables import EXTENDED, POLICY
 from mrta.stats import compared, markdown, mean_ci, paired_difference, summarize, table_csv
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
@@ -35,7 +35,7 @@ CLASSICAL: tuple[str, ...] = (*paper.BASELINES, *OURS)
 LEARNED: tuple[str, ...] = (POLICY, EXTENDED)
 """The learned policies: the paper's network and our extended one."""
 METHODS: tuple[str, ...] = (*CLASSICAL, *LEARNED)
-LABELS = {**experiments.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
+LABELS = {**paper_tables.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
 
 
 def run_on_test_sets(

@@ -18,7 +18,7 @@ from pathlib import Path
 from mrta.evaluate import EpisodeRecord
 from mrta.replication import runs
 from mrta.replication.ablation import beside_classical, best_classical, versus_text
-from mrta.replication.experiments import EXTENDED, POLICY
+from mrta.replication.paper_tables import EXTENDED, POLICY
 from mrta.stats import markdown as table_markdown
 from mrta.stats import mean_ci, paired_difference, summarize
 from mrta.training.checkpoint import run_cost

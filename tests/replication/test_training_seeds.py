@@ -2,7 +2,7 @@ import pytest
 from scipy import stats
 
 from mrta.evaluate import EpisodeRecord
-from mrta.replication import seeds
+from mrta.replication import training_seeds
 
 
 def rows(values):
@@ -10,10 +10,10 @@ def rows(values):
 
 
 def test_checkpoints_of_seed_zero_are_the_shipped_ones(tmp_path):
-    assert seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
-    assert seeds.checkpoint_of("extended", 0, tmp_path, "20x20") == tmp_path / "extended" / "20x20.pt"
-    assert seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
-    assert seeds.checkpoint_of("policy", 1, tmp_path, "20x20") == tmp_path / "seeds/paper/20x20-seed1.pt"
+    assert training_seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
+    assert training_seeds.checkpoint_of("extended", 0, tmp_path, "20x20") == tmp_path / "extended" / "20x20.pt"
+    assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
+    assert training_seeds.checkpoint_of("policy", 1, tmp_path, "20x20") == tmp_path / "seeds/paper/20x20-seed1.pt"
 
 
 def test_each_seed_is_paired_with_the_best_classical_and_seeds_are_summarized(tmp_path):
@@ -27,7 +27,7 @@ def test_each_seed_is_paired_with_the_best_classical_and_seeds_are_summarized(tm
             "policy-seed0": [120.0, 130.0, 140.0],
         }
     )
-    table = seeds.table(episodes, tmp_path)
+    table = training_seeds.table(episodes, tmp_path)
     assert [(r["policy"], r["seed"]) for r in table] == [
         ("policy", "0"),
         ("extended", "0"),
@@ -43,5 +43,5 @@ def test_each_seed_is_paired_with_the_best_classical_and_seeds_are_summarized(tm
     # Only seed 0's paired CI excludes zero (seed 1 gains more but varies more).
     assert summary["seeds_better"] == 1 and summary["best_classical"] == "srpt"
     assert table[2]["vs_best"] == pytest.approx(-7 / 3 / 110)
-    text = seeds.markdown(table, "cmd")
+    text = training_seeds.markdown(table, "cmd")
     assert "1 of 3 seeds better" in text and "vs srpt (paired)" in text and "Made by: `cmd`" in text
