@@ -20,6 +20,10 @@ the task's group are taken first, then the rest by transfer time, ties by id.
 Reward (paper eq. 1): after each decision, ``-(integral of the number of
 unfinished groups)`` over the simulated time until the next decision (or the end),
 so the undiscounted return is minus the sum of the groups' completion times.
+
+The module is longer than 400 lines because it is the measured fast core: the state,
+events and actions are kept in one class, whose hot paths (``step``, ``_assign``,
+``_advance_to_decision``) read plain lists and arrays without calls across modules.
 """
 
 from __future__ import annotations

@@ -482,12 +482,13 @@ def test_a_killed_evaluate_worker_is_one_line_naming_the_job(tmp_path):
 @LINUX
 def test_an_interrupt_before_the_first_checkpoint_leaves_nothing(tmp_path):
     proc = start_cli(["train", "--robots", "20", "--groups", "20", "--rollouts", "64", "--out", "early.pt"], tmp_path)
-    time.sleep(4)  # inside the first iteration (64 rollouts of 20x20 take far longer)
+    wait_for(lambda: (tmp_path / ".early.pt.lock").exists())  # the run has started
+    time.sleep(1.0)  # inside the first iteration (64 rollouts of 20x20 take far longer)
     proc.send_signal(signal.SIGINT)
     proc.wait(60)
     err = proc.stderr.read().strip().splitlines()[-1]
     assert proc.returncode == 130 and "no iteration was completed; nothing was written" in err, err
-    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == []
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == []  # the lock file aside
 
 
 @LINUX

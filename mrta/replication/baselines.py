@@ -24,7 +24,7 @@ from mrta.generate import instance_set
 from mrta.parallel import parallel_map
 from mrta.replication import paper, paper_tables
 from mrta.replication.calibrate import Profile
-from mrta.replication.paper_tables import EXTENDED, POLICY
+from mrta.replication.paper_tables import EXTENDED, POLICY, method_cells
 from mrta.stats import compared, markdown, mean_ci, paired_difference, summarize, table_csv
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
@@ -132,25 +132,21 @@ def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
     learned = [m for m in LEARNED if any(m in r.learned_vs_best for r in table)]
     cells = []
     for r in table:
-        line = [r.scale]
-        for m in methods:
-            if m not in r.means:
-                line.append("-")
-                continue
-            cell = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
+
+        def mean(m: str, r: StrengthRow = r) -> str:
+            text = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
             if m in r.vs_mininterfere:
                 rel, half = r.vs_mininterfere[m]
-                cell += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
-            line.append(cell)
-        for m in learned:
-            if m not in r.learned_vs_best:
-                line.append("-")
-                continue
+                text += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
+            return text
+
+        def versus(m: str, r: StrengthRow = r) -> str:
             rel, half = r.learned_vs_best[m]
-            line.append(
-                f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{compared(rel, half)}**"
-            )
-        cells.append(line)
+            return f"{100 * rel:+.1f}% ± {100 * half:.1f} vs {LABELS[r.best_classical]}: **{compared(rel, half)}**"
+
+        cells.append(
+            [r.scale, *method_cells(r.means, methods, mean), *method_cells(r.learned_vs_best, learned, versus)]
+        )
     header = ["scale", *(LABELS[m] for m in methods), *(f"{LABELS[m]} vs strongest classical" for m in learned)]
     times = " · ".join(
         f"{LABELS[m]} " + "/".join(f"{r.decision_ms[m]:.3g}" for r in table if m in r.decision_ms) for m in methods

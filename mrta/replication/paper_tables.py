@@ -144,6 +144,11 @@ LABELS = {
 }
 
 
+def method_cells(present, methods: Sequence[str], cell) -> list[str]:
+    """One cell per method: ``cell(method)`` for those in ``present``, ``-`` for the others."""
+    return [cell(m) if m in present else "-" for m in methods]
+
+
 def _paper_best_baseline(row: Table1Row) -> str | None:
     """The baseline with the paper's lowest number at the row's scale (what its improvement is quoted against)."""
     reported = {m: row.reported[m] for m in paper.BASELINES if m in row.reported}
@@ -154,14 +159,13 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
     methods = _method_order(rows)
     cells = []
     for r in rows:
-        line = [r.scale]
-        for m in methods:
-            if m not in r.means:
-                line.append("-")
-                continue
-            reported = r.reported.get(paper_column(m))
+
+        def cell(m: str, r: Table1Row = r) -> str:
             value = f"{r.means[m]:.0f} ± {r.ci95[m]:.0f}"
-            line.append(f"{value} (paper {reported:.0f})" if reported else value)
+            reported = r.reported.get(paper_column(m))
+            return f"{value} (paper {reported:.0f})" if reported else value
+
+        line = [r.scale, *method_cells(r.means, methods, cell)]
         paper_best = _paper_best_baseline(r)
         quoted = f"paper {100 * r.reported_improvement:+.1f}% vs {LABELS[paper_best]}" if paper_best else "paper -"
         if r.improvement is None:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 
+from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_bytes, atomic_write_text
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
 from mrta.schedulers import Scheduler
@@ -35,8 +36,15 @@ VERSION_2_DEFAULTS = {
     "config": {"update_epochs": 1, "clip_ratio": 0.2, "init_from": ""},
 }
 """What a version-2 checkpoint's config means in the fields added since: the network and update it was made with."""
-LATER_DEFAULTS = {"policy": {"rule_advice": False}, "config": {"init_from": ""}}
-"""Fields added to version 3 after its first files were written, with the value those files were made with."""
+VERSION_3_FIELDS = {
+    "config": ("robots", "groups", "iterations", "rollouts", "learning_rate", "entropy_start", "entropy_end",
+               "entropy_decay_iterations", "max_grad_norm", "validate_every", "validation_instances",
+               "imitation_iterations", "imitation_expert", "update_epochs", "clip_ratio", "seed", "policy", "model"),
+    "policy": ("embed_channels", "hidden_channels", "message_norm", "free_robot_input", "decision_features"),
+}  # fmt: skip
+"""The settings every version-3 file holds: one missing is damage. A setting added since is filled with its
+default, which by the rule of :mod:`mrta.training.config` is what files written before it were made with; so
+adding a setting is one edit, in the config."""
 CHECKPOINT_KEYS = (
     "format",
     "version",
@@ -174,9 +182,7 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
     if missing:
         raise CheckpointError(f"{path}: incomplete checkpoint, missing {', '.join(missing)}")
     if isinstance(data["config"], dict) and isinstance(data["config"].get("policy"), dict):
-        defaults = VERSION_2_DEFAULTS if data["version"] == 2 else LATER_DEFAULTS
-        data["config"] = {**defaults["config"], **data["config"]}
-        data["config"]["policy"] = {**defaults["policy"], **data["config"]["policy"]}
+        data["config"] = _with_later_settings(data["config"], data["version"])
     try:
         config = TrainConfig.from_dict(data["config"])
     except (ConfigError, TypeError) as exc:
@@ -198,6 +204,31 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
     if not isinstance(data["torch_rng"], torch.Tensor) or data["torch_rng"].dtype != torch.uint8:
         raise CheckpointError(f"{path}: torch_rng is not a random-number generator state")
     return data, config
+
+
+def _with_later_settings(config: dict, version: int) -> dict:
+    """``config`` with the settings added after its file was written: for version 2 the values its network and
+    update had (:data:`VERSION_2_DEFAULTS`), and any setting newer than :data:`VERSION_3_FIELDS` at its default."""
+    from dataclasses import MISSING
+
+    from mrta.nn.policy import PolicyConfig
+    from mrta.training.config import default_of
+
+    config = dict(config)
+    if version == 2:
+        config = {**VERSION_2_DEFAULTS["config"], **config}
+        config["policy"] = {**VERSION_2_DEFAULTS["policy"], **config["policy"]}
+    for where, known in (("config", TrainConfig), ("policy", PolicyConfig)):
+        keys = config if where == "config" else config["policy"]
+        for f in fields(known):
+            later = f.name not in VERSION_3_FIELDS[where] and (
+                f.default is not MISSING or f.default_factory is not MISSING
+            )
+            if later and f.name not in keys:
+                keys[f.name] = default_of(f) if where == "config" else f.default
+    if "model" in config and isinstance(config["model"], ExecutionModel):  # the default factory's
+        config["model"] = model_to_dict(config["model"])
+    return config
 
 
 def _check_log(log: object, iteration: int, path: str | Path) -> None:

@@ -1,0 +1,90 @@
+"""The package's shape: every module imports alone, imports flow one way (no cycle), modules stay short."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "mrta"
+LONGEST = 400
+"""Lines a module may have unless its docstring says why it is longer."""
+
+
+def modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        if parts[-1] != "__main__":
+            out[name] = path
+    return out
+
+
+def imported(name: str, path: Path, known: set[str]) -> set[str]:
+    """The package's modules that ``name`` imports anywhere in its code (functions included: a lazy import is an
+    import too)."""
+    out = set()
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + [base]).strip(".")
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
+        else:
+            continue
+        for target in targets:
+            while target and target not in known:
+                target = target.rpartition(".")[0]
+            if target and target != name:
+                out.add(target)
+    return out
+
+
+def test_the_import_graph_has_no_cycle():
+    found = modules()
+    graph = {name: imported(name, path, set(found)) for name, path in found.items()}
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycles.append(trail[trail.index(nxt) :] + [nxt] if nxt in trail else [node, nxt])
+            elif nxt not in state:
+                visit(nxt, [*trail, nxt])
+        state[node] = 2
+
+    for name in graph:
+        if name not in state:
+            visit(name, [name])
+    # The package itself is imported by every submodule (Python does it first): its own imports are lazy, so an
+    # edge into "mrta" is no cycle unless mrta/__init__.py imports a submodule at its top.
+    cycles = [c for c in cycles if "mrta" not in c]
+    assert not cycles, " ; ".join(" -> ".join(c) for c in cycles)
+
+
+def test_every_module_imports_alone_in_a_fresh_interpreter():
+    def alone(name: str) -> tuple[str, str]:
+        proc = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True, text=True, timeout=300)
+        return name, proc.stderr.strip().splitlines()[-1] if proc.returncode else ""
+
+    with ThreadPoolExecutor(2) as pool:
+        failures = [f"{name}: {err}" for name, err in pool.map(alone, modules()) if err]
+    assert not failures, failures
+
+
+@pytest.mark.parametrize("name", sorted(modules()))
+def test_a_module_is_short_or_says_why(name):
+    path = modules()[name]
+    lines = len(path.read_text().splitlines())
+    docstring = ast.get_docstring(ast.parse(path.read_text())) or ""
+    assert lines <= LONGEST or "longer than" in docstring, f"{path}: {lines} lines and no word on why"
