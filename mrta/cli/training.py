@@ -173,9 +173,11 @@ def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
         ) from None
     except (OSError, ValueError) as exc:
         raise UsageError(f"--out {exc}") from None
+    done_before = 0
     try:
         if args.resume and out.exists():
-            _, stored = read_checkpoint(out)
+            data, stored = read_checkpoint(out)
+            done_before = data["iteration"]
             config = _config(args, preset if preset is not None else stored)
             differences = _differences(config, stored)
             if differences:
@@ -196,6 +198,9 @@ def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
         state = train(config, out, resume=args.resume, overwrite=args.force)
     except ConfigError as exc:  # found when the run starts, e.g. an --init-from checkpoint with another network
         raise UsageError(f"{option_of(exc.field)} {exc.problem}") from None
+    if state.iteration == done_before:
+        print(f"{out}: complete at {state.iteration} iterations, nothing to do (a larger --iterations extends it)")
+        return 0
     print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
     print(f"wrote {out}")
     return 0
