@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet --upgrade pip
 	# torch first, pinned: the local CPU build, never the multi-GB CUDA one.
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -e '.[dev,ray]'
 	touch $(STAMP)
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
@@ -35,7 +35,11 @@ bench: $(STAMP) ## Print simulator speed against the targets
 # The shipped checkpoints: every run, its recipe and its checkpoint are listed once, in mrta/replication/runs.py.
 # `mrta train --runs GROUP` trains a group's runs into results/checkpoints, each after the run it continues (the
 # extended 5x5, 15x15 and 20x20 start from 10x10), resuming where each stopped; rerunning it finishes what is left.
-train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints
+# BACKEND=ray: every run of the target at once, as one graph of Ray tasks (RAY_ADDRESS's cluster, else local Ray).
+BACKEND ?= local
+export MRTA_BACKEND := $(BACKEND)
+
+train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints (BACKEND=ray)
 	$(BIN)/mrta train --runs paper extended
 
 train-seeds: $(STAMP) ## Train (or continue) both policies' training seeds 1 and 2 at 20x20 (results/checkpoints/seeds)
@@ -66,7 +70,7 @@ PARAMS += -p retrain True
 endif
 EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 
-reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first)
+reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first; BACKEND=ray)
 	@echo "done: $(OUT)/"
 
 # Each notebook prints its elapsed time; papermill's cell progress goes to the terminal, its log to $(OUT)/.NAME.log.

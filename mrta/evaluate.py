@@ -21,7 +21,7 @@ import numpy as np
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.instance import Instance
-from mrta.parallel import parallel_map
+from mrta.parallel import backend_name, default_workers, parallel_map
 from mrta.schedulers import Scheduler, make_scheduler
 from mrta.seeding import check_seeds
 from mrta.sim import EpisodeResult, MRTAEnv
@@ -117,12 +117,14 @@ def evaluate(
     model: ExecutionModel | None = None,
     seeds: Sequence[int] = (0,),
     workers: int | None = None,
+    backend: str | None = None,
 ) -> list[EpisodeRecord]:
     """Run every method on every instance and seed; rows come back in a fixed order.
 
     ``methods`` are registry names, or a mapping ``label -> name, Scheduler or factory`` (a
     scheduler or factory must be picklable when ``workers > 1``). ``workers`` defaults to the
-    number of cores. Instance ``i`` keeps index ``i`` in the table.
+    number of cores (the cluster's CPUs on Ray). ``backend``: ``local`` or ``ray`` (default ``MRTA_BACKEND``, else
+    local); the rows are the same on both. Instance ``i`` keeps index ``i`` in the table.
     """
     model = model if model is not None else ExecutionModel()
     if not isinstance(model, ExecutionModel):
@@ -141,15 +143,16 @@ def evaluate(
         if not isinstance(instance, Instance):
             raise TypeError(f"instances: item {i} is a {type(instance).__name__}, not an Instance")
     seeds = check_seeds(seeds)
+    backend_name(backend)  # an unknown backend is refused before anything runs
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer or None (one per core), got {workers!r}")
-    workers = workers or os.cpu_count() or 1
+    workers = workers or default_workers(backend)
     indexed = list(enumerate(instances))
     chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))
     jobs = [
         (name, method, indexed[c::chunks], tuple(seeds), model) for name, method in named.items() for c in range(chunks)
     ]
-    batches = parallel_map(_run_jobs, jobs, workers)
+    batches = parallel_map(_run_jobs, jobs, workers, backend=backend)
     order = {name: i for i, name in enumerate(named)}
     rows = [row for batch in batches for row in batch]
     return sorted(rows, key=lambda r: (order[r.method], r.robots, r.groups, r.instance, r.seed))

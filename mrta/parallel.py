@@ -1,4 +1,8 @@
-"""Worker processes that never outlive their parent.
+"""One map, two backends: worker processes that never outlive their parent, or Ray (:mod:`mrta.cluster`).
+
+``parallel_map(function, jobs, workers, backend=...)``: ``local`` (the default) is the process pool below;
+``ray`` runs the same jobs as Ray tasks on a cluster or a local Ray instance. ``MRTA_BACKEND`` chooses for a
+whole process (notebooks, ``make reproduce BACKEND=ray``). Results are the same, in the same order, on both.
 
 ``parallel_map`` is ``map`` over a process pool whose workers ignore Ctrl-C (the
 parent handles it) and are killed at once when the map fails or is interrupted,
@@ -59,21 +63,48 @@ def _run_chunk(start: int, stop: int) -> list[Any]:
     return [function(jobs[index]) for index in range(start, stop)]
 
 
+BACKENDS = ("local", "ray")
+
+
+def backend_name(backend: str | None = None) -> str:
+    """``backend``, else ``MRTA_BACKEND``, else ``local``; an unknown name is a ``ValueError`` naming its source."""
+    source, name = ("backend", backend) if backend else ("MRTA_BACKEND", os.environ.get("MRTA_BACKEND", "") or "local")
+    if name not in BACKENDS:
+        raise ValueError(f"{source} {name!r}: unknown; the backends are {', '.join(BACKENDS)}")
+    return name
+
+
+def default_workers(backend: str | None = None) -> int:
+    """Workers when none are asked for: this machine's cores, or the Ray cluster's CPUs."""
+    if backend_name(backend) == "ray":
+        from mrta.cluster import cluster_cpus
+
+        return cluster_cpus()
+    return os.cpu_count() or 1
+
+
 def parallel_map(
     function: Callable[[Job], Result],
     jobs: Sequence[Job],
     workers: int,
     chunksize: int = 1,
     progress: str | None = None,
+    backend: str | None = None,
 ) -> list[Result]:
-    """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one).
-    ``progress``: the label of a progress bar on stderr (none by default)."""
+    """``[function(job) for job in jobs]``, in order, on up to ``workers`` processes (in-process for one), or as
+    Ray tasks with ``backend="ray"`` (:func:`backend_name`). ``progress``: the label of a progress bar on stderr
+    (none by default)."""
+    name = backend_name(backend)
     bar = None
     if progress is not None:
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), desc=progress, mininterval=5.0)
     try:
+        if name == "ray":
+            from mrta.cluster import ray_map
+
+            return ray_map(function, jobs, workers, lambda n: _counted(bar, [None] * n))
         if workers <= 1 or len(jobs) <= 1:
             return [_counted(bar, [function(job)])[0] for job in jobs]
         return _on_workers(function, jobs, min(workers, len(jobs)), chunksize, bar)

@@ -83,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         raise
     finally:
+        if "mrta.cluster" in sys.modules:  # a local Ray instance started by this command ends with it
+            sys.modules["mrta.cluster"].shutdown()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 

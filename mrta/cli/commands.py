@@ -15,6 +15,7 @@ from mrta.cli.options import (
     SEED,
     WORKERS,
     UsageError,
+    add_backend,
     add_force,
     add_model_options,
     add_threads,
@@ -26,6 +27,7 @@ from mrta.cli.options import (
     number,
     output,
     refuse_repeated_files,
+    use_backend,
 )
 
 GANTT_MAX_ROBOTS = 500
@@ -131,6 +133,7 @@ def add_run(sub) -> None:
 
 
 def evaluate(args: argparse.Namespace) -> int:
+    use_backend(args)
     from mrta.evaluate import evaluate, write_csv
     from mrta.generate import instance_set
     from mrta.instance import load_instance
@@ -214,6 +217,7 @@ def add_evaluate(sub) -> None:
     p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
     p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
     add_force(p)
+    add_backend(p, "the episodes")
     add_model_options(p)
     p.set_defaults(func=evaluate, kept=kept_nothing)
 
@@ -235,10 +239,23 @@ def add_methods(sub) -> None:
     p.set_defaults(func=methods, kept=kept_nothing)
 
 
-def bound(args: argparse.Namespace) -> int:
-    from mrta.bounds import check_cpsat_size, closed_form_bound, cpsat_bound, nominal_model
-    from mrta.instance import load_instance
+def _bound_one(job: tuple) -> list:
+    """The bounds of one instance file: the closed form, and CP-SAT's where asked (a job of :func:`bound`)."""
+    from mrta.bounds import closed_form_bound, cpsat_bound
 
+    instance, model, time_limit, workers, deterministic = job
+    bounds = [closed_form_bound(instance, model)]
+    if time_limit > 0:
+        bounds.append(cpsat_bound(instance, model, time_limit, workers, deterministic=deterministic))
+    return bounds
+
+
+def bound(args: argparse.Namespace) -> int:
+    from mrta.bounds import check_cpsat_size, nominal_model
+    from mrta.instance import load_instance
+    from mrta.parallel import backend_name, parallel_map
+
+    use_backend(args)
     model = nominal_model(model_from_args(args))
     refuse_repeated_files("--instance", args.instance)
     instances = [load_instance(path) for path in args.instance]  # every file checked before any bound
@@ -248,11 +265,11 @@ def bound(args: argparse.Namespace) -> int:
                 check_cpsat_size(instance)
             except ValueError as exc:
                 raise UsageError(f"--instance {path}: {exc}; --time-limit 0 gives the closed form alone") from None
+    jobs = [(instance, model, args.time_limit, args.workers, not args.wall_time) for instance in instances]
+    # Locally one instance after another (CP-SAT's --workers are its parallelism); on Ray, every file at once.
+    results = parallel_map(_bound_one, jobs, len(jobs) if backend_name() == "ray" else 1)
     print(f"{'method':<13}{'lower bound':>13}{'status':>12}{'relaxation':>12}{'seconds':>9}  instance")
-    for path, instance in zip(args.instance, instances, strict=True):
-        bounds = [closed_form_bound(instance, model)]
-        if args.time_limit > 0:
-            bounds.append(cpsat_bound(instance, model, args.time_limit, args.workers, deterministic=not args.wall_time))
+    for path, bounds in zip(args.instance, results, strict=True):
         for b in bounds:
             relaxation = "-" if b.relaxation_schedule is None else f"{b.relaxation_schedule:.1f}"
             print(f"{b.method:<13}{b.value:>13.1f}{b.status:>12}{relaxation:>12}{b.seconds:>9.2f}  {path}")
@@ -282,11 +299,13 @@ def add_bound(sub) -> None:
         default=1,
         help=f"CP-SAT search workers, 1 to {CPSAT_MAX_WORKERS} (default %(default)s)",
     )
+    add_backend(p, "the instances' bounds")
     add_model_options(p)
     p.set_defaults(func=bound, kept=kept_nothing)
 
 
 def calibrate(args: argparse.Namespace) -> int:
+    use_backend(args)
     from mrta.replication.calibrate import calibrate, write_result
 
     out = output(args, "--out")  # before the fit, which takes minutes
@@ -322,6 +341,7 @@ def add_calibrate(sub) -> None:
     p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
     p.add_argument("--out", default="results/calibration.json", help="the fit's JSON file (default %(default)s)")
     add_force(p)
+    add_backend(p, "the grid's and the refinement's episodes")
     p.set_defaults(func=calibrate, kept=kept_nothing)
 
 

@@ -199,3 +199,18 @@ def kept_nothing(args: argparse.Namespace) -> str:
 def with_force(args: argparse.Namespace) -> argparse.Namespace:
     """``args`` with ``force`` set: for the output rule's checks other than existence (train decides that)."""
     return argparse.Namespace(**{**vars(args), "force": True})
+
+
+def add_backend(p: argparse.ArgumentParser, what: str = "the jobs") -> None:
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        help=f"where {what} run: local processes, or Ray (RAY_ADDRESS's cluster, else a local Ray instance); "
+        "default: MRTA_BACKEND, else local",
+    )
+
+
+def use_backend(args: argparse.Namespace) -> None:
+    """A ``--backend`` given holds for the whole command (every map inside it reads ``MRTA_BACKEND``)."""
+    if getattr(args, "backend", None):
+        os.environ["MRTA_BACKEND"] = args.backend

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from mrta.cli.options import (
     UsageError,
+    add_backend,
     add_force,
     add_model_options,
     add_threads,
@@ -25,6 +26,7 @@ from mrta.cli.options import (
     with_force,
 )
 from mrta.cli.options import output as check_output_option
+from mrta.parallel import backend_name
 
 SHORT_NAMES = {"embed_channels": "embed", "hidden_channels": "hidden"}
 """PolicyConfig fields whose option has a shorter name."""
@@ -108,6 +110,7 @@ def add_train(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     add_force(p, "--overwrite", help="replace an existing --out (and its log and config) with a new run")
     add_threads(p)
+    add_backend(p, "--runs")
     add_model_options(p, base="the preset's, the checkpoint's or the calibrated profile")
     p.set_defaults(func=train, kept=kept_training)
 
@@ -130,6 +133,18 @@ def train(args: argparse.Namespace) -> int:
     except KeyError as exc:
         raise UsageError(f"--runs {exc.args[0]}") from None
     args.resume = True
+    if backend_name(args.backend) == "ray":  # every run at once, as one graph of Ray tasks
+        from mrta.cluster import train_graph
+
+        plan, before = [], {}
+        for run in selected:
+            args.out = str(run.path)
+            config, before[run.name] = _prepare(args, run.path, run.config)
+            plan.append((run.name, config, run.path, run.after))
+        print(f"mrta train: {len(plan)} runs submitted to Ray: {', '.join(name for name, *_ in plan)}")
+        for name, (path, iterations) in train_graph(plan).items():
+            _report(Path(path), iterations, before[name])
+        return 0
     for run in selected:
         print(f"mrta train --preset {run.name} --resume --out {run.path}")
         args.out = str(run.path)
@@ -154,10 +169,11 @@ def _preset(name: str | None):
         raise UsageError(f"--preset {exc.args[0]}") from None
 
 
-def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
+def _prepare(args: argparse.Namespace, out: Path, preset):
+    """Every check of one run before it trains: its output, its config (from the preset, the resumed checkpoint
+    and the options) and the iterations already done. Returns ``(config, iterations done)``."""
     from mrta.training.checkpoint import check_outputs, existing_outputs, read_checkpoint
     from mrta.training.config import ConfigError, TrainConfig
-    from mrta.training.loop import train
 
     if args.resume and args.force:
         raise UsageError("--resume and --force (--overwrite) exclude each other")
@@ -193,17 +209,30 @@ def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
         raise UsageError(f"{option_of(exc.field)}: {exc.problem}") from None
     if config.init_from and os.path.realpath(config.init_from) == os.path.realpath(out):
         raise UsageError(f"--init-from {config.init_from}: is the --out of this run; it is never replaced")
+    return config, done_before
+
+
+def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
+    from mrta.training.config import ConfigError
+    from mrta.training.loop import train
+
+    config, done_before = _prepare(args, out, preset)
     set_threads(args.threads)
     try:
         state = train(config, out, resume=args.resume, overwrite=args.force)
     except ConfigError as exc:  # found when the run starts, e.g. an --init-from checkpoint with another network
         raise UsageError(f"{option_of(exc.field)} {exc.problem}") from None
-    if state.iteration == done_before:
-        print(f"{out}: complete at {state.iteration} iterations, nothing to do (a larger --iterations extends it)")
-        return 0
-    print(f"{state.iteration} iterations; best validation average completion {state.best_validation:.1f}")
-    print(f"wrote {out}")
+    _report(out, state.iteration, done_before, state.best_validation)
     return 0
+
+
+def _report(out: Path, iterations: int, done_before: int, best: float | None = None) -> None:
+    if iterations == done_before:
+        print(f"{out}: complete at {iterations} iterations, nothing to do (a larger --iterations extends it)")
+        return
+    if best is not None:
+        print(f"{iterations} iterations; best validation average completion {best:.1f}")
+    print(f"wrote {out}")
 
 
 def _config(args: argparse.Namespace, base):

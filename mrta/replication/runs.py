@@ -172,19 +172,31 @@ def smoke(config: TrainConfig) -> TrainConfig:
                    validation_instances=2)  # fmt: skip
 
 
-def train_runs(names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False) -> list[Path]:
+def train_runs(
+    names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False, backend: str | None = None
+) -> list[Path]:
     """Train (or continue) the runs of ``names`` (:func:`selected`) into ``root``, each after the run it continues;
-    ``quick``: their :func:`smoke` versions (never into the shipped checkpoints). Returns the checkpoints."""
-    from mrta.training.loop import train
+    ``quick``: their :func:`smoke` versions (never into the shipped checkpoints). On the Ray backend
+    (``backend`` or ``MRTA_BACKEND``) all of them are submitted at once as one task graph
+    (:func:`mrta.cluster.train_graph`). Returns the checkpoints."""
+    from mrta.parallel import backend_name
 
     if quick and Path(root).resolve() == CHECKPOINTS.resolve():
         raise ValueError("the quick path's runs never go into the shipped checkpoints; give another root")
-    paths = []
+    plan = []
     for r in selected(names):
         config, path = relocated(r, root)
-        train(smoke(config) if quick else config, path, resume=True)
-        paths.append(path)
-    return paths
+        plan.append((r.name, smoke(config) if quick else config, path, r.after))
+    if backend_name(backend) == "ray":
+        from mrta.cluster import train_graph
+
+        train_graph(plan)
+    else:
+        from mrta.training.loop import train
+
+        for _, config, path, _ in plan:
+            train(config, path, resume=True)
+    return [path for _, _, path, _ in plan]
 
 
 REPOSITORY = Path(__file__).resolve().parents[2]
