@@ -118,6 +118,34 @@ def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[
     )
 
 
+RAY_OVERHEAD_TARGET = 1.2
+"""Ray with 2 workers may take at most 1.2 times the local pool's 2 workers on the same evaluation."""
+RAY_SCALING_TARGET = 1.7
+"""Ray with 2 workers must be at least 1.7 times as fast as Ray with 1."""
+
+
+def backend_times(instances: int = 100) -> dict[str, float]:
+    """Wall seconds of a 20x20 MinInterfere evaluation of ``instances`` test instances: the local pool with 2
+    workers, and Ray with 2 and with 1 (the local Ray instance started and its workers warmed up first, outside the
+    timing: a forked local worker inherits the imported package, a Ray worker imports it once, at its first job)."""
+    from mrta import cluster
+    from mrta.evaluate import evaluate
+
+    chosen = instance_set("test", 20, 20, instances)
+    cluster.connect(2)
+    evaluate(["mininterfere"], chosen[:8], workers=2, backend="ray")  # warm-up: Ray's workers import the package
+    out = {}
+    try:
+        for label, backend, workers in (("local, 2 workers", "local", 2), ("ray, 2 workers", "ray", 2),
+                                        ("ray, 1 worker", "ray", 1)):  # fmt: skip
+            started = time.perf_counter()
+            evaluate(["mininterfere"], chosen, workers=workers, backend=backend)
+            out[label] = time.perf_counter() - started
+    finally:
+        cluster.shutdown()
+    return out
+
+
 def main(repeats: int = 30) -> int:
     print(
         f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
@@ -146,4 +174,18 @@ def main(repeats: int = 30) -> int:
         f"training 20x20 (8 rollouts, batched update, one thread): {steps:.0f} env steps/s (target "
         f"{TRAINING_TARGET:.0f}), {seconds:.1f} s per iteration  {verdict}"
     )
+    print()
+    try:
+        times = backend_times()
+    except Exception as exc:  # the ray extra absent, or no local instance can start here
+        print(f"Ray backend: not measured ({type(exc).__name__}: {exc})")
+        return 0
+    for label, seconds in times.items():
+        print(f"20x20 MinInterfere, 100 instances, {label:<16} {seconds:6.2f} s")
+    overhead = times["ray, 2 workers"] / times["local, 2 workers"]
+    scaling = times["ray, 1 worker"] / times["ray, 2 workers"]
+    print(f"Ray overhead (ray 2 / local 2): {overhead:.2f}x (target at most {RAY_OVERHEAD_TARGET}x)  "
+          f"{'meets target' if overhead <= RAY_OVERHEAD_TARGET else 'MISSES target'}")  # fmt: skip
+    print(f"Ray scaling (ray 1 / ray 2): {scaling:.2f}x (target at least {RAY_SCALING_TARGET}x)  "
+          f"{'meets target' if scaling >= RAY_SCALING_TARGET else 'MISSES target'}")  # fmt: skip
     return 0

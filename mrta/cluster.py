@@ -84,6 +84,9 @@ def _init(ray, address: str, workers: int | None, options: dict) -> None:
             raise ClusterError(f"RAY_ADDRESS={address}: cannot connect ({' '.join(str(exc).split())[:200]})") from None
     else:
         _started_here = True  # first: an interrupted start is stopped too
+        # Ray runs its workers at niceness 15 by default, behind any other work on the machine; the local pool's
+        # workers run at the user's priority, and so do these (a cluster's nodes: RAY_worker_niceness at ray start).
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(num_cpus=max(workers or 0, os.cpu_count() or 1), **options)
 
 
@@ -98,18 +101,18 @@ def shutdown() -> None:
 
 
 def _call(function: Callable[[Any], Any], job: Any) -> Any:
+    global _in_task
+    _in_task = True
     return function(job)
 
 
+_in_task = False
+"""Set in a Ray worker process while it runs one of this module's tasks."""
+
+
 def inside_task() -> bool:
-    """Whether this process is running a Ray task (a map there runs in the task's own process)."""
-    import sys
-
-    if "ray" not in sys.modules:
-        return False
-    import ray
-
-    return ray.is_initialized() and ray.get_runtime_context().get_task_id() is not None
+    """Whether this process is running a Ray task of ours (a map there runs in the task's own process)."""
+    return _in_task
 
 
 def cluster_cpus() -> int:
@@ -166,6 +169,8 @@ def _train_task(config, path: str, *after: Any) -> tuple[str, int]:
 
     from mrta.training.loop import train
 
+    global _in_task
+    _in_task = True
     torch.set_num_threads(1)
     state = train(config, path, resume=True, progress=False)
     return path, state.iteration
