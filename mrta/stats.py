@@ -109,10 +109,14 @@ def read_episodes(path: str | os.PathLike) -> list[EpisodeRecord]:
 def table_csv(rows: Sequence[dict] | pd.DataFrame) -> str:
     """A table (a DataFrame, or dicts whose keys are its columns, in first-seen order) as CSV; missing cells empty."""
     # Records keep their Python values (dtype object): an int stays an int beside missing cells, a float is written
-    # as its shortest repr, and None as an empty cell.
-    frame = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(list(rows), dtype=object)
+    # as its shortest repr, None and a key a row lacks as an empty cell, NaN as nan.
+    if not isinstance(rows, pd.DataFrame):
+        rows = list(rows)
+        columns = list(dict.fromkeys(k for r in rows for k in r))
+        records = [[("" if r.get(k) is None else r[k]) for k in columns] for r in rows]
+        rows = pd.DataFrame(records, columns=columns, dtype=object)
     buffer = io.StringIO()
-    frame.to_csv(buffer, index=False, lineterminator="\n")
+    rows.to_csv(buffer, index=False, lineterminator="\n", na_rep="nan")  # a NaN value reads back as one
     return buffer.getvalue()
 
 

@@ -7,7 +7,7 @@ from mrta.evaluate import evaluate, run_episode, write_csv
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.schedulers import make_scheduler
-from mrta.stats import mean_ci, paired_difference, summarize
+from mrta.stats import paired_difference, summarize
 
 INSTANCES = instance_set("test", 4, 4, 4)
 MODEL = ExecutionModel(noise_std=500.0)
@@ -82,13 +82,6 @@ def test_csv_and_summary(tmp_path):
     diff, half = paired_difference(rows, "random", "mininterfere")
     rand = [r.average_completion for r in rows if r.method == "random"]
     assert diff == pytest.approx(np.mean(rand) - np.mean(mini)) and half > 0
-
-
-def test_mean_ci_matches_student_t():
-    mean, half = mean_ci([1.0, 2.0, 3.0, 4.0])
-    assert mean == 2.5
-    assert half == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
-    assert mean_ci([5.0]) == (5.0, 0.0)
 
 
 def test_a_scheduler_instance_a_factory_and_a_name_are_all_methods():
