@@ -30,6 +30,10 @@ class ClusterError(ConnectionError):
     """Ray cannot be reached or started; the message names ``RAY_ADDRESS``."""
 
 
+class WorkerLost(ClusterError):
+    """A job's Ray worker died more often than it is retried."""
+
+
 def _check_address(address: str) -> None:
     """A quick TCP check of ``host:port`` before Ray tries for a minute (``auto`` and ``ray://`` are Ray's)."""
     if address == "auto" or "://" in address:
@@ -100,9 +104,14 @@ def shutdown() -> None:
         _started_here = False
 
 
-def _call(function: Callable[[Any], Any], job: Any) -> Any:
+def mark_task() -> None:
+    """Called first by every task of ours, in its worker process (see :func:`inside_task`)."""
     global _in_task
     _in_task = True
+
+
+def _call(function: Callable[[Any], Any], job: Any) -> Any:
+    mark_task()
     return function(job)
 
 
@@ -142,7 +151,7 @@ def ray_map(function: Callable[[Any], Any], jobs: Sequence[Any], workers: int, d
                 pending[remote.remote(shared, job)] = index
             finished, _ = ray.wait(list(pending), num_returns=1)
             for ref in finished:
-                results[pending.pop(ref)] = _result(ray, ref)
+                results[pending.pop(ref)] = result(ray, ref)
                 done(1)
     except BaseException:
         for ref in pending:
@@ -151,44 +160,12 @@ def ray_map(function: Callable[[Any], Any], jobs: Sequence[Any], workers: int, d
     return [results[i] for i in range(len(jobs))]
 
 
-def _result(ray, ref):
+def result(ray, ref):
     try:
         return ray.get(ref)
     except ray.exceptions.RayTaskError as exc:  # the job's own error: raise it as the local backend would
         raise exc.as_instanceof_cause() from None
     except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as exc:
-        from mrta.parallel import WorkerDied
-
-        raise WorkerDied(f"a Ray worker died {RETRIES + 1} times on one job ({type(exc).__name__})") from None
-
-
-def _train_task(config, path: str, *after: Any) -> tuple[str, int]:
-    """One training run as a Ray task: it resumes its own checkpoint, so a retry continues where a dead worker
-    stopped (``after``: the results of the runs it continues, which makes Ray start it after them)."""
-    import torch
-
-    from mrta.training.loop import train
-
-    global _in_task
-    _in_task = True
-    torch.set_num_threads(1)
-    state = train(config, path, resume=True, progress=False)
-    return path, state.iteration
-
-
-def train_graph(runs: Sequence[tuple[str, Any, Any, str | None]]) -> dict[str, tuple[str, int]]:
-    """Train ``runs`` (name, config, checkpoint path, name of the run it continues or ``None``) as one graph of
-    Ray tasks, all submitted at once, each started after the run it continues; every run resumes its own
-    checkpoint. Returns ``name: (path, iterations)``."""
-    ray = connect()
-    remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_train_task)
-    refs: dict[str, Any] = {}
-    for name, config, path, after in runs:
-        deps = [refs[after]] if after in refs else []
-        refs[name] = remote.remote(config, str(path), *deps)
-    try:
-        return {name: _result(ray, ref) for name, ref in refs.items()}
-    except BaseException:
-        for ref in refs.values():
-            ray.cancel(ref, force=True)
-        raise
+        raise WorkerLost(
+            f"a Ray worker died {RETRIES + 1} times on one job ({type(exc).__name__}); nothing was written"
+        ) from None

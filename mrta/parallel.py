@@ -21,6 +21,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -120,7 +121,12 @@ def _counted(bar, results: list) -> list:
 
 
 def _on_workers(function: Callable, jobs: Sequence, workers: int, chunksize: int, bar) -> list:
-    executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(os.getpid(), function, jobs))
+    # A forked child of a process running Ray (its threads and sockets) crashes: start the pool by forkserver then.
+    ray = sys.modules.get("ray")
+    context = multiprocessing.get_context("forkserver") if ray is not None and ray.is_initialized() else None
+    executor = ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_init_worker, initargs=(os.getpid(), function, jobs)
+    )
     try:
         bounds = [(start, min(start + chunksize, len(jobs))) for start in range(0, len(jobs), chunksize)]
         futures = [executor.submit(_run_chunk, start, stop) for start, stop in bounds]

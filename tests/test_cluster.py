@@ -22,6 +22,7 @@ from mrta.generate import instance_set  # noqa: E402
 from mrta.replication import calibrate  # noqa: E402
 from mrta.training.checkpoint import read_checkpoint  # noqa: E402
 from mrta.training.config import TrainConfig  # noqa: E402
+from mrta.training.graph import train_graph  # noqa: E402
 from mrta.training.loop import train  # noqa: E402
 
 LINUX = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
@@ -110,7 +111,7 @@ def test_training_runs_on_a_two_node_cluster_survive_a_dead_node(tmp_path):
              "first"),
         ]  # fmt: skip
         done: dict = {}
-        thread = threading.Thread(target=lambda: done.update(cluster.train_graph(plan)))
+        thread = threading.Thread(target=lambda: done.update(train_graph(plan)))
         thread.start()
         wait_for(lambda: (out / "first.pt").exists() and read_checkpoint(out / "first.pt")[0]["iteration"] >= 3)
         pid = _holder((out / ".first.pt.lock").resolve())

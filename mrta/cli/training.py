@@ -134,7 +134,7 @@ def train(args: argparse.Namespace) -> int:
         raise UsageError(f"--runs {exc.args[0]}") from None
     args.resume = True
     if backend_name(args.backend) == "ray":  # every run at once, as one graph of Ray tasks
-        from mrta.cluster import train_graph
+        from mrta.training.graph import train_graph
 
         plan, before = [], {}
         for run in selected:

@@ -178,7 +178,7 @@ def train_runs(
     """Train (or continue) the runs of ``names`` (:func:`selected`) into ``root``, each after the run it continues;
     ``quick``: their :func:`smoke` versions (never into the shipped checkpoints). On the Ray backend
     (``backend`` or ``MRTA_BACKEND``) all of them are submitted at once as one task graph
-    (:func:`mrta.cluster.train_graph`). Returns the checkpoints."""
+    (:func:`mrta.training.graph.train_graph`). Returns the checkpoints."""
     from mrta.parallel import backend_name
 
     if quick and Path(root).resolve() == CHECKPOINTS.resolve():
@@ -188,7 +188,7 @@ def train_runs(
         config, path = relocated(r, root)
         plan.append((r.name, smoke(config) if quick else config, path, r.after))
     if backend_name(backend) == "ray":
-        from mrta.cluster import train_graph
+        from mrta.training.graph import train_graph
 
         train_graph(plan)
     else:
