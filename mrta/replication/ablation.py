@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
-from mrta.replication.paper_tables import EXTENDED, POLICY, policy_factory
+from mrta.replication.paper_tables import POLICY, policy_factory
 from mrta.stats import Summary, compared, paired_difference, summarize
 from mrta.stats import markdown as table_markdown
 from mrta.training.checkpoint import run_cost
@@ -27,31 +26,11 @@ CLASSICAL = ("srpt", "cpath")
 """The strongest classical schedulers of notebook 05 (the reference of the last column)."""
 
 
-@dataclass(frozen=True)
-class Variant:
-    """One row of the ablation: a change on top of the row before, and the shipped run of its checkpoint."""
-
-    key: str
-    change: str
-    run: str
-    """The run's name in :mod:`mrta.replication.runs`, with ``{scale}`` for the scale."""
+VARIANTS = runs.ABLATION_STEPS
+"""The ablation's rows, from the registry of shipped runs (:data:`mrta.replication.runs.ABLATION_STEPS`)."""
 
 
-VARIANTS: tuple[Variant, ...] = (
-    Variant("paper-no-free-input", "the paper network as first shipped: free robots only in the masks",
-            "ablation/paper-no-free-input/{scale}"),
-    Variant(POLICY, "+ free robots and group busy as inputs (the paper's state; Table I's 'Ours')", "{scale}"),
-    Variant("features", "+ decision features (work, paths, locality, coalition times), no advice",
-            "ablation/features/{scale}"),
-    Variant("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}"),
-    Variant("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}"),
-    Variant("advice-srpt-imitation-only", "+ srpt's advice, cloning srpt only (40 iterations, no RL)",
-            "ablation/advice-srpt-imitation-only/{scale}"),
-    Variant(EXTENDED, "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}"),
-)  # fmt: skip
-
-
-def checkpoint_of(variant: Variant, checkpoints: str | os.PathLike, scale: str) -> Path:
+def checkpoint_of(variant: runs.AblationStep, checkpoints: str | os.PathLike, scale: str) -> Path:
     """The variant's checkpoint at ``scale``, with the checkpoints folder at ``checkpoints``."""
     return runs.relocated(runs.run(variant.run.format(scale=scale)), checkpoints)[1]
 

@@ -69,6 +69,45 @@ def _square(scale: str) -> int:
     return int(scale.split("x")[0])
 
 
+@dataclass(frozen=True)
+class AblationStep:
+    """One row of the ablation table: a change on top of the row before, and the run of its checkpoint."""
+
+    key: str
+    change: str
+    run: str
+    """The run's name, with ``{scale}`` for the scale."""
+
+
+def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
+    """The ablation's rows, in order, each with its recipe at a scale (``None``: a run listed elsewhere) and the
+    scales it is trained at. Adding an ablation run is one row here."""
+    features = PolicyConfig(decision_features=True)
+    advice = PolicyConfig(decision_features=True, rule_advice=True)
+
+    def warm_start_only(s: str) -> TrainConfig:  # the extended recipe's warm start alone, at this scale
+        m = _square(s)
+        return replace(extended, robots=m, groups=m, iterations=extended.imitation_iterations)
+
+    return [
+        (AblationStep("paper-no-free-input", "the paper network as first shipped: free robots only in the masks",
+                      "ablation/paper-no-free-input/{scale}"),
+         lambda s: replace(paper[s], policy=PolicyConfig(free_robot_input=False)), SCALES),
+        (AblationStep("policy", "+ free robots and group busy as inputs (the paper's state; Table I's 'Ours')",
+                      "{scale}"), None, ()),
+        (AblationStep("features", "+ decision features (work, paths, locality, coalition times), no advice",
+                      "ablation/features/{scale}"), lambda s: replace(paper[s], policy=features), ABLATION_SCALES),
+        (AblationStep("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}"),
+         lambda s: replace(paper[s], policy=features, imitation_expert="srpt"), ABLATION_SCALES),
+        (AblationStep("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}"),
+         lambda s: replace(paper[s], policy=advice, imitation_expert="srpt"), ABLATION_SCALES),
+        (AblationStep("advice-srpt-imitation-only", "+ srpt's advice, cloning srpt only (40 iterations, no RL)",
+                      "ablation/advice-srpt-imitation-only/{scale}"), warm_start_only, ABLATION_SCALES),
+        (AblationStep("extended", "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}"),
+         None, ()),
+    ]  # fmt: skip
+
+
 def _registry() -> list[Run]:
     paper = {s: TrainConfig(robots=_square(s), groups=_square(s), iterations=500, imitation_iterations=40,
                             validate_every=20) for s in SCALES}  # fmt: skip
@@ -103,29 +142,17 @@ def _registry() -> list[Run]:
         runs.append(Run(start, "seeds", replace(extended, robots=10, groups=10, seed=seed)))
         runs.append(Run(f"seeds/extended/{SEED_SCALE}-seed{seed}", "seeds", continued(SEED_SCALE, start, seed=seed)))
 
-    features = PolicyConfig(decision_features=True)
-    advice = PolicyConfig(decision_features=True, rule_advice=True)
-    for s in SCALES:
-        runs.append(Run(f"ablation/paper-no-free-input/{s}", "ablation",
-                        replace(paper[s], policy=PolicyConfig(free_robot_input=False))))  # fmt: skip
-    for s in ABLATION_SCALES:
-        m = _square(s)
-        ablation = {
-            "features": replace(paper[s], policy=features),
-            "features-srpt": replace(paper[s], policy=features, imitation_expert="srpt"),
-            "advice-srpt": replace(paper[s], policy=advice, imitation_expert="srpt"),
-            # The extended recipe's warm start alone, at this scale (the 20x20 extended run itself starts from 10x10).
-            "advice-srpt-imitation-only": replace(
-                extended, robots=m, groups=m, iterations=extended.imitation_iterations
-            ),
-        }
-        runs += [Run(f"ablation/{key}/{s}", "ablation", config) for key, config in ablation.items()]
+    for step, recipe, scales in _ablation(paper, extended):
+        if recipe is not None:
+            runs += [Run(step.run.format(scale=s), "ablation", recipe(s)) for s in scales]
 
     runs += [Run(f"paper-budget/{s}", "paper-budget", replace(paper[s], iterations=12000)) for s in ("5x5", "10x10")]
     return runs
 
 
 RUNS: dict[str, Run] = {run.name: run for run in _registry()}
+ABLATION_STEPS: tuple[AblationStep, ...] = tuple(step for step, _, _ in _ablation({s: None for s in SCALES}, None))
+"""The ablation table's rows, in order (the recipes are not built here: only the steps are read)."""
 GROUPS: tuple[str, ...] = tuple(dict.fromkeys(run.group for run in RUNS.values()))
 
 
