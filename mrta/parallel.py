@@ -106,12 +106,19 @@ def parallel_map(
             from mrta.cluster import ray_map
 
             return ray_map(function, jobs, workers, lambda n: _counted(bar, [None] * n))
-        if workers <= 1 or len(jobs) <= 1:
+        if workers <= 1 or len(jobs) <= 1 or _ray_running():
             return [_counted(bar, [function(job)])[0] for job in jobs]
         return _on_workers(function, jobs, min(workers, len(jobs)), chunksize, bar)
     finally:
         if bar is not None:
             bar.close()
+
+
+def _ray_running() -> bool:
+    """Whether Ray runs in this process: a forked child of it (its threads and sockets) crashes, and a spawned one
+    re-imports the caller's main module, so a local map then runs its jobs here, one after another."""
+    ray = sys.modules.get("ray")
+    return ray is not None and ray.is_initialized()
 
 
 def _counted(bar, results: list) -> list:
@@ -121,12 +128,7 @@ def _counted(bar, results: list) -> list:
 
 
 def _on_workers(function: Callable, jobs: Sequence, workers: int, chunksize: int, bar) -> list:
-    # A forked child of a process running Ray (its threads and sockets) crashes: start the pool by forkserver then.
-    ray = sys.modules.get("ray")
-    context = multiprocessing.get_context("forkserver") if ray is not None and ray.is_initialized() else None
-    executor = ProcessPoolExecutor(
-        workers, mp_context=context, initializer=_init_worker, initargs=(os.getpid(), function, jobs)
-    )
+    executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(os.getpid(), function, jobs))
     try:
         bounds = [(start, min(start + chunksize, len(jobs))) for start in range(0, len(jobs), chunksize)]
         futures = [executor.submit(_run_chunk, start, stop) for start, stop in bounds]

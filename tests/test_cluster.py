@@ -67,6 +67,17 @@ def test_a_bad_ray_address_is_one_line_naming_it(monkeypatch):
         cluster.connect()
 
 
+def test_a_run_with_several_instances_per_iteration_is_the_same_on_ray(local_ray, tmp_path, monkeypatch):
+    config = TrainConfig(robots=2, groups=2, iterations=4, rollouts=2, imitation_iterations=1, validate_every=2,
+                         validation_instances=1, instances_per_iteration=3)  # fmt: skip
+    train(config, tmp_path / "local.pt", progress=False)
+    monkeypatch.setenv("MRTA_BACKEND", "ray")
+    train(config, tmp_path / "ray.pt", progress=False)
+    _same_run(tmp_path / "ray.pt", tmp_path / "local.pt")
+    log = read_checkpoint(tmp_path / "local.pt")[0]["log"]
+    assert len(log) == 4 and all(row["time/env_steps_per_second"] > 0 for row in log)
+
+
 def _same_run(a: Path, b: Path) -> None:
     """Two checkpoints of one run: equal in everything but the log's wall times."""
     (x, cx), (y, cy) = read_checkpoint(a), read_checkpoint(b)

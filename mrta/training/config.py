@@ -68,6 +68,13 @@ class TrainConfig:
         100,
     )
     clip_ratio: float = setting(0.2, "PPO's clipping range (with --update-epochs above 1)", 0.0, 10.0, positive=True)
+    instances_per_iteration: int = setting(
+        1,
+        "training instances per iteration: their rollouts are collected at once on the backend's workers (the "
+        "weights sent once), then one update reads them all; 1 is the shipped algorithm",
+        1,
+        256,
+    )
     seed: int = setting(0, "seeds the initial weights, the instance stream, the noise and the sampling", 0, MAX_SEED)
     init_from: str = setting(
         "",

@@ -225,6 +225,80 @@ class TrainingDiverged(ValueError):
     """An update made the weights non-finite; the checkpoint keeps the iterations before it."""
 
 
+def iteration_instance(config: TrainConfig, iteration: int, index: int) -> Instance:
+    """Training instance ``index`` of ``iteration`` (index 0 is :func:`training_instance`, the shipped stream)."""
+    if index == 0:
+        return training_instance(config, iteration)
+    return generate.generate_instance(
+        config.robots, config.groups, (generate.TRAINING_SEED, config.seed, iteration, index)
+    )
+
+
+def _experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int, index: int, instance: Instance):
+    """The iteration's experience on one instance: the expert's demonstrations while imitating, else the policy's
+    sampled rollouts (index 0 draws from the shipped seeds; the others from their own)."""
+    tail = () if index == 0 else (index,)
+    noise_seed = derive_seed((config.seed, iteration, 2, *tail))
+    if iteration < config.imitation_iterations:
+        tables = nominal_tables(policy, instance, config.model)
+        return expert_demonstrations(
+            config.imitation_expert, instance, config.model, config.rollouts, noise_seed, tables
+        )
+    generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1, *tail)))
+    return collect_rollouts(policy, instance, config.model, config.rollouts, noise_seed, generator)
+
+
+def _experience_job(job: tuple) -> Rollouts:
+    """One instance's experience, where the backend runs it: the weights, sent once per iteration, rebuild the
+    policy (the same function as the driver's), so the result does not depend on where it ran."""
+    weights, config, iteration, index = job
+    torch.set_num_threads(1)
+    policy = SchedulingPolicy(config.policy)
+    policy.load_state_dict(weights)
+    return _experience_of(policy, config, iteration, index, iteration_instance(config, iteration, index))
+
+
+def _experience_on_workers(policy: SchedulingPolicy, config: TrainConfig, iteration: int) -> list:
+    from mrta.parallel import default_workers, parallel_map
+
+    weights = copy_state(policy)
+    jobs = [(weights, config, iteration, j) for j in range(config.instances_per_iteration)]
+    workers = min(len(jobs), default_workers())
+    collected = parallel_map(_experience_job, jobs, workers)
+    return [(iteration_instance(config, iteration, j), r) for j, r in enumerate(collected)]
+
+
+def _loss(policy, config, iteration, experience, batches, imitating) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """:func:`update_loss` over every instance's experience: the mean over all their states (for one instance,
+    exactly its loss)."""
+    parts = [
+        update_loss(policy, config, iteration, batch, rollouts, imitating, instance)
+        for (instance, rollouts), batch in zip(experience, batches, strict=True)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    sizes = [len(rollouts.states) for _, rollouts in experience]
+    total = sum(sizes)
+    loss = sum(n * part[0] for n, part in zip(sizes, parts, strict=True)) / total
+    entropy = sum(n * part[1] for n, part in zip(sizes, parts, strict=True)) / total
+    return loss, entropy, parts[0][2]
+
+
+def _joined(experience: list) -> Rollouts:
+    """The iteration's rollouts as one (for the log): every instance's states, returns and completions."""
+    if len(experience) == 1:
+        return experience[0][1]
+    parts = [rollouts for _, rollouts in experience]
+    return Rollouts(
+        states=[s for r in parts for s in r.states],
+        task_choice=torch.cat([r.task_choice for r in parts]),
+        limit_choice=torch.cat([r.limit_choice for r in parts]),
+        advantage=torch.cat([r.advantage for r in parts]),
+        episode_return=np.concatenate([r.episode_return for r in parts]),
+        average_completion=np.concatenate([r.average_completion for r in parts]),
+    )
+
+
 def train(
     config: TrainConfig,
     out: str | Path,
@@ -270,7 +344,6 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
     else:
         state = TrainingState.fresh(config)
     config = state.config
-    model = config.model
     validation_set = instance_set("validation", config.robots, config.groups, config.validation_instances)
     start = state.iteration
     end = config.iterations if stop_after is None else min(config.iterations, state.iteration + stop_after)
@@ -284,26 +357,22 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
     )
     for iteration in bar:
         started = time.perf_counter()
-        generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1)))
-        instance = training_instance(config, iteration)
-        noise_seed = derive_seed((config.seed, iteration, 2))
         imitating = iteration < config.imitation_iterations
-        if imitating:
-            tables = nominal_tables(state.policy, instance, model)
-            rollouts = expert_demonstrations(
-                config.imitation_expert, instance, model, config.rollouts, noise_seed, tables
-            )
+        if config.instances_per_iteration == 1:  # the shipped algorithm, in this process
+            instance = training_instance(config, iteration)
+            experience = [(instance, _experience_of(state.policy, config, iteration, 0, instance))]
         else:
-            rollouts = collect_rollouts(state.policy, instance, model, config.rollouts, noise_seed, generator)
-        batch = collate(rollouts.states)
+            experience = _experience_on_workers(state.policy, config, iteration)
         epochs = config.update_epochs  # imitation too: several steps per batch of demonstrations
+        batches = [collate(rollouts.states) for _, rollouts in experience]
         for _ in range(epochs):
-            loss, entropy, weight = update_loss(state.policy, config, iteration, batch, rollouts, imitating, instance)
+            loss, entropy, weight = _loss(state.policy, config, iteration, experience, batches, imitating)
             state.optimizer.zero_grad()
             loss.backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
             if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
                 state.optimizer.step()
+        rollouts = _joined(experience)
         if not all(torch.isfinite(p).all() for p in state.policy.parameters()):
             raise TrainingDiverged(
                 f"iteration {iteration + 1}: the update made the policy's weights non-finite (is the learning rate "

@@ -225,3 +225,16 @@ def test_the_update_through_unstarted_embeddings_has_the_full_pass_loss_and_grad
     torch.testing.assert_close(incremental, full)
     for ours, reference in zip(gradients, (p.grad for p in policy.parameters()), strict=True):
         torch.testing.assert_close(ours, reference)
+
+
+def test_several_instances_per_iteration_share_one_update(tmp_path):
+    one = TrainConfig(iterations=2, **TINY)
+    three = TrainConfig(iterations=2, instances_per_iteration=3, **TINY)
+    a = train(one, tmp_path / "one.pt", progress=False)
+    b = train(three, tmp_path / "three.pt", progress=False)
+    assert a.log[0]["train/average_completion"] != b.log[0]["train/average_completion"]  # more episodes in the mean
+    states_one = a.log[0]["time/env_steps_per_second"] * a.log[0]["time/seconds"]
+    states_three = b.log[0]["time/env_steps_per_second"] * b.log[0]["time/seconds"]
+    assert states_three == pytest.approx(3 * states_one, rel=0.5)  # three instances' decisions in the update
+    again = train(three, tmp_path / "again.pt", progress=False)
+    assert all(torch.equal(again.policy.state_dict()[k], v) for k, v in b.policy.state_dict().items())
