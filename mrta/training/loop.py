@@ -30,24 +30,18 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from mrta import generate
 from mrta.evaluate import evaluate
-from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import instance_set
 from mrta.instance import Instance
-from mrta.nn.encode import collate, state_fields
+from mrta.nn.encode import collate
 from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
-from mrta.nominal import NominalTables
-from mrta.seeding import derive_seed
-from mrta.sim import MRTAEnv, SetParallelism
 from mrta.training.checkpoint import (
     RunLocked,
     TrainingState,
@@ -58,121 +52,13 @@ from mrta.training.checkpoint import (
     write_log,
 )
 from mrta.training.config import TrainConfig
-
-
-@dataclass
-class Rollouts:
-    """One iteration's experience: states, the choices made in them, and advantages."""
-
-    states: list[dict]
-    """Each decision's :func:`~mrta.nn.encode.state_fields` (what ``collate`` batches)."""
-    task_choice: torch.Tensor
-    limit_choice: torch.Tensor
-    advantage: torch.Tensor
-    episode_return: np.ndarray
-    average_completion: np.ndarray
-    old_log_prob: torch.Tensor | None = None
-    """Log-probability of each choice under the policy that made it (``None`` for an expert's)."""
-
-
-def training_instance(config: TrainConfig, iteration: int) -> Instance:
-    return generate.training_instance(config.robots, config.groups, iteration, config.seed)
-
-
-def nominal_tables(policy: SchedulingPolicy, instance: Instance, model: ExecutionModel) -> NominalTables | None:
-    """The tables the policy's encoding needs (``None`` for a policy without decision features)."""
-    return NominalTables.of(instance, model) if policy.config.decision_features else None
-
-
-def collect_rollouts(
-    policy: SchedulingPolicy,
-    instance: Instance,
-    model: ExecutionModel,
-    count: int,
-    noise_seed: int,
-    generator: torch.Generator,
-) -> Rollouts:
-    """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step."""
-    tables = nominal_tables(policy, instance, model)
-    envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
-    obs = [env.reset(seed=noise_seed)[0] for env in envs]
-    states: list[list[dict]] = [[] for _ in envs]
-    tasks: list[list[int]] = [[] for _ in envs]
-    limits: list[list[int]] = [[] for _ in envs]
-    rewards: list[list[float]] = [[] for _ in envs]
-    log_probs: list[list[float]] = [[] for _ in envs]
-    active = list(range(count))
-    with torch.no_grad():
-        unstarted = UnstartedEmbeddings(policy, instance)  # the weights stay fixed during the rollouts
-    while active:
-        encoded = [state_fields(obs[i], tables) for i in active]
-        batch = collate(encoded)
-        with torch.no_grad():
-            decision = policy.decide(unstarted.view(batch), generator=generator)
-        dense = (decision.task_node - batch.ptr[:-1]).tolist()
-        chosen_log_prob = decision.log_prob.tolist()
-        for slot, i in enumerate(active):
-            node, limit = int(decision.task_node[slot]), int(decision.limit[slot])
-            obs[i], reward, _, _, _ = envs[i].step(SetParallelism(int(batch.task_id[node]), limit))
-            states[i].append(encoded[slot])
-            tasks[i].append(dense[slot])
-            limits[i].append(limit)
-            rewards[i].append(reward)
-            log_probs[i].append(chosen_log_prob[slot])
-        active = [i for i in active if not envs[i].done]
-
-    to_go = [np.cumsum(r[::-1])[::-1] for r in rewards]
-    steps = len(to_go[0])
-    if any(len(g) != steps for g in to_go):
-        raise RuntimeError("rollouts of one instance must make the same number of decisions")
-    returns = np.stack(to_go)  # (count, steps)
-    advantage = returns - returns.mean(axis=0, keepdims=True)
-    advantage = advantage / (advantage.std() + 1e-8)
-    return Rollouts(
-        states=[s for per_env in states for s in per_env],
-        task_choice=torch.tensor([t for per_env in tasks for t in per_env]),
-        limit_choice=torch.tensor([p for per_env in limits for p in per_env]),
-        advantage=torch.from_numpy(advantage.reshape(-1).astype(np.float32)),
-        episode_return=returns[:, 0],
-        average_completion=np.array([env.result().average_completion for env in envs]),
-        old_log_prob=torch.tensor([lp for per_env in log_probs for lp in per_env]),
-    )
-
-
-def expert_demonstrations(
-    expert_name: str,
-    instance: Instance,
-    model: ExecutionModel,
-    count: int,
-    noise_seed: int,
-    tables: NominalTables | None = None,
-) -> Rollouts:
-    """``count`` episodes of a heuristic, its ``Assign(task, k)`` written as the paper's ``(task, p = busy + k)``."""
-    from mrta.schedulers import make_scheduler
-
-    states, tasks, limits, completion = [], [], [], []
-    for episode in range(count):
-        expert = make_scheduler(expert_name)
-        expert.reset(instance, (noise_seed, episode))
-        env = MRTAEnv(instance, model, record_schedule=False)
-        obs, _ = env.reset(seed=(noise_seed, episode))
-        done = False
-        while not done:
-            action = expert.act(obs)
-            state = state_fields(obs, tables)
-            states.append(state)
-            tasks.append(int(np.searchsorted(state["task_id"].numpy(), action.task)))
-            limits.append(int(obs.group_busy[instance.task_group[action.task]]) + action.robots)
-            obs, _, done, _, _ = env.step(action)
-        completion.append(env.result().average_completion)
-    return Rollouts(
-        states=states,
-        task_choice=torch.tensor(tasks),
-        limit_choice=torch.tensor(limits),
-        advantage=torch.ones(len(states)),
-        episode_return=-np.array(completion) * instance.num_groups,
-        average_completion=np.array(completion),
-    )
+from mrta.training.experience import (
+    Rollouts,
+    experience_of,
+    experience_on_workers,
+    joined,
+    training_instance,
+)
 
 
 def update_loss(
@@ -225,49 +111,6 @@ class TrainingDiverged(ValueError):
     """An update made the weights non-finite; the checkpoint keeps the iterations before it."""
 
 
-def iteration_instance(config: TrainConfig, iteration: int, index: int) -> Instance:
-    """Training instance ``index`` of ``iteration`` (index 0 is :func:`training_instance`, the shipped stream)."""
-    if index == 0:
-        return training_instance(config, iteration)
-    return generate.generate_instance(
-        config.robots, config.groups, (generate.TRAINING_SEED, config.seed, iteration, index)
-    )
-
-
-def _experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int, index: int, instance: Instance):
-    """The iteration's experience on one instance: the expert's demonstrations while imitating, else the policy's
-    sampled rollouts (index 0 draws from the shipped seeds; the others from their own)."""
-    tail = () if index == 0 else (index,)
-    noise_seed = derive_seed((config.seed, iteration, 2, *tail))
-    if iteration < config.imitation_iterations:
-        tables = nominal_tables(policy, instance, config.model)
-        return expert_demonstrations(
-            config.imitation_expert, instance, config.model, config.rollouts, noise_seed, tables
-        )
-    generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1, *tail)))
-    return collect_rollouts(policy, instance, config.model, config.rollouts, noise_seed, generator)
-
-
-def _experience_job(job: tuple) -> Rollouts:
-    """One instance's experience, where the backend runs it: the weights, sent once per iteration, rebuild the
-    policy (the same function as the driver's), so the result does not depend on where it ran."""
-    weights, config, iteration, index = job
-    torch.set_num_threads(1)
-    policy = SchedulingPolicy(config.policy)
-    policy.load_state_dict(weights)
-    return _experience_of(policy, config, iteration, index, iteration_instance(config, iteration, index))
-
-
-def _experience_on_workers(policy: SchedulingPolicy, config: TrainConfig, iteration: int) -> list:
-    from mrta.parallel import default_workers, parallel_map
-
-    weights = copy_state(policy)
-    jobs = [(weights, config, iteration, j) for j in range(config.instances_per_iteration)]
-    workers = min(len(jobs), default_workers())
-    collected = parallel_map(_experience_job, jobs, workers)
-    return [(iteration_instance(config, iteration, j), r) for j, r in enumerate(collected)]
-
-
 def _loss(policy, config, iteration, experience, batches, imitating) -> tuple[torch.Tensor, torch.Tensor, float]:
     """:func:`update_loss` over every instance's experience: the mean over all their states (for one instance,
     exactly its loss)."""
@@ -282,21 +125,6 @@ def _loss(policy, config, iteration, experience, batches, imitating) -> tuple[to
     loss = sum(n * part[0] for n, part in zip(sizes, parts, strict=True)) / total
     entropy = sum(n * part[1] for n, part in zip(sizes, parts, strict=True)) / total
     return loss, entropy, parts[0][2]
-
-
-def _joined(experience: list) -> Rollouts:
-    """The iteration's rollouts as one (for the log): every instance's states, returns and completions."""
-    if len(experience) == 1:
-        return experience[0][1]
-    parts = [rollouts for _, rollouts in experience]
-    return Rollouts(
-        states=[s for r in parts for s in r.states],
-        task_choice=torch.cat([r.task_choice for r in parts]),
-        limit_choice=torch.cat([r.limit_choice for r in parts]),
-        advantage=torch.cat([r.advantage for r in parts]),
-        episode_return=np.concatenate([r.episode_return for r in parts]),
-        average_completion=np.concatenate([r.average_completion for r in parts]),
-    )
 
 
 def train(
@@ -360,9 +188,9 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         imitating = iteration < config.imitation_iterations
         if config.instances_per_iteration == 1:  # the shipped algorithm, in this process
             instance = training_instance(config, iteration)
-            experience = [(instance, _experience_of(state.policy, config, iteration, 0, instance))]
+            experience = [(instance, experience_of(state.policy, config, iteration, 0, instance))]
         else:
-            experience = _experience_on_workers(state.policy, config, iteration)
+            experience = experience_on_workers(state.policy, config, iteration)
         epochs = config.update_epochs  # imitation too: several steps per batch of demonstrations
         batches = [collate(rollouts.states) for _, rollouts in experience]
         for _ in range(epochs):
@@ -372,7 +200,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
             grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
             if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
                 state.optimizer.step()
-        rollouts = _joined(experience)
+        rollouts = joined(experience)
         if not all(torch.isfinite(p).all() for p in state.policy.parameters()):
             raise TrainingDiverged(
                 f"iteration {iteration + 1}: the update made the policy's weights non-finite (is the learning rate "

@@ -16,14 +16,8 @@ from mrta.schedulers import make_scheduler
 from mrta.sim import SetParallelism
 from mrta.training.checkpoint import TrainingState, config_path, load_policy, log_path
 from mrta.training.config import TrainConfig
-from mrta.training.loop import (
-    collect_rollouts,
-    entropy_weight,
-    expert_demonstrations,
-    train,
-    training_instance,
-    update_loss,
-)
+from mrta.training.experience import collect_rollouts, expert_demonstrations, training_instance
+from mrta.training.loop import entropy_weight, train, update_loss
 
 TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
 
