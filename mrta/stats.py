@@ -12,7 +12,6 @@ and :func:`compared` words it. Tables are DataFrames: written with :func:`write_
 from __future__ import annotations
 
 import io
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
@@ -135,8 +134,3 @@ def markdown(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     """A GitHub table of already formatted cells (``DataFrame.to_markdown``)."""
     frame = pd.DataFrame([list(map(str, r)) for r in rows], columns=list(header))
     return frame.to_markdown(index=False, disable_numparse=True)
-
-
-def relative(value: float) -> str:
-    """A share as a signed percentage, ``+1.2%``."""
-    return f"{100 * value:+.1f}%" if math.isfinite(value) else "-"
