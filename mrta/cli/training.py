@@ -21,6 +21,7 @@ from mrta.cli.options import (
     add_threads,
     integer,
     model_from_args,
+    model_options,
     number,
     set_threads,
     with_force,
@@ -123,9 +124,15 @@ def train(args: argparse.Namespace) -> int:
             raise UsageError("train needs --out (a checkpoint file), or --runs of the shipped runs")
         preset = _preset(args.preset)
         return _train_one(args, Path(args.out), preset)
-    given = [o for o in ("out", "preset", "force") if getattr(args, o)] + [
-        f.name for f in _settings_and_network() if getattr(args, f, None) is not None
-    ]
+    given = (
+        [f"--{o}" for o in ("out", "preset", "force") if getattr(args, o)]
+        + [
+            option_of(name.removeprefix("policy_"))
+            for name in _settings_and_network()
+            if getattr(args, name) is not None
+        ]
+        + [f"--{name.replace('_', '-')}" for name in (*model_options(), "release") if getattr(args, name) is not None]
+    )
     if given:
         raise UsageError(f"--runs trains each run with its registered recipe, into its checkpoint; drop {given[0]}")
     try:

@@ -232,3 +232,16 @@ def test_several_instances_per_iteration_share_one_update(tmp_path):
     assert states_three == pytest.approx(3 * states_one, rel=0.5)  # three instances' decisions in the update
     again = train(three, tmp_path / "again.pt", progress=False)
     assert all(torch.equal(again.policy.state_dict()[k], v) for k, v in b.policy.state_dict().items())
+
+
+def test_train_runs_refuses_what_would_contradict_the_registry(tmp_path, capsys):
+    assert main(["train", "--runs", "7x7"]) == 2
+    assert "--runs '7x7': unknown; the runs are 5x5" in capsys.readouterr().err
+    assert main(["train", "--runs", "paper", "--out", str(tmp_path / "x.pt")]) == 2
+    assert "--runs trains each run with its registered recipe" in capsys.readouterr().err
+    assert main(["train", "--runs", "paper", "--rollouts", "4"]) == 2
+    assert "drop --rollouts" in capsys.readouterr().err
+    assert main(["train", "--runs", "paper", "--beta", "0.1"]) == 2
+    assert "drop --beta" in capsys.readouterr().err
+    assert main(["train", "--runs", "5x5"]) == 0  # complete: it says so and writes nothing
+    assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
