@@ -89,8 +89,10 @@ $(LAB_STAMP): $(STAMP)
 	$(BIN)/pip install --quiet -e '.[dev,lab]'
 	touch $(LAB_STAMP)
 
-lab: $(LAB_STAMP) ## Open the notebooks in JupyterLab with the project's environment
-	$(BIN)/jupyter lab notebooks/
+# LAB_ARGS: more options for JupyterLab (--port=8889, --no-browser, ...); as root it needs --allow-root, added here.
+LAB_ARGS ?=
+lab: $(LAB_STAMP) ## Open the notebooks in JupyterLab with the project's environment (LAB_ARGS=...)
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS) notebooks/
 
 clean: ## Remove the environment and caches
 	rm -rf $(VENV) .quick .pytest_cache .ruff_cache .hypothesis build *.egg-info
