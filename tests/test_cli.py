@@ -115,3 +115,21 @@ def test_evaluate_compares_checkpoints_with_methods_by_file_name(tmp_path, capsy
     assert code == 0 and "5x5.pt" in out and "srpt" in out
     assert main(["evaluate", "--checkpoint", str(tmp_path / "none.pt"), "--instances", "2"]) == 2
     assert "none.pt" in capsys.readouterr().err
+
+
+def test_run_writes_the_schedule_a_user_can_load(tmp_path, capsys):
+    import json
+
+    from mrta.cli import main
+    from mrta.generate import generate_instance
+    from mrta.instance import save_instance
+    from mrta.stats import read_table
+
+    save_instance(generate_instance(3, 2, 0), tmp_path / "i.json")
+    base = ["run", "--instance", str(tmp_path / "i.json"), "--schedule-out"]
+    assert main([*base, str(tmp_path / "s.csv")]) == 0 and main([*base, str(tmp_path / "s.json")]) == 0
+    rows, parts = read_table(tmp_path / "s.csv"), json.loads((tmp_path / "s.json").read_text())
+    assert len(rows) == len(parts) > 0 and float(rows[0]["end"]) == parts[0]["end"]
+    assert set(parts[0]) == {"robot", "task", "group", "transfer_start", "work_start", "end"}
+    assert main([*base, str(tmp_path / "s.txt")]) == 2 and "give a .csv or a .json" in capsys.readouterr().err
+    assert main([*base, str(tmp_path / "s.csv")]) == 2 and "exists already" in capsys.readouterr().err

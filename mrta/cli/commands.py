@@ -81,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     if args.sample and not args.checkpoint:
         raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
     gantt_out = output(args, "--gantt", [args.instance, args.checkpoint])
+    schedule_out = output(args, "--schedule-out", [args.instance, args.checkpoint, args.gantt])
+    if schedule_out is not None and schedule_out.path.suffix.lower() not in (".csv", ".json"):
+        raise UsageError(f"--schedule-out {args.schedule_out}: give a .csv or a .json file name")
     if gantt_out is not None:
         check_image_path("--gantt", args.gantt)
     instance = load_instance(args.instance)
@@ -103,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"makespan            {result.makespan:.1f}")
     print(f"decisions           {result.decisions}")
     print(f"mean decision time  {times.mean() * 1e3:.3f} ms")
+    if schedule_out is not None:
+        _write_schedule(result.schedule, schedule_out, replace=args.force)
+        print(schedule_out.wrote())
     if args.gantt:
         import matplotlib
 
@@ -116,6 +122,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_schedule(schedule, out, replace: bool) -> None:
+    """The schedule, one row per robot's part of a task (robot, task, group, transfer_start, work_start, end): a
+    CSV table, or a JSON list of objects."""
+    import json
+
+    from mrta.files import atomic_write_text
+    from mrta.stats import table_csv
+
+    parts = [part._asdict() for part in schedule]
+    if out.path.suffix.lower() == ".json":
+        atomic_write_text(out.target, json.dumps(parts, indent=1) + "\n", replace)
+    else:
+        atomic_write_text(out.target, table_csv(parts), replace)
+
+
 def add_run(sub) -> None:
     from mrta.schedulers import SCHEDULERS
 
@@ -126,6 +147,11 @@ def add_run(sub) -> None:
     p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise (default %(default)s)")
     p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")
+    p.add_argument(
+        "--schedule-out",
+        metavar="FILE",
+        help="write the schedule, one row per robot's part of a task, to this .csv or .json file",
+    )
     add_force(p)
     add_threads(p)
     add_model_options(p)
