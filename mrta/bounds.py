@@ -98,11 +98,6 @@ class Bound:
     """Wall time spent."""
 
 
-def nominal_model(model: ExecutionModel) -> ExecutionModel:
-    """The model the bounds speak of: ``model`` without noise and without hidden congestion."""
-    return model.nominal()
-
-
 @dataclass(frozen=True, eq=False)
 class Relaxation:
     """The per-task quantities of the relaxation, for modes ``k = 1..modes[t]`` (up to the fastest size)."""

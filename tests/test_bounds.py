@@ -8,7 +8,7 @@ from conftest import RandomParallelism
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
+from mrta.bounds import closed_form_bound, cpsat_bound
 from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
 from mrta.generate import GeneratorConfig, generate_instance
@@ -48,17 +48,17 @@ def test_congestion_makes_the_critical_path_pay():
 
 def test_cp_sat_reports_its_status_and_never_claims_a_schedule_it_lacks():
     inst = generate_instance(5, 5, 0)
-    bound = cpsat_bound(inst, nominal_model(ExecutionModel()), time_limit=0.05)
+    bound = cpsat_bound(inst, ExecutionModel().nominal(), time_limit=0.05)
     assert bound.status in ("optimal", "feasible", "bound only")
     assert (bound.relaxation_schedule is None) == (bound.status == "bound only")
     if bound.relaxation_schedule is not None:
         assert bound.relaxation_schedule >= bound.value
-    assert bound.value >= closed_form_bound(inst, nominal_model(ExecutionModel())).value - 2.0
+    assert bound.value >= closed_form_bound(inst, ExecutionModel().nominal()).value - 2.0
 
 
 def test_cp_sat_is_the_same_on_every_run():
     inst = generate_instance(3, 3, 4)
-    model = nominal_model(ExecutionModel())
+    model = ExecutionModel().nominal()
     a, b = cpsat_bound(inst, model, time_limit=0.2), cpsat_bound(inst, model, time_limit=0.2)
     assert (a.value, a.status, a.relaxation_schedule) == (b.value, b.status, b.relaxation_schedule)
 
@@ -101,6 +101,6 @@ def test_the_cp_sat_bound_never_exceeds_a_noise_free_schedule(robots, groups, se
 
 
 def test_noisy_models_are_reduced_to_their_nominal_part():
-    model = nominal_model(ExecutionModel(noise_std=500.0, congestion_spread=0.3))
+    model = ExecutionModel(noise_std=500.0, congestion_spread=0.3).nominal()
     assert (model.noise_std, model.congestion_spread) == (0.0, 0.0)
     assert np.isclose(model.nominal_time(1000.0, 2), ExecutionModel().nominal_time(1000.0, 2))

@@ -164,11 +164,13 @@ def evaluate(args: argparse.Namespace) -> int:
     from mrta.generate import instance_set
     from mrta.instance import load_instance
     from mrta.schedulers import SCHEDULERS
+    from mrta.seeding import check_seeds
     from mrta.stats import summarize
 
-    duplicates = sorted({s for s in args.seeds if args.seeds.count(s) > 1})
-    if duplicates:
-        raise UsageError(f"--seeds: {', '.join(map(str, duplicates))} given more than once (each seed is one episode)")
+    try:
+        check_seeds(args.seeds)  # the harness's own check, before anything runs, named by its option
+    except ValueError as exc:
+        raise UsageError(f"--{exc}") from None
     twice = sorted({m for m in args.methods or [] if args.methods.count(m) > 1})
     if twice:
         raise UsageError(f"--methods: {', '.join(twice)} given more than once")
@@ -277,12 +279,12 @@ def _bound_one(job: tuple) -> list:
 
 
 def bound(args: argparse.Namespace) -> int:
-    from mrta.bounds import check_cpsat_size, nominal_model
+    from mrta.bounds import check_cpsat_size
     from mrta.instance import load_instance
     from mrta.parallel import backend_name, parallel_map
 
     use_backend(args)
-    model = nominal_model(model_from_args(args))
+    model = model_from_args(args).nominal()
     refuse_repeated_files("--instance", args.instance)
     instances = [load_instance(path) for path in args.instance]  # every file checked before any bound
     for path, instance in zip(args.instance, instances, strict=True):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrta.bounds import closed_form_bound, cpsat_bound, nominal_model
+from mrta.bounds import closed_form_bound, cpsat_bound
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
@@ -200,7 +200,7 @@ def bounds_on_test_sets(
 ) -> list[dict]:
     """Per test instance: the closed-form bound, CP-SAT's (where ``cpsat_limits`` gives the scale a deterministic
     time limit), and the best of them, under the nominal part of ``model``."""
-    model = nominal_model(model if model is not None else ExecutionModel())
+    model = (model if model is not None else ExecutionModel()).nominal()
     limits = dict(cpsat_limits or {})
     jobs = [
         (*scale, i, inst, model, limits.get(scale, 0.0))
