@@ -196,11 +196,6 @@ def kept_nothing(args: argparse.Namespace) -> str:
     return f"nothing was written ({out} is as it was)" if out else "nothing was written"
 
 
-def with_force(args: argparse.Namespace) -> argparse.Namespace:
-    """``args`` with ``force`` set: for the output rule's checks other than existence (train decides that)."""
-    return argparse.Namespace(**{**vars(args), "force": True})
-
-
 def add_backend(p: argparse.ArgumentParser, what: str = "the jobs") -> None:
     p.add_argument(
         "--backend",

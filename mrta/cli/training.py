@@ -24,9 +24,8 @@ from mrta.cli.options import (
     model_options,
     number,
     set_threads,
-    with_force,
 )
-from mrta.cli.options import output as check_output_option
+from mrta.files import OutputError, check_output
 from mrta.parallel import backend_name
 
 SHORT_NAMES = {"embed_channels": "embed", "hidden_channels": "hidden"}
@@ -179,20 +178,20 @@ def _preset(name: str | None):
 def _prepare(args: argparse.Namespace, out: Path, preset):
     """Every check of one run before it trains: its output, its config (from the preset, the resumed checkpoint
     and the options) and the iterations already done. Returns ``(config, iterations done)``."""
-    from mrta.training.checkpoint import check_outputs, existing_outputs, read_checkpoint
+    from mrta.training.checkpoint import OutputsExist, check_outputs, read_checkpoint
     from mrta.training.config import ConfigError, TrainConfig
 
     if args.resume and args.force:
         raise UsageError("--resume and --force (--overwrite) exclude each other")
-    check_output_option(with_force(args), "--out")  # the rule's name, folder and special-file checks; existence below
+    try:  # the rule's name, folder and special-file checks (existence is the run's own, below)
+        check_output(out, "--out", force=True)
+    except OutputError as exc:
+        raise UsageError(str(exc)) from None
     try:
         check_outputs(out, resume=args.resume, overwrite=args.force)
-    except FileExistsError:
-        existing = existing_outputs(out)
-        names = ", ".join(str(p) for p in existing)
-        verb = "exists" if len(existing) == 1 else "exist"
+    except OutputsExist as exc:
         raise UsageError(
-            f"--out {out}: {names} {verb} already; add --resume to continue the run or --force to replace it"
+            f"--out {out}: {exc.names} {exc.verb} already; add --resume to continue the run or --force to replace it"
         ) from None
     except (OSError, ValueError) as exc:
         raise UsageError(f"--out {exc}") from None

@@ -294,10 +294,21 @@ def outputs(checkpoint: str | Path) -> list[Path]:
     return [Path(checkpoint), log_path(checkpoint), config_path(checkpoint)]
 
 
+class OutputsExist(FileExistsError):
+    """A new run would replace files of an earlier one; ``existing`` lists them."""
+
+    def __init__(self, existing: list[Path]):
+        self.existing = existing
+        self.names = ", ".join(str(p) for p in existing)
+        self.verb = "exists" if len(existing) == 1 else "exist"
+        super().__init__(f"{self.names}: {self.verb} already; resume the run, or overwrite it explicitly")
+
+
 def check_outputs(out: str | Path, resume: bool = False, overwrite: bool = False) -> None:
     """Refuse (``FileExistsError``, ``ValueError``) an ``out`` whose run would replace a file unasked: a checkpoint
     name must end in ``.pt`` (its log and config go beside it under other names); a new run never replaces an
-    existing checkpoint, log or config unless ``overwrite``; ``resume`` continues the checkpoint and its files."""
+    existing checkpoint, log or config unless ``overwrite`` (:class:`OutputsExist`); ``resume`` continues the
+    checkpoint and its files."""
     out = Path(out)
     if out.suffix != ".pt":
         raise ValueError(f"{out}: a checkpoint's name ends in .pt (its log {out.stem}.csv and config go beside it)")
@@ -307,9 +318,7 @@ def check_outputs(out: str | Path, resume: bool = False, overwrite: bool = False
         return
     existing = existing_outputs(out)
     if existing:
-        names = ", ".join(str(p) for p in existing)
-        verb = "exists" if len(existing) == 1 else "exist"
-        raise FileExistsError(f"{names}: {verb} already; resume the run, or overwrite it explicitly")
+        raise OutputsExist(existing)
 
 
 def existing_outputs(out: str | Path) -> list[Path]:
