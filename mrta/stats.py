@@ -86,11 +86,6 @@ def summarize(rows: Sequence[EpisodeRecord]) -> list[Summary]:
     return out
 
 
-def summary_frame(rows: Sequence[EpisodeRecord]) -> pd.DataFrame:
-    """:func:`summarize` as a DataFrame (what notebooks display)."""
-    return pd.DataFrame([asdict(s) for s in summarize(rows)])
-
-
 # ------------------------------------------------------------------------------------------- tables
 def episodes_frame(rows: Sequence[EpisodeRecord]) -> pd.DataFrame:
     """The harness's episode rows as a DataFrame, one column per :class:`~mrta.evaluate.EpisodeRecord` field."""

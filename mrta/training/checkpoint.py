@@ -22,7 +22,6 @@ from pathlib import Path
 
 import torch
 
-from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_bytes, atomic_write_text
 from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
 from mrta.schedulers import Scheduler
@@ -209,25 +208,17 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
 def _with_later_settings(config: dict, version: int) -> dict:
     """``config`` with the settings added after its file was written: for version 2 the values its network and
     update had (:data:`VERSION_2_DEFAULTS`), and any setting newer than :data:`VERSION_3_FIELDS` at its default."""
-    from dataclasses import MISSING
-
     from mrta.nn.policy import PolicyConfig
     from mrta.training.config import default_of
 
-    config = dict(config)
+    config = {**config, "policy": dict(config["policy"])}
     if version == 2:
         config = {**VERSION_2_DEFAULTS["config"], **config}
         config["policy"] = {**VERSION_2_DEFAULTS["policy"], **config["policy"]}
-    for where, known in (("config", TrainConfig), ("policy", PolicyConfig)):
-        keys = config if where == "config" else config["policy"]
-        for f in fields(known):
-            later = f.name not in VERSION_3_FIELDS[where] and (
-                f.default is not MISSING or f.default_factory is not MISSING
-            )
-            if later and f.name not in keys:
-                keys[f.name] = default_of(f) if where == "config" else f.default
-    if "model" in config and isinstance(config["model"], ExecutionModel):  # the default factory's
-        config["model"] = model_to_dict(config["model"])
+    for keys, known, original in ((config, TrainConfig, "config"), (config["policy"], PolicyConfig, "policy")):
+        for f in fields(known):  # every setting has a default
+            if f.name not in VERSION_3_FIELDS[original] and f.name not in keys:
+                keys[f.name] = default_of(f)
     return config
 
 
