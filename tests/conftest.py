@@ -50,6 +50,17 @@ class RandomParallelism(Scheduler):
         return SetParallelism(task, int(self._rng.choice(feasible)))
 
 
+def episode_rows(values, robots=5, groups=5, makespan_factor=1.0, decisions=30, ms=0.1):
+    """Hand-made harness rows: ``{method: [average completion per instance]}``, noise seed 0."""
+    from mrta.evaluate import EpisodeRecord
+
+    return [
+        EpisodeRecord(m, robots, groups, i, 0, v, v * makespan_factor, decisions, ms)
+        for m, vs in values.items()
+        for i, v in enumerate(vs)
+    ]
+
+
 def default_sigint() -> None:
     """A child process's ``preexec_fn``: the default SIGINT. A test run started in the background (``make test &``)
     gives its children an ignored SIGINT, which a command rightly keeps ignoring; tests of Ctrl-C need the default

@@ -1,11 +1,11 @@
 import pytest
+from conftest import episode_rows
 
-from mrta.evaluate import EpisodeRecord
 from mrta.replication import ablation
 
 
 def rows(values):
-    return [EpisodeRecord(m, 5, 5, i, 0, v, v, 30, 0.1) for m, vs in values.items() for i, v in enumerate(vs)]
+    return episode_rows(values, 5, 5)
 
 
 def test_each_variant_is_paired_with_the_paper_policy_and_the_best_classical(tmp_path):

@@ -1,18 +1,15 @@
 """The tables beyond the paper, on small hand-made episode sets."""
 
 import pytest
+from conftest import episode_rows
 
 from mrta.evaluate import EpisodeRecord, write_csv
 from mrta.replication import baselines, claims
 from mrta.stats import read_episodes
 
 
-def record(method, instance, value, groups=5, ms=0.01):
-    return EpisodeRecord(method, 5, groups, instance, 0, value, value * 1.5, 40, ms)
-
-
 def episodes(values: dict[str, list[float]], groups=5) -> list[EpisodeRecord]:
-    return [record(m, i, v, groups) for m, vs in values.items() for i, v in enumerate(vs)]
+    return episode_rows(values, 5, groups, makespan_factor=1.5, decisions=40, ms=0.01)
 
 
 def test_episode_files_read_back_exactly(tmp_path):

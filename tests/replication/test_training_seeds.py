@@ -1,12 +1,12 @@
 import pytest
+from conftest import episode_rows
 from scipy import stats
 
-from mrta.evaluate import EpisodeRecord
 from mrta.replication import training_seeds
 
 
 def rows(values):
-    return [EpisodeRecord(m, 20, 20, i, 0, v, v, 30, 0.1) for m, vs in values.items() for i, v in enumerate(vs)]
+    return episode_rows(values, 20, 20)
 
 
 def test_checkpoints_of_seed_zero_are_the_shipped_ones(tmp_path):
