@@ -131,13 +131,7 @@ def cluster_cpus() -> int:
 
 def ray_map(function: Callable[[Any], Any], jobs: Sequence[Any], workers: int, done: Callable[[int], None]) -> list:
     """``[function(job) for job in jobs]`` as Ray tasks, at most ``workers`` in flight; ``done(n)`` after each.
-    Inside a Ray task (a training run's validation, say) the jobs run in that task's process."""
-    if inside_task():
-        out = []
-        for job in jobs:
-            out.append(function(job))
-            done(1)
-        return out
+    (Inside a Ray task of ours, :func:`mrta.parallel.parallel_map` runs the jobs in that task's process instead.)"""
     ray = connect(workers)
     remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_call)
     shared = ray.put(function)

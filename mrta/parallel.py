@@ -102,23 +102,28 @@ def parallel_map(
 
         bar = tqdm(total=len(jobs), desc=progress, mininterval=5.0)
     try:
+        if _in_this_process(name, workers, len(jobs)):
+            return [_counted(bar, [function(job)])[0] for job in jobs]
         if name == "ray":
             from mrta.cluster import ray_map
 
             return ray_map(function, jobs, workers, lambda n: _counted(bar, [None] * n))
-        if workers <= 1 or len(jobs) <= 1 or _ray_running():
-            return [_counted(bar, [function(job)])[0] for job in jobs]
         return _on_workers(function, jobs, min(workers, len(jobs)), chunksize, bar)
     finally:
         if bar is not None:
             bar.close()
 
 
-def _ray_running() -> bool:
-    """Whether Ray runs in this process: a forked child of it (its threads and sockets) crashes, and a spawned one
-    re-imports the caller's main module, so a local map then runs its jobs here, one after another."""
+def _in_this_process(backend: str, workers: int, jobs: int) -> bool:
+    """Whether a map runs its jobs here, one after another: on Ray, inside a Ray task of ours (a training run's
+    validation, say); locally, for one worker or one job, or where Ray runs in this process (a forked child of it,
+    with its threads and sockets, crashes, and a spawned one re-imports the caller's main module)."""
+    if backend == "ray":
+        from mrta.cluster import inside_task
+
+        return inside_task()
     ray = sys.modules.get("ray")
-    return ray is not None and ray.is_initialized()
+    return workers <= 1 or jobs <= 1 or (ray is not None and ray.is_initialized())
 
 
 def _counted(bar, results: list) -> list:
