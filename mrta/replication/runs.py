@@ -108,7 +108,8 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
     ]  # fmt: skip
 
 
-def _registry() -> list[Run]:
+def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
+    """Every shipped run, and the ablation table's rows."""
     paper = {s: TrainConfig(robots=_square(s), groups=_square(s), iterations=500, imitation_iterations=40,
                             validate_every=20) for s in SCALES}  # fmt: skip
     extended = TrainConfig(
@@ -142,17 +143,18 @@ def _registry() -> list[Run]:
         runs.append(Run(start, "seeds", replace(extended, robots=10, groups=10, seed=seed)))
         runs.append(Run(f"seeds/extended/{SEED_SCALE}-seed{seed}", "seeds", continued(SEED_SCALE, start, seed=seed)))
 
-    for step, recipe, scales in _ablation(paper, extended):
+    ablation = _ablation(paper, extended)
+    for step, recipe, scales in ablation:
         if recipe is not None:
             runs += [Run(step.run.format(scale=s), "ablation", recipe(s)) for s in scales]
 
     runs += [Run(f"paper-budget/{s}", "paper-budget", replace(paper[s], iterations=12000)) for s in ("5x5", "10x10")]
-    return runs
+    return runs, tuple(step for step, _, _ in ablation)
 
 
-RUNS: dict[str, Run] = {run.name: run for run in _registry()}
-ABLATION_STEPS: tuple[AblationStep, ...] = tuple(step for step, _, _ in _ablation({s: None for s in SCALES}, None))
-"""The ablation table's rows, in order (the recipes are not built here: only the steps are read)."""
+_runs, ABLATION_STEPS = _registry()  # ABLATION_STEPS: the ablation table's rows, in order
+RUNS: dict[str, Run] = {run.name: run for run in _runs}
+"""Every shipped run, by name."""
 GROUPS: tuple[str, ...] = tuple(dict.fromkeys(run.group for run in RUNS.values()))
 
 
@@ -163,11 +165,6 @@ def run(name: str) -> Run:
     if key is None:
         raise KeyError(f"{name!r}: unknown; the runs are {', '.join(RUNS)}")
     return RUNS[key]
-
-
-def checkpoint(name: str) -> Path:
-    """The checkpoint file of run ``name``."""
-    return run(name).path
 
 
 def selected(names: list[str]) -> list[Run]:
