@@ -165,33 +165,36 @@ def experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int,
 def _experience_job(job: tuple) -> Rollouts:
     """One instance's experience, where the backend runs it: the weights, sent once per iteration, rebuild the
     policy (the same function as the driver's), so the result does not depend on where it ran."""
-    weights, config, iteration, index = job
+    weights, config, iteration, index, instance = job
     torch.set_num_threads(1)
     policy = SchedulingPolicy(config.policy)
     policy.load_state_dict(weights)
-    return experience_of(policy, config, iteration, index, iteration_instance(config, iteration, index))
+    return experience_of(policy, config, iteration, index, instance)
 
 
 def experience_on_workers(policy: SchedulingPolicy, config: TrainConfig, iteration: int) -> list:
+    """Every instance of the iteration with its experience, the instances drawn here and sent with the weights."""
     from mrta.parallel import default_workers, parallel_map
 
     weights = copy_state(policy)
-    jobs = [(weights, config, iteration, j) for j in range(config.instances_per_iteration)]
-    workers = min(len(jobs), default_workers())
-    collected = parallel_map(_experience_job, jobs, workers)
-    return [(iteration_instance(config, iteration, j), r) for j, r in enumerate(collected)]
+    instances = [iteration_instance(config, iteration, j) for j in range(config.instances_per_iteration)]
+    jobs = [(weights, config, iteration, j, instance) for j, instance in enumerate(instances)]
+    collected = parallel_map(_experience_job, jobs, min(len(jobs), default_workers()))
+    return list(zip(instances, collected, strict=True))
 
 
-def joined(experience: list) -> Rollouts:
-    """The iteration's rollouts as one (for the log): every instance's states, returns and completions."""
-    if len(experience) == 1:
-        return experience[0][1]
-    parts = [rollouts for _, rollouts in experience]
-    return Rollouts(
-        states=[s for r in parts for s in r.states],
-        task_choice=torch.cat([r.task_choice for r in parts]),
-        limit_choice=torch.cat([r.limit_choice for r in parts]),
-        advantage=torch.cat([r.advantage for r in parts]),
-        episode_return=np.concatenate([r.episode_return for r in parts]),
-        average_completion=np.concatenate([r.average_completion for r in parts]),
-    )
+@dataclass(frozen=True)
+class Summary:
+    """What the log says of an iteration's experience."""
+
+    mean_return: float
+    average_completion: float
+    decisions: int
+
+
+def summary(experience: list) -> Summary:
+    """The iteration's episodes, over every instance: mean return, mean average completion, decisions made."""
+    returns = np.concatenate([r.episode_return for _, r in experience])
+    completions = np.concatenate([r.average_completion for _, r in experience])
+    decisions = sum(len(r.states) for _, r in experience)
+    return Summary(float(returns.mean()), float(completions.mean()), decisions)

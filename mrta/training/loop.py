@@ -56,7 +56,7 @@ from mrta.training.experience import (
     Rollouts,
     experience_of,
     experience_on_workers,
-    joined,
+    summary,
     training_instance,
 )
 
@@ -200,7 +200,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
             grad_norm = torch.nn.utils.clip_grad_norm_(state.policy.parameters(), config.max_grad_norm)
             if torch.isfinite(grad_norm):  # an overflowed gradient cannot be clipped: skip the step (logged as inf)
                 state.optimizer.step()
-        rollouts = joined(experience)
+        done = summary(experience)
         if not all(torch.isfinite(p).all() for p in state.policy.parameters()):
             raise TrainingDiverged(
                 f"iteration {iteration + 1}: the update made the policy's weights non-finite (is the learning rate "
@@ -220,20 +220,20 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
             {
                 "iteration": state.iteration,
                 "train/phase": "imitation" if imitating else "ppo" if config.update_epochs > 1 else "reinforce",
-                "train/mean_return": float(rollouts.episode_return.mean()),
-                "train/average_completion": float(rollouts.average_completion.mean()),
+                "train/mean_return": done.mean_return,
+                "train/average_completion": done.average_completion,
                 "train/entropy": float(entropy.detach()),
                 "train/entropy_weight": weight,
                 "train/grad_norm": float(grad_norm),
                 "train/loss": float(loss.detach()),
                 "validation/average_completion": validation,
                 "time/seconds": seconds,
-                "time/env_steps_per_second": len(rollouts.states) / seconds,
+                "time/env_steps_per_second": done.decisions / seconds,
             }
         )
         state.save(out)
         write_log(state.log, log_path(out))
         if iteration == start:  # with the first checkpoint of this call, so that an early stop leaves nothing
             atomic_write_text(config_path(out), json.dumps(config.to_dict(), indent=1) + "\n")
-        bar.set_postfix(train=f"{rollouts.average_completion.mean():.0f}", best=f"{state.best_validation:.0f}")
+        bar.set_postfix(train=f"{done.average_completion:.0f}", best=f"{state.best_validation:.0f}")
     return state
