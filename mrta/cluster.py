@@ -91,7 +91,9 @@ def _init(ray, address: str, workers: int | None, options: dict) -> None:
         # Ray runs its workers at niceness 15 by default, behind any other work on the machine; the local pool's
         # workers run at the user's priority, and so do these (a cluster's nodes: RAY_worker_niceness at ray start).
         os.environ.setdefault("RAY_worker_niceness", "0")
-        ray.init(num_cpus=max(workers or 0, os.cpu_count() or 1), **options)
+        # address="local": a new instance even where a cluster runs on this machine (without it, ray.init joins
+        # the cluster that `ray start` or another process left in /tmp/ray, and refuses num_cpus there).
+        ray.init(address="local", num_cpus=max(workers or 0, os.cpu_count() or 1), **options)
 
 
 def shutdown() -> None:

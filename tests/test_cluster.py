@@ -158,7 +158,9 @@ def _ray_processes(session_of: int) -> list[int]:
 def test_an_interrupted_ray_command_leaves_no_process(tmp_path, signum):
     args = ["evaluate", "--robots", "20", "--groups", "40", "--instances", "50", "--workers", "2", "--backend", "ray"]
     proc = start_cli(args, tmp_path)
-    wait_for(lambda: len(_ray_processes(proc.pid)) >= 3, seconds=120)  # the instance and its workers are up
+    # the instance and its workers are up (or the command ended early: then say why)
+    wait_for(lambda: proc.poll() is not None or len(_ray_processes(proc.pid)) >= 3, seconds=120)
+    assert proc.poll() is None, proc.stderr.read()
     time.sleep(2.0)
     proc.send_signal(signum)
     proc.wait(60)
