@@ -154,11 +154,10 @@ def set_threads(threads: int) -> None:
 
 
 def check_image_path(option: str, path: str) -> None:
+    """An image format matplotlib writes (the output rule has already refused a directory)."""
     from matplotlib.figure import Figure
 
     target = Path(path)
-    if target.is_dir():
-        raise UsageError(f"{option} {path}: is a directory; give an image file name such as gantt.png")
     formats = Figure().canvas.get_supported_filetypes()
     suffix = target.suffix.lstrip(".").lower()
     if suffix not in formats:
@@ -166,9 +165,6 @@ def check_image_path(option: str, path: str) -> None:
             f"{option} {path}: unsupported image format {target.suffix or '(no extension)'!r} "
             f"(use one of {', '.join('.' + f for f in sorted(formats))})"
         )
-
-
-# ------------------------------------------------------------------ commands
 
 
 def refuse_repeated_files(option: str, paths: list[str]) -> None:
