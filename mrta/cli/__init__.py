@@ -65,14 +65,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         command = args
         return args.func(args)
     except BaseException as exc:
+        name = f"mrta {command.command}" if command is not None else "mrta"
         if isinstance(exc, KeyboardInterrupt) or (_interrupted and isinstance(exc, Exception)):
             kept = command.kept(command) if command is not None else "nothing was written"
-            name = f"mrta {command.command}" if command is not None else "mrta"
             print(f"{name}: interrupted; {kept}", file=sys.stderr)
             return 130
         if isinstance(exc, SystemExit) or not isinstance(exc, Exception | MemoryError):
             raise
-        name = f"mrta {command.command}" if command is not None else "mrta"
         if isinstance(exc, MemoryError):
             print(f"{name}: error: out of memory; nothing was written", file=sys.stderr)
             return 2
