@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget reproduce lab clean FORCE
+.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget train-client reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet --upgrade pip
 	# torch first, pinned: the local CPU build, never the multi-GB CUDA one.
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev,ray]'
+	$(BIN)/pip install --quiet -e '.[dev,ray,sb3]'
 	touch $(STAMP)
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
@@ -51,6 +51,9 @@ train-ablation: $(STAMP) ## Train (or continue) the ablation's runs (results/che
 train-paper-budget: $(STAMP) ## Continue the paper policy at 5x5 and 10x10 to the paper's 12000 iterations (hours)
 	$(BIN)/mrta train --runs paper-budget
 
+train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
+	$(BIN)/python -m mrta.gym_client --out results/checkpoints/client/maskable_ppo_5x5.pt
+
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))
 QUICK   ?= 0
@@ -68,6 +71,9 @@ endif
 ifeq ($(RETRAIN),1)
 PARAMS += -p retrain True
 endif
+# Every "Made by" line names the command that made it (a manual papermill run says so instead).
+MADE_BY := make reproduce$(if $(filter 1,$(QUICK)), QUICK=1)$(if $(filter 1,$(RETRAIN)), RETRAIN=1)$(if $(filter ray,$(BACKEND)), BACKEND=ray)
+PARAMS += -p made_by '$(MADE_BY)'
 EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 
 reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first; BACKEND=ray)

@@ -2,9 +2,10 @@
 
 The names below load on first use (PEP 562), so that ``import mrta`` and the ``mrta``
 command start in milliseconds and a Ctrl-C while the command loads is the command's to
-handle. The Gymnasium environment ``mrta/MRTA-v0`` is registered by ``import mrta.gym``,
-and by ``import mrta`` when Gymnasium is already imported (``import gymnasium`` first, as
-scripts usually do); ``gymnasium.make("mrta.gym:mrta/MRTA-v0")`` works from anywhere.
+handle. The Gymnasium environments ``mrta/MRTA-v0`` and ``mrta/MRTAFlat-v0`` are registered
+by ``import mrta.gym``, and by ``import mrta`` when Gymnasium is already imported (``import
+gymnasium`` first, as scripts usually do); ``gymnasium.make("mrta.gym:mrta/MRTA-v0")`` works
+from anywhere.
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 ENV_ID = "mrta/MRTA-v0"
-"""The Gymnasium id of :class:`mrta.gym.MRTAGymEnv`."""
+"""The Gymnasium id of :class:`mrta.gym.MRTAGymEnv` (the paper's ``(task, p)`` pair as ``MultiDiscrete``)."""
+FLAT_ENV_ID = "mrta/MRTAFlat-v0"
+"""The same env with ``actions="flat"``: one ``Discrete`` action and an exact mask."""
 
 
 def __getattr__(name: str):
@@ -49,12 +52,14 @@ def __dir__() -> list[str]:
 
 
 def register_gymnasium_env() -> None:
-    """Register ``mrta/MRTA-v0`` by name (its module loads when an environment is made); repeated calls do
-    nothing. Called by ``import mrta.gym``."""
+    """Register ``mrta/MRTA-v0`` and ``mrta/MRTAFlat-v0`` by name (the module loads when an environment is
+    made); repeated calls do nothing. Called by ``import mrta.gym``."""
     import gymnasium
 
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="mrta.gym:MRTAGymEnv")
+    if FLAT_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=FLAT_ENV_ID, entry_point="mrta.gym:MRTAGymEnv", kwargs={"actions": "flat"})
 
 
 if "gymnasium" in sys.modules:  # free then; otherwise importing Gymnasium would cost the CLI's start 0.15 s

@@ -118,13 +118,15 @@ def evaluate(
     seeds: Sequence[int] = (0,),
     workers: int | None = None,
     backend: str | None = None,
+    progress: bool = False,
 ) -> list[EpisodeRecord]:
-    """Run every method on every instance and seed; rows come back in a fixed order.
+    """Run every method on every instance and seed; rows come back in a fixed order (the methods' order given).
 
     ``methods`` are registry names, or a mapping ``label -> name, Scheduler or factory`` (a
     scheduler or factory must be picklable when ``workers > 1``). ``workers`` defaults to the
     number of cores (the cluster's CPUs on Ray). ``backend``: ``local`` or ``ray`` (default ``MRTA_BACKEND``, else
-    local); the rows are the same on both. Instance ``i`` keeps index ``i`` in the table.
+    local); the rows are the same on both. Instance ``i`` keeps index ``i`` in the table. ``progress``: a bar on
+    stderr, one step per method and instance (the jobs are then that fine; the rows are the same).
     """
     model = model if model is not None else ExecutionModel()
     if not isinstance(model, ExecutionModel):
@@ -148,11 +150,11 @@ def evaluate(
         raise ValueError(f"workers must be a positive integer or None (one per core), got {workers!r}")
     workers = workers or default_workers(backend)
     indexed = list(enumerate(instances))
-    chunks = max(1, min(len(indexed), 4 * workers // max(1, len(named))))
+    chunks = len(indexed) if progress else max(1, min(len(indexed), 4 * workers // max(1, len(named))))
     jobs = [
         (name, method, indexed[c::chunks], tuple(seeds), model) for name, method in named.items() for c in range(chunks)
     ]
-    batches = parallel_map(_run_jobs, jobs, workers, backend=backend)
+    batches = parallel_map(_run_jobs, jobs, workers, backend=backend, progress="evaluate" if progress else None)
     order = {name: i for i, name in enumerate(named)}
     rows = [row for batch in batches for row in batch]
     return sorted(rows, key=lambda r: (order[r.method], r.robots, r.groups, r.instance, r.seed))

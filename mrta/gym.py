@@ -1,75 +1,87 @@
-"""The problem as a registered Gymnasium environment, ``mrta/MRTA-v0``, for any RL library.
+"""The problem as registered Gymnasium environments, for any RL library.
 
 :class:`~mrta.sim.MRTAEnv` stays the fast core; :class:`MRTAGymEnv` wraps it with
-Gymnasium's spaces, seeding and checks::
+Gymnasium's spaces, seeding and checks (the spaces are :mod:`mrta.gym_spaces`)::
 
     import gymnasium
-    import mrta.gym  # registers mrta/MRTA-v0
+    import mrta.gym  # registers mrta/MRTA-v0 and mrta/MRTAFlat-v0
 
-    env = gymnasium.make("mrta/MRTA-v0", robots=20, groups=20, seed=0)
+    env = gymnasium.make("mrta/MRTAFlat-v0", robots=5, groups=5, observation="normalized", seed=0)
 
-**Instances.** A fixed :class:`~mrta.instance.Instance` (``instance=``), or a fresh
-one per episode from the generator (``robots``, ``groups``, ``generator``), drawn
-from the environment's ``np_random``: ``reset(seed=s)`` fixes the instance and the
-execution noise of that episode and of the ones after it, as Gymnasium specifies.
+``mrta/MRTAFlat-v0`` is ``mrta/MRTA-v0`` with ``actions="flat"``: a ``Discrete`` action whose
+``action_masks()`` is exact, for libraries that take one flat mask (sb3-contrib's MaskablePPO);
+``mrta/MRTA-v0`` keeps the paper's ``(task, p - 1)`` pair as ``MultiDiscrete``.
 
-**Observation**: a ``spaces.Dict`` of fixed-size arrays, padded to ``max_tasks``
-tasks (the generator's ``max_tasks`` per group times ``groups``, or the fixed
-instance's count) and ``max_edges`` edges (every order-respecting pair of a
-group). Task ``i`` is the instance's global task ``i``; padding has state
-:data:`PADDING` and group ``groups``. We chose padded arrays over ``spaces.Graph``
-because every RL library batches fixed shapes, and a GNN reads the edge list as is:
+**Instances.** A fresh one per episode from the generator (``robots``, ``groups``, ``generator``),
+drawn from the environment's ``np_random``: ``reset(seed=s)`` fixes the instance and the execution
+noise of that episode and of the ones after it, as Gymnasium specifies. Or a fixed
+:class:`~mrta.instance.Instance` (``instance=``), padded like the generator's instances of its scale,
+so an agent trained on the generator scores the fixed instance with the same arrays.
+``reset(options={"instance": inst})`` plays ``inst`` in that episode (it must fit the padding: same
+robots, at most ``groups`` groups and ``max_tasks`` tasks); any other option is refused.
+
+**Observation**: a ``spaces.Dict`` of fixed-size arrays, padded to ``max_tasks`` tasks (the
+generator's ``max_tasks`` per group times ``groups``, unless given) and the generator's
+most edges (every order-respecting pair of a group). Task ``i`` is the instance's global task ``i``;
+padding has state :data:`PADDING` and group ``groups``. We chose padded arrays over
+``spaces.Graph`` because every RL library batches fixed shapes, and a GNN reads the edge list as is:
 
 * ``workload``, ``remaining_workload``: the paper's ``w2`` and ``w1`` per task;
 * ``robots_on_task``: the paper's ``q``;
 * ``task_state``: 0 waiting, 1 executable, 2 running, 3 done, :data:`PADDING`;
 * ``task_group``: each task's group;
-* ``edges`` ``(max_edges, 2)``: predecessor and successor, the first
-  ``num_edges`` rows real, the rest zeros;
+* ``edges`` ``(max_edges, 2)``: predecessor and successor, the first ``num_edges`` rows real,
+  the rest zeros;
 * ``executable``: 1 for the executable tasks;
 * ``free_robots``; ``group_busy``: robots engaged per group; ``time``.
 
-**Action**: the paper's ``(task, p)`` as ``MultiDiscrete([max_tasks, robots])``:
-the task index and ``p - 1``. It assigns ``min(free, p - busy)`` robots of the
-task's group (see :class:`~mrta.sim.SetParallelism`). ``action_masks()`` (and
-``info["action_mask"]``) is the flat mask of MaskablePPO's convention: the
-executable tasks, then the ``p`` feasible for at least one of them. The ``p``
-part is per dimension, so a sampled ``p`` can still be infeasible for the sampled
-task; ``limit_mask(task)`` gives the exact one.
+``observation="normalized"`` puts every amount and count in ``[0, 1]`` (see :mod:`mrta.gym_spaces`);
+``"raw"`` (the default) keeps time and workload units.
 
-**Infeasible actions** never raise (``check_env`` samples the whole action
-space): a task that is not executable is replaced by the executable task with
-the lowest index, and a ``p`` that would assign no robot by the smallest feasible
-one (one robot). ``info["invalid_action"]`` says when that happened.
+**Action**: the paper's ``(task, p)``: start the task with ``min(free, p - busy)`` robots of its
+group (see :class:`~mrta.sim.SetParallelism`), flat (``task * robots + p - 1``) or as a pair.
+``action_masks()`` (and ``info["action_mask"]``) is the mask of MaskablePPO's convention.
 
-**Reward**: the core's, paper eq. 1, times ``reward_scale``: minus the integral of
-the number of unfinished groups between decisions, so the undiscounted return is
-minus the sum of group completion times (times the scale). Episodes terminate
-after one decision per task and are never truncated.
+**Infeasible actions** never raise (``check_env`` samples the whole action space): a task that is
+not executable is replaced by the executable task with the lowest index, and a ``p`` that would
+assign no robot by the smallest feasible one (one robot). ``info["invalid_action"]`` says when that
+happened; under the flat mask it never does for an unmasked action.
+
+**Reward**: the core's, paper eq. 1, times ``reward_scale``: minus the integral of the number of
+unfinished groups between decisions, so the undiscounted return is minus the sum of group
+completion times (times the scale). Episodes terminate after one decision per task and are never
+truncated.
+
+**Scoring an agent with the project's harness**: :class:`GymAgent` turns any
+``predict(observation, action_masks=mask, deterministic=True)`` (SB3's signature) into a
+:class:`~mrta.schedulers.Scheduler`, so :func:`mrta.evaluate.evaluate` runs it on the same
+instances and noise as every other method.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium
 import numpy as np
-from gymnasium import spaces
 
 from mrta import register_gymnasium_env
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, check_scale, generate_instance
-from mrta.instance import MAX_WORKLOAD, Instance
-from mrta.sim import EXECUTABLE, MRTAEnv, Observation, SetParallelism
+from mrta.gym_spaces import PADDING, ActionKind, Encoding, ObservationKind
+from mrta.instance import Instance
+from mrta.schedulers.base import Scheduler
+from mrta.sim import MRTAEnv, Observation, SetParallelism
 
-PADDING = 4
-"""``task_state`` of the padding entries beyond the instance's tasks."""
+__all__ = ["PADDING", "GymAgent", "MRTAGymEnv"]
+RENDER_MODES = ("ansi", "rgb_array")
 
 
 class MRTAGymEnv(gymnasium.Env):
     """Multi-robot task allocation with priority constraints and uncertainty, as a ``gymnasium.Env``."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 1}
 
     def __init__(
         self,
@@ -80,62 +92,57 @@ class MRTAGymEnv(gymnasium.Env):
         generator: GeneratorConfig = GeneratorConfig(),
         seed: int | None = None,
         reward_scale: float = 1.0,
+        actions: ActionKind = "pair",
+        observation: ObservationKind = "raw",
+        max_tasks: int | None = None,
+        render_mode: str | None = None,
     ):
         if instance is None:
             if robots is None or groups is None:
                 raise ValueError("give either an instance, or robots and groups for the generator")
             check_scale(robots, groups, generator)  # the generator's largest instance must fit the limits
-            self.num_robots, self.num_groups = int(robots), int(groups)
-            self.max_tasks = self.num_groups * generator.max_tasks
-            self.max_edges = self.num_groups * generator.max_tasks * (generator.max_tasks - 1) // 2
         else:
             if not isinstance(instance, Instance):
                 raise TypeError(f"instance must be an Instance, got {type(instance).__name__}")
             if (robots, groups) not in ((None, None), (instance.num_robots, instance.num_groups)):
                 raise ValueError("robots and groups contradict the given instance")
-            self.num_robots, self.num_groups = instance.num_robots, instance.num_groups
-            self.max_tasks = instance.num_tasks
-            self.max_edges = max(1, instance.edge_index.shape[1])
-        self.fixed_instance = instance
+            robots, groups = instance.num_robots, instance.num_groups
+        if model is not None and not isinstance(model, ExecutionModel):
+            raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be one of {', '.join(RENDER_MODES)} or None, got {render_mode!r}")
         self.model = model if model is not None else ExecutionModel()
+        largest = float(instance.workloads.max()) if instance is not None else None
+        self.encoding = Encoding.for_scale(
+            int(robots), int(groups), self.model, generator, max_tasks, actions, observation, largest
+        )
+        if instance is not None:
+            self.encoding.check_fits(instance, "instance")
+        elif self.encoding.max_tasks < groups * generator.max_tasks:
+            raise ValueError(f"max_tasks={max_tasks} is below the generator's {groups * generator.max_tasks} tasks")
+        self.num_robots, self.num_groups = self.encoding.robots, self.encoding.groups
+        self.max_tasks, self.max_edges = self.encoding.max_tasks, self.encoding.max_edges
+        self.fixed_instance = instance
         self.generator = generator
         if isinstance(reward_scale, bool) or not isinstance(reward_scale, (int, float, np.integer, np.floating)):
             raise TypeError(f"reward_scale must be a number, got {reward_scale!r}")
         if not 0 < reward_scale < np.inf:
             raise ValueError(f"reward_scale must be finite and positive, got {reward_scale!r}")
         self.reward_scale = float(reward_scale)
+        self.render_mode = render_mode
         self._first_seed = seed
         self._core: MRTAEnv | None = None
         self._obs: Observation | None = None
-
-        t, e, m, g = self.max_tasks, self.max_edges, self.num_robots, self.num_groups
-        self.observation_space = spaces.Dict(
-            {
-                "workload": spaces.Box(0.0, MAX_WORKLOAD, (t,), np.float32),
-                "remaining_workload": spaces.Box(0.0, MAX_WORKLOAD, (t,), np.float32),
-                "robots_on_task": spaces.Box(0, m, (t,), np.int64),
-                "task_state": spaces.MultiDiscrete(np.full(t, PADDING + 1)),
-                "task_group": spaces.MultiDiscrete(np.full(t, g + 1)),
-                "edges": spaces.Box(0, t - 1, (e, 2), np.int64),
-                "num_edges": spaces.Discrete(e + 1),
-                "executable": spaces.MultiBinary(t),
-                "free_robots": spaces.Discrete(m + 1),
-                "group_busy": spaces.Box(0, m, (g,), np.int64),
-                "time": spaces.Box(0.0, np.inf, (1,), np.float64),
-            }
-        )
-        self.action_space = spaces.MultiDiscrete([t, m])
+        self.observation_space = self.encoding.observation_space()
+        self.action_space = self.encoding.action_space()
 
     # ------------------------------------------------------------------ gymnasium
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict[str, Any]]:
         if seed is None and self._core is None:
             seed = self._first_seed
         super().reset(seed=seed)
-        if self.fixed_instance is not None:
-            instance = self.fixed_instance
-        else:
-            instance = generate_instance(self.num_robots, self.num_groups, self.np_random, self.generator)
-        self._core = MRTAEnv(instance, self.model, record_schedule=False)
+        instance = self._episode_instance(options)
+        self._core = MRTAEnv(instance, self.model, record_schedule=self.render_mode == "rgb_array")
         self._obs, _ = self._core.reset(seed=int(self.np_random.integers(2**63 - 1)))
         return self._observation(), self._info(invalid=False)
 
@@ -144,32 +151,35 @@ class MRTAGymEnv(gymnasium.Env):
             raise RuntimeError("call reset() before step()")
         if self._core.done:
             raise RuntimeError("the episode is over; call reset()")
-        task, limit, invalid = self._feasible(action)
+        task, limit, invalid = self.encoding.decode(action, self._obs)
         self._obs, reward, done, _, core_info = self._core.step(SetParallelism(task, limit))
         info = self._info(invalid)
         info.update({k: v for k, v in core_info.items() if k in ("average_completion", "makespan")})
         return self._observation(), float(reward) * self.reward_scale, done, False, info
 
+    def render(self):
+        """``"ansi"``: one line of the state; ``"rgb_array"``: the schedule so far as a Gantt image (robots as
+        rows, each part's planned end, the clock as a line), ``(height, width, 3)`` ``uint8``."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without a render_mode: pass render_mode='ansi' or 'rgb_array'")
+            return None
+        obs = self._require_obs()
+        if self.render_mode == "ansi":
+            states = np.bincount(obs.task_state, minlength=4)
+            return (
+                f"t={obs.time:.1f} free robots {obs.num_free}/{self.num_robots} tasks waiting {states[0]}, "
+                f"executable {states[1]}, running {states[2]}, done {states[3]} of {obs.instance.num_tasks}"
+            )
+        return _gantt_image(self.core.schedule, self.num_robots, obs.time)
+
     # ------------------------------------------------------------------ masks
     def action_masks(self) -> np.ndarray:
-        """Flat mask over ``max_tasks + robots`` (MaskablePPO's convention for ``MultiDiscrete``)."""
-        obs = self._require_obs()
-        tasks = np.zeros(self.max_tasks, dtype=bool)
-        tasks[obs.executable] = True
-        limits = np.zeros(self.num_robots, dtype=bool)
-        if len(obs.executable):
-            least_busy = int(obs.group_busy[obs.instance.task_group[obs.executable]].min())
-            limits[least_busy:] = True
-        return np.concatenate([tasks, limits])
+        """The action mask (flat: exact; pair: MaskablePPO's per-dimension convention)."""
+        return self.encoding.mask(self._require_obs())
 
     def limit_mask(self, task: int) -> np.ndarray:
         """The feasible ``p - 1`` for executable ``task``."""
-        obs = self._require_obs()
-        if isinstance(task, (bool, np.bool_)) or not isinstance(task, (int, np.integer)):
-            raise TypeError(f"limit_mask: task must be an integer, got {task!r}")
-        if not 0 <= task < obs.instance.num_tasks:
-            raise ValueError(f"limit_mask: task {task} is outside 0..{obs.instance.num_tasks - 1}")
-        return obs.limit_mask(int(obs.instance.task_group[task]))
+        return self.encoding.limit_mask(self._require_obs(), task)
 
     @property
     def core(self) -> MRTAEnv:
@@ -179,54 +189,84 @@ class MRTAGymEnv(gymnasium.Env):
         return self._core
 
     # ------------------------------------------------------------------ helpers
+    def _episode_instance(self, options: dict | None) -> Instance:
+        options = dict(options or {})
+        instance = options.pop("instance", None)
+        if options:
+            raise ValueError(f"reset: unknown option(s) {', '.join(map(repr, options))} (known: 'instance')")
+        if instance is not None:
+            if not isinstance(instance, Instance):
+                raise TypeError(f"reset: options['instance'] must be an Instance, got {type(instance).__name__}")
+            self.encoding.check_fits(instance, "reset: options['instance']")
+            return instance
+        if self.fixed_instance is not None:
+            return self.fixed_instance
+        return generate_instance(self.num_robots, self.num_groups, self.np_random, self.generator)
+
     def _require_obs(self) -> Observation:
         if self._obs is None:
             raise RuntimeError("call reset() first")
         return self._obs
 
-    def _feasible(self, action) -> tuple[int, int, bool]:
-        obs = self._require_obs()
-        values = np.asarray(action).reshape(-1)
-        if values.shape != (2,) or not np.issubdtype(values.dtype, np.integer):
-            raise TypeError(f"an action is two integers (task, p - 1), got {action!r}")
-        task, limit = int(values[0]), int(values[1]) + 1
-        invalid = False
-        if not (0 <= task < obs.instance.num_tasks and obs.task_state[task] == EXECUTABLE):
-            task, invalid = int(obs.executable[0]), True
-        busy = int(obs.group_busy[obs.instance.task_group[task]])
-        if not busy < limit <= self.num_robots:
-            limit, invalid = busy + 1, True
-        return task, limit, invalid
-
     def _info(self, invalid: bool) -> dict[str, Any]:
         return {"action_mask": self.action_masks(), "invalid_action": invalid, "time": self._require_obs().time}
 
     def _observation(self) -> dict[str, np.ndarray]:
-        obs = self._require_obs()
-        inst = obs.instance
-        n, t = inst.num_tasks, self.max_tasks
+        return self.encoding.encode(self._require_obs())
 
-        def padded(values: np.ndarray, fill, dtype) -> np.ndarray:
-            out = np.full(t, fill, dtype=dtype)
-            out[:n] = values
-            return out
 
-        edges = np.zeros((self.max_edges, 2), dtype=np.int64)
-        real = inst.edge_index.T
-        edges[: len(real)] = real
-        return {
-            "workload": padded(inst.workloads, 0.0, np.float32),
-            "remaining_workload": padded(obs.remaining_workload, 0.0, np.float32),
-            "robots_on_task": padded(obs.robots_on_task, 0, np.int64),
-            "task_state": padded(obs.task_state, PADDING, np.int64),
-            "task_group": padded(inst.task_group, self.num_groups, np.int64),
-            "edges": edges,
-            "num_edges": np.int64(len(real)),
-            "executable": padded(obs.task_state == EXECUTABLE, 0, np.int8),
-            "free_robots": np.int64(obs.num_free),
-            "group_busy": obs.group_busy.astype(np.int64),
-            "time": np.array([obs.time], dtype=np.float64),
-        }
+Predict = Callable[..., tuple[Any, Any]]
+"""``predict(observation, action_masks=mask, deterministic=True) -> (action, state)``, as SB3's models."""
+
+
+class GymAgent(Scheduler):
+    """A Gym-trained agent as a project :class:`~mrta.schedulers.Scheduler`.
+
+    ``predict`` is any callable with SB3's signature (``model.predict`` of a MaskablePPO, or a function);
+    ``env`` is the env it was trained on (its spaces, or any env of the same scale and options), so every
+    decision sees the arrays of training. Each decision encodes the harness's observation, passes the mask,
+    and takes the action; :attr:`repaired` counts actions that had to be repaired (never, for an unmasked
+    flat action).
+    """
+
+    def __init__(self, predict: Predict, env: MRTAGymEnv | gymnasium.Env, name: str = "agent", deterministic=True):
+        if not callable(predict):
+            raise TypeError(f"predict must be callable, got {type(predict).__name__}")
+        base = getattr(env, "unwrapped", env)
+        if not isinstance(base, MRTAGymEnv):
+            raise TypeError(f"env must be an MRTAGymEnv (or wrap one), got {type(base).__name__}")
+        self.predict, self.encoding, self.name = predict, base.encoding, name
+        self.deterministic = bool(deterministic)
+        self.repaired = 0
+        self.decisions = 0
+
+    def reset(self, instance: Instance, seed: int | None = None) -> None:
+        self.encoding.check_fits(instance, f"{self.name}")
+
+    def act(self, obs: Observation) -> SetParallelism:
+        mask = self.encoding.mask(obs)
+        action, _ = self.predict(self.encoding.encode(obs), action_masks=mask, deterministic=self.deterministic)
+        task, limit, repaired = self.encoding.decode(np.asarray(action).astype(np.int64), obs)
+        self.repaired += repaired
+        self.decisions += 1
+        return SetParallelism(task, limit)
+
+
+def _gantt_image(schedule, num_robots: int, now: float) -> np.ndarray:
+    import matplotlib
+
+    matplotlib.use("Agg")  # an array, never a window
+    import matplotlib.pyplot as plt
+
+    from mrta.plots import gantt
+
+    ax = gantt(schedule, num_robots, title=f"t = {now:.0f}")
+    ax.axvline(now, color="black", linewidth=1)
+    figure = ax.figure
+    figure.canvas.draw()
+    image = np.asarray(figure.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(figure)
+    return image
 
 
 register_gymnasium_env()  # gymnasium.make("mrta/MRTA-v0", ...) works after ``import mrta.gym``

@@ -34,6 +34,7 @@ METHOD_COLOURS = {
     "cpath": "C5",
     "lookahead": "C6",
     "extended": "C8",
+    "maskable_ppo": "C9",
 }
 """One colour per method in every figure."""
 

@@ -133,3 +133,14 @@ def test_run_writes_the_schedule_a_user_can_load(tmp_path, capsys):
     assert set(parts[0]) == {"robot", "task", "group", "transfer_start", "work_start", "end"}
     assert main([*base, str(tmp_path / "s.txt")]) == 2 and "give a .csv or a .json" in capsys.readouterr().err
     assert main([*base, str(tmp_path / "s.csv")]) == 2 and "exists already" in capsys.readouterr().err
+
+
+def test_evaluate_reports_methods_in_the_order_given_with_a_paired_versus_column(capsys):
+    argv = ["evaluate", "--methods", "srpt", "gch", "mininterfere", "--robots", "3", "--groups", "2"]
+    assert main([*argv, "--instances", "4", "--workers", "1", "--versus", "mininterfere"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith("vs mininterfere (paired)")
+    assert [line.split()[0] for line in lines[1:4]] == ["srpt", "gch", "mininterfere"]
+    assert lines[3].endswith("(reference)") and "% ±" in lines[1] and "negative: better" in lines[4]
+    assert main([*argv, "--instances", "2", "--versus", "cpath"]) == 2
+    assert "--versus cpath: not among the evaluated methods (srpt, gch, mininterfere)" in capsys.readouterr().err

@@ -93,3 +93,11 @@ def test_a_scheduler_instance_a_factory_and_a_name_are_all_methods():
     assert [r.average_completion for r in instance_rows] == [r.average_completion for r in named_rows]
     with pytest.raises(TypeError, match="registry name, a Scheduler or a function"):
         evaluate({"bad": 3}, instances, workers=1)
+
+
+def test_a_progress_bar_changes_nothing_but_the_jobs(capsys):
+    instances = instance_set("test", 3, 2, size=3)
+    quiet = evaluate(["gch", "srpt"], instances, workers=2)
+    shown = evaluate(["gch", "srpt"], instances, workers=2, progress=True)
+    untimed = [[(r.method, r.instance, r.average_completion, r.makespan) for r in rows] for rows in (quiet, shown)]
+    assert untimed[0] == untimed[1] and "evaluate" in capsys.readouterr().err

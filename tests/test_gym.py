@@ -74,3 +74,104 @@ def test_seeding_follows_gymnasium():
         MRTAGymEnv()
     with pytest.raises(RuntimeError, match="reset"):
         MRTAGymEnv(robots=2, groups=2).step(np.array([0, 0]))
+
+
+def flat_env(**kwargs):
+    return MRTAGymEnv(robots=4, groups=3, actions="flat", **kwargs)
+
+
+def test_the_flat_mask_is_exact_in_every_state_of_masked_random_episodes():
+    env, rng = flat_env(), np.random.default_rng(0)
+    checked = 0
+    for episode in range(5):
+        obs, info = env.reset(seed=episode)
+        done = False
+        while not done:
+            mask = env.action_masks()
+            assert np.array_equal(mask, info["action_mask"]) and mask.shape == (env.max_tasks * 4,)
+            for action in range(len(mask)):  # unmasked exactly when the env takes it as it is
+                assert mask[action] == (not env.encoding.decode(np.array([action]), env._obs)[2])
+            checked += 1
+            obs, _, done, _, info = env.step(np.int64(rng.choice(np.flatnonzero(mask))))
+            assert not info["invalid_action"]
+    assert checked > 50
+
+
+def test_a_flat_action_is_task_times_robots_plus_p_minus_one():
+    env = MRTAGymEnv(instance=generate_instance(4, 2, 5), actions="flat", model=ExecutionModel(noise_std=0.0))
+    obs, _ = env.reset(seed=0)
+    task = int(np.flatnonzero(obs["executable"])[0])
+    obs, _, _, _, info = env.step(np.int64(task * 4 + 2))  # p = 3: three robots
+    assert not info["invalid_action"] and obs["robots_on_task"][task] == 3
+    assert gymnasium.make("mrta/MRTAFlat-v0", robots=4, groups=2).action_space == gymnasium.spaces.Discrete(2 * 15 * 4)
+
+
+def test_check_env_passes_for_the_flat_normalized_env_and_its_observations_lie_in_0_1():
+    check_env(flat_env(observation="normalized", seed=0), skip_render_check=True)
+    env = flat_env(observation="normalized")
+    obs, _ = env.reset(seed=2)
+    for _ in range(6):
+        for key in ("workload", "remaining_workload", "robots_on_task", "free_robots", "group_busy", "time"):
+            assert obs[key].dtype == np.float32 and (0 <= obs[key]).all() and (obs[key] <= 1).all(), key
+        assert env.observation_space.contains(obs)
+        obs, *_ = env.step(np.int64(np.flatnonzero(env.action_masks())[0]))
+
+
+def test_a_fixed_instance_gets_the_generators_padding_and_reset_honours_an_instance_option():
+    generator_env = MRTAGymEnv(robots=4, groups=3)
+    small = generate_instance(4, 2, 8)
+    fixed = MRTAGymEnv(instance=generate_instance(4, 3, 9))
+    assert fixed.observation_space == generator_env.observation_space
+    obs, _ = generator_env.reset(seed=0, options={"instance": small})
+    assert generator_env.core.instance is small and generator_env.observation_space.contains(obs)
+    assert (obs["task_state"][small.num_tasks :] == PADDING).all() and obs["group_busy"][2] == 0
+    again, _ = generator_env.reset(seed=0)
+    assert generator_env.core.instance is not small  # an option holds for its episode only
+    with pytest.raises(ValueError, match="unknown option.*'horizon'"):
+        generator_env.reset(options={"horizon": 3})
+    with pytest.raises(ValueError, match="options\\['instance'\\].*5 robots where the env has 4"):
+        generator_env.reset(options={"instance": generate_instance(5, 2, 8)})
+    with pytest.raises(ValueError, match="instance: .* more than max_tasks=3"):
+        MRTAGymEnv(instance=small, max_tasks=3)
+
+
+def test_render_modes_and_no_warning_when_a_vector_env_asks_for_rgb_array():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # make_vec_env passes render_mode="rgb_array"
+        env = gymnasium.make("mrta/MRTAFlat-v0", robots=3, groups=2, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.int64(np.flatnonzero(env.unwrapped.action_masks())[0]))
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3
+    text = MRTAGymEnv(robots=3, groups=2, render_mode="ansi")
+    text.reset(seed=0)
+    assert text.render().startswith("t=0.0 free robots 3/3")
+    with pytest.raises(ValueError, match="render_mode"):
+        MRTAGymEnv(robots=3, groups=2, render_mode="human")
+
+
+def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
+    from mrta.evaluate import evaluate
+    from mrta.gym import GymAgent
+    from mrta.schedulers import Scheduler
+    from mrta.sim import SetParallelism
+
+    env = flat_env()
+
+    def first_unmasked(observation, action_masks, deterministic=True):
+        return np.flatnonzero(action_masks)[0], None
+
+    class LowestTaskOneMore(Scheduler):
+        def act(self, obs):
+            task = int(obs.executable[0])
+            return SetParallelism(task, int(obs.group_busy[obs.instance.task_group[task]]) + 1)
+
+    agent = GymAgent(first_unmasked, env, name="first")
+    instances = [generate_instance(4, 3, s) for s in range(3)]
+    rows = evaluate({"agent": agent, "rule": LowestTaskOneMore()}, instances, workers=1)
+    by = {m: [r.average_completion for r in rows if r.method == m] for m in ("agent", "rule")}
+    assert by["agent"] == by["rule"] and agent.repaired == 0 and agent.decisions > 0
+    with pytest.raises(ValueError, match="first: the instance does not fit"):
+        evaluate({"agent": agent}, [generate_instance(5, 3, 0)], workers=1)

@@ -22,14 +22,14 @@ __all__ = ["UsageError", "build_parser", "main", "run"]
 
 def build_parser() -> argparse.ArgumentParser:
     from mrta import __version__
-    from mrta.cli import commands, training
+    from mrta.cli import commands, evaluation, training
 
     parser = Parser(prog="mrta", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"mrta {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     commands.add_generate(sub)
     commands.add_run(sub)
-    commands.add_evaluate(sub)
+    evaluation.add_evaluate(sub)
     training.add_train(sub)
     commands.add_methods(sub)
     commands.add_bound(sub)

@@ -1,4 +1,4 @@
-"""The commands other than ``train``: generate, run, evaluate, methods, bound, calibrate, bench.
+"""The commands other than ``train`` and ``evaluate``: generate, run, methods, bound, calibrate, bench.
 
 Each command is a function ``args -> exit status`` and an ``add_*`` that declares its options
 (every one with its help and default). Every check happens before anything runs or is written.
@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from mrta.cli.options import (
     COUNT,
@@ -27,17 +26,12 @@ from mrta.cli.options import (
     number,
     output,
     refuse_repeated_files,
+    scale_size,
     use_backend,
 )
 
 GANTT_MAX_ROBOTS = 500
 """The most robots a Gantt chart draws (one row each; a taller figure does not fit in memory)."""
-
-
-def _scale():
-    from mrta.instance import MAX_ROBOTS
-
-    return integer(1, MAX_ROBOTS)
 
 
 def generate(args: argparse.Namespace) -> int:
@@ -57,8 +51,8 @@ def add_generate(sub) -> None:
     from mrta.generate import GeneratorConfig
 
     p = sub.add_parser("generate", help="write a random instance in the paper's setting")
-    p.add_argument("--robots", type=_scale(), required=True, help="robots of the instance")
-    p.add_argument("--groups", type=_scale(), required=True, help="task groups of the instance")
+    p.add_argument("--robots", type=scale_size(), required=True, help="robots of the instance")
+    p.add_argument("--groups", type=scale_size(), required=True, help="task groups of the instance")
     p.add_argument("--seed", type=SEED, default=0, help="the generator's seed (default %(default)s)")
     p.add_argument(
         "--edge-probability",
@@ -156,98 +150,6 @@ def add_run(sub) -> None:
     add_threads(p)
     add_model_options(p)
     p.set_defaults(func=run, kept=kept_nothing)
-
-
-def evaluate(args: argparse.Namespace) -> int:
-    use_backend(args)
-    from mrta.evaluate import evaluate, write_csv
-    from mrta.generate import instance_set
-    from mrta.instance import load_instance
-    from mrta.schedulers import SCHEDULERS
-    from mrta.seeding import check_seeds
-    from mrta.stats import summarize
-
-    try:
-        check_seeds(args.seeds)  # the harness's own check, before anything runs, named by its option
-    except ValueError as exc:
-        raise UsageError(f"--{exc}") from None
-    twice = sorted({m for m in args.methods or [] if args.methods.count(m) > 1})
-    if twice:
-        raise UsageError(f"--methods: {', '.join(twice)} given more than once")
-    out = output(args, "--out", [*(args.instance or []), *(args.checkpoint or [])])
-    model = model_from_args(args)
-    if args.instance:
-        clashing = [f"--{n}" for n in ("robots", "groups", "instances", "set") if getattr(args, n) is not None]
-        if clashing:
-            raise UsageError(f"--instance excludes {', '.join(clashing)} (those choose a generated set)")
-        refuse_repeated_files("--instance", args.instance)
-        instances = [load_instance(p) for p in args.instance]
-    else:
-        check_scale(args.robots or 5, args.groups or 5)
-        instances = instance_set(args.set or "test", args.robots or 5, args.groups or 5, args.instances or 50)
-    methods: dict = {m: m for m in args.methods or ([] if args.checkpoint else sorted(SCHEDULERS))}
-    methods.update(checkpoint_methods(args.checkpoint or [], set(SCHEDULERS)))
-    rows = evaluate(methods, instances, model, seeds=args.seeds, workers=args.workers)
-    width = max(14, *(len(m) + 2 for m in methods))
-    print(f"{'method':<{width}}{'robots':>7}{'groups':>7}{'episodes':>9}{'mean':>12}{'95% CI':>10}{'ms/decision':>13}")
-    for s in summarize(rows):
-        print(
-            f"{s.method:<{width}}{s.robots:>7}{s.groups:>7}{s.episodes:>9}{s.mean:>12.1f}{s.ci95:>10.1f}"
-            f"{s.mean_decision_ms:>13.3f}"
-        )
-    if out is not None:
-        write_csv(rows, out.target, replace=args.force)
-        print(out.wrote())
-    return 0
-
-
-def checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
-    """``--checkpoint`` files as methods labelled by file name (by path where that name is taken by a registered
-    method or another checkpoint: a label never shadows a method), each checked here so that a bad file is one
-    line before any episode runs."""
-    from mrta.training.checkpoint import CheckpointPolicy
-
-    refuse_repeated_files("--checkpoint", paths)
-    names = [Path(p).name for p in paths]
-    out = {}
-    for path, name in zip(paths, names, strict=True):
-        candidates = [name] if names.count(name) == 1 else []
-        candidates += [path, f"checkpoint {path}"]
-        label = next(c for c in candidates if c not in taken and c not in out)
-        out[label] = CheckpointPolicy(path, label)  # reads and checks the file, once
-    return out
-
-
-def add_evaluate(sub) -> None:
-    from mrta.schedulers import SCHEDULERS
-
-    p = sub.add_parser("evaluate", help="compare methods on instance files or a named instance set")
-    p.add_argument(
-        "--methods",
-        nargs="+",
-        choices=sorted(SCHEDULERS),
-        help="registered schedulers (default: all of them, or none when --checkpoint is given)",
-    )
-    p.add_argument(
-        "--checkpoint",
-        action="append",
-        metavar="PATH",
-        help="also evaluate the greedy policy of this checkpoint, labelled by its file name (repeatable)",
-    )
-    p.add_argument("--instance", nargs="+", help="instance files (default: a named generated set)")
-    p.add_argument("--set", choices=["test", "validation"], help="the generated set (default test)")
-    p.add_argument("--robots", type=_scale(), help="robots of the generated set (default 5)")
-    p.add_argument("--groups", type=_scale(), help="groups of the generated set (default 5)")
-    p.add_argument("--instances", type=COUNT, help="size of the generated set (default 50)")
-    p.add_argument(
-        "--seeds", type=SEED, nargs="+", default=[0], help="noise seeds, one episode per instance each (default 0)"
-    )
-    p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
-    p.add_argument("--out", help="write the tidy per-episode table to this CSV file")
-    add_force(p)
-    add_backend(p, "the episodes")
-    add_model_options(p)
-    p.set_defaults(func=evaluate, kept=kept_nothing)
 
 
 def methods(args: argparse.Namespace) -> int:

@@ -205,3 +205,10 @@ def use_backend(args: argparse.Namespace) -> None:
     """A ``--backend`` given holds for the whole command (every map inside it reads ``MRTA_BACKEND``)."""
     if getattr(args, "backend", None):
         os.environ["MRTA_BACKEND"] = args.backend
+
+
+def scale_size():
+    """The parser of ``--robots`` and ``--groups``: 1 to the instance format's most robots."""
+    from mrta.instance import MAX_ROBOTS
+
+    return integer(1, MAX_ROBOTS)

@@ -60,7 +60,8 @@ def add_train(sub) -> None:
     p.add_argument(
         "--preset",
         metavar="RUN",
-        help="the recipe of a shipped run, by its name: 5x5 .. 20x20 (the paper policy), extended/20x20, "
+        help="the recipe of a shipped run, by its name: 5x5 .. 20x20 (the paper policy: a MinInterfere warm start, "
+        "then REINFORCE), extended/20x20 (ours: cloning srpt, then PPO, i.e. --update-epochs above 1), "
         f"ablation/features/10x10, ... ({len(RUNS)} runs, listed in mrta.replication.runs; - may stand for /)",
     )
     p.add_argument(

@@ -157,7 +157,8 @@ def strength_markdown(table: Sequence[StrengthRow], command: str) -> str:
         "difference to MinInterfere with its 95% CI. Last columns: each learned policy against the classical "
         "scheduler with the lowest mean at that scale (paired 95% CI). Columns marked (ours) are additions to the "
         "paper. "
-        f"Mean decision time in ms, scale by scale: {times}."
+        "Mean decision time in ms, scale by scale, as measured during these evaluations (worker processes sharing "
+        f"the machine, so above Table II's, which times decisions alone and is the figure to quote): {times}."
     )
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
@@ -250,6 +251,15 @@ def gap_markdown(table: Sequence[dict], command: str) -> str:
         "relaxation of `mrta.bounds`; it ignores travel between groups and idle robots, so the true optimum lies "
         "somewhere between the bound and the best method: a gap is an upper limit on how far a method is from optimal."
     )
+    lifts = {r["scale"]: r["cpsat_lift_mean"] for r in table if r["cpsat_lift_mean"] != ""}
+    if lifts:
+        where = ", ".join(f"{scale} {100 * lift:+.2f}%" for scale, lift in lifts.items())
+        contribution = (
+            "it adds nothing here: on average its proven bound is not above the closed form"
+            if max(lifts.values()) < 5e-5
+            else "where it rose above the closed form, the best bound is CP-SAT's"
+        )
+        note += f" CP-SAT's contribution, its mean lift over the closed-form bound: {where}; {contribution}."
     header = ["scale", "best lower bound", "CP-SAT", *(LABELS[m] for m in methods)]
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 

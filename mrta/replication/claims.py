@@ -52,13 +52,13 @@ def claim_c1(table1: list[dict]) -> Claim:
             continue
         policy = float(row["policy_mean"])
         beaten = [m for m in paper.BASELINES if policy < float(row[f"{m}_mean"])]
-        imp, half = float(row["improvement"]), float(row["improvement_ci95"])
-        significant = imp - half > 0
+        diff, half = float(row["policy_vs_best"]), float(row["policy_vs_best_ci95"])
+        significant = diff + half < 0
         ok &= len(beaten) == len(paper.BASELINES) and significant
         lines.append(
             f"{row['scale']}: policy {policy:.0f} vs best baseline {row['best_baseline']} "
-            f"{float(row[row['best_baseline'] + '_mean']):.0f}: {100 * imp:+.1f}% ± {100 * half:.1f} "
-            f"(paper {100 * float(row['paper_improvement']):+.1f}%)"
+            f"{float(row[row['best_baseline'] + '_mean']):.0f}: {100 * diff:+.1f}% ± {100 * half:.1f} "
+            f"(paper {100 * float(row['paper_policy_vs_best']):+.1f}%)"
             + ("" if significant else ", CI includes zero or worse")
         )
     return Claim("C1", "The learned policy beats all three baselines at every scale (Table I).", ok, "; ".join(lines))

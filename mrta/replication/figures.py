@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from mrta.plots import method_colour
+from mrta.stats import paired_difference
 
 
 def calibration_fit(
@@ -104,7 +105,8 @@ def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, s
 
 
 def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
-    """Each method's noise-free average completion relative to the lower bound, per scale (mean, 95% CI)."""
+    """Each method's noise-free average completion relative to the lower bound, per scale (mean, 95% CI), on a
+    log axis: Random's 44x and the strong schedulers' 1.4x both stay readable."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     scales = [row["scale"] for row in table]
@@ -112,15 +114,43 @@ def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, 
     width = 0.8 / max(1, len(present))
     for i, method in enumerate(present):
         x = [j + (i - (len(present) - 1) / 2) * width for j, row in enumerate(table) if f"{method}_gap" in row]
-        ratio = [1 + row[f"{method}_gap"] for row in table if f"{method}_gap" in row]
+        ratio = np.array([1 + row[f"{method}_gap"] for row in table if f"{method}_gap" in row])
         half = [row[f"{method}_gap_ci95"] for row in table if f"{method}_gap" in row]
-        ax.bar(x, ratio, width=width, yerr=half, color=method_colour(method), label=labels.get(method, method))
+        ax.bar(x, ratio - 1, bottom=1, width=width, yerr=half, color=method_colour(method),
+               label=labels.get(method, method))  # fmt: skip
+    ax.set_yscale("log")
     ax.axhline(1.0, color="k", lw=1, label="lower bound")
     ax.set_xticks(range(len(scales)))
     ax.set_xticklabels(scales)
-    ax.set_ylabel("noise-free average completion / lower bound")
-    ax.set_ylim(bottom=0.9)
+    ax.set_ylabel("noise-free average completion / lower bound (log)")
     ax.legend(fontsize="small", ncol=2)
+    return ax
+
+
+def versus_figure(
+    rows: Sequence, methods: Sequence[str], reference: str, labels: dict[str, str], ax: Axes | None = None
+) -> Axes:
+    """Each method's paired difference to ``reference`` (% of its mean, 95% CI band) against the number of groups:
+    what the absolute curves, lying on top of each other, cannot show."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    groups = sorted({r.groups for r in rows})
+    for method in methods:
+        points = []
+        for g in groups:
+            sel = [r for r in rows if r.groups == g]
+            base = [r.average_completion for r in sel if r.method == reference]
+            if base and any(r.method == method for r in sel):
+                diff, half = paired_difference(sel, method, reference)
+                points.append((g, 100 * diff / np.mean(base), 100 * half / np.mean(base)))
+        if points:
+            g, rel, half = map(np.array, zip(*points, strict=True))
+            ax.plot(g, rel, "o-", color=method_colour(method), label=labels.get(method, method))
+            ax.fill_between(g, rel - half, rel + half, color=method_colour(method), alpha=0.2)
+    ax.axhline(0.0, color=method_colour(reference), lw=1.5, label=f"{labels.get(reference, reference)} (reference)")
+    ax.set_xlabel("task groups (20 robots)")
+    ax.set_ylabel(f"paired difference to {labels.get(reference, reference)} (%; below 0: better)")
+    ax.legend(fontsize="small")
     return ax
 
 

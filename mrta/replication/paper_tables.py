@@ -58,7 +58,9 @@ def run_scales(
 
 @dataclass(frozen=True)
 class Table1Row:
-    """One scale of Table I: per method mean and 95% CI, the paper's number, and the improvement."""
+    """One scale of Table I: per method mean and 95% CI, the paper's number, and the policy against the best
+    baseline as every comparison of the project is given: ``policy / best baseline - 1``, negative when better
+    (the paper's "improvement" is this with the opposite sign)."""
 
     scale: str
     episodes: int
@@ -67,12 +69,12 @@ class Table1Row:
     ci95: dict[str, float]
     reported: dict[str, float]
     best_baseline: str
-    improvement: float | None
-    """``1 - policy / best baseline`` (ours); ``None`` without a policy."""
-    improvement_ci95: float | None
-    """Half-width of the 95% CI of the paired per-instance improvement."""
-    reported_improvement: float
-    """The same from the paper's Table I (its "Ours" against its best baseline)."""
+    difference: float | None
+    """``policy / best baseline - 1`` from the paired per-instance differences (ours); ``None`` without a policy."""
+    difference_ci95: float | None
+    """Half-width of its 95% CI."""
+    reported_difference: float
+    """The same from the paper's Table I (its "Ours" against its best baseline: minus the paper's improvement)."""
 
 
 def table1(rows: Sequence[EpisodeRecord]) -> list[Table1Row]:
@@ -86,14 +88,14 @@ def table1(rows: Sequence[EpisodeRecord]) -> list[Table1Row]:
         reported = {}
         if index is not None:
             reported = {m: paper.TABLE1_AVERAGE_COMPLETION[m][index] for m in (*paper.BASELINES, "ours")}
-        improvement = half = None
+        difference = half = None
         if POLICY in summary:
             diff, diff_half = paired_difference(sel, POLICY, best)
-            improvement = -diff / summary[best].mean
+            difference = diff / summary[best].mean
             half = diff_half / summary[best].mean
-        reported_improvement = float("nan")
+        reported_difference = float("nan")
         if reported:
-            reported_improvement = 1 - reported["ours"] / min(reported[m] for m in paper.BASELINES)
+            reported_difference = reported["ours"] / min(reported[m] for m in paper.BASELINES) - 1
         out.append(
             Table1Row(
                 scale=f"{robots}x{groups}",
@@ -102,9 +104,9 @@ def table1(rows: Sequence[EpisodeRecord]) -> list[Table1Row]:
                 ci95={m: s.ci95 for m, s in summary.items()},
                 reported=reported,
                 best_baseline=best,
-                improvement=improvement,
-                improvement_ci95=half,
-                reported_improvement=reported_improvement,
+                difference=difference,
+                difference_ci95=half,
+                reported_difference=reported_difference,
             )
         )
     return out
@@ -118,7 +120,7 @@ def _method_order(rows: Sequence[Table1Row]) -> list[str]:
 
 
 def table1_csv(rows: Sequence[Table1Row]) -> str:
-    """Table I as CSV: per method its mean, CI and the paper's number, then the improvement columns."""
+    """Table I as CSV: per method its mean, CI and the paper's number, then the policy against the best baseline."""
     methods = _method_order(rows)
     records = []
     for r in rows:
@@ -129,8 +131,8 @@ def table1_csv(rows: Sequence[Table1Row]) -> str:
                 f"{m}_ci95": r.ci95.get(m),
                 f"{m}_paper": r.reported.get(paper_column(m)),
             }
-        record |= {"best_baseline": r.best_baseline, "improvement": r.improvement,
-                   "improvement_ci95": r.improvement_ci95, "paper_improvement": r.reported_improvement}  # fmt: skip
+        record |= {"best_baseline": r.best_baseline, "policy_vs_best": r.difference,
+                   "policy_vs_best_ci95": r.difference_ci95, "paper_policy_vs_best": r.reported_difference}  # fmt: skip
         records.append(record)
     return table_csv(records)
 
@@ -150,7 +152,7 @@ def method_cells(present, methods: Sequence[str], cell) -> list[str]:
 
 
 def _paper_best_baseline(row: Table1Row) -> str | None:
-    """The baseline with the paper's lowest number at the row's scale (what its improvement is quoted against)."""
+    """The baseline with the paper's lowest number at the row's scale (what its "Ours" is quoted against)."""
     reported = {m: row.reported[m] for m in paper.BASELINES if m in row.reported}
     return min(reported, key=reported.get) if reported else None
 
@@ -167,21 +169,23 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
 
         line = [r.scale, *method_cells(r.means, methods, cell)]
         paper_best = _paper_best_baseline(r)
-        quoted = f"paper {100 * r.reported_improvement:+.1f}% vs {LABELS[paper_best]}" if paper_best else "paper -"
-        if r.improvement is None:
+        quoted = f"paper {100 * r.reported_difference:+.1f}% vs {LABELS[paper_best]}" if paper_best else "paper -"
+        if r.difference is None:
             line.append(f"- ({quoted})")
         else:
             line.append(
-                f"{100 * r.improvement:+.1f}% ± {100 * r.improvement_ci95:.1f} vs {LABELS[r.best_baseline]} ({quoted})"
+                f"{100 * r.difference:+.1f}% ± {100 * r.difference_ci95:.1f} vs {LABELS[r.best_baseline]} ({quoted})"
             )
         cells.append(line)
-    header = ["scale", *(LABELS[m] for m in methods), "improvement over best baseline"]
+    header = ["scale", *(LABELS[m] for m in methods), "Ours vs best baseline (negative: better)"]
     episodes = "/".join(str(e) for e in sorted({r.episodes for r in rows}))
     note = (
         f"Mean average task-group completion time over the {episodes} test episodes of each scale, ± the half-width "
-        "of its 95% CI; the paper's number in brackets. Improvement: paired per-instance difference to our "
-        "best baseline at that scale (common random numbers), with its 95% CI; in brackets the paper's Ours "
-        "against the paper's best baseline at that scale, which may be another one. The policy is decoded greedily."
+        "of its 95% CI; the paper's number in brackets. Last column: the policy's paired per-instance difference to "
+        "our best baseline at that scale (common random numbers), in % of that baseline's mean, with its 95% CI; in "
+        "brackets the same for the paper's Ours against the paper's best baseline at that scale, which may be another "
+        'one (the paper\'s "improvement" of 5.1% at 5x5 is -5.1% here: every comparison in this project is '
+        "method - reference, negative when the method is better). The policy is decoded greedily."
     )
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 

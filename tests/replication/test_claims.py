@@ -10,7 +10,7 @@ def write_csv(path, rows):
         writer.writerows(rows)
 
 
-def table1_row(scale, random, gch, mini, policy, improvement, half):
+def table1_row(scale, random, gch, mini, policy, difference, half):
     return {
         "scale": scale,
         "random_mean": random,
@@ -18,19 +18,19 @@ def table1_row(scale, random, gch, mini, policy, improvement, half):
         "mininterfere_mean": mini,
         "policy_mean": policy,
         "best_baseline": "mininterfere",
-        "improvement": improvement,
-        "improvement_ci95": half,
-        "paper_improvement": 0.04,
+        "policy_vs_best": difference,
+        "policy_vs_best_ci95": half,
+        "paper_policy_vs_best": -0.04,
     }
 
 
 def test_c1_and_c2_follow_their_criteria():
     good = [
-        table1_row(s, 60000 + 10000 * i, 55000 + 9000 * i, 50000 + 500 * i, 48000, 0.04, 0.01)
+        table1_row(s, 60000 + 10000 * i, 55000 + 9000 * i, 50000 + 500 * i, 48000, -0.04, 0.01)
         for i, s in enumerate(["5x5", "10x10", "15x15", "20x20"])
     ]
     assert claims.claim_c1(good).reproduced and claims.claim_c2(good).reproduced
-    not_significant = [dict(r, improvement_ci95=0.05) for r in good]
+    not_significant = [dict(r, policy_vs_best_ci95=0.05) for r in good]
     assert not claims.claim_c1(not_significant).reproduced
     rising_mini = [dict(r, mininterfere_mean=40000 + 5000 * i) for i, r in enumerate(good)]
     assert not claims.claim_c2(rising_mini).reproduced

@@ -27,9 +27,9 @@ def test_table1_puts_the_paper_beside_every_cell(checkpoint):
     assert first.scale == "5x5" and first.episodes == 3
     assert first.reported["gch"] == paper.TABLE1_AVERAGE_COMPLETION["gch"][0]
     assert first.best_baseline == min(paper.BASELINES, key=lambda m: first.means[m])
-    assert first.improvement == pytest.approx(1 - first.means[ex.POLICY] / first.means[first.best_baseline])
-    assert second.improvement is None
-    assert first.reported_improvement == pytest.approx(1 - 49079.7 / 51706.7)
+    assert first.difference == pytest.approx(first.means[ex.POLICY] / first.means[first.best_baseline] - 1)
+    assert second.difference is None
+    assert first.reported_difference == pytest.approx(49079.7 / 51706.7 - 1)
     text = ex.table1_markdown(table, "the command")
     assert "(paper 59083)" in text and "Made by: `the command`" in text and "3 test episodes" in text
     parsed = list(csv.DictReader(io.StringIO(ex.table1_csv(table))))
