@@ -222,6 +222,17 @@ class ExecutionModel:
         times = mean + self.noise_std * ndtri(np.minimum(low + uniforms * (1.0 - low), _BELOW_ONE))
         return np.maximum(times, floor)
 
+    def time_given_elapsed(self, mean: float, elapsed: float, uniform: float) -> float:
+        """A robot's work time under :meth:`robot_times`'s law with mean ``mean``, given that it has lasted
+        ``elapsed`` already (its work has not ended): the same truncated normal, also truncated below at
+        ``elapsed``, by inverse CDF of ``uniform``. Without noise, ``mean``."""
+        if self.noise_std == 0.0:
+            return mean
+        low_time = max(self.min_time_fraction * mean, elapsed)
+        low = float(ndtr((low_time - mean) / self.noise_std))
+        time = mean + self.noise_std * float(ndtri(min(low + uniform * (1.0 - low), _BELOW_ONE)))
+        return max(time, low_time)
+
 
 def model_to_dict(model: ExecutionModel) -> dict:
     """A JSON-able description of a model whose duration law is the USL."""

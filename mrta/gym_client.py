@@ -43,7 +43,7 @@ class ClientConfig:
     steps: int = setting(100_000, "environment steps (decisions) of training")
     seed: int = setting(0, "seeds SB3 (torch, numpy, the action space) and the env's first reset")
     n_steps: int = setting(2048, "steps per PPO rollout (SB3's default)")
-    batch_size: int = setting(256, "minibatch size of the PPO update")
+    batch_size: int = setting(64, "minibatch size of the PPO update (SB3's default)")
     learning_rate: float = setting(3e-4, "Adam's learning rate (SB3's default)")
     gamma: float = setting(1.0, "discount (1: the undiscounted return is the objective)")
     reward_scale: float = setting(1e-4, "factor on the env's reward")
@@ -111,6 +111,9 @@ def train(config: ClientConfig, out: str | os.PathLike, replace: bool = False) -
     for path in (weights, config_file, log_file):
         if path.exists() and not replace:
             raise FileExistsError(f"{path} exists (pass replace=True to train again)")
+    import torch
+
+    torch.set_num_threads(1)  # one intra-op thread: the same weights on any machine (and fast on tiny inputs)
     env = make_env(config)
     model = _model(config, env)
     log: list[dict] = []
@@ -139,8 +142,6 @@ def train(config: ClientConfig, out: str | os.PathLike, replace: bool = False) -
             )
 
     model.learn(config.steps, callback=Rollouts())
-    import torch
-
     buffer = io.BytesIO()
     torch.save(model.policy.state_dict(), buffer)
     atomic_write_bytes(weights, buffer.getvalue(), replace=replace)

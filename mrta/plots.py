@@ -35,12 +35,13 @@ METHOD_COLOURS = {
     "lookahead": "C6",
     "extended": "C8",
     "maskable_ppo": "C9",
+    "rollout": "C7",
 }
 """One colour per method in every figure."""
 
 
 def method_colour(method: str) -> str:
-    return METHOD_COLOURS.get(method, "C7")
+    return METHOD_COLOURS.get(method, "black")
 
 
 def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = None, title: str = "") -> Axes:

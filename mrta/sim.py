@@ -117,6 +117,13 @@ class Observation:
     """Ids of the free robots, ascending."""
     free_robot_location: np.ndarray
     """Location (group, or ``-1`` for the depot) of each free robot."""
+    robot_task: np.ndarray
+    """The task each robot is engaged on (its dispatcher knows whom it sent where), ``-1`` when free."""
+    robot_work_start: np.ndarray
+    """When each engaged robot's work begins (its assignment plus its travel: both known), ``nan`` when free."""
+    robot_expected_end: np.ndarray
+    """Each engaged robot's nominal end of its part (``robot_work_start`` plus the nominal time), ``nan`` when
+    free or when its part is over and it waits for its coalition (``release="coalition"``)."""
 
     @property
     def num_free(self) -> int:
@@ -232,6 +239,9 @@ class MRTAEnv:
         self._group_completion = np.full(inst.num_groups, np.nan)
         self._unfinished_groups = inst.num_groups
         self._location = [DEPOT] * m
+        self._robot_task = [-1] * m
+        self._robot_work_start = [math.nan] * m
+        self._robot_end = [math.nan] * m
         self._free = list(range(m))
         self._events: list[tuple[float, int, int, int]] = []
         self._seq = 0
@@ -276,27 +286,41 @@ class MRTAEnv:
         return EpisodeResult(self._group_completion.copy(), list(self.schedule), self.decisions)
 
     @classmethod
-    def from_observation(cls, obs: Observation, model: ExecutionModel | None = None) -> MRTAEnv:
-        """A noise-free environment in the state ``obs`` shows: what a scheduler may simulate forward.
+    def from_observation(
+        cls, obs: Observation, model: ExecutionModel | None = None, rng: np.random.Generator | None = None
+    ) -> MRTAEnv:
+        """An environment in the state ``obs`` shows, built from what a scheduler may know: the search's copy.
 
-        ``model`` (default: ``obs.model`` with the noise and the hidden congestion switched off) should be
-        nominal, since the observation holds no draws. A running task ends at its nominal expected end (now, if
-        that has passed); the robots on it, whose identities the observation does not give, take the ids that
-        are not free, and stand at its group. Groups finished before ``obs.time`` have a ``nan`` completion
-        time. The copy records no schedule and counts decisions from zero."""
+        Each engaged robot keeps its task, its location (the task's group) and its part's timing
+        (``robot_work_start``, ``robot_expected_end``); groups finished before ``obs.time`` have a ``nan``
+        completion time; the copy records no schedule and counts decisions from zero.
+
+        * Without ``rng``, the *nominal* copy: ``model`` defaults to ``obs.model.nominal()``, every running part
+          ends at its nominal end (now, if that has passed), every later duration is nominal. When ``obs.model``
+          has no noise and no hidden congestion it is exact: the copy continues as the episode itself would
+          (tested at every state of many episodes).
+        * With ``rng`` (a numpy ``Generator``), a *sampled* copy for Monte Carlo search: ``model`` defaults to
+          ``obs.model`` (its noise law and congestion law, none of the episode's own draws); each running part's
+          work time is drawn from the noise law around its nominal time, conditioned on the part not having
+          ended by now (:meth:`~mrta.execution.ExecutionModel.time_given_elapsed`; a running task's own hidden
+          congestion factor is taken as 1); every later duration and congestion factor is a fresh draw from
+          ``rng``. The same ``rng`` seeds across candidate actions give common random numbers.
+        """
+        sampled = rng is not None
         if model is None:
-            model = obs.model.nominal()
+            model = obs.model if sampled else obs.model.nominal()
         env = cls(obs.instance, model, record_schedule=False)
-        env.reset(seed=0)  # fresh episode bookkeeping; the state below comes from the observation
+        # Fresh bookkeeping; the future draws are the sample's own (or irrelevant, for the nominal copy).
+        env.reset(seed=int(rng.integers(2**63 - 1)) if sampled else 0)
         inst = obs.instance
-        env._congestion = np.ones(inst.num_tasks)
-        env.time = float(obs.time)
+        if not sampled:
+            env._congestion = np.ones(inst.num_tasks)
+        env.time = now = float(obs.time)
         env._state = obs.task_state.astype(np.int8)
         done = env._state == DONE
         for u, v in inst.edge_index.T:
             env._pending_preds[v] -= int(done[u])
         env._robots_on_task = obs.robots_on_task.astype(np.int64)
-        env._parts_left = env._robots_on_task.tolist()
         env._task_start = obs.task_start.copy()
         env._task_expected_end = obs.task_expected_end.copy()
         env._group_busy = obs.group_busy.astype(np.int64)
@@ -305,15 +329,25 @@ class MRTAEnv:
         env._free = obs.free_robots.tolist()
         for robot, where in zip(env._free, obs.free_robot_location.tolist(), strict=True):
             env._location[robot] = where
-        busy = iter(sorted(set(range(inst.num_robots)) - set(env._free)))
-        for task in np.flatnonzero(env._state == RUNNING).tolist():
-            end = max(float(obs.task_expected_end[task]), env.time)
-            for _ in range(int(env._robots_on_task[task])):
-                robot = next(busy)
-                env._location[robot] = env._task_group[task]
-                env._coalition[task].append(robot)
-                heapq.heappush(env._events, (end, env._seq, robot, task))
-                env._seq += 1
+        env._parts_left = [0] * inst.num_tasks
+        uniforms = rng.random(inst.num_robots) if sampled else None
+        for robot in np.flatnonzero(obs.robot_task >= 0).tolist():
+            task = int(obs.robot_task[robot])
+            env._location[robot] = env._task_group[task]
+            env._coalition[task].append(robot)
+            env._robot_task[robot] = task
+            env._robot_work_start[robot] = start = float(obs.robot_work_start[robot])
+            nominal_end = float(obs.robot_expected_end[robot])
+            if math.isnan(nominal_end):  # its part is over; it waits for its coalition
+                continue
+            env._robot_end[robot] = nominal_end
+            env._parts_left[task] += 1
+            end = nominal_end
+            if sampled:
+                work = model.time_given_elapsed(nominal_end - start, now - start, float(uniforms[robot]))
+                end = start + work
+            heapq.heappush(env._events, (max(end, now), env._seq, robot, task))
+            env._seq += 1
         return env
 
     @property
@@ -354,6 +388,7 @@ class MRTAEnv:
         if not all(0.0 < x < math.inf for x in times):  # only a custom noise law can get here
             raise ValueError(f"task {task}: the noise law gave the times {times}: each must be finite and positive")
         longest_transfer = 0.0
+        nominal = model.nominal_time(workload, k)
         for robot, work in zip(chosen, times, strict=True):
             travel = transfer(self._location[robot], group)
             longest_transfer = max(longest_transfer, travel)
@@ -361,6 +396,9 @@ class MRTAEnv:
             heapq.heappush(self._events, (end, self._seq, robot, task))
             self._seq += 1
             self._location[robot] = group
+            self._robot_task[robot] = task
+            self._robot_work_start[robot] = now + travel
+            self._robot_end[robot] = now + travel + nominal
             if self.record_schedule:
                 self.schedule.append(SchedulePart(robot, task, group, now, now + travel, end))
         self._state[task] = RUNNING
@@ -369,7 +407,7 @@ class MRTAEnv:
         self._coalition[task] = chosen
         self._group_busy[group] += k
         self._task_start[task] = now
-        self._task_expected_end[task] = now + longest_transfer + model.nominal_time(workload, k)
+        self._task_expected_end[task] = now + longest_transfer + nominal
 
     # ----------------------------------------------------------------- events
     def _advance_to_decision(self) -> None:
@@ -412,6 +450,7 @@ class MRTAEnv:
     def _finish_part(self, robot: int, task: int) -> None:
         group = self._task_group[task]
         self._parts_left[task] -= 1
+        self._robot_end[robot] = math.nan
         coalition_release = self.model.release == "coalition"
         if not coalition_release:
             self._release([robot], task, group)
@@ -433,6 +472,8 @@ class MRTAEnv:
     def _release(self, robots: list[int], task: int, group: int) -> None:
         for robot in robots:
             self._free.append(robot)
+            self._robot_task[robot] = -1
+            self._robot_work_start[robot] = math.nan
         self._robots_on_task[task] -= len(robots)
         self._group_busy[group] -= len(robots)
 
@@ -449,4 +490,7 @@ class MRTAEnv:
             group_busy=self._group_busy.copy(),
             free_robots=np.array(free, dtype=np.int64),
             free_robot_location=np.array([self._location[r] for r in free], dtype=np.int64),
+            robot_task=np.array(self._robot_task, dtype=np.int64),
+            robot_work_start=np.array(self._robot_work_start),
+            robot_expected_end=np.array(self._robot_end),
         )

@@ -27,15 +27,23 @@ from mrta.replication.calibrate import Profile
 from mrta.replication.paper_tables import EXTENDED, POLICY, method_cells
 from mrta.stats import compared, markdown, mean_ci, paired_difference, summarize, table_csv
 
-OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead")
-"""The strong classical schedulers (our additions)."""
+OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead", "rollout")
+"""The strong classical schedulers and the searches over them (our additions)."""
+COSTLY: tuple[str, ...] = ("lookahead", "rollout")
+"""The searches: milliseconds to a second per decision, so run only at the scales a notebook names."""
 SWEEP: tuple[str, ...] = ("srpt", "cpath")
 """Ours on Figure 4's 25..80 groups: the lookahead's trials cost grows with the square of the tasks."""
 CLASSICAL: tuple[str, ...] = (*paper.BASELINES, *OURS)
 LEARNED: tuple[str, ...] = (POLICY, EXTENDED)
 """The learned policies: the paper's network and our extended one."""
 METHODS: tuple[str, ...] = (*CLASSICAL, *LEARNED)
-LABELS = {**paper_tables.LABELS, "srpt": "SRPT (ours)", "cpath": "CritPath (ours)", "lookahead": "Lookahead (ours)"}
+LABELS = {
+    **paper_tables.LABELS,
+    "srpt": "SRPT (ours)",
+    "cpath": "CritPath (ours)",
+    "lookahead": "Lookahead (ours)",
+    "rollout": "Rollout (ours)",
+}
 
 
 def run_on_test_sets(

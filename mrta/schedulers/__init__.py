@@ -10,6 +10,7 @@ from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
 from mrta.schedulers.priority import PriorityListScheduler, ShortestCriticalPath, ShortestRemainingWork
 from mrta.schedulers.random_task import RandomScheduler
+from mrta.schedulers.rollout import Rollout
 
 SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "random": RandomScheduler,
@@ -18,6 +19,7 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "srpt": ShortestRemainingWork,
     "cpath": ShortestCriticalPath,
     "lookahead": Lookahead,
+    "rollout": Rollout,
 }
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""
@@ -46,6 +48,7 @@ __all__ = [
     "MinInterfere",
     "PriorityListScheduler",
     "RandomScheduler",
+    "Rollout",
     "Scheduler",
     "ShortestCriticalPath",
     "ShortestRemainingWork",

@@ -6,8 +6,8 @@ and completing the schedule with the rule itself. Here the rule is
 :class:`~mrta.schedulers.priority.ShortestRemainingWork` and the candidates are its
 ``candidates`` first tasks, each with the coalition the rule would give it. Each trial
 runs on the *nominal* model from the current state (``MRTAEnv.from_observation``: no
-noise, no hidden congestion, running tasks ending at their nominal expected end), to the
-end of the episode; the candidate whose trial gives the smallest sum of completion times
+noise, no hidden congestion, each running part ending at its nominal end; without noise the
+copy is exact), to the end of the episode; the candidate whose trial gives the smallest sum of completion times
 of the unfinished groups is taken, ties to the rule's own first choice.
 
 With a deterministic base rule, the rollout's schedule on the nominal model is never

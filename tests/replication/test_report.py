@@ -21,3 +21,21 @@ def test_a_claim_reads_the_same_wherever_it_is_shown():
     ours = Claim("O1", "Ours beats srpt.", False, "+9.6% at 5x5", ours=True)
     assert paper_claim.line() == "- **C1, reproduced.** The policy beats the baselines. 15% at 5x5."
     assert ours.line() == "- **O1 (ours), does not hold.** Ours beats srpt. +9.6% at 5x5."
+
+
+def test_a_made_by_line_names_make_only_when_make_made_it():
+    made = report.provenance("02_table1", "make reproduce", instances=50, checkpoints_dir="results/checkpoints")
+    assert made == "make reproduce (notebooks/02_table1.ipynb, instances=50, checkpoints_dir=results/checkpoints)"
+    by_hand = report.provenance("04_figure4", "", instances=3, checkpoint="mine/20x20.pt")
+    assert by_hand == "papermill notebooks/04_figure4.ipynb, run by hand with instances=3, checkpoint=mine/20x20.pt"
+    assert "make" not in by_hand
+
+
+def test_the_results_page_says_which_files_a_run_did_not_make(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "_claim_lines", lambda results: [])
+    monkeypatch.setattr(report, "calibration_summary", lambda results: "fit")
+    monkeypatch.setattr(report, "training_summary", lambda checkpoints: "runs")
+    (tmp_path / "table1.md").write_text("TABLE ONE")
+    page = report.markdown(tmp_path, "make reproduce", tmp_path)
+    assert "TABLE ONE" in page and report.CONVENTION in page
+    assert "*Not made by this run: no figure4.md.*" in page and "*Not made by this run: no figure4.png.*" in page

@@ -96,7 +96,7 @@ def test_strong_schedulers_see_only_the_nominal_model(method):
 
 
 def test_every_method_has_a_description():
-    for name in ("random", "gch", "mininterfere", "srpt", "cpath", "lookahead"):
+    for name in ("random", "gch", "mininterfere", "srpt", "cpath", "lookahead", "rollout"):
         assert len(describe(name)) > 20
 
 
@@ -119,10 +119,9 @@ def test_a_nominal_copy_continues_exactly_like_the_real_episode():
     np.testing.assert_allclose(copy.group_completion[unfinished], env.result().group_completion[unfinished])
 
 
-# Derandomized: the property holds only as far as MRTAEnv.from_observation copies the state exactly, and it does not
-# always (robot identities and locations on running tasks are guessed); a fresh random search finds the counterexample
-# below now and then, which must not make CI fail by chance. Making the copy faithful is issue 20's.
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+# The property holds as far as MRTAEnv.from_observation copies the state exactly: without noise it does
+# (tests/test_sim_copy.py), so a fresh random search finds no counterexample.
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(1, 5), st.integers(1, 4), st.integers(0, 10**6), st.sampled_from([0.0, 750.0]))
 def test_rollout_is_never_worse_than_its_rule_without_noise(robots, groups, seed, interval):
     # The cost-improvement property of rollout: on the model its trials use, the rule's own choice is
@@ -134,13 +133,13 @@ def test_rollout_is_never_worse_than_its_rule_without_noise(robots, groups, seed
     assert look.group_completion.sum() <= rule.group_completion.sum() + 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="from_observation guesses the robots on running tasks (issue 20)")
-def test_rollout_is_not_worse_than_its_rule_where_the_copy_is_inexact():
+def test_rollout_is_not_worse_than_its_rule_where_the_old_copy_was_inexact():
     instance = generate_instance(5, 4, 603, GeneratorConfig(max_tasks=6))
     model = replace(ExecutionModel(), noise_std=0.0, decision_interval=0.0)
     rule, _ = run_episode(instance, ShortestRemainingWork(), model, seed=0)
     look, _ = run_episode(instance, Lookahead(), model, seed=0)
-    assert look.group_completion.sum() <= rule.group_completion.sum() + 1e-6  # 49916 against 46579 today
+    # 49916 against 46579 when the copy guessed which robots were on running tasks
+    assert look.group_completion.sum() <= rule.group_completion.sum() + 1e-6
 
 
 def test_the_strong_rules_beat_mininterfere_on_average():

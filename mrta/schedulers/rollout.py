@@ -1,0 +1,112 @@
+"""A rollout search over tasks and coalition sizes, noise-aware (our addition to the paper).
+
+At each decision the candidates are the base rule's (:class:`~mrta.schedulers.priority.ShortestRemainingWork`)
+first ``tasks`` tasks (by default every executable task of the paper's scales), each with the rule's coalition
+size and up to ``sizes`` robots fewer or more, in that order: every task at the rule's size first. Each
+candidate is scored by rolling the rule out to the end of the episode from a copy of the state
+(:meth:`~mrta.sim.MRTAEnv.from_observation`), and the candidate with the lowest sum of completion times of the
+unfinished groups is taken (ties to the rule's own choice, which is always a candidate).
+
+* ``samples=0`` (the default when the model has no noise): one rollout per candidate on the nominal copy,
+  which is exact without noise: the rule's own schedule is among the scores, so the search is never worse
+  than the rule (the cost-improvement property of rollout).
+* ``samples=n``: Monte Carlo rollouts on ``n`` sampled copies per candidate, the running parts' remaining times
+  and every later duration drawn from the model's noise law (never the episode's own draws); the same ``n``
+  sample seeds serve every candidate of a decision (common random numbers), and the seeds come from the
+  scheduler's own stream (``reset(instance, seed)``).
+
+``budget`` caps the rollouts of one decision: the candidates are then the first ``budget // max(1, samples)`` of
+that order (the rule's own choice first). With noise and no ``samples`` given, 8 samples. A decision costs up to
+``budget`` simulated episode remainders: milliseconds to seconds, which the harness measures.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mrta.instance import Instance
+from mrta.schedulers.base import Scheduler
+from mrta.schedulers.priority import ShortestRemainingWork, coalition_sizes
+from mrta.sim import Assign, MRTAEnv, Observation
+
+
+class Rollout(Scheduler):
+    """Rollout search: the SRPT rule's first tasks x coalition sizes, each scored by rollouts of the rule."""
+
+    name = "rollout"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, samples: int | None = None, budget: int = 64):
+        for what, value, least in (("tasks", tasks, 1), ("sizes", sizes, 0), ("budget", budget, 1)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"{what} must be an integer of at least {least}, got {value!r}")
+        if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 0):
+            raise ValueError(f"samples must be a non-negative integer or None, got {samples!r}")
+        self.tasks, self.sizes, self.samples, self.budget = tasks, sizes, samples, budget
+        self.rule = ShortestRemainingWork()
+        self.pilot = ShortestRemainingWork()
+        self._rng = np.random.default_rng(0)
+        self._nominal = None
+
+    def reset(self, instance: Instance, seed: int | None = None) -> None:
+        self.rule.reset(instance, seed)
+        self.pilot.reset(instance, seed)
+        self._rng = np.random.default_rng(seed)
+        self._nominal = None
+
+    def candidates(self, obs: Observation) -> list[Assign]:
+        """The rule's own choice first, then its other first tasks and coalition sizes, within the budget."""
+        ordered = self.rule.priority_order(obs)
+        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
+        first = list(zip(ordered[: self.tasks].tolist(), k.tolist(), strict=False))
+        # Breadth first: every task with the rule's size, then one robot fewer or more, and so on, so that a small
+        # budget still spreads over the tasks.
+        options = [
+            Assign(task, size + d)
+            for distance in range(self.sizes + 1)
+            for task, size in first
+            for d in ((0,) if distance == 0 else (-distance, distance))
+            if 1 <= size + d <= obs.num_free
+        ]
+        return options[: max(1, self.budget // max(1, self._samples(obs)))]
+
+    def _samples(self, obs: Observation) -> int:
+        if self.samples is not None:
+            return self.samples
+        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 8
+
+    def act(self, obs: Observation) -> Assign:
+        options = self.candidates(obs)
+        if len(options) == 1:
+            return options[0]
+        unfinished = ~obs.group_done
+        samples = self._samples(obs)
+        if samples == 0:
+            costs = [
+                self.trial(MRTAEnv.from_observation(obs, self._nominal_model(obs)), a, unfinished) for a in options
+            ]
+        else:
+            seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
+            costs = [
+                np.mean(
+                    [
+                        self.trial(MRTAEnv.from_observation(obs, rng=np.random.default_rng(s)), a, unfinished)
+                        for s in seeds
+                    ]
+                )  # fmt: skip
+                for a in options
+            ]
+        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
+
+    def _nominal_model(self, obs: Observation):
+        if self._nominal is None or self._nominal[0] is not obs.model:
+            self._nominal = (obs.model, obs.model.nominal())
+        return self._nominal[1]
+
+    def trial(self, env: MRTAEnv, action: Assign, unfinished: np.ndarray) -> float:
+        """Sum of the completion times of the ``unfinished`` groups when ``action`` is taken in ``env`` (a copy of
+        the state) and the rule decides every later step."""
+        pilot = self.pilot
+        state, _, done, _, _ = env.step(action)
+        while not done:
+            state, _, done, _, _ = env.step(pilot.act(state))
+        return float(env.group_completion[unfinished].sum())

@@ -1,0 +1,50 @@
+"""The rollout search (ours): its candidates, its guarantee without noise, its common random numbers with noise."""
+
+from dataclasses import replace
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mrta.evaluate import evaluate, run_episode
+from mrta.execution import ExecutionModel
+from mrta.generate import GeneratorConfig, generate_instance
+from mrta.schedulers import Rollout, ShortestRemainingWork, make_scheduler
+from mrta.sim import MRTAEnv
+
+
+def observation_with_choices(robots=4, groups=3, seed=2):
+    env = MRTAEnv(generate_instance(robots, groups, seed), ExecutionModel().nominal())
+    return env.reset(seed=0)[0]
+
+
+def test_the_rules_own_choice_comes_first_and_the_budget_caps_the_candidates():
+    obs = observation_with_choices()
+    rule = ShortestRemainingWork().act(obs)
+    options = Rollout(tasks=3, sizes=1).candidates(obs)
+    assert options[0] == rule and len(options) == len(set(options)) > 3
+    assert all(1 <= a.robots <= obs.num_free and a.task in obs.executable for a in options)
+    assert len(Rollout(tasks=3, sizes=1, budget=2).candidates(obs)) == 2
+    assert len(Rollout(tasks=3, sizes=1, samples=4, budget=8).candidates(obs)) == 2  # 2 candidates x 4 samples
+    with pytest.raises(ValueError, match="tasks must be an integer of at least 1"):
+        Rollout(tasks=0)
+    with pytest.raises(ValueError, match="samples must be"):
+        Rollout(samples=-1)
+    assert isinstance(make_scheduler("rollout"), Rollout)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(1, 5), st.integers(1, 4), st.integers(0, 10**6), st.sampled_from([0.0, 750.0]))
+def test_without_noise_the_search_is_never_worse_than_its_rule(robots, groups, seed, interval):
+    instance = generate_instance(robots, groups, seed, GeneratorConfig(max_tasks=6))
+    model = replace(ExecutionModel(), noise_std=0.0, decision_interval=interval)
+    rule, _ = run_episode(instance, ShortestRemainingWork(), model, seed=0)
+    search, _ = run_episode(instance, Rollout(tasks=3, sizes=1), model, seed=0)
+    assert search.group_completion.sum() <= rule.group_completion.sum() + 1e-6
+
+
+def test_with_noise_the_samples_come_from_the_schedulers_seed():
+    instances = [generate_instance(3, 2, s) for s in range(2)]
+    method = {"mc": lambda: Rollout(tasks=2, sizes=1, samples=2)}
+    first, again = (evaluate(method, instances, workers=1) for _ in range(2))
+    assert [r.average_completion for r in first] == [r.average_completion for r in again]
