@@ -52,7 +52,7 @@ train-paper-budget: $(STAMP) ## Continue the paper policy at 5x5 and 10x10 to th
 	$(BIN)/mrta train --runs paper-budget
 
 train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
-	$(BIN)/python -m mrta.gym_client --out results/checkpoints/client/maskable_ppo_5x5.pt
+	$(BIN)/python -m mrta.replication.client
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

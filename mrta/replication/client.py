@@ -20,8 +20,8 @@ from mrta.replication.paper_tables import EXTENDED, POLICY
 from mrta.stats import compared, paired_difference, read_episodes, summarize
 from mrta.stats import markdown as table_markdown
 
-CHECKPOINT = runs.CHECKPOINTS / "client" / "maskable_ppo_5x5.pt"
-"""The shipped client run (``make train-client``)."""
+CHECKPOINT = runs.CHECKPOINTS / f"{runs.CLIENT}.pt"
+"""The shipped client run (``make train-client``: :func:`main`)."""
 SCALE = (5, 5)
 REFERENCE = "srpt"
 """The client is compared with the strongest classical scheduler at 5x5."""
@@ -91,3 +91,21 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         "scored by the project's harness; the training hours are its own run's (`make train-client`)."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def main() -> int:
+    """``python -m mrta.replication.client``: train the shipped client run into :data:`CHECKPOINT` if it is missing."""
+    from mrta.gym_client import ClientConfig, train
+
+    weights = runs.in_repository(CHECKPOINT)
+    if weights.exists():
+        print(f"{CHECKPOINT} exists: nothing to train (delete it, its .config.json and .csv to train again)")
+        return 0
+    weights.parent.mkdir(parents=True, exist_ok=True)
+    log = train(ClientConfig(), weights)
+    print(f"wrote {CHECKPOINT}: {log[-1]['steps']} steps in {log[-1]['time/seconds'] / 3600:.2f} h")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -16,7 +16,9 @@ unfinished groups is taken (ties to the rule's own choice, which is always a can
   scheduler's own stream (``reset(instance, seed)``).
 
 ``budget`` caps the rollouts of one decision: the candidates are then the first ``budget // max(1, samples)`` of
-that order (the rule's own choice first). With noise and no ``samples`` given, 8 samples. A decision costs up to
+that order (the rule's own choice first). With noise and no ``samples`` given, 16 samples: with the default budget,
+4 candidates (on 10 test instances at 5x5, 4 candidates x 16 samples gave -1.0% ± 1.4 against srpt where 8 x 8 gave
++0.8% ± 2.6: the more candidates, the more the lowest of their noisy estimates is luck). A decision costs up to
 ``budget`` simulated episode remainders: milliseconds to seconds, which the harness measures.
 """
 
@@ -72,7 +74,7 @@ class Rollout(Scheduler):
     def _samples(self, obs: Observation) -> int:
         if self.samples is not None:
             return self.samples
-        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 8
+        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 16
 
     def act(self, obs: Observation) -> Assign:
         options = self.candidates(obs)

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_every_committed_checkpoint_has_a_run_and_every_run_its_recipe():
     committed = {p.relative_to(ROOT / runs.CHECKPOINTS).with_suffix("").as_posix()
                  for p in (ROOT / runs.CHECKPOINTS).rglob("*.pt")}  # fmt: skip
-    assert committed == set(runs.RUNS)
+    assert committed == set(runs.RUNS) | {runs.CLIENT}  # the reference client is an SB3 run, not a TrainConfig one
     for run in runs.RUNS.values():  # the recipe is what the checkpoint was trained with (a longer run may stop early)
         _, stored = read_checkpoint(ROOT / run.path)
         assert replace(stored, iterations=run.config.iterations) == run.config, run.name
