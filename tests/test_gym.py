@@ -112,7 +112,7 @@ def test_check_env_passes_for_the_flat_normalized_env_and_its_observations_lie_i
     obs, _ = env.reset(seed=2)
     for _ in range(6):
         for key in ("workload", "remaining_workload", "robots_on_task", "free_robots", "group_busy", "time"):
-            assert obs[key].dtype == np.float32 and (0 <= obs[key]).all() and (obs[key] <= 1).all(), key
+            assert obs[key].dtype == np.float32 and (obs[key] >= 0).all() and (obs[key] <= 1).all(), key
         assert env.observation_space.contains(obs)
         obs, *_ = env.step(np.int64(np.flatnonzero(env.action_masks())[0]))
 

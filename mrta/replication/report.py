@@ -97,6 +97,7 @@ SECTIONS = (
     ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
     ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
     ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
+    ("Beyond the paper (ours): robots per task, and the paper policy's robot head", "coalition_sizes.md", None),
     ("Beyond the paper (ours): the Gymnasium env's reference client, MaskablePPO", "client.md", None),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""

@@ -1,14 +1,11 @@
-"""The rollout search (ours): its candidates, its guarantee without noise, its common random numbers with noise."""
-
-from dataclasses import replace
+"""The rollout search (ours): its candidates and its common random numbers with noise (its guarantee without noise
+is tested beside the lookahead's, in test_strong.py)."""
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from mrta.evaluate import evaluate, run_episode
+from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel
-from mrta.generate import GeneratorConfig, generate_instance
+from mrta.generate import generate_instance
 from mrta.schedulers import Rollout, ShortestRemainingWork, make_scheduler
 from mrta.sim import MRTAEnv
 
@@ -31,16 +28,6 @@ def test_the_rules_own_choice_comes_first_and_the_budget_caps_the_candidates():
     with pytest.raises(ValueError, match="samples must be"):
         Rollout(samples=-1)
     assert isinstance(make_scheduler("rollout"), Rollout)
-
-
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(1, 5), st.integers(1, 4), st.integers(0, 10**6), st.sampled_from([0.0, 750.0]))
-def test_without_noise_the_search_is_never_worse_than_its_rule(robots, groups, seed, interval):
-    instance = generate_instance(robots, groups, seed, GeneratorConfig(max_tasks=6))
-    model = replace(ExecutionModel(), noise_std=0.0, decision_interval=interval)
-    rule, _ = run_episode(instance, ShortestRemainingWork(), model, seed=0)
-    search, _ = run_episode(instance, Rollout(tasks=3, sizes=1), model, seed=0)
-    assert search.group_completion.sum() <= rule.group_completion.sum() + 1e-6
 
 
 def test_with_noise_the_samples_come_from_the_schedulers_seed():

@@ -12,7 +12,7 @@ from mrta.execution import ExecutionModel, USLDuration
 from mrta.generate import GeneratorConfig, generate_instance
 from mrta.instance import Instance, TaskGroup
 from mrta.nominal import NominalTables
-from mrta.schedulers import Lookahead, ShortestCriticalPath, ShortestRemainingWork, describe, make_scheduler
+from mrta.schedulers import Lookahead, Rollout, ShortestCriticalPath, ShortestRemainingWork, describe, make_scheduler
 from mrta.schedulers.priority import coalition_sizes
 from mrta.sim import Assign, MRTAEnv
 
@@ -121,16 +121,17 @@ def test_a_nominal_copy_continues_exactly_like_the_real_episode():
 
 # The property holds as far as MRTAEnv.from_observation copies the state exactly: without noise it does
 # (tests/test_sim_copy.py), so a fresh random search finds no counterexample.
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.parametrize("search", [Lookahead, lambda: Rollout(tasks=3, sizes=1)], ids=["lookahead", "rollout"])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(1, 5), st.integers(1, 4), st.integers(0, 10**6), st.sampled_from([0.0, 750.0]))
-def test_rollout_is_never_worse_than_its_rule_without_noise(robots, groups, seed, interval):
+def test_a_search_is_never_worse_than_its_rule_without_noise(search, robots, groups, seed, interval):
     # The cost-improvement property of rollout: on the model its trials use, the rule's own choice is
     # always among the candidates.
     instance = generate_instance(robots, groups, seed, GeneratorConfig(max_tasks=6))
     model = replace(ExecutionModel(), noise_std=0.0, decision_interval=interval)
     rule, _ = run_episode(instance, ShortestRemainingWork(), model, seed=0)
-    look, _ = run_episode(instance, Lookahead(), model, seed=0)
-    assert look.group_completion.sum() <= rule.group_completion.sum() + 1e-6
+    searched, _ = run_episode(instance, search(), model, seed=0)
+    assert searched.group_completion.sum() <= rule.group_completion.sum() + 1e-6
 
 
 def test_rollout_is_not_worse_than_its_rule_where_the_old_copy_was_inexact():
