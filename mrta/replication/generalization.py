@@ -90,7 +90,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     header = ["setting", "scale", LABELS[REFERENCE], *(f"{LABELS.get(m, m)} (vs SRPT)" for m in methods)]
     note = (
         "The policies trained at 20x20 (greedy) in settings they were not trained on, on the first "
-        f"{rows[0]['episodes']} test instances of each setting's scale with the same noise for every method; each policy's paired "
-        "difference to SRPT in % of SRPT's mean, with its 95% CI (negative: better)."
+        f"{rows[0]['episodes']} test instances of each setting's scale with the same noise for every method; each "
+        "policy's paired difference to SRPT in % of SRPT's mean, with its 95% CI (negative: better)."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
