@@ -99,6 +99,7 @@ SECTIONS = (
     ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
     ("Beyond the paper (ours): robots per task, and the paper policy's robot head", "coalition_sizes.md", None),
     ("Beyond the paper (ours): the Gymnasium env's reference client, MaskablePPO", "client.md", None),
+    ("Beyond the paper (ours): the learned policies in settings they were not trained on", "generalization.md", None),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""
 
