@@ -3,7 +3,7 @@
 ``python -m mrta.replication.notebook_check .quick`` (run by ``make test`` after the quick
 reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
 ``DIR/NAME.ipynb``: a notebook whose code calls ``plots.`` must hold at least one
-``image/png`` output, and no output may hold an error or one of
+``image/png`` output, no figure may be shown twice, and no output may hold an error or one of
 :data:`FORBIDDEN_TEXT`. Prints one line per problem; exit status 1 if any.
 """
 
@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-FORBIDDEN_TEXT = ("IProgress not found", "TqdmWarning", "Passed unknown parameter")
+FORBIDDEN_TEXT = ("IProgress not found", "TqdmWarning", "Passed unknown parameter", "MissingIDFieldWarning")
 """Output text that means a notebook runs in an environment or with parameters it was not written for."""
 
 
@@ -41,6 +41,9 @@ def problems(source: Path, executed: Path) -> list[str]:
     found = []
     if "plots." in _code(json.loads(source.read_text())) and not any("image/png" in o.get("data", {}) for o in outputs):
         found.append(f"{executed}: draws figures but shows none inline")
+    images = [o["data"]["image/png"] for o in outputs if "image/png" in o.get("data", {})]
+    if len(set(map(str, images))) < len(images):
+        found.append(f"{executed}: shows the same figure twice")
     for o in outputs:
         if o.get("output_type") == "error":
             found.append(f"{executed}: error output {o.get('ename')}: {o.get('evalue', '')[:100]}")

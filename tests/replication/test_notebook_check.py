@@ -21,6 +21,8 @@ def test_a_drawing_notebook_without_an_inline_image_is_reported(tmp_path):
     image = {"output_type": "display_data", "data": {"image/png": "AAAA", "text/plain": ["<Figure>"]}}
     write(executed / "a.ipynb", notebook("plots.figure4(x)", [image]))
     assert check(executed, source) == []
+    write(executed / "a.ipynb", notebook("plots.figure4(x)", [image, image]))  # once by plt.show, again by Image()
+    assert check(executed, source) == [f"{executed / 'a.ipynb'}: shows the same figure twice"]
 
 
 def test_errors_stray_warnings_and_missing_copies_are_reported(tmp_path):
@@ -43,4 +45,4 @@ def test_every_notebook_declares_the_parameters_make_reproduce_passes_to_all():
 
     for path in sorted(Path("notebooks").glob("*.ipynb")):
         declared = papermill.inspect_notebook(str(path))
-        assert {"quick", "out_dir"} <= set(declared), path
+        assert {"quick", "out_dir", "made_by"} <= set(declared), path
