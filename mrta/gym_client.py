@@ -28,6 +28,7 @@ from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_bytes, atomic_write_text
 from mrta.gym import GymAgent, MRTAGymEnv
 from mrta.seeding import check_seed
+from mrta.stats import read_table, table_csv
 from mrta.training.config import setting
 
 LABEL = "maskable_ppo"
@@ -146,9 +147,7 @@ def train(config: ClientConfig, out: str | os.PathLike, replace: bool = False) -
     torch.save(model.policy.state_dict(), buffer)
     atomic_write_bytes(weights, buffer.getvalue(), replace=replace)
     atomic_write_text(config_file, json.dumps(asdict(config), indent=2) + "\n", replace=replace)
-    header = list(log[0]) if log else ["steps"]
-    lines = [",".join(header)] + [",".join(repr(row[k]) for k in header) for row in log]
-    atomic_write_text(log_file, "\n".join(lines) + "\n", replace=replace)
+    atomic_write_text(log_file, table_csv(log), replace=replace)
     return log
 
 
@@ -168,9 +167,7 @@ def read_config(path: str | os.PathLike) -> ClientConfig:
 def training_hours(path: str | os.PathLike) -> float:
     """The wall hours of the run, from the last row of its log."""
     _, _, log_file = _paths(path)
-    last = Path(log_file).read_text().strip().splitlines()[-1].split(",")
-    header = Path(log_file).read_text().splitlines()[0].split(",")
-    return float(last[header.index("time/seconds")]) / 3600
+    return float(read_table(log_file)[-1]["time/seconds"]) / 3600
 
 
 def load_agent(path: str | os.PathLike, model: ExecutionModel | None = None) -> GymAgent:
