@@ -86,6 +86,38 @@ def training_curves(logs: dict, references: dict[str, dict[str, float]] | None =
     return axes
 
 
+def budget_curves(logs: dict, references: dict[str, dict[str, float]] | None = None, blown_up: float = 1e3):
+    """Per scale (a column), from a long run's log: the greedy validation with the references' validation means,
+    the gradient norm before clipping (log scale; overflowed updates at the top), and both heads' normalized
+    entropy (2 is uniform)."""
+    fig, axes = plt.subplots(3, len(logs), figsize=(4.5 * len(logs), 8), sharex="col", squeeze=False)
+    for column, (scale, log) in enumerate(logs.items()):
+        top, middle, bottom = axes[:, column]
+        validated = log.dropna(subset=["validation/average_completion"])
+        top.plot(validated["iteration"], validated["validation/average_completion"], color="k", lw=0.8,
+                 label="greedy, validation set")  # fmt: skip
+        for method, value in (references or {}).get(scale, {}).items():
+            top.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
+        top.set_title(scale)
+        grad = log["train/grad_norm"].to_numpy(dtype=float)
+        finite = np.isfinite(grad)
+        ceiling = np.nanmax(grad[finite]) * 10 if finite.any() else 1.0
+        middle.semilogy(log["iteration"][finite], grad[finite], ",", color="C0", alpha=0.5)
+        if not finite.all():
+            middle.semilogy(log["iteration"][~finite], np.full((~finite).sum(), ceiling), "|", color="C3",
+                            label="overflowed (update skipped)")  # fmt: skip
+            middle.legend(fontsize="x-small")
+        middle.axhline(blown_up, ls=":", color="grey")
+        bottom.plot(log["iteration"], log["train/entropy"].rolling(50, min_periods=1).mean(), color="C2")
+        bottom.set_ylim(0, 2)
+        bottom.set_xlabel("iteration")
+    axes[0, 0].set_ylabel("average group completion time")
+    axes[1, 0].set_ylabel("gradient norm before clipping")
+    axes[2, 0].set_ylabel("entropy (moving mean; 2: uniform)")
+    axes[0, 0].legend(fontsize="x-small")
+    return fig
+
+
 def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
     """Mean average completion time against the number of groups, with 95% CI bands."""
     if ax is None:

@@ -157,7 +157,9 @@ def _paper_best_baseline(row: Table1Row) -> str | None:
     return min(reported, key=reported.get) if reported else None
 
 
-def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
+def table1_markdown(rows: Sequence[Table1Row], command: str, checkpoints: Mapping[str, str] | None = None) -> str:
+    """Table I beside the paper's; ``checkpoints``: per scale, the policy's checkpoint in words (which run, how long
+    it trained), said under the table."""
     methods = _method_order(rows)
     cells = []
     for r in rows:
@@ -187,6 +189,8 @@ def table1_markdown(rows: Sequence[Table1Row], command: str) -> str:
         'one (the paper\'s "improvement" of 5.1% at 5x5 is -5.1% here: every comparison in this project is '
         "method - reference, negative when the method is better). The policy is decoded greedily."
     )
+    if checkpoints:
+        note += " Ours at each scale: " + "; ".join(f"{scale} {text}" for scale, text in checkpoints.items()) + "."
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 

@@ -42,11 +42,18 @@ def calibration_summary(results: Path) -> str:
 
 
 def training_summary(checkpoints: Path) -> str:
-    """One line per shipped checkpoint, paper policy then extended: iterations, phases, training time."""
+    """One line per shipped checkpoint of each policy and scale (the paper policy, at the paper's budget, the
+    extended and the DAgger policies): iterations, phases, training time."""
     lines = []
-    for label, prefix in (("paper policy", ""), ("extended policy (ours)", "extended/")):
+    kinds = (("paper policy", "{}"), ("paper policy at the paper's budget (ours)", "paper-budget/{}"),
+             ("extended policy (ours)", "extended/{}"), ("DAgger policy, no noise (ours)", "dagger/{}"),
+             ("DAgger policy then PPO (ours)", "dagger/{}-ppo"))  # fmt: skip
+    for label, pattern in kinds:
         for m, n in paper.SCALES:
-            path = runs.relocated(runs.run(f"{prefix}{m}x{n}"), checkpoints)[1]
+            name = pattern.format(f"{m}x{n}")
+            if name not in runs.RUNS:
+                continue
+            path = runs.relocated(runs.run(name), checkpoints)[1]
             if not log_path(path).exists():
                 lines.append(f"- {label} {m}x{n}: no checkpoint")
                 continue
@@ -54,10 +61,12 @@ def training_summary(checkpoints: Path) -> str:
             hours = log["time/seconds"].sum() / 3600
             phases = log["train/phase"].value_counts()
             spent = ", ".join(f"{p} {phases[p]}" for p in ("imitation", "reinforce", "ppo") if p in phases)
+            planned = runs.run(name).config.iterations
+            done = f"{len(log)} iterations" if len(log) >= planned else f"{len(log)} of {planned} iterations"
             config = config_path(path)
             start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
             lines.append(
-                f"- {label} {m}x{n}: {len(log)} iterations ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
+                f"- {label} {m}x{n}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
                 f"REINFORCE), {hours:.2f} h on this machine's CPU"
                 + (f" after starting from {start}" if start else "")
                 + f", best greedy validation {log['validation/average_completion'].min():.0f}"
@@ -97,6 +106,11 @@ SECTIONS = (
     ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
     ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
     ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
+    (
+        "Beyond the paper (ours): the paper policy at the paper's 12000 iterations",
+        "paper_budget.md",
+        "paper_budget_curves.png",
+    ),
     ("Beyond the paper (ours): robots per task, and the paper policy's robot head", "coalition_sizes.md", None),
     ("Beyond the paper (ours): the Gymnasium env's reference client, MaskablePPO", "client.md", None),
     ("Beyond the paper (ours): the learned policies in settings they were not trained on", "generalization.md", None),

@@ -24,6 +24,9 @@ Groups:
   its recipe here is that network on the paper preset.
 * ``paper-budget`` (ours): the paper policy's 5x5 and 10x10 runs continued to the paper's
   12000 iterations (the same recipe; a resumed run is bit-identical to an uninterrupted one).
+* ``dagger`` (ours): the extended policy taught by the noise-free search (``rollout_nominal``)
+  on its own states without noise (DAgger; 4 episodes on each of two instances per iteration),
+  then (``-ppo``) the extended recipe's PPO continuation on the calibrated model.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ MaskablePPO (:mod:`mrta.gym_client`, trained by ``make train-client``)."""
 SCALES = ("5x5", "10x10", "15x15", "20x20")
 ABLATION_SCALES = ("10x10", "20x20")
 SEED_SCALE = "20x20"
+DAGGER_SCALES = ("5x5",)
 TRAINING_SEEDS = (1, 2)
 """The seeds beside each shipped seed-0 run."""
 
@@ -136,6 +140,24 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
             extended, robots=m, groups=m, init_from=str(CHECKPOINTS / f"{start}.pt"), **continuing, **changes
         )
 
+    def dagger(scale: str, **changes) -> TrainConfig:
+        """The extended policy at ``scale`` taught by the search on its own states (DAgger) without noise."""
+        m = _square(scale)
+        recipe = dict(
+            robots=m,
+            groups=m,
+            init_from=str(CHECKPOINTS / f"extended/{scale}.pt"),
+            imitation_states="learner",
+            imitation_expert="rollout_nominal",
+            imitation_iterations=100,
+            iterations=100,
+            rollouts=4,
+            instances_per_iteration=2,
+            validate_every=5,
+            model=extended.model.nominal(),
+        )
+        return replace(extended, **(recipe | changes))
+
     runs = [Run(s, "paper", c) for s, c in paper.items()]
     runs.append(Run("extended/10x10", "extended", replace(extended, robots=10, groups=10)))
     runs += [Run(f"extended/{s}", "extended", continued(s, "extended/10x10")) for s in ("5x5", "15x15", "20x20")]
@@ -152,6 +174,13 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
             runs += [Run(step.run.format(scale=s), "ablation", recipe(s)) for s in scales]
 
     runs += [Run(f"paper-budget/{s}", "paper-budget", replace(paper[s], iterations=12000)) for s in ("5x5", "10x10")]
+    for s in DAGGER_SCALES:
+        runs.append(Run(f"dagger/{s}", "dagger", dagger(s)))
+        runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, f"dagger/{s}")))
+    # The same teacher on the policy's states under the calibrated noise (stopped early: its validation got worse).
+    noisy = dict(model=extended.model, iterations=170, imitation_iterations=120, entropy_start=0.005,
+                 entropy_end=0.005, entropy_decay_iterations=0)  # fmt: skip
+    runs.append(Run("dagger/5x5-noisy-states", "dagger", dagger("5x5", **noisy)))
     return runs, tuple(step for step, _, _ in ablation)
 
 
@@ -237,11 +266,39 @@ def in_repository(path: str | os.PathLike) -> Path:
     return path if path.is_absolute() else REPOSITORY / path
 
 
+def table1_runs(scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], str]:
+    """Table I's "Ours" at each scale: the paper policy at the paper's budget (``paper-budget/SCALE``) where its
+    checkpoint is under ``root``, else the shipped 500-iteration run."""
+    out = {}
+    for m, n in scales:
+        longer = f"paper-budget/{m}x{n}"
+        found = longer in RUNS and in_repository(relocated(RUNS[longer], root)[1]).exists()
+        out[(m, n)] = longer if found else f"{m}x{n}"
+    return out
+
+
+def describe(name: str, root: str | os.PathLike = CHECKPOINTS) -> str:
+    """A run's checkpoint in words: its name, its iterations of those planned, and which iteration's weights it
+    holds (the best validation's, what every table uses)."""
+    from mrta.training.checkpoint import read_log
+
+    log = read_log(in_repository(relocated(run(name), root)[1]))
+    validated = log.dropna(subset=["validation/average_completion"])
+    best = int(validated.loc[validated["validation/average_completion"].idxmin(), "iteration"])
+    done, planned = int(log["iteration"].max()), run(name).config.iterations
+    return f"`{name}` ({done} of {planned} iterations; the weights of iteration {best}, its best validation)"
+
+
 def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], Path]:
-    """The shipped checkpoint of ``policy`` (``paper`` or ``extended``) at each scale, under ``root``: a missing one
-    is a ``FileNotFoundError`` naming it (a table never loses its policy column silently)."""
-    prefix = {"paper": "", "extended": "extended/"}[policy]
-    out = {(m, n): in_repository(relocated(run(f"{prefix}{m}x{n}"), root)[1]) for m, n in scales}
+    """The shipped checkpoint of ``policy`` at each scale, under ``root``: ``paper`` or ``extended``, or ``table1``
+    (:func:`table1_runs`); a missing one is a ``FileNotFoundError`` naming it (a table never loses its policy column
+    silently)."""
+    if policy == "table1":
+        names = table1_runs(scales, root)
+    else:
+        prefix = {"paper": "", "extended": "extended/"}[policy]
+        names = {(m, n): f"{prefix}{m}x{n}" for m, n in scales}
+    out = {scale: in_repository(relocated(run(name), root)[1]) for scale, name in names.items()}
     missing = [str(p) for p in out.values() if not p.exists()]
     if missing:
         raise FileNotFoundError(f"missing checkpoint(s): {', '.join(missing)} (make train writes them)")

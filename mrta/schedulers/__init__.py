@@ -10,7 +10,7 @@ from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
 from mrta.schedulers.priority import PriorityListScheduler, ShortestCriticalPath, ShortestRemainingWork
 from mrta.schedulers.random_task import RandomScheduler
-from mrta.schedulers.rollout import Rollout
+from mrta.schedulers.rollout import NominalRollout, Rollout
 
 SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "random": RandomScheduler,
@@ -20,6 +20,7 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "cpath": ShortestCriticalPath,
     "lookahead": Lookahead,
     "rollout": Rollout,
+    "rollout_nominal": NominalRollout,
 }
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""
@@ -46,6 +47,7 @@ __all__ = [
     "GreedyConstructive",
     "Lookahead",
     "MinInterfere",
+    "NominalRollout",
     "PriorityListScheduler",
     "RandomScheduler",
     "Rollout",

@@ -112,3 +112,17 @@ class Rollout(Scheduler):
         while not done:
             state, _, done, _, _ = env.step(pilot.act(state))
         return float(env.group_completion[unfinished].sum())
+
+
+class NominalRollout(Rollout):
+    """Rollout search on the nominal copy whatever the model's noise: the noise-free search, a teacher for DAgger.
+
+    The same search as :class:`Rollout` with ``samples=0``: every candidate is scored by one rollout of the rule
+    on the state's nominal copy, exact when the model has no noise. Under noise it plans as if the rest of the
+    episode went as expected (cheaper than Monte Carlo and, on noisy states, the label a learned policy is
+    trained to imitate, :attr:`~mrta.training.config.TrainConfig.imitation_states`)."""
+
+    name = "rollout_nominal"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64):
+        super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)

@@ -34,6 +34,10 @@ def setting(default: Any, help: str, low: float | None = None, high: float | Non
     return field(default=default, metadata={"help": help, "low": low, "high": high, **extra})
 
 
+IMITATION_STATES = ("expert", "learner")
+"""The values of :attr:`TrainConfig.imitation_states`."""
+
+
 def _schedulers() -> tuple[str, ...]:
     from mrta.schedulers import SCHEDULERS
 
@@ -61,6 +65,19 @@ class TrainConfig:
         0, "warm start: clone --imitation-expert for this many iterations first (0: pure REINFORCE)", 0, 10**7
     )
     imitation_expert: str = setting("mininterfere", "the scheduler cloned during the warm start", choices=_schedulers)
+    imitation_states: str = setting(
+        "expert",
+        "whose episodes the warm start learns from: 'expert' (behaviour cloning on the expert's own episodes) or "
+        "'learner' (DAgger: the policy's own sampled episodes, every state labelled with the expert's action)",
+        choices=lambda: IMITATION_STATES,
+    )
+    imitation_labels: int = setting(
+        0,
+        "with --imitation-states learner: the expert labels this many of each episode's states, drawn at random "
+        "(a costly expert's budget); 0: every state",
+        0,
+        MAX_TASKS,
+    )
     update_epochs: int = setting(
         1,
         "gradient steps per iteration's experience: 1 is REINFORCE (the paper), more is PPO's clipped surrogate",
@@ -160,4 +177,4 @@ def _check_setting(f, value: Any) -> None:
         raise ConfigError(f.name, f"must be at most {high:g}, got {value:g}")
     choices = meta.get("choices")
     if choices is not None and value not in choices():
-        raise ConfigError(f.name, f"unknown method {value!r}")
+        raise ConfigError(f.name, f"unknown choice {value!r} (choices: {', '.join(choices())})")

@@ -7,6 +7,7 @@ stream), so the experience does not depend on where it was collected.
 
 from __future__ import annotations
 
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,8 +19,9 @@ from mrta.instance import Instance
 from mrta.nn.encode import collate, state_fields
 from mrta.nn.policy import SchedulingPolicy, UnstartedEmbeddings
 from mrta.nominal import NominalTables
+from mrta.schedulers import Scheduler, make_scheduler
 from mrta.seeding import derive_seed
-from mrta.sim import MRTAEnv, SetParallelism
+from mrta.sim import Assign, MRTAEnv, Observation, SetParallelism
 from mrta.training.checkpoint import copy_state
 from mrta.training.config import TrainConfig
 
@@ -55,11 +57,22 @@ def collect_rollouts(
     count: int,
     noise_seed: int,
     generator: torch.Generator,
+    expert: str | None = None,
+    labelled: Sequence[Collection[int]] | None = None,
 ) -> Rollouts:
-    """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step."""
+    """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step.
+
+    With ``expert`` (a registered scheduler's name), DAgger's data: the states the policy visits are labelled
+    with the expert's action there (``Rollouts``' choices are the expert's, its advantages ones), while the
+    episodes go on with the policy's own sampled actions, so the policy learns the expert's choices in the states
+    its own mistakes lead to (Ross et al., 2011). Episode ``i``'s expert is reset with ``(noise_seed, i)``; with
+    ``labelled``, only the decisions ``labelled[i]`` (step numbers) of episode ``i`` are labelled and kept (a costly
+    expert then labels a sample of the states)."""
     tables = nominal_tables(policy, instance, model)
     envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
     obs = [env.reset(seed=noise_seed)[0] for env in envs]
+    experts = [] if expert is None else [_reset_expert(expert, instance, (noise_seed, i)) for i in range(count)]
+    kept: list[list[int]] = [[] for _ in envs]  # the labelled steps of each episode
     states: list[list[dict]] = [[] for _ in envs]
     tasks: list[list[int]] = [[] for _ in envs]
     limits: list[list[int]] = [[] for _ in envs]
@@ -77,10 +90,15 @@ def collect_rollouts(
         chosen_log_prob = decision.log_prob.tolist()
         for slot, i in enumerate(active):
             node, limit = int(decision.task_node[slot]), int(decision.limit[slot])
+            label = (dense[slot], limit)
+            step = len(states[i])
+            if experts and (labelled is None or step in labelled[i]):
+                label = paper_action(obs[i], encoded[slot], experts[i].act(obs[i]))
+                kept[i].append(step)
             obs[i], reward, _, _, _ = envs[i].step(SetParallelism(int(batch.task_id[node]), limit))
             states[i].append(encoded[slot])
-            tasks[i].append(dense[slot])
-            limits[i].append(limit)
+            tasks[i].append(label[0])
+            limits[i].append(label[1])
             rewards[i].append(reward)
             log_probs[i].append(chosen_log_prob[slot])
         active = [i for i in active if not envs[i].done]
@@ -90,6 +108,19 @@ def collect_rollouts(
     if any(len(g) != steps for g in to_go):
         raise RuntimeError("rollouts of one instance must make the same number of decisions")
     returns = np.stack(to_go)  # (count, steps)
+    completion = np.array([env.result().average_completion for env in envs])
+    if experts:  # the labelled states only, each label of weight one
+        states, tasks, limits = (
+            [[per_env[t] for t in kept[i]] for i, per_env in enumerate(x)] for x in (states, tasks, limits)
+        )
+        return Rollouts(
+            states=[s for per_env in states for s in per_env],
+            task_choice=torch.tensor([t for per_env in tasks for t in per_env]),
+            limit_choice=torch.tensor([p for per_env in limits for p in per_env]),
+            advantage=torch.ones(sum(map(len, kept))),
+            episode_return=returns[:, 0],
+            average_completion=completion,
+        )
     advantage = returns - returns.mean(axis=0, keepdims=True)
     advantage = advantage / (advantage.std() + 1e-8)
     return Rollouts(
@@ -98,9 +129,23 @@ def collect_rollouts(
         limit_choice=torch.tensor([p for per_env in limits for p in per_env]),
         advantage=torch.from_numpy(advantage.reshape(-1).astype(np.float32)),
         episode_return=returns[:, 0],
-        average_completion=np.array([env.result().average_completion for env in envs]),
+        average_completion=completion,
         old_log_prob=torch.tensor([lp for per_env in log_probs for lp in per_env]),
     )
+
+
+def _reset_expert(name: str, instance: Instance, seed) -> Scheduler:
+    expert = make_scheduler(name)
+    expert.reset(instance, seed)
+    return expert
+
+
+def paper_action(obs: Observation, state: dict, action: Assign) -> tuple[int, int]:
+    """A scheduler's ``Assign(task, k)`` in ``obs`` as the policy's choice: the task's index among the state's
+    executable tasks (``state``, its :func:`~mrta.nn.encode.state_fields`) and the paper's parallelism
+    ``p = busy + k`` (the group's busy robots and the ``k`` it adds)."""
+    task = int(np.searchsorted(state["task_id"].numpy(), action.task))
+    return task, int(obs.group_busy[obs.instance.task_group[action.task]]) + action.robots
 
 
 def expert_demonstrations(
@@ -112,12 +157,9 @@ def expert_demonstrations(
     tables: NominalTables | None = None,
 ) -> Rollouts:
     """``count`` episodes of a heuristic, its ``Assign(task, k)`` written as the paper's ``(task, p = busy + k)``."""
-    from mrta.schedulers import make_scheduler
-
     states, tasks, limits, completion = [], [], [], []
     for episode in range(count):
-        expert = make_scheduler(expert_name)
-        expert.reset(instance, (noise_seed, episode))
+        expert = _reset_expert(expert_name, instance, (noise_seed, episode))
         env = MRTAEnv(instance, model, record_schedule=False)
         obs, _ = env.reset(seed=(noise_seed, episode))
         done = False
@@ -125,8 +167,9 @@ def expert_demonstrations(
             action = expert.act(obs)
             state = state_fields(obs, tables)
             states.append(state)
-            tasks.append(int(np.searchsorted(state["task_id"].numpy(), action.task)))
-            limits.append(int(obs.group_busy[instance.task_group[action.task]]) + action.robots)
+            task, limit = paper_action(obs, state, action)
+            tasks.append(task)
+            limits.append(limit)
             obs, _, done, _, _ = env.step(action)
         completion.append(env.result().average_completion)
     return Rollouts(
@@ -149,17 +192,28 @@ def iteration_instance(config: TrainConfig, iteration: int, index: int) -> Insta
 
 
 def experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int, index: int, instance: Instance):
-    """The iteration's experience on one instance: the expert's demonstrations while imitating, else the policy's
+    """The iteration's experience on one instance: while imitating, the expert's demonstrations (or, with
+    ``imitation_states="learner"``, the policy's sampled rollouts labelled by the expert: DAgger), else the policy's
     sampled rollouts (index 0 draws from the shipped seeds; the others from their own)."""
     tail = () if index == 0 else (index,)
     noise_seed = derive_seed((config.seed, iteration, 2, *tail))
-    if iteration < config.imitation_iterations:
+    imitating = iteration < config.imitation_iterations
+    if imitating and config.imitation_states == "expert":
         tables = nominal_tables(policy, instance, config.model)
         return expert_demonstrations(
             config.imitation_expert, instance, config.model, config.rollouts, noise_seed, tables
         )
     generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1, *tail)))
-    return collect_rollouts(policy, instance, config.model, config.rollouts, noise_seed, generator)
+    if not imitating:
+        return collect_rollouts(policy, instance, config.model, config.rollouts, noise_seed, generator)
+    labelled = None  # DAgger: the expert labels the policy's states, all or a sample of each episode's
+    if 0 < config.imitation_labels < instance.num_tasks:
+        rng = np.random.default_rng(derive_seed((config.seed, iteration, 3, *tail)))
+        labelled = [set(rng.choice(instance.num_tasks, config.imitation_labels, replace=False).tolist())
+                    for _ in range(config.rollouts)]  # fmt: skip
+    return collect_rollouts(
+        policy, instance, config.model, config.rollouts, noise_seed, generator, config.imitation_expert, labelled
+    )
 
 
 def _experience_job(job: tuple) -> Rollouts:

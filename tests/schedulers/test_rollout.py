@@ -6,7 +6,7 @@ import pytest
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
-from mrta.schedulers import Rollout, ShortestRemainingWork, make_scheduler
+from mrta.schedulers import NominalRollout, Rollout, ShortestRemainingWork, make_scheduler
 from mrta.sim import MRTAEnv
 
 
@@ -35,3 +35,18 @@ def test_with_noise_the_samples_come_from_the_schedulers_seed():
     method = {"mc": lambda: Rollout(tasks=2, sizes=1, samples=2)}
     first, again = (evaluate(method, instances, workers=1) for _ in range(2))
     assert [r.average_completion for r in first] == [r.average_completion for r in again]
+
+
+def test_the_nominal_rollout_plans_on_the_nominal_copy_under_noise():
+    """The DAgger teacher: under noise it chooses as Rollout(samples=0) does, whatever its seed."""
+    instance = generate_instance(4, 3, 5)
+    env = MRTAEnv(instance, ExecutionModel())
+    obs, _ = env.reset(seed=3)
+    for _ in range(4):
+        teacher, nominal = make_scheduler("rollout_nominal"), Rollout(samples=0)
+        teacher.reset(instance, 1)
+        nominal.reset(instance, 2)
+        action = teacher.act(obs)
+        assert action == nominal.act(obs)
+        obs, _, done, _, _ = env.step(action)
+    assert isinstance(teacher, NominalRollout) and teacher.samples == 0

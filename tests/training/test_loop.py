@@ -13,10 +13,10 @@ from mrta.nn.encode import collate
 from mrta.nn.policy import PolicyConfig, SchedulingPolicy
 from mrta.replication import runs
 from mrta.schedulers import make_scheduler
-from mrta.sim import SetParallelism
+from mrta.sim import MRTAEnv, SetParallelism
 from mrta.training.checkpoint import TrainingState, config_path, load_policy, log_path
-from mrta.training.config import TrainConfig
-from mrta.training.experience import collect_rollouts, expert_demonstrations, training_instance
+from mrta.training.config import ConfigError, TrainConfig
+from mrta.training.experience import collect_rollouts, experience_of, expert_demonstrations, training_instance
 from mrta.training.loop import entropy_weight, train, update_loss
 
 TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
@@ -141,6 +141,74 @@ def test_expert_actions_become_equivalent_parallelism_actions():
     replay, _ = run_episode(instance, Scripted(actions), ExecutionModel(), seed=(1, 0))
     expert, _ = run_episode(instance, make_scheduler("mininterfere"), ExecutionModel(), seed=(1, 0))
     assert replay.schedule == expert.schedule
+
+
+def test_dagger_labels_the_policys_own_states_with_the_experts_actions():
+    """With an expert, the episodes are the policy's (the same states as without one), each labelled with the
+    expert's action in it, as the paper's (task, p)."""
+    instance = generate_instance(4, 3, 5)
+    policy = SchedulingPolicy(PolicyConfig(embed_channels=8, hidden_channels=8))
+    plain, labelled = (
+        collect_rollouts(policy, instance, ExecutionModel(), 2, 7, torch.Generator().manual_seed(3), expert)
+        for expert in (None, "srpt")
+    )
+    assert len(plain.states) == len(labelled.states) == 2 * instance.num_tasks
+    for a, b in zip(plain.states, labelled.states, strict=True):
+        assert all(torch.equal(a[k], b[k]) if torch.is_tensor(a[k]) else a[k] == b[k] for k in a)
+    assert torch.equal(labelled.advantage, torch.ones(len(labelled.states)))
+    assert not torch.equal(plain.task_choice, labelled.task_choice)  # the policy (random weights) is not srpt
+    # Each label is srpt's action in that state: replay the policy's episode and ask srpt.
+    batch = collate(plain.states[: instance.num_tasks])
+    env = MRTAEnv(instance, ExecutionModel())
+    obs, _ = env.reset(seed=7)
+    srpt = make_scheduler("srpt")
+    srpt.reset(instance, (7, 0))
+    for step in range(instance.num_tasks):
+        label = srpt.act(obs)
+        task = int(batch.task_id[batch.ptr[step] + labelled.task_choice[step]])
+        busy = int(obs.group_busy[instance.task_group[task]])
+        assert (task, int(labelled.limit_choice[step])) == (label.task, busy + label.robots)
+        node = batch.ptr[step] + plain.task_choice[step]
+        obs, _, _, _, _ = env.step(SetParallelism(int(batch.task_id[node]), int(plain.limit_choice[step])))
+
+
+def test_dagger_may_label_a_sample_of_the_states():
+    instance = generate_instance(4, 3, 5)
+    policy = SchedulingPolicy(PolicyConfig(embed_channels=8, hidden_channels=8))
+    every, sample = (
+        collect_rollouts(policy, instance, ExecutionModel(), 2, 7, torch.Generator().manual_seed(3), "srpt", steps)
+        for steps in (None, [{0, 2}, {1}])
+    )
+    n = instance.num_tasks
+    assert len(sample.states) == len(sample.advantage) == 3
+    for kept, step in zip(sample.states, (0, 2, n + 1), strict=True):
+        assert torch.equal(kept["task_id"], every.states[step]["task_id"])
+    assert sample.task_choice.tolist() == every.task_choice[[0, 2, n + 1]].tolist()
+    assert sample.average_completion.tolist() == every.average_completion.tolist()  # the same episodes
+    config = TrainConfig(iterations=1, imitation_iterations=1, imitation_states="learner", imitation_labels=2, **TINY)
+    assert (
+        len(experience_of(TrainingState.fresh(config).policy, config, 0, 0, training_instance(config, 0)).states) == 6
+    )
+
+
+def test_dagger_raises_the_likelihood_of_the_expert_on_the_policys_states(tmp_path):
+    config = TrainConfig(iterations=6, imitation_iterations=6, imitation_states="learner", **TINY)
+    probe = collect_rollouts(
+        TrainingState.fresh(config).policy, training_instance(config, 99), config.model, 2, 7,
+        torch.Generator().manual_seed(0), "mininterfere",
+    )  # fmt: skip
+
+    def likelihood(policy):
+        with torch.no_grad():
+            chosen = dict(task_choice=probe.task_choice, limit_choice=probe.limit_choice)
+            return float(policy.decide(collate(probe.states), **chosen).log_prob.mean())
+
+    before = likelihood(TrainingState.fresh(config).policy)
+    state = train(config, tmp_path / "dagger.pt", progress=False)
+    assert likelihood(state.policy) > before
+    assert {row["train/phase"] for row in state.log} == {"imitation"}
+    with pytest.raises(ConfigError, match="imitation_states: unknown choice 'teacher' \\(choices: expert, learner\\)"):
+        TrainConfig(imitation_states="teacher")
 
 
 def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):
