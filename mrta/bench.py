@@ -93,6 +93,35 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     return statistics.median(policy_ms), statistics.median(baseline_ms)
 
 
+SEARCH_SCALES = ((5, 5), (10, 10))
+SEARCH_RATIO_TARGET = 0.1
+"""A learned policy that amortizes the search may take at most a tenth of the search's time per decision."""
+
+
+def time_search_decisions(robots: int, groups: int, episodes: int) -> tuple[float, float]:
+    """Median time of one noise-free ``rollout`` decision and of one extended-policy decision (ms), on the same test
+    episodes without noise, one thread (the policy's weights do not change its cost, so a fresh one is timed)."""
+    import torch
+
+    from mrta.execution import ExecutionModel
+    from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    model = ExecutionModel().nominal()
+    policy = PolicyScheduler(SchedulingPolicy(PolicyConfig(decision_features=True, rule_advice=True)))
+    search = make_scheduler("rollout")
+    instances = instance_set("test", robots, groups, episodes)
+    out = []
+    for scheduler in (search, policy):
+        run_episode(instances[0], scheduler, model, seed=0, record_schedule=False)  # warm-up
+        times = [
+            run_episode(inst, scheduler, model, seed=i, record_schedule=False)[1] for i, inst in enumerate(instances)
+        ]
+        out.append(statistics.median(t for per_episode in times for t in per_episode) * 1e3)
+    return out[0], out[1]
+
+
 def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[float, float]:
     """Environment steps per second of whole REINFORCE iterations (rollouts and update, the paper preset's 8
     rollouts), and seconds per iteration, medians over ``iterations`` after a warm-up, on one thread (as ``mrta
@@ -167,6 +196,14 @@ def main(repeats: int = 30) -> int:
             f"{policy_ms / baseline_ms:>7.0f}  {verdict}"
         )
     print("(the paper: 5.9 ms per decision for its policy and 1.8 ms for MinInterfere at 20x20, i9-9900k + RTX 3090)")
+    print()
+    print(f"{'benchmark (no noise)':<46}{'rollout ms':>12}{'policy ms':>10}{'ratio':>8}{'target':>8}  verdict")
+    for robots, groups in SEARCH_SCALES:
+        search_ms, policy_ms = time_search_decisions(robots, groups, episodes=max(2, repeats // 10))
+        ratio = policy_ms / search_ms
+        verdict = "meets target" if ratio <= SEARCH_RATIO_TARGET else "MISSES target"
+        print(f"{f'extended policy vs rollout search {robots}x{groups}':<46}{search_ms:>12.2f}{policy_ms:>10.3f}"
+              f"{ratio:>8.3f}{SEARCH_RATIO_TARGET:>8.2f}  {verdict}")  # fmt: skip
     print()
     steps, seconds = training_throughput(20, 20)
     verdict = "meets target" if steps >= TRAINING_TARGET else "MISSES target"

@@ -36,6 +36,9 @@ METHOD_COLOURS = {
     "extended": "C8",
     "maskable_ppo": "C9",
     "rollout": "C7",
+    "rollout_nominal": "dimgray",
+    "dagger": "darkgoldenrod",
+    "dagger_ppo": "teal",
 }
 """One colour per method in every figure."""
 

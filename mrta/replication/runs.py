@@ -155,6 +155,7 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
             instances_per_iteration=2,
             validate_every=5,
             model=extended.model.nominal(),
+            imitation_temperature=0.002,
         )
         return replace(extended, **(recipe | changes))
 
@@ -177,9 +178,11 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     for s in DAGGER_SCALES:
         runs.append(Run(f"dagger/{s}", "dagger", dagger(s)))
         runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, f"dagger/{s}")))
-    # The same teacher on the policy's states under the calibrated noise (stopped early: its validation got worse).
-    noisy = dict(model=extended.model, iterations=170, imitation_iterations=120, entropy_start=0.005,
-                 entropy_end=0.005, entropy_decay_iterations=0)  # fmt: skip
+    # Stopped early, kept for what they showed: the search's own choice as a hard label (the policy's entropy grew
+    # and its validation did not improve); the same teacher on the policy's states under the calibrated noise.
+    runs.append(Run("dagger/5x5-hard-labels", "dagger", dagger("5x5", imitation_temperature=0.0)))
+    noisy = dict(model=extended.model, iterations=170, imitation_iterations=120, imitation_temperature=0.0,
+                 entropy_start=0.005, entropy_end=0.005, entropy_decay_iterations=0)  # fmt: skip
     runs.append(Run("dagger/5x5-noisy-states", "dagger", dagger("5x5", **noisy)))
     return runs, tuple(step for step, _, _ in ablation)
 

@@ -77,9 +77,16 @@ class Rollout(Scheduler):
         return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 16
 
     def act(self, obs: Observation) -> Assign:
+        options, costs = self.scores(obs)
+        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
+
+    def scores(self, obs: Observation) -> tuple[list[Assign], np.ndarray]:
+        """The candidates and each one's estimated sum of the unfinished groups' completion times (lower is
+        better; a single candidate is not rolled out and scores 0): what :meth:`act` takes the lowest of, and what
+        a learner imitating the search may weigh its choices by."""
         options = self.candidates(obs)
         if len(options) == 1:
-            return options[0]
+            return options, np.zeros(1)
         unfinished = ~obs.group_done
         samples = self._samples(obs)
         if samples == 0:
@@ -97,7 +104,7 @@ class Rollout(Scheduler):
                 )  # fmt: skip
                 for a in options
             ]
-        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
+        return options, np.asarray(costs, dtype=float)
 
     def _nominal_model(self, obs: Observation):
         if self._nominal is None or self._nominal[0] is not obs.model:

@@ -78,6 +78,13 @@ class TrainConfig:
         0,
         MAX_TASKS,
     )
+    imitation_temperature: float = setting(
+        0.0,
+        "with --imitation-states learner and a search expert: soft labels, every candidate weighted by "
+        "softmax(-regret / T), regret its cost over the best one's minus 1; 0: the expert's choice alone",
+        0.0,
+        1.0,
+    )
     update_epochs: int = setting(
         1,
         "gradient steps per iteration's experience: 1 is REINFORCE (the paper), more is PPO's clipped surrogate",

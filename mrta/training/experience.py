@@ -59,6 +59,7 @@ def collect_rollouts(
     generator: torch.Generator,
     expert: str | None = None,
     labelled: Sequence[Collection[int]] | None = None,
+    temperature: float = 0.0,
 ) -> Rollouts:
     """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step.
 
@@ -67,12 +68,16 @@ def collect_rollouts(
     episodes go on with the policy's own sampled actions, so the policy learns the expert's choices in the states
     its own mistakes lead to (Ross et al., 2011). Episode ``i``'s expert is reset with ``(noise_seed, i)``; with
     ``labelled``, only the decisions ``labelled[i]`` (step numbers) of episode ``i`` are labelled and kept (a costly
-    expert then labels a sample of the states)."""
+    expert then labels a sample of the states). With a ``temperature`` above 0 and an expert that scores its
+    candidates (:meth:`~mrta.schedulers.rollout.Rollout.scores`), each state is labelled with every candidate,
+    weighted by ``softmax(-regret / temperature)`` (regret: the candidate's cost over the best one's, minus 1;
+    weights below :data:`MIN_LABEL_WEIGHT` dropped), one row per candidate: near-ties share the label instead of
+    the search's arbitrary pick among them."""
     tables = nominal_tables(policy, instance, model)
     envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
     obs = [env.reset(seed=noise_seed)[0] for env in envs]
     experts = [] if expert is None else [_reset_expert(expert, instance, (noise_seed, i)) for i in range(count)]
-    kept: list[list[int]] = [[] for _ in envs]  # the labelled steps of each episode
+    kept: list[list[tuple[int, int, int, float]]] = [[] for _ in envs]  # per label: step, task, p, weight
     states: list[list[dict]] = [[] for _ in envs]
     tasks: list[list[int]] = [[] for _ in envs]
     limits: list[list[int]] = [[] for _ in envs]
@@ -90,15 +95,14 @@ def collect_rollouts(
         chosen_log_prob = decision.log_prob.tolist()
         for slot, i in enumerate(active):
             node, limit = int(decision.task_node[slot]), int(decision.limit[slot])
-            label = (dense[slot], limit)
             step = len(states[i])
             if experts and (labelled is None or step in labelled[i]):
-                label = paper_action(obs[i], encoded[slot], experts[i].act(obs[i]))
-                kept[i].append(step)
+                for action, weight in expert_labels(experts[i], obs[i], temperature):
+                    kept[i].append((step, *paper_action(obs[i], encoded[slot], action), weight))
             obs[i], reward, _, _, _ = envs[i].step(SetParallelism(int(batch.task_id[node]), limit))
             states[i].append(encoded[slot])
-            tasks[i].append(label[0])
-            limits[i].append(label[1])
+            tasks[i].append(dense[slot])
+            limits[i].append(limit)
             rewards[i].append(reward)
             log_probs[i].append(chosen_log_prob[slot])
         active = [i for i in active if not envs[i].done]
@@ -109,15 +113,13 @@ def collect_rollouts(
         raise RuntimeError("rollouts of one instance must make the same number of decisions")
     returns = np.stack(to_go)  # (count, steps)
     completion = np.array([env.result().average_completion for env in envs])
-    if experts:  # the labelled states only, each label of weight one
-        states, tasks, limits = (
-            [[per_env[t] for t in kept[i]] for i, per_env in enumerate(x)] for x in (states, tasks, limits)
-        )
+    if experts:  # the labelled states only, one row per label, its weight as the advantage
+        labels = [(states[i][step], task, p, weight) for i in range(count) for step, task, p, weight in kept[i]]
         return Rollouts(
-            states=[s for per_env in states for s in per_env],
-            task_choice=torch.tensor([t for per_env in tasks for t in per_env]),
-            limit_choice=torch.tensor([p for per_env in limits for p in per_env]),
-            advantage=torch.ones(sum(map(len, kept))),
+            states=[label[0] for label in labels],
+            task_choice=torch.tensor([label[1] for label in labels]),
+            limit_choice=torch.tensor([label[2] for label in labels]),
+            advantage=torch.tensor([label[3] for label in labels], dtype=torch.float32),
             episode_return=returns[:, 0],
             average_completion=completion,
         )
@@ -132,6 +134,27 @@ def collect_rollouts(
         average_completion=completion,
         old_log_prob=torch.tensor([lp for per_env in log_probs for lp in per_env]),
     )
+
+
+MIN_LABEL_WEIGHT = 1e-3
+"""Soft labels lighter than this are dropped (the others renormalized)."""
+
+
+def expert_labels(expert: Scheduler, obs: Observation, temperature: float) -> list[tuple[Assign, float]]:
+    """The expert's labels in ``obs`` with their weights (summing to 1): its action alone, or with a ``temperature``
+    and an expert that scores its candidates, every candidate within reach of the best (see
+    :func:`collect_rollouts`)."""
+    scores = getattr(expert, "scores", None)
+    if temperature <= 0 or scores is None:
+        return [(expert.act(obs), 1.0)]
+    options, costs = scores(obs)
+    if len(options) == 1:
+        return [(options[0], 1.0)]
+    regret = costs / max(costs.min(), 1e-12) - 1.0
+    weight = np.exp(-regret / temperature)
+    weight /= weight.sum()
+    keep = weight >= MIN_LABEL_WEIGHT
+    return [(a, float(w)) for a, w, k in zip(options, weight / weight[keep].sum(), keep, strict=True) if k]
 
 
 def _reset_expert(name: str, instance: Instance, seed) -> Scheduler:
@@ -212,7 +235,15 @@ def experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int,
         labelled = [set(rng.choice(instance.num_tasks, config.imitation_labels, replace=False).tolist())
                     for _ in range(config.rollouts)]  # fmt: skip
     return collect_rollouts(
-        policy, instance, config.model, config.rollouts, noise_seed, generator, config.imitation_expert, labelled
+        policy,
+        instance,
+        config.model,
+        config.rollouts,
+        noise_seed,
+        generator,
+        config.imitation_expert,
+        labelled,
+        config.imitation_temperature,
     )
 
 

@@ -83,7 +83,10 @@ def update_loss(
     view = UnstartedEmbeddings(policy, instance).view(batch)
     decision = policy.decide(view, task_choice=rollouts.task_choice, limit_choice=rollouts.limit_choice)
     entropy = decision.normalized_entropy().mean()
-    if imitating:
+    if imitating:  # soft labels (DAgger with a temperature) are rows weighted by their advantage; hard ones weigh 1
+        if config.imitation_temperature > 0:
+            weight = rollouts.advantage
+            return -(weight * decision.log_prob).sum() / weight.sum(), entropy, 0.0
         return -decision.log_prob.mean(), entropy, 0.0
     weight = entropy_weight(config, iteration - config.imitation_iterations)
     advantage = rollouts.advantage

@@ -1,6 +1,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 import torch
 from conftest import Scripted
@@ -16,7 +17,14 @@ from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv, SetParallelism
 from mrta.training.checkpoint import TrainingState, config_path, load_policy, log_path
 from mrta.training.config import ConfigError, TrainConfig
-from mrta.training.experience import collect_rollouts, experience_of, expert_demonstrations, training_instance
+from mrta.training.experience import (
+    MIN_LABEL_WEIGHT,
+    collect_rollouts,
+    experience_of,
+    expert_demonstrations,
+    expert_labels,
+    training_instance,
+)
 from mrta.training.loop import entropy_weight, train, update_loss
 
 TINY = dict(robots=3, groups=3, rollouts=3, validate_every=2, validation_instances=2, entropy_decay_iterations=4)
@@ -189,6 +197,26 @@ def test_dagger_may_label_a_sample_of_the_states():
     assert (
         len(experience_of(TrainingState.fresh(config).policy, config, 0, 0, training_instance(config, 0)).states) == 6
     )
+
+
+def test_soft_labels_weigh_the_searchs_candidates_by_their_regret():
+    env = MRTAEnv(generate_instance(4, 3, 2), ExecutionModel().nominal())
+    obs, _ = env.reset(seed=0)
+    search = make_scheduler("rollout_nominal")
+    options, costs = search.scores(obs)
+    assert len(options) > 3 and search.act(obs) == options[int(np.argmin(costs))]
+    labels = expert_labels(search, obs, temperature=0.01)
+    weights = np.array([w for _, w in labels])
+    assert weights.sum() == pytest.approx(1.0) and (weights >= MIN_LABEL_WEIGHT).all()
+    best = labels[int(np.argmax(weights))][0]
+    assert best == search.act(obs)
+    assert expert_labels(search, obs, temperature=1e-9) == [(best, 1.0)]  # colder: the search's own choice
+    assert expert_labels(search, obs, temperature=0.0) == [(best, 1.0)]
+    assert expert_labels(make_scheduler("srpt"), obs, temperature=0.5) == [(make_scheduler("srpt").act(obs), 1.0)]
+    tiny = PolicyConfig(embed_channels=8, hidden_channels=8)
+    soft = collect_rollouts(SchedulingPolicy(tiny), env.instance, env.model, 1, 0, torch.Generator().manual_seed(0),
+                            "rollout_nominal", [{0}], temperature=0.01)  # fmt: skip
+    assert soft.advantage.tolist() == pytest.approx(weights.tolist())
 
 
 def test_dagger_raises_the_likelihood_of_the_expert_on_the_policys_states(tmp_path):

@@ -1,0 +1,134 @@
+"""The DAgger policies against the search they imitate (ours): quality, paired against ``srpt`` and the search, and
+decision time, without noise and with the calibrated noise.
+
+The ``dagger`` runs of the registry teach the extended policy the noise-free rollout search
+(:class:`~mrta.schedulers.rollout.NominalRollout`) on the policy's own states without noise, then continue with
+PPO on the calibrated model (``-ppo``). The search is ``rollout``: without noise the exact rollout (the teacher),
+with noise its Monte Carlo version; under noise the teacher itself (``rollout_nominal``) is shown too, to tell how
+good a label it gives there.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+from mrta.evaluate import EpisodeRecord, evaluate
+from mrta.execution import ExecutionModel
+from mrta.generate import instance_set
+from mrta.replication import runs
+from mrta.replication.paper_tables import EXTENDED
+from mrta.stats import compared, markdown, paired_difference, summarize
+from mrta.training.checkpoint import CheckpointPolicy
+
+SEARCH, TEACHER = "rollout", "rollout_nominal"
+POLICIES = {EXTENDED: "extended/{}", "dagger": "dagger/{}", "dagger_ppo": "dagger/{}-ppo",
+            "dagger_noisy_states": "dagger/{}-noisy-states"}  # fmt: skip
+"""The learned methods of the comparison, each with its run's name pattern."""
+LABELS = {
+    "srpt": "SRPT (ours)",
+    SEARCH: "Rollout search (ours)",
+    TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
+    EXTENDED: "Extended policy (ours)",
+    "dagger": "DAgger policy, trained without noise (ours)",
+    "dagger_ppo": "DAgger then PPO on the calibrated model (ours)",
+    "dagger_noisy_states": "DAgger on the calibrated model's states (ours; stopped early)",
+}
+REFERENCES = ("srpt", SEARCH)
+
+
+def scales(root: str | os.PathLike = runs.CHECKPOINTS) -> list[str]:
+    """The scales with a DAgger checkpoint under ``root``."""
+    found = []
+    for name, run in runs.RUNS.items():
+        scale = name.removeprefix("dagger/")
+        if run.group == "dagger" and scale in runs.SCALES and runs.in_repository(runs.relocated(run, root)[1]).exists():
+            found.append(scale)
+    return found
+
+
+def union(*scale_lists: Sequence[str]) -> list[str]:
+    """The scales of every list, each once, smallest first."""
+    return sorted({s for scales in scale_lists for s in scales}, key=lambda s: tuple(map(int, s.split("x"))))
+
+
+def methods(scale: str, root: str | os.PathLike, noisy: bool, search: bool) -> dict:
+    """``srpt``, the search where ``search`` (and its teacher under noise), and each learned policy whose checkpoint
+    is under ``root``, as the harness takes them."""
+    out: dict = {"srpt": "srpt"}
+    if search:
+        out[SEARCH] = SEARCH
+        if noisy:
+            out[TEACHER] = TEACHER
+    for label, pattern in POLICIES.items():
+        name = pattern.format(scale)
+        path = runs.in_repository(runs.relocated(runs.run(name), root)[1]) if name in runs.RUNS else None
+        if path is not None and path.exists():
+            out[label] = CheckpointPolicy(path, name=label)
+    return out
+
+
+def run_test_sets(
+    scale_names: Sequence[str],
+    root: str | os.PathLike,
+    instances: int,
+    model: ExecutionModel,
+    search_scales: Sequence[str],
+    workers: int | None = None,
+) -> list[EpisodeRecord]:
+    """Every method of :func:`methods` on each scale's test set under ``model`` (noise seed 0)."""
+    noisy = model.noise_std > 0 or model.congestion_spread > 0
+    rows: list[EpisodeRecord] = []
+    for scale in scale_names:
+        m, n = map(int, scale.split("x"))
+        chosen = methods(scale, root, noisy, scale in search_scales)
+        rows += evaluate(chosen, instance_set("test", m, n, size=instances), model, workers=workers)
+    return rows
+
+
+def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
+    """Per scale and method: mean, CI, decision time, and the paired difference to each reference present (in % of
+    its mean, negative: better) with its decision-time ratio."""
+    out = []
+    for robots, groups in dict.fromkeys((r.robots, r.groups) for r in rows):
+        sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
+        summary = {s.method: s for s in summarize(sel)}
+        for method, s in summary.items():
+            row: dict = {"setting": setting, "scale": f"{robots}x{groups}", "method": method, "episodes": s.episodes,
+                         "mean": s.mean, "ci95": s.ci95, "decision_ms": s.mean_decision_ms}  # fmt: skip
+            for reference in REFERENCES:
+                if reference in summary and reference != method:
+                    diff, half = paired_difference(sel, method, reference)
+                    row[f"vs_{reference}"] = diff / summary[reference].mean
+                    row[f"vs_{reference}_ci95"] = half / summary[reference].mean
+                    row[f"time_vs_{reference}"] = s.mean_decision_ms / summary[reference].mean_decision_ms
+            out.append(row)
+    return out
+
+
+def _versus(row: dict, reference: str) -> str:
+    if f"vs_{reference}" not in row:
+        return "-"
+    rel, half = row[f"vs_{reference}"], row[f"vs_{reference}_ci95"]
+    return f"{100 * rel:+.1f}% ± {100 * half:.1f} (**{compared(rel, half)}**)"
+
+
+def comparison_markdown(table: Sequence[dict], command: str) -> str:
+    header = ["setting", "scale", "method", "mean ± 95% CI", "vs SRPT", "vs the search", "ms per decision",
+              "time / search's"]  # fmt: skip
+    cells = [
+        [r["setting"], r["scale"], LABELS.get(r["method"], r["method"]), f"{r['mean']:.0f} ± {r['ci95']:.0f}",
+         _versus(r, "srpt"), _versus(r, SEARCH), f"{r['decision_ms']:.3g}",
+         f"{r['time_vs_rollout']:.3g}" if "time_vs_rollout" in r else "-"]
+        for r in table
+    ]  # fmt: skip
+    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    note = (
+        f"Mean average task-group completion time over the {episodes} test episodes of each scale (noise seed 0, the "
+        "same instances and noise for every method), ± its 95% CI. Differences are paired per instance, in % of the "
+        "reference's mean, with their 95% CI (negative: better). The search is `rollout`: without noise one rollout "
+        "of srpt per candidate on the exact copy of the state (the DAgger teacher); with noise 4 candidates x 16 "
+        "Monte Carlo samples. Decision times are measured during these evaluations (two worker processes sharing "
+        "the machine)."
+    )
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
