@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -58,10 +59,13 @@ def _init_worker(parent: int, function: Callable[[Any], Any], jobs: Sequence[Any
     threading.Thread(target=_orphan_watch, args=(parent,), daemon=True).start()
 
 
-def _run_chunk(start: int, stop: int) -> list[Any]:
+def _run_chunk(start: int, stop: int) -> bytes:
+    """The chunk's results, pickled here with the plain pickler: the pool's own (multiprocessing's) would send each
+    tensor as a shared-memory file descriptor, and a chunk of many small tensors (training experience) would run
+    the worker out of descriptors and kill it."""
     assert _work is not None, "a chunk runs only in a worker started by parallel_map"
     function, jobs = _work
-    return [function(jobs[index]) for index in range(start, stop)]
+    return pickle.dumps([function(jobs[index]) for index in range(start, stop)], protocol=pickle.HIGHEST_PROTOCOL)
 
 
 BACKENDS = ("local", "ray")
@@ -140,7 +144,7 @@ def _on_workers(function: Callable, jobs: Sequence, workers: int, chunksize: int
         results = []
         for (start, _stop), future in zip(bounds, futures, strict=True):
             try:
-                results += _counted(bar, future.result())
+                results += _counted(bar, pickle.loads(future.result()))
             except BrokenProcessPool:
                 raise WorkerDied(
                     f"a worker process died (killed, or out of memory) with job {start} of {len(jobs)} and later "

@@ -25,6 +25,23 @@ def test_results_come_back_in_order(workers, chunksize):
     assert parallel_map(_square, list(range(10)), workers, chunksize=chunksize) == [x * x for x in range(10)]
 
 
+def _tensors(count: int) -> list:
+    import torch
+
+    return [torch.full((2,), float(i)) for i in range(count)]
+
+
+def test_results_with_more_tensors_than_a_process_may_open_files_come_back():
+    """Training experience is many small tensors: sent as shared-memory descriptors (multiprocessing's pickler, as
+    torch registers it), one chunk of them once ran a worker out of descriptors and killed it."""
+    import resource
+
+    limit = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+    count = min(limit, 10**6) + 100
+    first, second = parallel_map(_tensors, [count, 3], 2)
+    assert len(first) == count and float(first[-1][0]) == count - 1 and len(second) == 3
+
+
 def test_a_failing_job_raises_in_the_parent():
     with pytest.raises(ValueError, match="three"):
         parallel_map(_fail_on_three, list(range(8)), 2)
