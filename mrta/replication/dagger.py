@@ -22,17 +22,26 @@ from mrta.stats import compared, markdown, paired_difference, summarize
 from mrta.training.checkpoint import CheckpointPolicy
 
 SEARCH, TEACHER = "rollout", "rollout_nominal"
-POLICIES = {EXTENDED: "extended/{}", "dagger": "dagger/{}", "dagger_ppo": "dagger/{}-ppo",
-            "dagger_noisy_states": "dagger/{}-noisy-states"}  # fmt: skip
-"""The learned methods of the comparison, each with its run's name pattern."""
+POLICIES = {
+    EXTENDED: "extended/{}",
+    "dagger_narrow": "dagger/{}-narrow",
+    "dagger_hard_labels": "dagger/{}-hard-labels",
+    "dagger_noisy_states": "dagger/{}-noisy-states",
+    "dagger": "dagger/{}",
+    "dagger_ppo": "dagger/{}-ppo",
+}
+"""The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
+runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
-    EXTENDED: "Extended policy (ours)",
-    "dagger": "DAgger policy, trained without noise (ours)",
-    "dagger_ppo": "DAgger then PPO on the calibrated model (ours)",
-    "dagger_noisy_states": "DAgger on the calibrated model's states (ours; stopped early)",
+    EXTENDED: "Extended policy (ours; the start of the fine-tuning runs)",
+    "dagger_narrow": "DAgger fine-tuning the extended policy, soft labels (ours; stopped early)",
+    "dagger_hard_labels": "the same with hard labels (ours; stopped early)",
+    "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
+    "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
+    "dagger_ppo": "DAgger, then PPO on the calibrated model (ours)",
 }
 REFERENCES = ("srpt", SEARCH)
 
@@ -113,7 +122,18 @@ def _versus(row: dict, reference: str) -> str:
     return f"{100 * rel:+.1f}% ± {100 * half:.1f} (**{compared(rel, half)}**)"
 
 
-def comparison_markdown(table: Sequence[dict], command: str) -> str:
+def checkpoints_text(scale_names: Sequence[str], root: str | os.PathLike = runs.CHECKPOINTS) -> str:
+    """Each learned method's checkpoint in words (:func:`mrta.replication.runs.describe`), scale by scale."""
+    parts = []
+    for scale in scale_names:
+        for label, pattern in POLICIES.items():
+            name = pattern.format(scale)
+            if name in runs.RUNS and runs.in_repository(runs.relocated(runs.run(name), root)[1]).exists():
+                parts.append(f"{label} {runs.describe(name, root)}")
+    return "; ".join(parts)
+
+
+def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = "") -> str:
     header = ["setting", "scale", "method", "mean ± 95% CI", "vs SRPT", "vs the search", "ms per decision",
               "time / search's"]  # fmt: skip
     cells = [
@@ -131,4 +151,6 @@ def comparison_markdown(table: Sequence[dict], command: str) -> str:
         "Monte Carlo samples. Decision times are measured during these evaluations (two worker processes sharing "
         "the machine)."
     )
+    if checkpoints:
+        note += f" Checkpoints: {checkpoints}."
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

@@ -24,9 +24,11 @@ Groups:
   its recipe here is that network on the paper preset.
 * ``paper-budget`` (ours): the paper policy's 5x5 and 10x10 runs continued to the paper's
   12000 iterations (the same recipe; a resumed run is bit-identical to an uninterrupted one).
-* ``dagger`` (ours): the extended policy taught by the noise-free search (``rollout_nominal``)
-  on its own states without noise (DAgger; 4 episodes on each of two instances per iteration),
-  then (``-ppo``) the extended recipe's PPO continuation on the calibrated model.
+* ``dagger`` (ours): the extended network, three times as wide, taught from scratch by the
+  noise-free search (``rollout_nominal``, soft labels) on its own states without noise (DAgger;
+  4 episodes on each of two instances per iteration), then (``-ppo``) the extended recipe's PPO
+  continuation on the calibrated model; and three runs stopped early that fine-tuned the
+  extended policy itself.
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ SCALES = ("5x5", "10x10", "15x15", "20x20")
 ABLATION_SCALES = ("10x10", "20x20")
 SEED_SCALE = "20x20"
 DAGGER_SCALES = ("5x5",)
+DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
+"""The DAgger policy's network: the extended one, three times as wide (the 32-wide one could not fit the search's
+labels: on 10000 labelled states its cross-entropy stayed 1.1 nats above the labels' own entropy)."""
 TRAINING_SEEDS = (1, 2)
 """The seeds beside each shipped seed-0 run."""
 
@@ -141,21 +146,21 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
         )
 
     def dagger(scale: str, **changes) -> TrainConfig:
-        """The extended policy at ``scale`` taught by the search on its own states (DAgger) without noise."""
+        """A wider extended network taught from scratch by the search on its own states (DAgger), without noise."""
         m = _square(scale)
         recipe = dict(
             robots=m,
             groups=m,
-            init_from=str(CHECKPOINTS / f"extended/{scale}.pt"),
             imitation_states="learner",
             imitation_expert="rollout_nominal",
+            imitation_temperature=0.002,
             imitation_iterations=100,
             iterations=100,
             rollouts=4,
             instances_per_iteration=2,
             validate_every=5,
             model=extended.model.nominal(),
-            imitation_temperature=0.002,
+            policy=DAGGER_POLICY,
         )
         return replace(extended, **(recipe | changes))
 
@@ -177,13 +182,16 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     runs += [Run(f"paper-budget/{s}", "paper-budget", replace(paper[s], iterations=12000)) for s in ("5x5", "10x10")]
     for s in DAGGER_SCALES:
         runs.append(Run(f"dagger/{s}", "dagger", dagger(s)))
-        runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, f"dagger/{s}")))
-    # Stopped early, kept for what they showed: the search's own choice as a hard label (the policy's entropy grew
-    # and its validation did not improve); the same teacher on the policy's states under the calibrated noise.
-    runs.append(Run("dagger/5x5-hard-labels", "dagger", dagger("5x5", imitation_temperature=0.0)))
+        runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, f"dagger/{s}", policy=DAGGER_POLICY)))
+    # Stopped early, kept for what they showed: the extended policy itself (32 wide) fine-tuned by the same DAgger,
+    # with soft labels and with the search's own choice as a hard label (its entropy grew and its validation did not
+    # improve), and with hard labels on the calibrated model's states.
+    fine_tuned = dict(init_from=str(CHECKPOINTS / "extended/5x5.pt"), policy=extended.policy)
+    runs.append(Run("dagger/5x5-narrow", "dagger", dagger("5x5", **fine_tuned)))
+    runs.append(Run("dagger/5x5-hard-labels", "dagger", dagger("5x5", **fine_tuned, imitation_temperature=0.0)))
     noisy = dict(model=extended.model, iterations=170, imitation_iterations=120, imitation_temperature=0.0,
                  entropy_start=0.005, entropy_end=0.005, entropy_decay_iterations=0)  # fmt: skip
-    runs.append(Run("dagger/5x5-noisy-states", "dagger", dagger("5x5", **noisy)))
+    runs.append(Run("dagger/5x5-noisy-states", "dagger", dagger("5x5", **fine_tuned, **noisy)))
     return runs, tuple(step for step, _, _ in ablation)
 
 
