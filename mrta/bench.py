@@ -58,12 +58,15 @@ class DecisionBenchmark:
     target_ms: float
     extended: bool = False
     """Time the extended policy (decision features and srpt's advice) instead of the paper's network."""
+    channels: int = 32
+    """Width of the embeddings and of every MLP's hidden layers (the DAgger policy's network is 96 wide)."""
 
 
 DECISION_BENCHMARKS = (
     DecisionBenchmark("paper policy decision 20x20", 20, 20, 1.5),
     DecisionBenchmark("paper policy decision 20 robots x 80 groups", 20, 80, 3.0),
     DecisionBenchmark("extended policy decision 20x20", 20, 20, 2.0, extended=True),
+    DecisionBenchmark("DAgger policy decision 20x20 (96 wide)", 20, 20, 2.0, extended=True, channels=96),
 )
 
 TRAINING_TARGET = 1000.0
@@ -81,7 +84,8 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    config = PolicyConfig(decision_features=True, rule_advice=True) if bench.extended else PolicyConfig()
+    width = dict(embed_channels=bench.channels, hidden_channels=bench.channels)
+    config = PolicyConfig(decision_features=bench.extended, rule_advice=bench.extended, **width)
     policy = PolicyScheduler(SchedulingPolicy(config))
     baseline = make_scheduler("mininterfere")
     instances = instance_set("test", bench.robots, bench.groups, episodes)

@@ -17,8 +17,9 @@ from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.replication import runs
+from mrta.replication.ablation import versus_text
 from mrta.replication.paper_tables import EXTENDED
-from mrta.stats import compared, markdown, paired_difference, summarize
+from mrta.stats import markdown, paired_difference, summarize
 from mrta.training.checkpoint import CheckpointPolicy
 
 SEARCH, TEACHER = "rollout", "rollout_nominal"
@@ -115,13 +116,6 @@ def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
     return out
 
 
-def _versus(row: dict, reference: str) -> str:
-    if f"vs_{reference}" not in row:
-        return "-"
-    rel, half = row[f"vs_{reference}"], row[f"vs_{reference}_ci95"]
-    return f"{100 * rel:+.1f}% ± {100 * half:.1f} (**{compared(rel, half)}**)"
-
-
 def checkpoints_text(scale_names: Sequence[str], root: str | os.PathLike = runs.CHECKPOINTS) -> str:
     """Each learned method's checkpoint in words (:func:`mrta.replication.runs.describe`), scale by scale."""
     parts = []
@@ -138,7 +132,7 @@ def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = 
               "time / search's"]  # fmt: skip
     cells = [
         [r["setting"], r["scale"], LABELS.get(r["method"], r["method"]), f"{r['mean']:.0f} ± {r['ci95']:.0f}",
-         _versus(r, "srpt"), _versus(r, SEARCH), f"{r['decision_ms']:.3g}",
+         versus_text(r, "srpt"), versus_text(r, SEARCH), f"{r['decision_ms']:.3g}",
          f"{r['time_vs_rollout']:.3g}" if "time_vs_rollout" in r else "-"]
         for r in table
     ]  # fmt: skip

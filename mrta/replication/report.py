@@ -70,6 +70,7 @@ def training_summary(checkpoints: Path) -> str:
                 f"REINFORCE), {hours:.2f} h on this machine's CPU"
                 + (f" after starting from {start}" if start else "")
                 + f", best greedy validation {log['validation/average_completion'].min():.0f}"
+                + (" (without noise)" if runs.run(name).config.model.noise_std == 0 else "")
             )
     return "\n".join(lines)
 

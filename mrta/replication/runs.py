@@ -50,8 +50,8 @@ ABLATION_SCALES = ("10x10", "20x20")
 SEED_SCALE = "20x20"
 DAGGER_SCALES = ("5x5",)
 DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
-"""The DAgger policy's network: the extended one, three times as wide (the 32-wide one could not fit the search's
-labels: on 10000 labelled states its cross-entropy stayed 1.1 nats above the labels' own entropy)."""
+"""The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
+policy hardly changed its greedy decisions without noise; see notebook 09)."""
 TRAINING_SEEDS = (1, 2)
 """The seeds beside each shipped seed-0 run."""
 
