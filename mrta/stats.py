@@ -52,6 +52,15 @@ def paired_difference(rows: Sequence[EpisodeRecord], method: str, reference: str
     return float(diff.mean()), float(high - low) / 2
 
 
+def relative_difference(
+    rows: Sequence[EpisodeRecord], method: str, reference: str, reference_mean: float
+) -> tuple[float, float]:
+    """:func:`paired_difference` in units of ``reference_mean`` (the reference's mean): ``method / reference - 1``
+    and its 95% CI half-width, as every table of the project gives a comparison."""
+    diff, half = paired_difference(rows, method, reference)
+    return diff / reference_mean, half / reference_mean
+
+
 def compared(difference: float, half_width: float) -> str:
     """A paired difference (lower is better) in words: "better" or "worse" when its 95% CI excludes zero."""
     if difference + half_width < 0:

@@ -18,7 +18,7 @@ from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.paper_tables import POLICY, policy_factory
-from mrta.stats import Summary, compared, paired_difference, summarize
+from mrta.stats import Summary, compared, relative_difference, summarize
 from mrta.stats import markdown as table_markdown
 from mrta.training.checkpoint import run_cost
 
@@ -73,9 +73,8 @@ def table(rows: Sequence[EpisodeRecord], checkpoints: str | os.PathLike) -> list
         row["ci95"] = summary[v.key].ci95
         for label, reference in (("paper", POLICY), ("best_classical", best)):
             if reference in summary and reference != v.key:
-                diff, half = paired_difference(rows, v.key, reference)
-                row[f"vs_{label}"] = diff / summary[reference].mean
-                row[f"vs_{label}_ci95"] = half / summary[reference].mean
+                rel, half = relative_difference(rows, v.key, reference, summary[reference].mean)
+                row[f"vs_{label}"], row[f"vs_{label}_ci95"] = rel, half
         row["best_classical"] = best
         row.update(run_cost(checkpoint_of(v, checkpoints, scale)).columns())
         out.append(row)

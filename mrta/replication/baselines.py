@@ -25,7 +25,7 @@ from mrta.parallel import parallel_map
 from mrta.replication import paper, paper_tables
 from mrta.replication.calibrate import Profile
 from mrta.replication.paper_tables import EXTENDED, POLICY, method_cells
-from mrta.stats import compared, markdown, mean_ci, paired_difference, summarize, table_csv
+from mrta.stats import compared, markdown, mean_ci, relative_difference, summarize, table_csv
 
 OURS: tuple[str, ...] = ("srpt", "cpath", "lookahead", "rollout")
 """The strong classical schedulers and the searches over them (our additions)."""
@@ -64,11 +64,6 @@ def _scales(rows: Sequence[EpisodeRecord]) -> list[tuple[int, int]]:
     return list(dict.fromkeys((r.robots, r.groups) for r in rows))
 
 
-def _relative_difference(rows, method: str, reference: str, reference_mean: float) -> tuple[float, float]:
-    diff, half = paired_difference(rows, method, reference)
-    return diff / reference_mean, half / reference_mean
-
-
 # ------------------------------------------------------------------------------------------- strength
 @dataclass(frozen=True)
 class StrengthRow:
@@ -93,9 +88,9 @@ def strength_table(rows: Sequence[EpisodeRecord]) -> list[StrengthRow]:
         sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
         summary = {s.method: s for s in summarize(sel)}
         reference = summary["mininterfere"].mean
-        versus = {m: _relative_difference(sel, m, "mininterfere", reference) for m in summary if m != "mininterfere"}
+        versus = {m: relative_difference(sel, m, "mininterfere", reference) for m in summary if m != "mininterfere"}
         best = min((m for m in CLASSICAL if m in summary), key=lambda m: summary[m].mean)
-        learned = {m: _relative_difference(sel, m, best, summary[best].mean) for m in LEARNED if m in summary}
+        learned = {m: relative_difference(sel, m, best, summary[best].mean) for m in LEARNED if m in summary}
         out.append(
             StrengthRow(
                 scale=f"{robots}x{groups}",
@@ -302,7 +297,7 @@ def sensitivity_table(rows_by_profile: Mapping[str, Sequence[EpisodeRecord]]) ->
             margin = (
                 (np.nan, np.nan)
                 if best == "mininterfere"
-                else _relative_difference(sel, best, "mininterfere", summary["mininterfere"])
+                else relative_difference(sel, best, "mininterfere", summary["mininterfere"])
             )
             out.append(
                 {

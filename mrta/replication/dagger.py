@@ -19,7 +19,7 @@ from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.ablation import versus_text
 from mrta.replication.paper_tables import EXTENDED
-from mrta.stats import markdown, paired_difference, summarize
+from mrta.stats import markdown, relative_difference, summarize
 from mrta.training.checkpoint import CheckpointPolicy
 
 SEARCH, TEACHER = "rollout", "rollout_nominal"
@@ -49,11 +49,18 @@ REFERENCES = ("srpt", SEARCH)
 
 def scales(root: str | os.PathLike = runs.CHECKPOINTS) -> list[str]:
     """The scales with a DAgger checkpoint under ``root``."""
-    found = []
-    for name, run in runs.RUNS.items():
-        scale = name.removeprefix("dagger/")
-        if run.group == "dagger" and scale in runs.SCALES and runs.in_repository(runs.relocated(run, root)[1]).exists():
-            found.append(scale)
+    return [s for s in runs.SCALES if f"dagger/{s}" in runs.RUNS and runs.checkpoint_path(f"dagger/{s}", root).exists()]
+
+
+def shipped(scale: str, root: str | os.PathLike = runs.CHECKPOINTS) -> dict[str, tuple[str, object]]:
+    """Each learned method of :data:`POLICIES` whose checkpoint at ``scale`` is under ``root``: its run's name and
+    checkpoint."""
+    found = {}
+    for label, pattern in POLICIES.items():
+        name = pattern.format(scale)
+        path = runs.checkpoint_path(name, root) if name in runs.RUNS else None
+        if path is not None and path.exists():
+            found[label] = (name, path)
     return found
 
 
@@ -70,11 +77,7 @@ def methods(scale: str, root: str | os.PathLike, noisy: bool, search: bool) -> d
         out[SEARCH] = SEARCH
         if noisy:
             out[TEACHER] = TEACHER
-    for label, pattern in POLICIES.items():
-        name = pattern.format(scale)
-        path = runs.in_repository(runs.relocated(runs.run(name), root)[1]) if name in runs.RUNS else None
-        if path is not None and path.exists():
-            out[label] = CheckpointPolicy(path, name=label)
+    out |= {label: CheckpointPolicy(path, name=label) for label, (_, path) in shipped(scale, root).items()}
     return out
 
 
@@ -108,9 +111,8 @@ def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
                          "mean": s.mean, "ci95": s.ci95, "decision_ms": s.mean_decision_ms}  # fmt: skip
             for reference in REFERENCES:
                 if reference in summary and reference != method:
-                    diff, half = paired_difference(sel, method, reference)
-                    row[f"vs_{reference}"] = diff / summary[reference].mean
-                    row[f"vs_{reference}_ci95"] = half / summary[reference].mean
+                    rel, half = relative_difference(sel, method, reference, summary[reference].mean)
+                    row[f"vs_{reference}"], row[f"vs_{reference}_ci95"] = rel, half
                     row[f"time_vs_{reference}"] = s.mean_decision_ms / summary[reference].mean_decision_ms
             out.append(row)
     return out
@@ -118,12 +120,11 @@ def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
 
 def checkpoints_text(scale_names: Sequence[str], root: str | os.PathLike = runs.CHECKPOINTS) -> str:
     """Each learned method's checkpoint in words (:func:`mrta.replication.runs.describe`), scale by scale."""
-    parts = []
-    for scale in scale_names:
-        for label, pattern in POLICIES.items():
-            name = pattern.format(scale)
-            if name in runs.RUNS and runs.in_repository(runs.relocated(runs.run(name), root)[1]).exists():
-                parts.append(f"{label} {runs.describe(name, root)}")
+    parts = [
+        f"{label} {runs.describe(name, root)}"
+        for scale in scale_names
+        for label, (name, _) in shipped(scale, root).items()
+    ]
     return "; ".join(parts)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
-from mrta.stats import markdown, paired_difference, summarize
+from mrta.stats import markdown, relative_difference, summarize
 from mrta.training.checkpoint import CheckpointPolicy, read_checkpoint
 
 BLOWN_UP = 1e3
@@ -31,17 +31,15 @@ REFERENCES = ("srpt", "mininterfere")
 def scales(root: str | os.PathLike = runs.CHECKPOINTS) -> list[str]:
     """The scales with a paper-budget checkpoint under ``root``."""
     return [
-        name.split("/")[1] for name, r in runs.RUNS.items() if r.group == "paper-budget" and _path(name, root).exists()
+        name.split("/")[1]
+        for name, r in runs.RUNS.items()
+        if r.group == "paper-budget" and runs.checkpoint_path(name, root).exists()
     ]
-
-
-def _path(name: str, root: str | os.PathLike):
-    return runs.in_repository(runs.relocated(runs.run(name), root)[1])
 
 
 def checkpoints(scale: str, root: str | os.PathLike = runs.CHECKPOINTS) -> dict[str, object]:
     """The 500-iteration checkpoint and the paper-budget one at ``scale``."""
-    return {SHORT: _path(scale, root), BUDGET: _path(f"paper-budget/{scale}", root)}
+    return {SHORT: runs.checkpoint_path(scale, root), BUDGET: runs.checkpoint_path(f"paper-budget/{scale}", root)}
 
 
 def diagnosis(log) -> dict:
@@ -49,7 +47,7 @@ def diagnosis(log) -> dict:
     norm stays above :data:`BLOWN_UP` (its running median over 100 iterations), and the entropy there and at the
     end (each head's entropy over the log of its choices, summed: 2 is uniform)."""
     validated = log.dropna(subset=["validation/average_completion"])
-    best = validated.loc[validated["validation/average_completion"].idxmin()]
+    best_iteration, best = runs.best_validation(log)
     median = log["train/grad_norm"].replace(np.inf, np.nan).rolling(100, min_periods=1).median().ffill()
     below = log.loc[median <= BLOWN_UP, "iteration"]
     onset = None  # the first iteration of the blown-up stretch that lasts to the end
@@ -57,11 +55,11 @@ def diagnosis(log) -> dict:
         onset = int(below.max()) + 1 if len(below) else int(log["iteration"].min())
     return {
         "iterations": int(log["iteration"].max()),
-        "best_iteration": int(best["iteration"]),
-        "best_validation": float(best["validation/average_completion"]),
+        "best_iteration": best_iteration,
+        "best_validation": best,
         "final_validation": float(validated["validation/average_completion"].iloc[-1]),
         "blow_up_iteration": onset,
-        "entropy_at_best": float(log.loc[log["iteration"] == best["iteration"], "train/entropy"].iloc[0]),
+        "entropy_at_best": float(log.loc[log["iteration"] == best_iteration, "train/entropy"].iloc[0]),
         "final_entropy": float(log["train/entropy"].tail(100).mean()),
         "skipped_updates": int(np.isinf(log["train/grad_norm"]).sum()),
     }
@@ -101,9 +99,8 @@ def budget_table(rows: Sequence[EpisodeRecord], logs: Mapping[str, object]) -> l
             **{f"{k}_mean": means[k] for k in (*REFERENCES, SHORT, BUDGET)},
         }
         for method, reference in [(SHORT, r) for r in REFERENCES] + [(BUDGET, r) for r in (*REFERENCES, SHORT)]:
-            diff, half = paired_difference(sel, method, reference)
-            row[f"{method}_vs_{reference}"] = diff / means[reference]
-            row[f"{method}_vs_{reference}_ci95"] = half / means[reference]
+            rel, half = relative_difference(sel, method, reference, means[reference])
+            row[f"{method}_vs_{reference}"], row[f"{method}_vs_{reference}_ci95"] = rel, half
         out.append(row | diagnosis(log))
     return out
 

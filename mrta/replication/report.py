@@ -53,7 +53,8 @@ def training_summary(checkpoints: Path) -> str:
             name = pattern.format(f"{m}x{n}")
             if name not in runs.RUNS:
                 continue
-            path = runs.relocated(runs.run(name), checkpoints)[1]
+            run = runs.run(name)
+            path = runs.relocated(run, checkpoints)[1]
             if not log_path(path).exists():
                 lines.append(f"- {label} {m}x{n}: no checkpoint")
                 continue
@@ -61,7 +62,7 @@ def training_summary(checkpoints: Path) -> str:
             hours = log["time/seconds"].sum() / 3600
             phases = log["train/phase"].value_counts()
             spent = ", ".join(f"{p} {phases[p]}" for p in ("imitation", "reinforce", "ppo") if p in phases)
-            planned = runs.run(name).config.iterations
+            planned = run.config.iterations
             done = f"{len(log)} iterations" if len(log) >= planned else f"{len(log)} of {planned} iterations"
             config = config_path(path)
             start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
@@ -70,7 +71,7 @@ def training_summary(checkpoints: Path) -> str:
                 f"REINFORCE), {hours:.2f} h on this machine's CPU"
                 + (f" after starting from {start}" if start else "")
                 + f", best greedy validation {log['validation/average_completion'].min():.0f}"
-                + (" (without noise)" if runs.run(name).config.model.noise_std == 0 else "")
+                + (" (without noise)" if run.config.model.noise_std == 0 else "")
             )
     return "\n".join(lines)
 

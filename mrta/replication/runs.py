@@ -277,15 +277,28 @@ def in_repository(path: str | os.PathLike) -> Path:
     return path if path.is_absolute() else REPOSITORY / path
 
 
+def checkpoint_path(name: str, root: str | os.PathLike = CHECKPOINTS) -> Path:
+    """Run ``name``'s checkpoint with the checkpoints folder at ``root`` (a relative root is the repository's)."""
+    return in_repository(relocated(run(name), root)[1])
+
+
 def table1_runs(scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], str]:
     """Table I's "Ours" at each scale: the paper policy at the paper's budget (``paper-budget/SCALE``) where its
     checkpoint is under ``root``, else the shipped 500-iteration run."""
     out = {}
     for m, n in scales:
         longer = f"paper-budget/{m}x{n}"
-        found = longer in RUNS and in_repository(relocated(RUNS[longer], root)[1]).exists()
+        found = longer in RUNS and checkpoint_path(longer, root).exists()
         out[(m, n)] = longer if found else f"{m}x{n}"
     return out
+
+
+def best_validation(log) -> tuple[int, float]:
+    """The iteration of a training log's (:func:`~mrta.training.checkpoint.read_log`) best (lowest) greedy
+    validation, and that validation: the weights a checkpoint schedules with."""
+    validated = log.dropna(subset=["validation/average_completion"])
+    best = validated.loc[validated["validation/average_completion"].idxmin()]
+    return int(best["iteration"]), float(best["validation/average_completion"])
 
 
 def describe(name: str, root: str | os.PathLike = CHECKPOINTS) -> str:
@@ -293,9 +306,8 @@ def describe(name: str, root: str | os.PathLike = CHECKPOINTS) -> str:
     holds (the best validation's, what every table uses)."""
     from mrta.training.checkpoint import read_log
 
-    log = read_log(in_repository(relocated(run(name), root)[1]))
-    validated = log.dropna(subset=["validation/average_completion"])
-    best = int(validated.loc[validated["validation/average_completion"].idxmin(), "iteration"])
+    log = read_log(checkpoint_path(name, root))
+    best, _ = best_validation(log)
     done, planned = int(log["iteration"].max()), run(name).config.iterations
     return f"`{name}` ({done} of {planned} iterations; the weights of iteration {best}, its best validation)"
 
@@ -309,7 +321,7 @@ def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINT
     else:
         prefix = {"paper": "", "extended": "extended/"}[policy]
         names = {(m, n): f"{prefix}{m}x{n}" for m, n in scales}
-    out = {scale: in_repository(relocated(run(name), root)[1]) for scale, name in names.items()}
+    out = {scale: checkpoint_path(name, root) for scale, name in names.items()}
     missing = [str(p) for p in out.values() if not p.exists()]
     if missing:
         raise FileNotFoundError(f"missing checkpoint(s): {', '.join(missing)} (make train writes them)")
