@@ -1,0 +1,24 @@
+"""``make bench``'s measurements run at tiny sizes (they are never timed here: a benchmark is not a test).
+
+Each was once broken only in ``make bench`` itself: the training throughput's config stopped validating when
+``validate_every`` gained its ceiling, and nothing else ran it."""
+
+from mrta import bench
+
+
+def test_training_throughput_runs_a_tiny_training():
+    steps_per_second, seconds = bench.training_throughput(3, 3, iterations=1)
+    assert steps_per_second > 0 and seconds > 0
+
+
+def test_policy_and_search_decisions_are_timed():
+    tiny = bench.DecisionBenchmark("tiny", 3, 3, target_ms=1.0, extended=True, channels=8)
+    policy_ms, baseline_ms = bench.time_policy_decisions(tiny, episodes=1)
+    assert policy_ms > 0 and baseline_ms > 0
+    search_ms, policy_ms = bench.time_search_decisions(3, 3, episodes=1)
+    assert search_ms > 0 and policy_ms > 0
+
+
+def test_episodes_are_timed():
+    episode_ms, decision_ms = bench.time_episodes(bench.EpisodeBenchmark("tiny", "srpt", 3, 3, None), repeats=2)
+    assert episode_ms >= decision_ms > 0
