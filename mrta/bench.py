@@ -141,7 +141,11 @@ def training_throughput(robots: int, groups: int, iterations: int = 3) -> tuple[
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as folder:
         config = TrainConfig(
-            robots=robots, groups=groups, iterations=iterations + 1, validate_every=iterations + 1, validation_instances=1
+            robots=robots,
+            groups=groups,
+            iterations=iterations + 1,
+            validate_every=iterations + 1,
+            validation_instances=1,
         )
         state = train(config, Path(folder) / "bench.pt", progress=False)
     rows = state.log[1:-1] or state.log[1:]  # the last iteration also validates; the first warms up

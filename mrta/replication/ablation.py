@@ -109,7 +109,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         f"{rows[0]['scale']}: mean average task-group completion time over the scale's test episodes (the calibrated "
         "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
         "numbers), relative to the reference's mean, with their 95% CI. Hours: training time on this machine's "
-        "2-core CPU, with the run it started from (the 5x5, 15x15 and 20x20 extended runs continue the 10x10 one). All "
-        "rows are our additions except the paper network's."
+        "2-core CPU, with the runs it started from (the 5x5, 15x15 and 20x20 extended runs continue the 10x10 one; the "
+        "DAgger runs at 10x10 and above continue the 5x5 one, itself after its DAgger stage). All rows are our "
+        "additions except the paper network's."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

@@ -1,4 +1,4 @@
-"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O3), from the result files.
+"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O4), from the result files.
 
 Each claim has a stated criterion; the judgement says *reproduced* (ours: *holds*) or not,
 with the measured numbers. Nothing here is typed by hand: it is all read from the tables
@@ -13,6 +13,7 @@ from pathlib import Path
 
 from mrta.replication import paper
 from mrta.replication.baselines import METHODS, OURS
+from mrta.replication.paper_tables import DAGGER
 from mrta.stats import compared, read_table
 
 FLAT_TOLERANCE = 0.15
@@ -201,6 +202,29 @@ def claim_o2(strength: list[dict]) -> Claim:
     )
 
 
+DAGGER_MARGIN = 0.03
+"""O4: the margin over ``srpt`` the DAgger policy aims at from 10x10 up (the issue of the learned scheduler)."""
+
+
+def claim_o4(dagger_rows: list[dict]) -> Claim:
+    """Ours: the DAgger policy (after PPO) beats ``srpt`` under the calibrated noise at 5x5, and by at least
+    :data:`DAGGER_MARGIN` at the larger scales (``dagger.csv``, notebook 09)."""
+    statement = (
+        f"The DAgger policy (ours) beats SRPT under the calibrated noise at 5x5 and by at least "
+        f"{100 * DAGGER_MARGIN:.0f}% at 10x10, 15x15 and 20x20 (criterion: paired 95% CI below zero at every scale, "
+        f"and from 10x10 up a mean difference at or beyond -{100 * DAGGER_MARGIN:.0f}%)."
+    )
+    rows = [r for r in dagger_rows if r["setting"] == "calibrated noise" and r["method"] == DAGGER and r.get("vs_srpt")]
+    if not rows:
+        return Claim("O4", statement, False, "no DAgger results")
+    lines, ok = [], {"5x5", "10x10", "15x15", "20x20"} <= {r["scale"] for r in rows}
+    for row in rows:
+        rel, half = float(row["vs_srpt"]), float(row["vs_srpt_ci95"])
+        ok &= rel + half < 0 and (row["scale"] == "5x5" or rel <= -DAGGER_MARGIN)
+        lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} ({compared(rel, half)})")
+    return Claim("O4", statement, ok, "; ".join(lines))
+
+
 def seed_summary(rows: list[dict]) -> str:
     """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
     its seeds beat the strongest classical scheduler."""
@@ -243,7 +267,10 @@ def our_claims(results: Path) -> list[Claim]:
         return []
     strength = read_table(results / "strength.csv")
     sweep = read_table(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
-    return [replace(c, ours=True) for c in (claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep))]
+    found = [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
+    if (results / "dagger.csv").exists():
+        found.append(claim_o4(read_table(results / "dagger.csv")))
+    return [replace(c, ours=True) for c in found]
 
 
 def claims(results: Path) -> list[Claim]:

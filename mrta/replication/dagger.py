@@ -18,9 +18,11 @@ from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.ablation import versus_text
-from mrta.replication.paper_tables import EXTENDED
+from mrta.replication.headroom import CLAIRVOYANT, evaluate_clairvoyant
+from mrta.replication.paper_tables import DAGGER, EXTENDED
+from mrta.replication.paper_tables import LABELS as TABLE_LABELS
 from mrta.stats import markdown, relative_difference, summarize
-from mrta.training.checkpoint import CheckpointPolicy
+from mrta.training.checkpoint import CheckpointPolicy, read_log
 
 SEARCH, TEACHER = "rollout", "rollout_nominal"
 POLICIES = {
@@ -29,27 +31,29 @@ POLICIES = {
     "dagger_hard_labels": "dagger/{}-hard-labels",
     "dagger_noisy_states": "dagger/{}-noisy-states",
     "dagger": "dagger/{}",
-    "dagger_ppo": "dagger/{}-ppo",
+    DAGGER: "dagger/{}-ppo",
 }
 """The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
-runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation."""
+runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation (at 10x10
+and above, the 5x5 one continued by PPO at that scale)."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
+    CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
     EXTENDED: "Extended policy (ours; the start of the fine-tuning runs)",
     "dagger_narrow": "DAgger fine-tuning the extended policy, soft labels (ours; stopped early)",
     "dagger_hard_labels": "the same with hard labels (ours; stopped early)",
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
-    "dagger_ppo": "DAgger, then PPO on the calibrated model (ours)",
+    DAGGER: "DAgger (at 5x5), then PPO on the calibrated model (at this scale; ours)",
 }
 REFERENCES = ("srpt", SEARCH)
 
 
 def scales(root: str | os.PathLike = runs.CHECKPOINTS) -> list[str]:
-    """The scales with a DAgger checkpoint under ``root``."""
-    return [s for s in runs.SCALES if f"dagger/{s}" in runs.RUNS and runs.checkpoint_path(f"dagger/{s}", root).exists()]
+    """The scales with a DAgger checkpoint (any run of the ``dagger`` group) under ``root``."""
+    return [s for s in runs.SCALES if any(label != EXTENDED for label in shipped(s, root))]
 
 
 def shipped(scale: str, root: str | os.PathLike = runs.CHECKPOINTS) -> dict[str, tuple[str, object]]:
@@ -88,20 +92,80 @@ def run_test_sets(
     model: ExecutionModel,
     search_scales: Sequence[str],
     workers: int | None = None,
+    clairvoyant_scales: Sequence[str] = (),
 ) -> list[EpisodeRecord]:
-    """Every method of :func:`methods` on each scale's test set under ``model`` (noise seed 0)."""
+    """Every method of :func:`methods` on each scale's test set under ``model`` (noise seed 0), and at
+    ``clairvoyant_scales`` the clairvoyant rollout (:mod:`mrta.replication.headroom`) on the same episodes."""
     noisy = model.noise_std > 0 or model.congestion_spread > 0
     rows: list[EpisodeRecord] = []
     for scale in scale_names:
         m, n = map(int, scale.split("x"))
         chosen = methods(scale, root, noisy, scale in search_scales)
-        rows += evaluate(chosen, instance_set("test", m, n, size=instances), model, workers=workers)
+        test_set = instance_set("test", m, n, size=instances)
+        rows += evaluate(chosen, test_set, model, workers=workers)
+        if scale in clairvoyant_scales:
+            rows += evaluate_clairvoyant(test_set, model, workers=workers)
     return rows
 
 
-def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
-    """Per scale and method: mean, CI, decision time, and the paired difference to each reference present (in % of
-    its mean, negative: better) with its decision-time ratio."""
+SWEEP_SCALE = "20x20"
+"""The policies of Figure 4's sweep (20 robots, 25 to 80 groups) are those trained at 20x20, as in the paper."""
+SWEEP_REFERENCES = ("srpt", EXTENDED)
+"""The sweep pairs each method with ``srpt`` and with the extended policy (the learned policy it would replace)."""
+SWEEP_LABELS = {"srpt": LABELS["srpt"], EXTENDED: TABLE_LABELS[EXTENDED], DAGGER: TABLE_LABELS[DAGGER]}
+
+
+def sweep(
+    previous: Sequence[EpisodeRecord], root: str | os.PathLike, workers: int | None = None
+) -> list[EpisodeRecord]:
+    """Figure 4's sweep: ``srpt``'s and the 20x20 extended policy's rows from ``previous`` (notebook 05's
+    ``figure4_strong_episodes.csv``, so nothing is run twice), and the 20x20 DAgger policy (under ``root``) on the
+    same episodes: each size's first test instances, as many as ``previous`` holds, noise seed 0, the calibrated
+    model."""
+    kept = [r for r in previous if r.method in SWEEP_REFERENCES]
+    if {r.seed for r in kept} - {0}:
+        raise ValueError("the sweep's episodes run with noise seed 0 only")
+    found = shipped(SWEEP_SCALE, root)
+    if DAGGER not in found:
+        return kept
+    policy = {DAGGER: CheckpointPolicy(found[DAGGER][1], name=DAGGER)}
+    rows = list(kept)
+    for robots, groups in dict.fromkeys((r.robots, r.groups) for r in kept):
+        size = 1 + max(r.instance for r in kept if (r.robots, r.groups) == (robots, groups))
+        rows += evaluate(policy, instance_set("test", robots, groups, size=size), workers=workers)
+    return rows
+
+
+def training_curves(
+    scale_names: Sequence[str],
+    root: str | os.PathLike,
+    validation_size: int,
+    search_scales: Sequence[str],
+    workers: int | None = None,
+) -> tuple[dict, dict]:
+    """Each DAgger run's log (by run name), and beside it the greedy means of ``srpt`` and, at ``search_scales``,
+    of the teacher (``rollout_nominal``) on the first ``validation_size`` instances of the run's validation set, in
+    the model the run trained on (each scale and model evaluated once)."""
+    curves, references, levels = {}, {}, {}
+    for scale in scale_names:
+        m, n = map(int, scale.split("x"))
+        validation = instance_set("validation", m, n, validation_size)
+        for label, (name, path) in shipped(scale, root).items():
+            if label == EXTENDED:
+                continue
+            model = runs.run(name).config.model
+            if (scale, model) not in levels:
+                chosen = ["srpt", TEACHER] if scale in search_scales else ["srpt"]
+                levels[(scale, model)] = {s.method: s.mean for s in summarize(evaluate(chosen, validation, model,
+                                                                                      workers=workers))}  # fmt: skip
+            curves[name] = read_log(path)
+            references[name] = levels[(scale, model)]
+    return curves, references
+
+
+def comparison(rows: Sequence[EpisodeRecord], setting: str, references: Sequence[str] = REFERENCES) -> list[dict]:
+    """Per scale and method: mean, CI, decision time, and the paired difference to each of ``references`` present
+    (in % of its mean, negative: better) with its decision-time ratio."""
     out = []
     for robots, groups in dict.fromkeys((r.robots, r.groups) for r in rows):
         sel = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
@@ -109,7 +173,7 @@ def comparison(rows: Sequence[EpisodeRecord], setting: str) -> list[dict]:
         for method, s in summary.items():
             row: dict = {"setting": setting, "scale": f"{robots}x{groups}", "method": method, "episodes": s.episodes,
                          "mean": s.mean, "ci95": s.ci95, "decision_ms": s.mean_decision_ms}  # fmt: skip
-            for reference in REFERENCES:
+            for reference in references:
                 if reference in summary and reference != method:
                     rel, half = relative_difference(sel, method, reference, summary[reference].mean)
                     row[f"vs_{reference}"], row[f"vs_{reference}_ci95"] = rel, half
@@ -145,6 +209,28 @@ def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = 
         "of srpt per candidate on the exact copy of the state (the DAgger teacher); with noise 4 candidates x 16 "
         "Monte Carlo samples. Decision times are measured during these evaluations (two worker processes sharing "
         "the machine)."
+    )
+    if checkpoints:
+        note += f" Checkpoints: {checkpoints}."
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def sweep_markdown(table: Sequence[dict], command: str, checkpoints: str = "") -> str:
+    """The sweep's :func:`comparison` (with :data:`SWEEP_REFERENCES`) as a table, one row per groups and method."""
+    header = ["scale", "method", "mean ± 95% CI", "vs SRPT", "vs the extended policy", "ms per decision"]
+    cells = [
+        [r["scale"], SWEEP_LABELS.get(r["method"], r["method"]), f"{r['mean']:.0f} ± {r['ci95']:.0f}",
+         versus_text(r, "srpt"), versus_text(r, EXTENDED), f"{r['decision_ms']:.3g}"]
+        for r in table
+    ]  # fmt: skip
+    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    note = (
+        f"Figure 4's sweep (20 robots, the calibrated model): mean average task-group completion time over the "
+        f"{episodes} test episodes of each number of groups (noise seed 0: the instances and noise of Figure 4, the "
+        "same for every method), ± its 95% CI. Differences are paired per instance, in % of the reference's mean, "
+        "with their 95% CI (negative: better). The policies are those trained at 20x20. SRPT's and the extended "
+        "policy's episodes are notebook 05's (`figure4_strong_episodes.csv`). Decision times are measured during "
+        "the evaluations (two worker processes sharing the machine)."
     )
     if checkpoints:
         note += f" Checkpoints: {checkpoints}."

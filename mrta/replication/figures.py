@@ -76,7 +76,7 @@ def training_curves(logs: dict, references: dict[str, dict[str, float]] | None =
                     label="greedy, validation set")  # fmt: skip
         imitation = log.loc[log["train/phase"] == "imitation", "iteration"]
         if len(imitation):
-            ax.axvspan(0, imitation.max(), color="grey", alpha=0.15, label="imitation warm start")
+            ax.axvspan(0, imitation.max(), color="grey", alpha=0.15, label="imitation (cloning or DAgger)")
         for method, value in (references or {}).get(scale, {}).items():
             ax.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
         ax.set_title(scale)
@@ -186,6 +186,13 @@ def versus_figure(
     return ax
 
 
+def _ablation_colour(variant: str) -> str:
+    """The method whose colour an ablation row takes: the extended policy's, the DAgger policy's, else the paper's."""
+    if variant == "extended":
+        return "extended"
+    return "dagger_ppo" if variant.startswith("dagger") else "policy"
+
+
 def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:
     """Each ablation variant's paired difference to the strongest classical scheduler (95% CI), top to bottom."""
     present = [r for r in rows if "vs_best_classical" in r]
@@ -194,7 +201,7 @@ def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:
     y = np.arange(len(present))
     rel = np.array([100 * r["vs_best_classical"] for r in present])
     half = np.array([100 * r["vs_best_classical_ci95"] for r in present])
-    colours = [method_colour("extended" if r["variant"] == "extended" else "policy") for r in present]
+    colours = [method_colour(_ablation_colour(r["variant"])) for r in present]
     ax.barh(y, rel, xerr=half, color=colours, alpha=0.8)
     ax.axvline(0.0, color="k", lw=1)
     ax.set_yticks(y)

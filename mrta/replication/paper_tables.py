@@ -25,6 +25,8 @@ POLICY = "policy"
 """The learned policy's method label in every table."""
 EXTENDED = "extended"
 """The extended policy's label (our addition: decision features and srpt's advice, cloning srpt then PPO)."""
+DAGGER = "dagger_ppo"
+"""The DAgger policy's label (our addition: the extended network 3x wider, taught by the search, then PPO)."""
 
 
 def paper_column(method: str) -> str:
@@ -143,6 +145,7 @@ LABELS = {
     "mininterfere": "MinInterfere",
     POLICY: "Policy ('Ours')",
     EXTENDED: "Extended policy (ours)",
+    DAGGER: "DAgger policy (ours)",
 }
 
 

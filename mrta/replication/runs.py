@@ -16,8 +16,9 @@ Groups:
 * ``extended`` (ours): decision features with srpt's advice, cloning srpt, then PPO at
   10x10; 5x5, 15x15 and 20x20 continue the 10x10 run (at 5x5 the run cloning there only
   tied srpt on the validation set; the continued one beats it there).
-* ``seeds`` (ours): both policies' seeds 1 and 2 at 20x20, each trained as its seed-0 run
-  (the extended one through its own 10x10 run).
+* ``seeds`` (ours): the learned policies' seeds 1 and 2 at 20x20, each trained as its seed-0 run
+  (the extended one through its own 10x10 run; the DAgger one's last stage only, PPO at 20x20
+  from the same 5x5 policy).
 * ``ablation`` (ours): one change at a time from the paper policy towards the extended one.
   ``paper-no-free-input`` is the paper network as first shipped (free robots only in the
   masks): its checkpoints are version-2 files of an earlier trainer, kept as they were made;
@@ -27,8 +28,8 @@ Groups:
 * ``dagger`` (ours): the extended network, three times as wide, taught from scratch by the
   noise-free search (``rollout_nominal``, soft labels) on its own states without noise (DAgger;
   4 episodes on each of two instances per iteration), then (``-ppo``) the extended recipe's PPO
-  continuation on the calibrated model; and three runs stopped early that fine-tuned the
-  extended policy itself.
+  continuation on the calibrated model, at 5x5 and (from that 5x5 run) at 10x10, 15x15 and
+  20x20; and three runs stopped early that fine-tuned the extended policy itself.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ SCALES = ("5x5", "10x10", "15x15", "20x20")
 ABLATION_SCALES = ("10x10", "20x20")
 SEED_SCALE = "20x20"
 DAGGER_SCALES = ("5x5",)
+DAGGER_PPO_SCALES = ("10x10", "15x15", "20x20")
+"""The scales whose DAgger policy is the 5x5 one continued by PPO there (no DAgger stage of their own)."""
 DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
 """The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
 policy hardly changed its greedy decisions without noise; see notebook 09)."""
@@ -117,6 +120,10 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
                       "ablation/advice-srpt-imitation-only/{scale}"), warm_start_only, ABLATION_SCALES),
         (AblationStep("extended", "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}"),
          None, ()),
+        (AblationStep("dagger-5x5", "instead of cloning srpt: 3x wider, taught by the search (DAgger at 5x5, no "
+                      "noise), then PPO at 5x5; not trained at this scale", "dagger/5x5-ppo"), None, ()),
+        (AblationStep("dagger", "+ PPO at this scale from that 5x5 policy (the DAgger policy)", "dagger/{scale}-ppo"),
+         None, ()),
     ]  # fmt: skip
 
 
@@ -183,6 +190,15 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     for s in DAGGER_SCALES:
         runs.append(Run(f"dagger/{s}", "dagger", dagger(s)))
         runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, f"dagger/{s}", policy=DAGGER_POLICY)))
+    # The larger scales continue the 5x5 PPO run with PPO alone (the network does not depend on the scale, and at
+    # 10x10 and 20x20 the 5x5 run already matched the extended policy of that scale on the validation set).
+    for s in DAGGER_PPO_SCALES:
+        runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
+    # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
+    # stage, 0.5 h on two cores, is not repeated per seed).
+    for seed in TRAINING_SEEDS:
+        recipe = continued(SEED_SCALE, "dagger/5x5-ppo", policy=DAGGER_POLICY, seed=seed)
+        runs.append(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", recipe))
     # Stopped early, kept for what they showed: the extended policy itself (32 wide) fine-tuned by the same DAgger,
     # with soft labels and with the search's own choice as a hard label (its entropy grew and its validation did not
     # improve), and with hard labels on the calibrated model's states.
@@ -313,14 +329,14 @@ def describe(name: str, root: str | os.PathLike = CHECKPOINTS) -> str:
 
 
 def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], Path]:
-    """The shipped checkpoint of ``policy`` at each scale, under ``root``: ``paper`` or ``extended``, or ``table1``
-    (:func:`table1_runs`); a missing one is a ``FileNotFoundError`` naming it (a table never loses its policy column
-    silently)."""
+    """The shipped checkpoint of ``policy`` at each scale, under ``root``: ``paper``, ``extended``, ``dagger`` (the
+    DAgger policy after PPO at that scale), or ``table1`` (:func:`table1_runs`); a missing one is a
+    ``FileNotFoundError`` naming it (a table never loses its policy column silently)."""
     if policy == "table1":
         names = table1_runs(scales, root)
     else:
-        prefix = {"paper": "", "extended": "extended/"}[policy]
-        names = {(m, n): f"{prefix}{m}x{n}" for m, n in scales}
+        pattern = {"paper": "{}", "extended": "extended/{}", "dagger": "dagger/{}-ppo"}[policy]
+        names = {(m, n): pattern.format(f"{m}x{n}") for m, n in scales}
     out = {scale: checkpoint_path(name, root) for scale, name in names.items()}
     missing = [str(p) for p in out.values() if not p.exists()]
     if missing:

@@ -78,3 +78,18 @@ def test_seed_summary_reads_the_spread_rows_only():
         "extended 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
     )
     assert claims.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
+
+
+def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
+    def row(scale, rel, half, method="dagger_ppo", setting="calibrated noise"):
+        return {"setting": setting, "scale": scale, "method": method, "vs_srpt": str(rel), "vs_srpt_ci95": str(half)}
+
+    met = [row("5x5", -0.01, 0.008), *(row(s, -0.031, 0.01) for s in ("10x10", "15x15", "20x20"))]
+    others = [row("10x10", -0.2, 0.01, method="extended"), row("10x10", -0.2, 0.01, setting="no noise"),
+              {"setting": "calibrated noise", "scale": "5x5", "method": "srpt", "vs_srpt": ""}]  # fmt: skip
+    judged = claims.claim_o4(met + others)
+    assert judged.reproduced and "10x10: -3.1% ± 1.0 (better)" in judged.evidence and "extended" not in judged.evidence
+    assert not claims.claim_o4([*met[:3], row("20x20", -0.029, 0.01)]).reproduced  # short of the margin
+    assert not claims.claim_o4([row("5x5", -0.01, 0.02), *met[1:]]).reproduced  # 5x5 a tie
+    assert not claims.claim_o4(met[:3]).reproduced  # a scale missing
+    assert claims.claim_o4(others).evidence == "no DAgger results"

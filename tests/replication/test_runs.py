@@ -50,6 +50,14 @@ def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
     assert ablation.checkpoint_of(ablation.VARIANTS[2], tmp_path, "20x20") == tmp_path / "ablation/features/20x20.pt"
     assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
     assert training_seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
+    dagger_5x5, dagger = ablation.VARIANTS[-2:]  # the 5x5 DAgger policy, then its PPO at the ablation's scale
+    assert ablation.checkpoint_of(dagger_5x5, tmp_path, "20x20") == tmp_path / "dagger/5x5-ppo.pt"
+    assert ablation.checkpoint_of(dagger, tmp_path, "20x20") == tmp_path / "dagger/20x20-ppo.pt"
+    with pytest.raises(FileNotFoundError, match="dagger/20x20-ppo.pt"):
+        runs.policy_checkpoints("dagger", [(20, 20)], tmp_path)
+    (tmp_path / "dagger/20x20-ppo.pt").parent.mkdir()
+    (tmp_path / "dagger/20x20-ppo.pt").touch()
+    assert runs.policy_checkpoints("dagger", [(20, 20)], tmp_path) == {(20, 20): tmp_path / "dagger/20x20-ppo.pt"}
 
 
 def test_the_quick_path_never_trains_into_the_shipped_checkpoints():

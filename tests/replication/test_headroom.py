@@ -1,0 +1,58 @@
+"""The clairvoyant rollout: forks that share the episode's future, never worse than srpt, the harness's episodes."""
+
+import numpy as np
+import pytest
+
+from mrta.evaluate import evaluate, run_episode
+from mrta.execution import ExecutionModel
+from mrta.generate import instance_set
+from mrta.replication import headroom
+from mrta.schedulers import make_scheduler
+from mrta.sim import MRTAEnv
+
+NOISY = ExecutionModel()
+
+
+def test_a_fork_continues_as_the_episode_itself_and_leaves_it_untouched():
+    instance = instance_set("test", 3, 3, size=1)[0]
+    env, rule = MRTAEnv(instance, NOISY, record_schedule=False), make_scheduler("srpt")
+    rule.reset(instance, 0)
+    obs, _ = env.reset(seed=7)
+    for _ in range(3):
+        obs, *_ = env.step(rule.act(obs))
+    time, fork = env.time, headroom.fork(env)
+    assert fork.instance is env.instance and fork.model is env.model
+    done, forked_obs = False, obs
+    while not done:
+        forked_obs, _, done, _, _ = fork.step(rule.act(forked_obs))
+    assert env.time == time and not env.done  # the original has not moved
+    while not env.done:
+        obs, *_ = env.step(rule.act(obs))
+    np.testing.assert_array_equal(fork.group_completion, env.group_completion)  # the same future draws
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_clairvoyant_rollout_is_never_worse_than_srpt(seed):
+    for instance in instance_set("test", 3, 3, size=3):
+        clairvoyant, _ = headroom.clairvoyant_episode(instance, NOISY, seed)
+        rule, _ = run_episode(instance, make_scheduler("srpt"), NOISY, seed, record_schedule=False)
+        assert clairvoyant.average_completion <= rule.average_completion + 1e-9
+
+
+def test_without_noise_it_is_the_exact_rollout():
+    nominal = NOISY.nominal()
+    for instance in instance_set("test", 3, 3, size=2):
+        clairvoyant, _ = headroom.clairvoyant_episode(instance, nominal, 0)
+        search, _ = run_episode(instance, make_scheduler("rollout"), nominal, 0, record_schedule=False)
+        assert clairvoyant.average_completion == pytest.approx(search.average_completion, rel=1e-9)
+
+
+def test_its_rows_pair_with_the_harness_rows():
+    instances = instance_set("test", 3, 3, size=3)
+    rule = evaluate(["srpt"], instances, NOISY, workers=1)
+    rows = headroom.evaluate_clairvoyant(instances, NOISY, workers=1)
+    assert [(r.method, r.instance, r.seed) for r in rows] == [(headroom.CLAIRVOYANT, i, 0) for i in range(3)]
+    for ours, theirs in zip(rows, rule, strict=True):
+        assert ours.average_completion <= theirs.average_completion + 1e-9
+        assert (ours.robots, ours.groups, ours.instance, ours.seed) == (theirs.robots, theirs.groups,
+                                                                         theirs.instance, theirs.seed)  # fmt: skip
