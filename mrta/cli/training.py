@@ -224,6 +224,10 @@ def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
     from mrta.training.loop import train
 
     config, done_before = _prepare(args, out, preset)
+    if args.resume and done_before >= config.iterations:
+        # Complete: nothing will be written, so no lock is taken (a run continuing from this one may hold it).
+        _report(out, done_before, done_before)
+        return 0
     set_threads(args.threads)
     try:
         state = train(config, out, resume=args.resume, overwrite=args.force)

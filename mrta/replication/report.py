@@ -116,6 +116,8 @@ SECTIONS = (
     ("Beyond the paper (ours): robots per task, and the paper policy's robot head", "coalition_sizes.md", None),
     ("Beyond the paper (ours): the Gymnasium env's reference client, MaskablePPO", "client.md", None),
     ("Beyond the paper (ours): the learned policies in settings they were not trained on", "generalization.md", None),
+    ("Beyond the paper (ours): DAgger, a learned policy taught by the search", "dagger.md", "dagger_curves.png"),
+    ("Beyond the paper (ours): the DAgger policy along Figure 4's sweep", "dagger_figure4.md", "dagger_figure4.png"),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import Scripted
+from filelock import FileLock
 
 from mrta.cli import main
 from mrta.evaluate import run_episode
@@ -340,4 +341,9 @@ def test_train_runs_refuses_what_would_contradict_the_registry(tmp_path, capsys)
     assert main(["train", "--runs", "paper", "--beta", "0.1"]) == 2
     assert "drop --beta" in capsys.readouterr().err
     assert main(["train", "--runs", "5x5"]) == 0  # complete: it says so and writes nothing
+    assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
+    # ... even while another run holds its lock (two --runs sharing a finished start found it locked).
+    shipped = runs.in_repository(runs.run("5x5").path)
+    with FileLock(shipped.parent / f".{shipped.name}.lock", timeout=0):
+        assert main(["train", "--runs", "5x5"]) == 0
     assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
