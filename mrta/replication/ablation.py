@@ -32,7 +32,7 @@ VARIANTS = runs.ABLATION_STEPS
 
 def checkpoint_of(variant: runs.AblationStep, checkpoints: str | os.PathLike, scale: str) -> Path:
     """The variant's checkpoint at ``scale``, with the checkpoints folder at ``checkpoints``."""
-    return runs.relocated(runs.run(variant.run.format(scale=scale)), checkpoints)[1]
+    return runs.checkpoint_path(variant.run.format(scale=scale), checkpoints)
 
 
 def beside_classical(

@@ -53,8 +53,7 @@ def training_summary(checkpoints: Path) -> str:
             name = pattern.format(f"{m}x{n}")
             if name not in runs.RUNS:
                 continue
-            run = runs.run(name)
-            path = runs.relocated(run, checkpoints)[1]
+            run, path = runs.run(name), runs.checkpoint_path(name, checkpoints)
             if not log_path(path).exists():
                 lines.append(f"- {label} {m}x{n}: no checkpoint")
                 continue
