@@ -16,8 +16,9 @@ Groups:
 * ``extended`` (ours): decision features with srpt's advice, cloning srpt, then PPO at
   10x10; 5x5, 15x15 and 20x20 continue the 10x10 run (at 5x5 the run cloning there only
   tied srpt on the validation set; the continued one beats it there).
-* ``seeds`` (ours): both policies' seeds 1 and 2 at 20x20, each trained as its seed-0 run
-  (the extended one through its own 10x10 run).
+* ``seeds`` (ours): the learned policies' seeds 1 and 2 at 20x20, each trained as its seed-0 run
+  (the extended one through its own 10x10 run; the DAgger one's last stage only, PPO at 20x20
+  from the same 5x5 policy).
 * ``ablation`` (ours): one change at a time from the paper policy towards the extended one.
   ``paper-no-free-input`` is the paper network as first shipped (free robots only in the
   masks): its checkpoints are version-2 files of an earlier trainer, kept as they were made;
@@ -193,6 +194,11 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # 10x10 and 20x20 the 5x5 run already matched the extended policy of that scale on the validation set).
     for s in DAGGER_PPO_SCALES:
         runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
+    # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
+    # stage, 0.5 h on two cores, is not repeated per seed).
+    for seed in TRAINING_SEEDS:
+        recipe = continued(SEED_SCALE, "dagger/5x5-ppo", policy=DAGGER_POLICY, seed=seed)
+        runs.append(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", recipe))
     # Stopped early, kept for what they showed: the extended policy itself (32 wide) fine-tuned by the same DAgger,
     # with soft labels and with the search's own choice as a hard label (its entropy grew and its validation did not
     # improve), and with hard labels on the calibrated model's states.

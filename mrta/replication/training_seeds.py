@@ -1,8 +1,10 @@
-"""Training variance (our addition): both learned policies trained with three seeds at one scale.
+"""Training variance (our addition): the learned policies trained with three seeds at one scale.
 
-Seed 0 is the shipped checkpoint (``results/checkpoints/SCALE.pt``, ``extended/SCALE.pt``);
-seeds 1 and 2 are ``make train-seeds``'s runs in ``seeds/{paper,extended}/SCALE-seedS.pt``,
-trained by the same presets (the extended one through its own 10x10 run). The seed
+Seed 0 is the shipped checkpoint (``results/checkpoints/SCALE.pt``, ``extended/SCALE.pt``,
+``dagger/SCALE-ppo.pt``); seeds 1 and 2 are ``make train-seeds``'s runs in
+``seeds/{paper,extended,dagger}/SCALE-seedS.pt``, trained by the same presets (the extended one
+through its own 10x10 run; the DAgger one's seeds repeat only its last stage, PPO at this scale
+from the same 5x5 policy, so they measure that stage's spread). The seed
 changes the initial weights, the training instances, the noise and the sampling; the
 test set and its noise stay the same, so every checkpoint is paired with the strongest
 classical scheduler on identical episodes.
@@ -18,20 +20,21 @@ from pathlib import Path
 from mrta.evaluate import EpisodeRecord
 from mrta.replication import runs
 from mrta.replication.ablation import beside_classical, best_classical, versus_text
-from mrta.replication.paper_tables import EXTENDED, POLICY
+from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
 from mrta.stats import markdown as table_markdown
 from mrta.stats import mean_ci, paired_difference, summarize
 from mrta.training.checkpoint import run_cost
 
 SEEDS = (0, *runs.TRAINING_SEEDS)
-POLICIES = (POLICY, EXTENDED)
-_FOLDER = {POLICY: "paper", EXTENDED: "extended"}
+POLICIES = (POLICY, EXTENDED, DAGGER)
+_FOLDER = {POLICY: "paper", EXTENDED: "extended", DAGGER: "dagger"}
+_SEED_ZERO = {POLICY: "{}", EXTENDED: "extended/{}", DAGGER: "dagger/{}-ppo"}
 
 
 def run_name(policy: str, seed: int, scale: str) -> str:
     """The shipped run of ``policy`` trained with ``seed`` at ``scale`` (:mod:`mrta.replication.runs`)."""
     if seed == 0:
-        return scale if policy == POLICY else f"extended/{scale}"
+        return _SEED_ZERO[policy].format(scale)
     return f"seeds/{_FOLDER[policy]}/{scale}-seed{seed}"
 
 
@@ -104,6 +107,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         "difference to the strongest classical scheduler. A policy's bold row: the mean of its seeds' means with a "
         "t-interval over seeds (training variance) and their standard deviation. Seed 0 is the shipped checkpoint. "
         "Iterations and hours: training on this machine's 2 cores, the extended policy's including its own 10x10 "
-        "start."
+        "start, the DAgger policy's including the 5x5 stages its seeds share (counted in each seed's row and in "
+        "its sum). The DAgger policy's seeds repeat only its PPO stage at this scale, so their spread is that "
+        "stage's."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

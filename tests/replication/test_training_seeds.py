@@ -14,6 +14,8 @@ def test_checkpoints_of_seed_zero_are_the_shipped_ones(tmp_path):
     assert training_seeds.checkpoint_of("extended", 0, tmp_path, "20x20") == tmp_path / "extended" / "20x20.pt"
     assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
     assert training_seeds.checkpoint_of("policy", 1, tmp_path, "20x20") == tmp_path / "seeds/paper/20x20-seed1.pt"
+    assert training_seeds.checkpoint_of("dagger_ppo", 0, tmp_path, "20x20") == tmp_path / "dagger/20x20-ppo.pt"
+    assert training_seeds.checkpoint_of("dagger_ppo", 1, tmp_path, "20x20") == tmp_path / "seeds/dagger/20x20-seed1.pt"
 
 
 def test_each_seed_is_paired_with_the_best_classical_and_seeds_are_summarized(tmp_path):
