@@ -42,7 +42,7 @@ export MRTA_BACKEND := $(BACKEND)
 train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints (BACKEND=ray)
 	$(BIN)/mrta train --runs paper extended
 
-train-seeds: $(STAMP) ## Train (or continue) both policies' training seeds 1 and 2 at 20x20 (results/checkpoints/seeds)
+train-seeds: $(STAMP) ## Train (or continue) the learned policies' training seeds 1 and 2 at 20x20 (results/checkpoints/seeds)
 	$(BIN)/mrta train --runs seeds
 
 train-ablation: $(STAMP) ## Train (or continue) the ablation's runs (results/checkpoints/ablation)
