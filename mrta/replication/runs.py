@@ -328,6 +328,10 @@ def describe(name: str, root: str | os.PathLike = CHECKPOINTS) -> str:
     return f"`{name}` ({done} of {planned} iterations; the weights of iteration {best}, its best validation)"
 
 
+SHIPPED_POLICIES = {"paper": "{}", "extended": "extended/{}", "dagger": "dagger/{}-ppo"}
+"""Each learned policy's shipped run at a scale (``{}``), as the tables use it: the one place that names them."""
+
+
 def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], Path]:
     """The shipped checkpoint of ``policy`` at each scale, under ``root``: ``paper``, ``extended``, ``dagger`` (the
     DAgger policy after PPO at that scale), or ``table1`` (:func:`table1_runs`); a missing one is a
@@ -335,8 +339,7 @@ def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINT
     if policy == "table1":
         names = table1_runs(scales, root)
     else:
-        pattern = {"paper": "{}", "extended": "extended/{}", "dagger": "dagger/{}-ppo"}[policy]
-        names = {(m, n): pattern.format(f"{m}x{n}") for m, n in scales}
+        names = {(m, n): SHIPPED_POLICIES[policy].format(f"{m}x{n}") for m, n in scales}
     out = {scale: checkpoint_path(name, root) for scale, name in names.items()}
     missing = [str(p) for p in out.values() if not p.exists()]
     if missing:

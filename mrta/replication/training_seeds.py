@@ -28,13 +28,12 @@ from mrta.training.checkpoint import run_cost
 SEEDS = (0, *runs.TRAINING_SEEDS)
 POLICIES = (POLICY, EXTENDED, DAGGER)
 _FOLDER = {POLICY: "paper", EXTENDED: "extended", DAGGER: "dagger"}
-_SEED_ZERO = {POLICY: "{}", EXTENDED: "extended/{}", DAGGER: "dagger/{}-ppo"}
 
 
 def run_name(policy: str, seed: int, scale: str) -> str:
     """The shipped run of ``policy`` trained with ``seed`` at ``scale`` (:mod:`mrta.replication.runs`)."""
     if seed == 0:
-        return _SEED_ZERO[policy].format(scale)
+        return runs.SHIPPED_POLICIES[_FOLDER[policy]].format(scale)
     return f"seeds/{_FOLDER[policy]}/{scale}-seed{seed}"
 
 
