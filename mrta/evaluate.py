@@ -23,6 +23,7 @@ from mrta.files import atomic_write_text
 from mrta.instance import Instance
 from mrta.parallel import backend_name, default_workers, parallel_map
 from mrta.schedulers import Scheduler, make_scheduler
+from mrta.schedulers.base import Oracle
 from mrta.seeding import check_seeds
 from mrta.sim import EpisodeResult, MRTAEnv
 
@@ -52,10 +53,13 @@ def run_episode(
     scheduler_seed: int | Sequence[int] | None = None,
     record_schedule: bool = True,
 ) -> tuple[EpisodeResult, np.ndarray]:
-    """Run one episode; return its result and the wall time of every decision, in seconds."""
+    """Run one episode; return its result and the wall time of every decision, in seconds. An
+    :class:`~mrta.schedulers.base.Oracle` is handed the environment after its reset."""
     env = MRTAEnv(instance, model, record_schedule=record_schedule)
     scheduler.reset(instance, scheduler_seed if scheduler_seed is not None else seed)
     obs, _ = env.reset(seed=seed)
+    if isinstance(scheduler, Oracle):
+        scheduler.attach(env)
     decision_times = []
     clock = time.perf_counter
     done = False

@@ -5,7 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 from mrta.instance import Instance
-from mrta.sim import Action, Observation
+from mrta.sim import Action, MRTAEnv, Observation
 
 
 class Scheduler(ABC):
@@ -24,3 +24,16 @@ class Scheduler(ABC):
     @abstractmethod
     def act(self, obs: Observation) -> Action:
         """The action for this decision; it must be feasible in ``obs``."""
+
+
+class Oracle(Scheduler):
+    """A diagnostic, not a scheduler a system could run: the harness hands it the episode's environment itself.
+
+    :func:`mrta.evaluate.run_episode` calls :meth:`attach` after every reset, with the environment whose hidden
+    state (the congestion factors, every future noise draw) a legal scheduler never sees. What an oracle scores
+    bounds nothing about legal schedulers by itself; it measures what knowing the future is worth
+    (:mod:`mrta.replication.headroom`)."""
+
+    @abstractmethod
+    def attach(self, env: MRTAEnv) -> None:
+        """The environment of the episode that has just been reset."""

@@ -90,9 +90,7 @@ class Rollout(Scheduler):
         unfinished = ~obs.group_done
         samples = self._samples(obs)
         if samples == 0:
-            costs = [
-                self.trial(MRTAEnv.from_observation(obs, self._nominal_model(obs)), a, unfinished) for a in options
-            ]
+            costs = [self.trial(self.exact_copy(obs), a, unfinished) for a in options]
         else:
             seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
             costs = [
@@ -105,6 +103,11 @@ class Rollout(Scheduler):
                 for a in options
             ]
         return options, np.asarray(costs, dtype=float)
+
+    def exact_copy(self, obs: Observation) -> MRTAEnv:
+        """The state's copy that one rollout per candidate (``samples=0``) runs on: the nominal copy, exact
+        without noise."""
+        return MRTAEnv.from_observation(obs, self._nominal_model(obs))
 
     def _nominal_model(self, obs: Observation):
         if self._nominal is None or self._nominal[0] is not obs.model:

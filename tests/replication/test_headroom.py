@@ -34,7 +34,7 @@ def test_a_fork_continues_as_the_episode_itself_and_leaves_it_untouched():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_clairvoyant_rollout_is_never_worse_than_srpt(seed):
     for instance in instance_set("test", 3, 3, size=3):
-        clairvoyant, _ = headroom.clairvoyant_episode(instance, NOISY, seed)
+        clairvoyant, _ = run_episode(instance, headroom.ClairvoyantRollout(), NOISY, seed, record_schedule=False)
         rule, _ = run_episode(instance, make_scheduler("srpt"), NOISY, seed, record_schedule=False)
         assert clairvoyant.average_completion <= rule.average_completion + 1e-9
 
@@ -42,7 +42,7 @@ def test_the_clairvoyant_rollout_is_never_worse_than_srpt(seed):
 def test_without_noise_it_is_the_exact_rollout():
     nominal = NOISY.nominal()
     for instance in instance_set("test", 3, 3, size=2):
-        clairvoyant, _ = headroom.clairvoyant_episode(instance, nominal, 0)
+        clairvoyant, _ = run_episode(instance, headroom.ClairvoyantRollout(), nominal, 0, record_schedule=False)
         search, _ = run_episode(instance, make_scheduler("rollout"), nominal, 0, record_schedule=False)
         assert clairvoyant.average_completion == pytest.approx(search.average_completion, rel=1e-9)
 
@@ -56,3 +56,12 @@ def test_its_rows_pair_with_the_harness_rows():
         assert ours.average_completion <= theirs.average_completion + 1e-9
         assert (ours.robots, ours.groups, ours.instance, ours.seed) == (theirs.robots, theirs.groups,
                                                                          theirs.instance, theirs.seed)  # fmt: skip
+
+
+def test_it_refuses_to_decide_outside_an_attached_episode():
+    instance = instance_set("test", 3, 3, size=1)[0]
+    env, oracle = MRTAEnv(instance, NOISY), headroom.ClairvoyantRollout()
+    oracle.reset(instance, 0)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="attached"):
+        oracle.act(obs)
