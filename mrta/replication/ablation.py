@@ -50,7 +50,7 @@ def run(
 ) -> list[EpisodeRecord]:
     """Every variant with a checkpoint, and the classical references, on the scale's test set."""
     name = f"{scale[0]}x{scale[1]}"
-    paths = {v.key: checkpoint_of(v, checkpoints, name) for v in VARIANTS}
+    paths = {v.key: checkpoint_of(v, checkpoints, name) for v in VARIANTS if v.applies(name)}
     return beside_classical(paths, scale, instances, workers)
 
 
@@ -110,7 +110,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         "model, Table I's instances and noise), greedy decoding. Differences are paired per episode (common random "
         "numbers), relative to the reference's mean, with their 95% CI. Hours: training time on this machine's "
         "2-core CPU, with the runs it started from (the 5x5, 15x15 and 20x20 extended runs continue the 10x10 one; the "
-        "DAgger runs at 10x10 and above continue the 5x5 one, itself after its DAgger stage). All rows are our "
-        "additions except the paper network's."
+        "DAgger runs continue the 5x5 one, itself after its DAgger stage, and the shipped 10x10 and 15x15 ones the "
+        "20x20 one). All rows are our additions except the paper network's."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

@@ -33,22 +33,25 @@ POLICIES = {
     "dagger_hard_labels": "dagger/{}-hard-labels",
     "dagger_noisy_states": "dagger/{}-noisy-states",
     "dagger": "dagger/{}",
+    "dagger_ppo_from_5x5": "dagger/{}-ppo-from-5x5",
     DAGGER: "dagger/{}-ppo",
 }
 """The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
-runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation (at 10x10
-and above, the 5x5 one continued by PPO at that scale)."""
+runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation (at 20x20,
+the 5x5 one continued by PPO at that scale; at 10x10 and 15x15, the 20x20 one continued there, beside the 5x5 one
+continued there)."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
     CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
-    EXTENDED: "Extended policy (ours; the start of the fine-tuning runs)",
+    EXTENDED: "Extended policy (ours; at 5x5 the start of the fine-tuning runs)",
     "dagger_narrow": "DAgger fine-tuning the extended policy, soft labels (ours; stopped early)",
     "dagger_hard_labels": "the same with hard labels (ours; stopped early)",
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
-    DAGGER: "DAgger (at 5x5), then PPO on the calibrated model (at this scale; ours)",
+    "dagger_ppo_from_5x5": "DAgger (at 5x5), then PPO on the calibrated model at 5x5, then at this scale (ours)",
+    DAGGER: "DAgger policy: DAgger at 5x5, then PPO on the calibrated model (ours; at 10x10, 15x15 via the 20x20 one)",
 }
 REFERENCES = ("srpt", SEARCH)
 

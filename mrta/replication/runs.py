@@ -52,6 +52,10 @@ SEED_SCALE = "20x20"
 DAGGER_SCALES = ("5x5",)
 DAGGER_PPO_SCALES = ("10x10", "15x15", "20x20")
 """The scales whose DAgger policy is the 5x5 one continued by PPO there (no DAgger stage of their own)."""
+DAGGER_DOWNWARD_SCALES = ("10x10", "15x15")
+"""The scales whose shipped DAgger policy continues the 20x20 one instead (a curriculum 5x5, 20x20, then down): the
+20x20 policy, not trained at these scales, did as well as the runs there continued from 5x5 (-0.3% ± 0.5 against the
+10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-ppo-from-5x5``, in the ablation."""
 DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
 """The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
 policy hardly changed its greedy decisions without noise; see notebook 09)."""
@@ -92,6 +96,11 @@ class AblationStep:
     change: str
     run: str
     """The run's name, with ``{scale}`` for the scale."""
+    scales: tuple[str, ...] = ()
+    """The scales where the row belongs (empty: every scale with its checkpoint)."""
+
+    def applies(self, scale: str) -> bool:
+        return not self.scales or scale in self.scales
 
 
 def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
@@ -122,8 +131,12 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
          None, ()),
         (AblationStep("dagger-5x5", "instead of cloning srpt: 3x wider, taught by the search (DAgger at 5x5, no "
                       "noise), then PPO at 5x5; not trained at this scale", "dagger/5x5-ppo"), None, ()),
-        (AblationStep("dagger", "+ PPO at this scale from that 5x5 policy (the DAgger policy)", "dagger/{scale}-ppo"),
-         None, ()),
+        (AblationStep("dagger-from-5x5", "+ PPO at this scale from that 5x5 policy",
+                      "dagger/{scale}-ppo-from-5x5", DAGGER_DOWNWARD_SCALES), None, ()),
+        (AblationStep("dagger-20x20", "instead: that 5x5 policy after PPO at 20x20; not trained at this scale",
+                      "dagger/20x20-ppo", DAGGER_DOWNWARD_SCALES), None, ()),
+        (AblationStep("dagger", "+ PPO at this scale from the policy above (the DAgger policy)",
+                      "dagger/{scale}-ppo"), None, ()),
     ]  # fmt: skip
 
 
@@ -193,7 +206,13 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # The larger scales continue the 5x5 PPO run with PPO alone (the network does not depend on the scale, and at
     # 10x10 and 20x20 the 5x5 run already matched the extended policy of that scale on the validation set).
     for s in DAGGER_PPO_SCALES:
-        runs.append(Run(f"dagger/{s}-ppo", "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
+        name = f"dagger/{s}-ppo-from-5x5" if s in DAGGER_DOWNWARD_SCALES else f"dagger/{s}-ppo"
+        runs.append(Run(name, "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
+    # Below 20x20 the shipped runs continue the 20x20 one. Their validation set is five times the usual: on 10
+    # instances the runs' differences (tenths of a percent) are within the noise of the selection itself.
+    for s in DAGGER_DOWNWARD_SCALES:
+        recipe = continued(s, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50)
+        runs.append(Run(f"dagger/{s}-ppo", "dagger", recipe))
     # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
     # stage, 0.5 h on two cores, is not repeated per seed).
     for seed in TRAINING_SEEDS:

@@ -27,3 +27,13 @@ def test_each_variant_is_paired_with_the_paper_policy_and_the_best_classical(tmp
     assert (extended["iterations"], extended["hours"], extended["iterations_text"]) == (2, 1.0, "2")
     text = ablation.markdown(table, "cmd")
     assert "vs srpt" in text and "(worse)" in text and "Made by: `cmd`" in text
+
+
+def test_a_row_kept_to_some_scales_is_not_evaluated_elsewhere(tmp_path, monkeypatch):
+    asked = {}
+    monkeypatch.setattr(ablation, "beside_classical", lambda paths, scale, *_: asked.setdefault(scale, dict(paths)))
+    ablation.run((10, 10), tmp_path, 1)
+    ablation.run((20, 20), tmp_path, 1)
+    # the 20x20 DAgger policy used untrained at 10x10 is a row there; at 20x20 it is the shipped policy's own row
+    assert asked[(10, 10)]["dagger-20x20"] == tmp_path / "dagger/20x20-ppo.pt"
+    assert "dagger-20x20" not in asked[(20, 20)] and asked[(20, 20)]["dagger"] == tmp_path / "dagger/20x20-ppo.pt"

@@ -35,6 +35,9 @@ def test_selected_runs_come_after_the_runs_they_continue():
     for run in runs.selected(["seeds"]):
         if run.after:
             assert names.index(run.after) < names.index(run.name)
+    dagger = [r.name for r in runs.selected(["dagger"])]  # the curriculum 5x5, 20x20, then 10x10 and 15x15
+    assert dagger.index("dagger/5x5-ppo") < dagger.index("dagger/20x20-ppo") < dagger.index("dagger/10x10-ppo")
+    assert runs.run("dagger/15x15-ppo").after == "dagger/20x20-ppo"
     assert runs.run("extended-20x20") is runs.run("extended/20x20")
     with pytest.raises(KeyError, match="unknown; the runs are"):
         runs.run("7x7")
@@ -50,9 +53,13 @@ def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
     assert ablation.checkpoint_of(ablation.VARIANTS[2], tmp_path, "20x20") == tmp_path / "ablation/features/20x20.pt"
     assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
     assert training_seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
-    dagger_5x5, dagger = ablation.VARIANTS[-2:]  # the 5x5 DAgger policy, then its PPO at the ablation's scale
+    # the 5x5 DAgger policy; its PPO at 10x10; the 20x20 one (a row at 10x10 only); its PPO at the ablation's scale
+    dagger_5x5, from_5x5, dagger_20x20, dagger = ablation.VARIANTS[-4:]
     assert ablation.checkpoint_of(dagger_5x5, tmp_path, "20x20") == tmp_path / "dagger/5x5-ppo.pt"
+    assert ablation.checkpoint_of(from_5x5, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo-from-5x5.pt"
+    assert ablation.checkpoint_of(dagger_20x20, tmp_path, "10x10") == tmp_path / "dagger/20x20-ppo.pt"
     assert ablation.checkpoint_of(dagger, tmp_path, "20x20") == tmp_path / "dagger/20x20-ppo.pt"
+    assert ablation.checkpoint_of(dagger, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo.pt"
     with pytest.raises(FileNotFoundError, match="dagger/20x20-ppo.pt"):
         runs.policy_checkpoints("dagger", [(20, 20)], tmp_path)
     (tmp_path / "dagger/20x20-ppo.pt").parent.mkdir()
