@@ -13,7 +13,7 @@ from pathlib import Path
 
 from mrta.replication import paper
 from mrta.replication.baselines import METHODS, OURS
-from mrta.replication.paper_tables import DAGGER
+from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
 from mrta.stats import compared, read_table
 
 FLAT_TOLERANCE = 0.15
@@ -225,6 +225,10 @@ def claim_o4(dagger_rows: list[dict]) -> Claim:
     return Claim("O4", statement, ok, "; ".join(lines))
 
 
+SEED_POLICY_NAMES = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
+"""The learned policies as the seed summary names them (the seed table's keys are its ``policy`` column)."""
+
+
 def seed_summary(rows: list[dict]) -> str:
     """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
     its seeds beat the strongest classical scheduler."""
@@ -232,8 +236,9 @@ def seed_summary(rows: list[dict]) -> str:
     for row in rows:
         if row["seed"] != "all":
             continue
+        name = SEED_POLICY_NAMES.get(row["policy"], row["policy"])
         parts.append(
-            f"{row['policy']} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
+            f"{name} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
             f"{100 * float(row['vs_best']):+.1f}% vs {row['best_classical']}, {row['seeds_better']} of "
             f"{row['seeds']} seeds better)"
         )

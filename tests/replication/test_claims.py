@@ -75,7 +75,7 @@ def test_seed_summary_reads_the_spread_rows_only():
     text = claims.seed_summary(rows)
     assert text == (
         "at 20x20, the mean over training seeds with a 95% t-interval over seeds: "
-        "extended 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
+        "extended policy 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
     )
     assert claims.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
 
