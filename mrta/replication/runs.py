@@ -28,8 +28,9 @@ Groups:
 * ``dagger`` (ours): the extended network, three times as wide, taught from scratch by the
   noise-free search (``rollout_nominal``, soft labels) on its own states without noise (DAgger;
   4 episodes on each of two instances per iteration), then (``-ppo``) the extended recipe's PPO
-  continuation on the calibrated model, at 5x5 and (from that 5x5 run) at 10x10, 15x15 and
-  20x20; and three runs stopped early that fine-tuned the extended policy itself.
+  continuation on the calibrated model, at 5x5, at 20x20 from that 5x5 run, and at 10x10 and
+  15x15 from the 20x20 one (their runs from the 5x5 one kept as ``-ppo-from-5x5``); three runs
+  stopped early that fine-tuned the extended policy itself; and a gentler PPO probe at 10x10.
 """
 
 from __future__ import annotations
@@ -213,6 +214,11 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     for s in DAGGER_DOWNWARD_SCALES:
         recipe = continued(s, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50)
         runs.append(Run(f"dagger/{s}-ppo", "dagger", recipe))
+    # Not shipped, a probe: at 10x10 that PPO made the validation worse from its first iterations; the same with
+    # a tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
+    gentle = dict(entropy_start=0.005, entropy_end=0.005, learning_rate=3e-4)
+    recipe = continued("10x10", "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **gentle)
+    runs.append(Run("dagger/10x10-ppo-gentle", "dagger", recipe))
     # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
     # stage, 0.5 h on two cores, is not repeated per seed).
     for seed in TRAINING_SEEDS:
