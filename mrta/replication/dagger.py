@@ -3,9 +3,9 @@ decision time, without noise and with the calibrated noise.
 
 The ``dagger`` runs of the registry teach the extended policy the noise-free rollout search
 (:class:`~mrta.schedulers.rollout.NominalRollout`) on the policy's own states without noise, then continue with
-PPO on the calibrated model (``-ppo``; at 10x10 and above, PPO there from the 5x5 policy). The search is
-``rollout``: without noise the exact rollout (the teacher), with noise its Monte Carlo version; under noise the
-teacher itself (``rollout_nominal``) is shown too, to tell how good a label it gives there, and the clairvoyant
+PPO on the calibrated model (``-ppo``; at 20x20 from the 5x5 policy, at 10x10 and 15x15 from the 20x20 one). The
+search is ``rollout``: without noise the exact rollout (the teacher), with noise its Monte Carlo version; under noise
+the teacher itself (``rollout_nominal``) is shown too, to tell how good a label it gives there, and the clairvoyant
 rollout (:mod:`mrta.replication.headroom`), to tell how much room there is. :func:`sweep` puts the 20x20 DAgger
 policy on Figure 4's sizes beside ``srpt`` and the extended policy.
 """

@@ -209,16 +209,17 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     for s in DAGGER_PPO_SCALES:
         name = f"dagger/{s}-ppo-from-5x5" if s in DAGGER_DOWNWARD_SCALES else f"dagger/{s}-ppo"
         runs.append(Run(name, "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
-    # Below 20x20 the shipped runs continue the 20x20 one. Their validation set is five times the usual: on 10
-    # instances the runs' differences (tenths of a percent) are within the noise of the selection itself.
-    for s in DAGGER_DOWNWARD_SCALES:
-        recipe = continued(s, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50)
-        runs.append(Run(f"dagger/{s}-ppo", "dagger", recipe))
+
+    def downward(scale: str, **changes) -> TrainConfig:
+        """The extended recipe's PPO at ``scale`` from the 20x20 DAgger policy. The validation set is five times the
+        usual: on 10 instances the runs' differences (tenths of a percent) are within the selection's own noise."""
+        return continued(scale, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **changes)
+
+    runs += [Run(f"dagger/{s}-ppo", "dagger", downward(s)) for s in DAGGER_DOWNWARD_SCALES]
     # Not shipped, a probe: at 10x10 that PPO made the validation worse from its first iterations; the same with
     # a tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
     gentle = dict(entropy_start=0.005, entropy_end=0.005, learning_rate=3e-4)
-    recipe = continued("10x10", "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **gentle)
-    runs.append(Run("dagger/10x10-ppo-gentle", "dagger", recipe))
+    runs.append(Run("dagger/10x10-ppo-gentle", "dagger", downward("10x10", **gentle)))
     # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
     # stage, 0.5 h on two cores, is not repeated per seed).
     for seed in TRAINING_SEEDS:
