@@ -220,6 +220,19 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # a tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
     gentle = dict(entropy_start=0.005, entropy_end=0.005, learning_rate=3e-4)
     runs.append(Run("dagger/10x10-ppo-gentle", "dagger", downward("10x10", **gentle)))
+    # A probe for the scale short of 3%: the 20x20 policy taught again by the search, at 10x10 on its own states
+    # (40 labelled states per episode: a label costs about 0.2 s there), then the same PPO.
+    relabel = dict(init_from=str(CHECKPOINTS / "dagger/20x20-ppo.pt"), imitation_iterations=60, iterations=60,
+                   instances_per_iteration=1, imitation_labels=40, learning_rate=3e-4, validation_instances=20)  # fmt: skip
+    runs.append(Run("dagger/10x10", "dagger", dagger("10x10", **relabel)))
+    runs.append(Run("dagger/5x5-from-20x20", "dagger", dagger("5x5", **relabel)))
+    after_dagger = continued("10x10", "dagger/10x10", policy=DAGGER_POLICY, validation_instances=50)
+    runs.append(Run("dagger/10x10-ppo-after-dagger", "dagger", after_dagger))
+    runs.append(Run("dagger/10x10-ppo-gentle-after-dagger", "dagger", replace(after_dagger, **gentle)))
+    # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
+    # at the entropy bonus it ended with (0.005), validated on 50 instances.
+    longer = dict(policy=DAGGER_POLICY, entropy_start=0.005, entropy_end=0.005, validation_instances=50)
+    runs.append(Run("dagger/20x20-ppo-longer", "dagger", continued("20x20", "dagger/20x20-ppo", **longer)))
     # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
     # stage, 0.5 h on two cores, is not repeated per seed).
     for seed in TRAINING_SEEDS:
