@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 from mrta.evaluate import run_episode
 from mrta.generate import instance_set
+from mrta.nn.policy import PolicyConfig
+from mrta.replication.runs import DAGGER_POLICY
 from mrta.schedulers import make_scheduler
 
 
@@ -56,17 +58,16 @@ class DecisionBenchmark:
     robots: int
     groups: int
     target_ms: float
-    extended: bool = False
-    """Time the extended policy (decision features and srpt's advice) instead of the paper's network."""
-    channels: int = 32
-    """Width of the embeddings and of every MLP's hidden layers (the DAgger policy's network is 96 wide)."""
+    policy: PolicyConfig = PolicyConfig()
+    """The network timed (its weights do not change its cost)."""
 
 
+EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
 DECISION_BENCHMARKS = (
     DecisionBenchmark("paper policy decision 20x20", 20, 20, 1.5),
     DecisionBenchmark("paper policy decision 20 robots x 80 groups", 20, 80, 3.0),
-    DecisionBenchmark("extended policy decision 20x20", 20, 20, 2.0, extended=True),
-    DecisionBenchmark("DAgger policy decision 20x20 (96 wide)", 20, 20, 2.0, extended=True, channels=96),
+    DecisionBenchmark("extended policy decision 20x20", 20, 20, 2.0, EXTENDED_POLICY),
+    DecisionBenchmark("DAgger policy decision 20x20 (96 wide)", 20, 20, 2.0, DAGGER_POLICY),
 )
 
 TRAINING_TARGET = 1000.0
@@ -80,13 +81,11 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     The network's weights do not change its cost, so a freshly initialised policy is timed."""
     import torch
 
-    from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    width = dict(embed_channels=bench.channels, hidden_channels=bench.channels)
-    config = PolicyConfig(decision_features=bench.extended, rule_advice=bench.extended, **width)
-    policy = PolicyScheduler(SchedulingPolicy(config))
+    policy = PolicyScheduler(SchedulingPolicy(bench.policy))
     baseline = make_scheduler("mininterfere")
     instances = instance_set("test", bench.robots, bench.groups, episodes)
     run_episode(instances[0], policy, seed=0, record_schedule=False)  # warm-up
@@ -102,18 +101,21 @@ SEARCH_RATIO_TARGET = 0.1
 """A learned policy that amortizes the search may take at most a tenth of the search's time per decision."""
 
 
-def time_search_decisions(robots: int, groups: int, episodes: int) -> tuple[float, float]:
-    """Median time of one noise-free ``rollout`` decision and of one extended-policy decision (ms), on the same test
-    episodes without noise, one thread (the policy's weights do not change its cost, so a fresh one is timed)."""
+def time_search_decisions(
+    robots: int, groups: int, episodes: int, network: PolicyConfig = DAGGER_POLICY
+) -> tuple[float, float]:
+    """Median time of one noise-free ``rollout`` decision and of one decision of the policy that amortizes it (ms;
+    by default the DAgger policy's network), on the same test episodes without noise, one thread (the policy's
+    weights do not change its cost, so a fresh one is timed)."""
     import torch
 
     from mrta.execution import ExecutionModel
-    from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
     model = ExecutionModel().nominal()
-    policy = PolicyScheduler(SchedulingPolicy(PolicyConfig(decision_features=True, rule_advice=True)))
+    policy = PolicyScheduler(SchedulingPolicy(network))
     search = make_scheduler("rollout")
     instances = instance_set("test", robots, groups, episodes)
     out = []
@@ -210,7 +212,7 @@ def main(repeats: int = 30) -> int:
         search_ms, policy_ms = time_search_decisions(robots, groups, episodes=max(2, repeats // 10))
         ratio = policy_ms / search_ms
         verdict = "meets target" if ratio <= SEARCH_RATIO_TARGET else "MISSES target"
-        print(f"{f'extended policy vs rollout search {robots}x{groups}':<46}{search_ms:>12.2f}{policy_ms:>10.3f}"
+        print(f"{f'DAgger policy vs rollout search {robots}x{groups}':<46}{search_ms:>12.2f}{policy_ms:>10.3f}"
               f"{ratio:>8.3f}{SEARCH_RATIO_TARGET:>8.2f}  {verdict}")  # fmt: skip
     print()
     steps, seconds = training_throughput(20, 20)

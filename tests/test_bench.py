@@ -3,6 +3,8 @@
 Each was once broken only in ``make bench`` itself: the training throughput's config stopped validating when
 ``validate_every`` gained its ceiling, and nothing else ran it."""
 
+from dataclasses import replace
+
 from mrta import bench
 
 
@@ -12,10 +14,11 @@ def test_training_throughput_runs_a_tiny_training():
 
 
 def test_policy_and_search_decisions_are_timed():
-    tiny = bench.DecisionBenchmark("tiny", 3, 3, target_ms=1.0, extended=True, channels=8)
+    narrow = replace(bench.EXTENDED_POLICY, embed_channels=8, hidden_channels=8)
+    tiny = bench.DecisionBenchmark("tiny", 3, 3, 1.0, narrow)
     policy_ms, baseline_ms = bench.time_policy_decisions(tiny, episodes=1)
     assert policy_ms > 0 and baseline_ms > 0
-    search_ms, policy_ms = bench.time_search_decisions(3, 3, episodes=1)
+    search_ms, policy_ms = bench.time_search_decisions(3, 3, episodes=1, network=narrow)
     assert search_ms > 0 and policy_ms > 0
 
 

@@ -1,4 +1,4 @@
-"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O4), from the result files.
+"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O5), from the result files.
 
 Each claim has a stated criterion; the judgement says *reproduced* (ours: *holds*) or not,
 with the measured numbers. Nothing here is typed by hand: it is all read from the tables
@@ -13,6 +13,8 @@ from pathlib import Path
 
 from mrta.replication import paper
 from mrta.replication.baselines import METHODS, OURS
+from mrta.replication.dagger import SEARCH, TEACHER
+from mrta.replication.headroom import CLAIRVOYANT
 from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
 from mrta.stats import compared, read_table
 
@@ -225,6 +227,39 @@ def claim_o4(dagger_rows: list[dict]) -> Claim:
     return Claim("O4", statement, ok, "; ".join(lines))
 
 
+SEARCH_MARGIN = 0.015
+"""O5: how close to the rollout search a learned policy must come without noise (the issue of the learned scheduler)."""
+SEARCH_TIME_RATIO = 0.1
+"""O5: the most of the search's decision time it may take."""
+NOT_LEARNED = ("srpt", SEARCH, TEACHER, CLAIRVOYANT)
+"""The rows of ``dagger.csv`` that are not learned policies."""
+
+
+def claim_o5(dagger_rows: list[dict]) -> Claim:
+    """Ours: without noise, at every scale where the rollout search ran, a learned policy comes within
+    :data:`SEARCH_MARGIN` of it in at most :data:`SEARCH_TIME_RATIO` of its decision time (``dagger.csv``). The
+    evidence names, per scale, the learned row closest to the search and how many rows it was chosen from: chosen on
+    the test set, so a narrow pass deserves a second look."""
+    statement = (
+        f"Without noise, a learned policy (ours) is within {100 * SEARCH_MARGIN:.1f}% of the rollout search at every "
+        f"scale where the search runs, in at most a tenth of its decision time (criterion: mean paired difference at "
+        f"or below +{100 * SEARCH_MARGIN:.1f}% and decision-time ratio at or below {SEARCH_TIME_RATIO})."
+    )
+    rows = [r for r in dagger_rows if r["setting"] == "no noise" and r["method"] not in NOT_LEARNED
+            and r.get("vs_rollout")]  # fmt: skip
+    if not rows:
+        return Claim("O5", statement, False, "no learned policy beside the search")
+    lines, ok = [], True
+    for scale in dict.fromkeys(r["scale"] for r in rows):
+        here = [r for r in rows if r["scale"] == scale]
+        best = min(here, key=lambda r: float(r["vs_rollout"]))
+        rel, half, ratio = (float(best[k]) for k in ("vs_rollout", "vs_rollout_ci95", "time_vs_rollout"))
+        ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
+        lines.append(f"{scale}: {best['method']} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
+                     f"(the closest of {len(here)} learned rows)")  # fmt: skip
+    return Claim("O5", statement, ok, "; ".join(lines))
+
+
 SEED_POLICY_NAMES = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
 """The learned policies as the seed summary names them (the seed table's keys are its ``policy`` column)."""
 
@@ -274,7 +309,8 @@ def our_claims(results: Path) -> list[Claim]:
     sweep = read_table(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
     found = [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
     if (results / "dagger.csv").exists():
-        found.append(claim_o4(read_table(results / "dagger.csv")))
+        dagger_rows = read_table(results / "dagger.csv")
+        found += [claim_o4(dagger_rows), claim_o5(dagger_rows)]
     return [replace(c, ours=True) for c in found]
 
 

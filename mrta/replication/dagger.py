@@ -3,11 +3,12 @@ decision time, without noise and with the calibrated noise.
 
 The ``dagger`` runs of the registry teach the extended policy the noise-free rollout search
 (:class:`~mrta.schedulers.rollout.NominalRollout`) on the policy's own states without noise, then continue with
-PPO on the calibrated model (``-ppo``; at 20x20 from the 5x5 policy, at 10x10 and 15x15 from the 20x20 one). The
-search is ``rollout``: without noise the exact rollout (the teacher), with noise its Monte Carlo version; under noise
-the teacher itself (``rollout_nominal``) is shown too, to tell how good a label it gives there, and the clairvoyant
-rollout (:mod:`mrta.replication.headroom`), to tell how much room there is. :func:`sweep` puts the 20x20 DAgger
-policy on Figure 4's sizes beside ``srpt`` and the extended policy.
+PPO on the calibrated model (``-ppo``; at 20x20 from the 5x5 policy, at 15x15 from the 20x20 one, at 10x10 from the
+20x20 one taught again by the search there). The search is ``rollout``: without noise the exact rollout (the
+teacher), with noise its Monte Carlo version; under noise the teacher itself (``rollout_nominal``) is shown too, to
+tell how good a label it gives there, and the clairvoyant rollout (:mod:`mrta.replication.headroom`), to tell how
+much room there is. :func:`sweep` puts the 20x20 DAgger policy on Figure 4's sizes beside ``srpt`` and the extended
+policy.
 """
 
 from __future__ import annotations
@@ -33,13 +34,17 @@ POLICIES = {
     "dagger_hard_labels": "dagger/{}-hard-labels",
     "dagger_noisy_states": "dagger/{}-noisy-states",
     "dagger": "dagger/{}",
+    "dagger_continued": "dagger/{}-continued",
+    "dagger_from_20x20": "dagger/{}-from-20x20",
     "dagger_ppo_from_5x5": "dagger/{}-ppo-from-5x5",
+    "dagger_ppo_from_20x20": "dagger/{}-ppo-from-20x20",
     DAGGER: "dagger/{}-ppo",
 }
 """The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
-runs that fine-tuned it (stopped early), the wider network taught from scratch, and its PPO continuation (at 20x20,
-the 5x5 one continued by PPO at that scale; at 10x10 and 15x15, the 20x20 one continued there, beside the 5x5 one
-continued there)."""
+runs that fine-tuned it (stopped early), the wider network taught from scratch and that DAgger continued, the 20x20
+DAgger policy taught again by the search at a smaller scale, and the PPO continuations: at 20x20 the 5x5 one
+continued by PPO there; at 15x15 the 20x20 one; at 10x10 the 20x20 one taught again there, beside the PPO from the
+20x20 one and from the 5x5 one."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
@@ -50,8 +55,12 @@ LABELS = {
     "dagger_hard_labels": "the same with hard labels (ours; stopped early)",
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
+    "dagger_continued": "that DAgger continued, a third of the learning rate (ours)",
+    "dagger_from_20x20": "DAgger again at this scale from the DAgger policy of 20x20, no noise (ours)",
     "dagger_ppo_from_5x5": "DAgger (at 5x5), then PPO on the calibrated model at 5x5, then at this scale (ours)",
-    DAGGER: "DAgger policy: DAgger at 5x5, then PPO on the calibrated model (ours; at 10x10, 15x15 via the 20x20 one)",
+    "dagger_ppo_from_20x20": "the DAgger policy of 20x20, then PPO at this scale (ours)",
+    DAGGER: "DAgger policy: DAgger at 5x5, then PPO on the calibrated model (ours; at 15x15 via the 20x20 one, "
+    "at 10x10 via the 20x20 one taught again there)",
 }
 REFERENCES = ("srpt", SEARCH)
 

@@ -28,9 +28,12 @@ Groups:
 * ``dagger`` (ours): the extended network, three times as wide, taught from scratch by the
   noise-free search (``rollout_nominal``, soft labels) on its own states without noise (DAgger;
   4 episodes on each of two instances per iteration), then (``-ppo``) the extended recipe's PPO
-  continuation on the calibrated model, at 5x5, at 20x20 from that 5x5 run, and at 10x10 and
-  15x15 from the 20x20 one (their runs from the 5x5 one kept as ``-ppo-from-5x5``); three runs
-  stopped early that fine-tuned the extended policy itself; and a gentler PPO probe at 10x10.
+  continuation on the calibrated model, at 5x5, at 20x20 from that 5x5 run, at 15x15 from the
+  20x20 one, and at 10x10 from the 20x20 one taught again by the search at 10x10 (``-from-20x20``);
+  the runs they replaced kept (``-ppo-from-5x5``, ``10x10-ppo-from-20x20``); three runs stopped
+  early that fine-tuned the extended policy itself; and probes, not shipped: gentler PPO at 10x10,
+  the 20x20 policy taught again at 5x5, the 5x5 DAgger continued, and 80 more PPO iterations at
+  20x20 (``-longer``, stopped early).
 """
 
 from __future__ import annotations
@@ -57,6 +60,9 @@ DAGGER_DOWNWARD_SCALES = ("10x10", "15x15")
 """The scales whose shipped DAgger policy continues the 20x20 one instead (a curriculum 5x5, 20x20, then down): the
 20x20 policy, not trained at these scales, did as well as the runs there continued from 5x5 (-0.3% ± 0.5 against the
 10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-ppo-from-5x5``, in the ablation."""
+DAGGER_RELABELLED_SCALES = ("5x5", "10x10")
+"""The scales where the 20x20 DAgger policy is taught again by the search (``dagger/{scale}-from-20x20``); at 10x10
+the shipped policy continues that run, and the PPO from the 20x20 policy stays as ``dagger/10x10-ppo-from-20x20``."""
 DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
 """The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
 policy hardly changed its greedy decisions without noise; see notebook 09)."""
@@ -136,6 +142,10 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
                       "dagger/{scale}-ppo-from-5x5", DAGGER_DOWNWARD_SCALES), None, ()),
         (AblationStep("dagger-20x20", "instead: that 5x5 policy after PPO at 20x20; not trained at this scale",
                       "dagger/20x20-ppo", DAGGER_DOWNWARD_SCALES), None, ()),
+        (AblationStep("dagger-from-20x20", "+ PPO at this scale from that 20x20 policy",
+                      "dagger/{scale}-ppo-from-20x20", ("10x10",)), None, ()),
+        (AblationStep("dagger-relabelled", "instead: that 20x20 policy taught again by the search at this scale "
+                      "(DAgger, no noise)", "dagger/{scale}-from-20x20", ("10x10",)), None, ()),
         (AblationStep("dagger", "+ PPO at this scale from the policy above (the DAgger policy)",
                       "dagger/{scale}-ppo"), None, ()),
     ]  # fmt: skip
@@ -215,20 +225,27 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
         usual: on 10 instances the runs' differences (tenths of a percent) are within the selection's own noise."""
         return continued(scale, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **changes)
 
-    runs += [Run(f"dagger/{s}-ppo", "dagger", downward(s)) for s in DAGGER_DOWNWARD_SCALES]
-    # Not shipped, a probe: at 10x10 that PPO made the validation worse from its first iterations; the same with
-    # a tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
+    runs.append(Run("dagger/15x15-ppo", "dagger", downward("15x15")))
+    runs.append(Run("dagger/10x10-ppo-from-20x20", "dagger", downward("10x10")))
+    # At 10x10 that PPO made the validation worse from its first iterations. A probe, not shipped: the same with a
+    # tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
     gentle = dict(entropy_start=0.005, entropy_end=0.005, learning_rate=3e-4)
     runs.append(Run("dagger/10x10-ppo-gentle", "dagger", downward("10x10", **gentle)))
-    # A probe for the scale short of 3%: the 20x20 policy taught again by the search, at 10x10 on its own states
-    # (40 labelled states per episode: a label costs about 0.2 s there), then the same PPO.
+    # The shipped 10x10 policy: the 20x20 one taught again by the search on its own states at 10x10, without noise
+    # (40 labelled states per episode: a label costs about 0.2 s there), then the same PPO (best validation of the
+    # four PPO runs at 10x10 on the same 50 instances: 38414, against 38498 to 38606). At 5x5 the same start was
+    # worse than the DAgger stage from scratch (37598 against 37171 on 20 validation instances without noise), and
+    # that stage's DAgger continued at the smaller learning rate is a probe too.
     relabel = dict(init_from=str(CHECKPOINTS / "dagger/20x20-ppo.pt"), imitation_iterations=60, iterations=60,
-                   instances_per_iteration=1, imitation_labels=40, learning_rate=3e-4, validation_instances=20)  # fmt: skip
-    runs.append(Run("dagger/10x10", "dagger", dagger("10x10", **relabel)))
-    runs.append(Run("dagger/5x5-from-20x20", "dagger", dagger("5x5", **relabel)))
-    after_dagger = continued("10x10", "dagger/10x10", policy=DAGGER_POLICY, validation_instances=50)
-    runs.append(Run("dagger/10x10-ppo-after-dagger", "dagger", after_dagger))
-    runs.append(Run("dagger/10x10-ppo-gentle-after-dagger", "dagger", replace(after_dagger, **gentle)))
+                   instances_per_iteration=1, imitation_labels=40, learning_rate=3e-4,
+                   validation_instances=20)  # fmt: skip
+    runs += [Run(f"dagger/{s}-from-20x20", "dagger", dagger(s, **relabel)) for s in DAGGER_RELABELLED_SCALES]
+    after_dagger = continued("10x10", "dagger/10x10-from-20x20", policy=DAGGER_POLICY, validation_instances=50)
+    runs.append(Run("dagger/10x10-ppo", "dagger", after_dagger))
+    runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", replace(after_dagger, **gentle)))
+    refine = dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"), imitation_iterations=60, iterations=60,
+                  learning_rate=3e-4, validation_instances=20)  # fmt: skip
+    runs.append(Run("dagger/5x5-continued", "dagger", dagger("5x5", **refine)))
     # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
     # at the entropy bonus it ended with (0.005), validated on 50 instances.
     longer = dict(policy=DAGGER_POLICY, entropy_start=0.005, entropy_end=0.005, validation_instances=50)

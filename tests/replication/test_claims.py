@@ -93,3 +93,19 @@ def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
     assert not claims.claim_o4([row("5x5", -0.01, 0.02), *met[1:]]).reproduced  # 5x5 a tie
     assert not claims.claim_o4(met[:3]).reproduced  # a scale missing
     assert claims.claim_o4(others).evidence == "no DAgger results"
+
+
+def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_scale():
+    def row(scale, method, rel, ratio, setting="no noise"):
+        return {"setting": setting, "scale": scale, "method": method, "vs_rollout": str(rel),
+                "vs_rollout_ci95": "0.007", "time_vs_rollout": str(ratio)}  # fmt: skip
+
+    near = [row("5x5", "dagger", 0.026, 0.1), row("5x5", "dagger_ppo", 0.014, 0.09), row("10x10", "dagger", 0.0, 0.05)]
+    others = [row("5x5", "srpt", 0.04, 0.01), row("10x10", "dagger", 0.03, 0.05, setting="calibrated noise"),
+              {"setting": "no noise", "scale": "15x15", "method": "dagger", "vs_rollout": ""}]  # fmt: skip
+    judged = claims.claim_o5(near + others)
+    assert judged.reproduced and "5x5: dagger_ppo +1.4% ± 0.7, time ratio 0.090 (the closest of 2" in judged.evidence
+    assert "15x15" not in judged.evidence and "srpt" not in judged.evidence
+    assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
+    assert not claims.claim_o5([row("10x10", "dagger", 0.0, 0.2)]).reproduced  # too slow
+    assert claims.claim_o5(others).evidence == "no learned policy beside the search"

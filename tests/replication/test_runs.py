@@ -53,11 +53,15 @@ def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
     assert ablation.checkpoint_of(ablation.VARIANTS[2], tmp_path, "20x20") == tmp_path / "ablation/features/20x20.pt"
     assert training_seeds.checkpoint_of("extended", 2, tmp_path, "20x20") == tmp_path / "seeds/extended/20x20-seed2.pt"
     assert training_seeds.checkpoint_of("policy", 0, tmp_path, "20x20") == tmp_path / "20x20.pt"
-    # the 5x5 DAgger policy; its PPO at 10x10; the 20x20 one (a row at 10x10 only); its PPO at the ablation's scale
-    dagger_5x5, from_5x5, dagger_20x20, dagger = ablation.VARIANTS[-4:]
+    # the 5x5 DAgger policy; its PPO at 10x10; the 20x20 one, its PPO at 10x10, it taught again at 10x10 (rows at
+    # 10x10 only); the DAgger policy at the ablation's scale
+    dagger_5x5, from_5x5, dagger_20x20, from_20x20, relabelled, dagger = ablation.VARIANTS[-6:]
     assert ablation.checkpoint_of(dagger_5x5, tmp_path, "20x20") == tmp_path / "dagger/5x5-ppo.pt"
     assert ablation.checkpoint_of(from_5x5, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo-from-5x5.pt"
     assert ablation.checkpoint_of(dagger_20x20, tmp_path, "10x10") == tmp_path / "dagger/20x20-ppo.pt"
+    assert ablation.checkpoint_of(from_20x20, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo-from-20x20.pt"
+    assert ablation.checkpoint_of(relabelled, tmp_path, "10x10") == tmp_path / "dagger/10x10-from-20x20.pt"
+    assert not from_20x20.applies("20x20") and not relabelled.applies("15x15")
     assert ablation.checkpoint_of(dagger, tmp_path, "20x20") == tmp_path / "dagger/20x20-ppo.pt"
     assert ablation.checkpoint_of(dagger, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo.pt"
     with pytest.raises(FileNotFoundError, match="dagger/20x20-ppo.pt"):
