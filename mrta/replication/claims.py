@@ -13,6 +13,7 @@ from pathlib import Path
 
 from mrta.replication import paper
 from mrta.replication.baselines import METHODS, OURS
+from mrta.replication.dagger import LABELS as DAGGER_LABELS
 from mrta.replication.dagger import SEARCH, TEACHER
 from mrta.replication.headroom import CLAIRVOYANT
 from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
@@ -255,7 +256,8 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
         best = min(here, key=lambda r: float(r["vs_rollout"]))
         rel, half, ratio = (float(best[k]) for k in ("vs_rollout", "vs_rollout_ci95", "time_vs_rollout"))
         ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
-        lines.append(f"{scale}: {best['method']} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
+        name = DAGGER_LABELS.get(best["method"], best["method"])
+        lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
     return Claim("O5", statement, ok, "; ".join(lines))
 

@@ -57,12 +57,12 @@ DAGGER_SCALES = ("5x5",)
 DAGGER_PPO_SCALES = ("10x10", "15x15", "20x20")
 """The scales whose DAgger policy is the 5x5 one continued by PPO there (no DAgger stage of their own)."""
 DAGGER_DOWNWARD_SCALES = ("10x10", "15x15")
-"""The scales whose shipped DAgger policy continues the 20x20 one instead (a curriculum 5x5, 20x20, then down): the
-20x20 policy, not trained at these scales, did as well as the runs there continued from 5x5 (-0.3% ± 0.5 against the
-10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-ppo-from-5x5``, in the ablation."""
-DAGGER_RELABELLED_SCALES = ("5x5", "10x10")
-"""The scales where the 20x20 DAgger policy is taught again by the search (``dagger/{scale}-from-20x20``); at 10x10
-the shipped policy continues that run, and the PPO from the 20x20 policy stays as ``dagger/10x10-ppo-from-20x20``."""
+"""The scales whose shipped DAgger policy descends from the 20x20 one instead (a curriculum 5x5, 20x20, then down):
+the 20x20 policy, not trained at these scales, did as well as the runs there continued from 5x5 (-0.3% ± 0.5 against
+the 10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-ppo-from-5x5``, in the ablation."""
+DAGGER_RELABELLED_SCALES = ("10x10",)
+"""Of those, the scales where the 20x20 policy is first taught again by the search (``dagger/{scale}-from-20x20``),
+then continued by PPO; the PPO from the 20x20 policy itself stays as ``dagger/{scale}-ppo-from-20x20``."""
 DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
 """The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
 policy hardly changed its greedy decisions without noise; see notebook 09)."""
@@ -143,9 +143,9 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
         (AblationStep("dagger-20x20", "instead: that 5x5 policy after PPO at 20x20; not trained at this scale",
                       "dagger/20x20-ppo", DAGGER_DOWNWARD_SCALES), None, ()),
         (AblationStep("dagger-from-20x20", "+ PPO at this scale from that 20x20 policy",
-                      "dagger/{scale}-ppo-from-20x20", ("10x10",)), None, ()),
+                      "dagger/{scale}-ppo-from-20x20", DAGGER_RELABELLED_SCALES), None, ()),
         (AblationStep("dagger-relabelled", "instead: that 20x20 policy taught again by the search at this scale "
-                      "(DAgger, no noise)", "dagger/{scale}-from-20x20", ("10x10",)), None, ()),
+                      "(DAgger, no noise)", "dagger/{scale}-from-20x20", DAGGER_RELABELLED_SCALES), None, ()),
         (AblationStep("dagger", "+ PPO at this scale from the policy above (the DAgger policy)",
                       "dagger/{scale}-ppo"), None, ()),
     ]  # fmt: skip
@@ -225,24 +225,30 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
         usual: on 10 instances the runs' differences (tenths of a percent) are within the selection's own noise."""
         return continued(scale, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **changes)
 
-    runs.append(Run("dagger/15x15-ppo", "dagger", downward("15x15")))
-    runs.append(Run("dagger/10x10-ppo-from-20x20", "dagger", downward("10x10")))
+    for s in DAGGER_DOWNWARD_SCALES:
+        name = f"dagger/{s}-ppo-from-20x20" if s in DAGGER_RELABELLED_SCALES else f"dagger/{s}-ppo"
+        runs.append(Run(name, "dagger", downward(s)))
     # At 10x10 that PPO made the validation worse from its first iterations. A probe, not shipped: the same with a
     # tenth of the entropy bonus and a third of the learning rate, for a start that already plays well.
     gentle = dict(entropy_start=0.005, entropy_end=0.005, learning_rate=3e-4)
     runs.append(Run("dagger/10x10-ppo-gentle", "dagger", downward("10x10", **gentle)))
     # The shipped 10x10 policy: the 20x20 one taught again by the search on its own states at 10x10, without noise
     # (40 labelled states per episode: a label costs about 0.2 s there), then the same PPO (best validation of the
-    # four PPO runs at 10x10 on the same 50 instances: 38414, against 38498 to 38606). At 5x5 the same start was
-    # worse than the DAgger stage from scratch (37598 against 37171 on 20 validation instances without noise), and
-    # that stage's DAgger continued at the smaller learning rate is a probe too.
+    # four PPO runs at 10x10 on the same 50 instances: 38414, against 38498 to 38606). Probes: the same at 5x5, where
+    # it was worse than the DAgger stage from scratch (37598 against 37171 on 20 validation instances without noise),
+    # and that stage's DAgger continued at the smaller learning rate.
     relabel = dict(init_from=str(CHECKPOINTS / "dagger/20x20-ppo.pt"), imitation_iterations=60, iterations=60,
                    instances_per_iteration=1, imitation_labels=40, learning_rate=3e-4,
                    validation_instances=20)  # fmt: skip
-    runs += [Run(f"dagger/{s}-from-20x20", "dagger", dagger(s, **relabel)) for s in DAGGER_RELABELLED_SCALES]
-    after_dagger = continued("10x10", "dagger/10x10-from-20x20", policy=DAGGER_POLICY, validation_instances=50)
-    runs.append(Run("dagger/10x10-ppo", "dagger", after_dagger))
-    runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", replace(after_dagger, **gentle)))
+    runs += [Run(f"dagger/{s}-from-20x20", "dagger", dagger(s, **relabel)) for s in ("5x5", *DAGGER_RELABELLED_SCALES)]
+
+    def after_taught_again(scale: str, **changes) -> TrainConfig:
+        """The same PPO from the 20x20 policy taught again at ``scale``."""
+        start = f"dagger/{scale}-from-20x20"
+        return continued(scale, start, policy=DAGGER_POLICY, validation_instances=50, **changes)
+
+    runs += [Run(f"dagger/{s}-ppo", "dagger", after_taught_again(s)) for s in DAGGER_RELABELLED_SCALES]
+    runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", after_taught_again("10x10", **gentle)))
     refine = dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"), imitation_iterations=60, iterations=60,
                   learning_rate=3e-4, validation_instances=20)  # fmt: skip
     runs.append(Run("dagger/5x5-continued", "dagger", dagger("5x5", **refine)))
@@ -250,8 +256,8 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # at the entropy bonus it ended with (0.005), validated on 50 instances.
     longer = dict(policy=DAGGER_POLICY, entropy_start=0.005, entropy_end=0.005, validation_instances=50)
     runs.append(Run("dagger/20x20-ppo-longer", "dagger", continued("20x20", "dagger/20x20-ppo", **longer)))
-    # Its training seeds at 20x20 are those of that last PPO stage: they start from the same 5x5 policy (the DAgger
-    # stage, 0.5 h on two cores, is not repeated per seed).
+    # The DAgger policy's training seeds at 20x20 are those of its last PPO stage: they start from the same 5x5
+    # policy (the DAgger stage, 0.5 h on two cores, is not repeated per seed).
     for seed in TRAINING_SEEDS:
         recipe = continued(SEED_SCALE, "dagger/5x5-ppo", policy=DAGGER_POLICY, seed=seed)
         runs.append(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", recipe))

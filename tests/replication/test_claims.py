@@ -104,8 +104,9 @@ def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_sca
     others = [row("5x5", "srpt", 0.04, 0.01), row("10x10", "dagger", 0.03, 0.05, setting="calibrated noise"),
               {"setting": "no noise", "scale": "15x15", "method": "dagger", "vs_rollout": ""}]  # fmt: skip
     judged = claims.claim_o5(near + others)
-    assert judged.reproduced and "5x5: dagger_ppo +1.4% ± 0.7, time ratio 0.090 (the closest of 2" in judged.evidence
-    assert "15x15" not in judged.evidence and "srpt" not in judged.evidence
+    assert judged.reproduced and "5x5: DAgger policy: DAgger at 5x5" in judged.evidence
+    assert "+1.4% ± 0.7, time ratio 0.090 (the closest of 2 learned rows)" in judged.evidence
+    assert "15x15:" not in judged.evidence and "SRPT" not in judged.evidence
     assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
     assert not claims.claim_o5([row("10x10", "dagger", 0.0, 0.2)]).reproduced  # too slow
     assert claims.claim_o5(others).evidence == "no learned policy beside the search"
