@@ -7,7 +7,8 @@ too). ``mrta train --runs GROUP ...`` and the Makefile's train targets train the
 group (or named runs) into their checkpoints, each after the run it continues
 (``init_from``), resuming where each stopped. The tables (the ablation, the training
 seeds) and the notebooks read their checkpoints from here; nothing else lists runs or paths.
-Adding a run is one entry in :func:`_registry`.
+Adding a run is one entry in :func:`_registry`. The module is longer than most because every run, probes
+included, is written out here with the reason it exists: split, the one list would become two.
 
 Groups:
 
