@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from mrta.evaluate import run_episode
 from mrta.generate import instance_set
 from mrta.nn.policy import PolicyConfig
-from mrta.replication.runs import DAGGER_POLICY
+from mrta.replication.runs import DAGGER_POLICY, EXTENDED_POLICY
 from mrta.schedulers import make_scheduler
 
 
@@ -62,7 +62,6 @@ class DecisionBenchmark:
     """The network timed (its weights do not change its cost)."""
 
 
-EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
 DECISION_BENCHMARKS = (
     DecisionBenchmark("paper policy decision 20x20", 20, 20, 1.5),
     DecisionBenchmark("paper policy decision 20 robots x 80 groups", 20, 80, 3.0),

@@ -64,7 +64,9 @@ the 10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-
 DAGGER_RELABELLED_SCALES = ("10x10",)
 """Of those, the scales where the 20x20 policy is first taught again by the search (``dagger/{scale}-from-20x20``),
 then continued by PPO; the PPO from the 20x20 policy itself stays as ``dagger/{scale}-ppo-from-20x20``."""
-DAGGER_POLICY = PolicyConfig(embed_channels=96, hidden_channels=96, decision_features=True, rule_advice=True)
+EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
+"""The extended policy's network (ours): the paper's with the decision features and srpt's advice."""
+DAGGER_POLICY = replace(EXTENDED_POLICY, embed_channels=96, hidden_channels=96)
 """The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
 policy hardly changed its greedy decisions without noise; see notebook 09)."""
 TRAINING_SEEDS = (1, 2)
@@ -115,7 +117,6 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
     """The ablation's rows, in order, each with its recipe at a scale (``None``: a run listed elsewhere) and the
     scales it is trained at. Adding an ablation run is one row here."""
     features = PolicyConfig(decision_features=True)
-    advice = PolicyConfig(decision_features=True, rule_advice=True)
 
     def warm_start_only(s: str) -> TrainConfig:  # the extended recipe's warm start alone, at this scale
         m = _square(s)
@@ -132,7 +133,7 @@ def _ablation(paper: dict[str, TrainConfig], extended: TrainConfig) -> list:
         (AblationStep("features-srpt", "+ imitation of srpt instead of MinInterfere", "ablation/features-srpt/{scale}"),
          lambda s: replace(paper[s], policy=features, imitation_expert="srpt"), ABLATION_SCALES),
         (AblationStep("advice-srpt", "+ srpt's advice as input (residual on the rule)", "ablation/advice-srpt/{scale}"),
-         lambda s: replace(paper[s], policy=advice, imitation_expert="srpt"), ABLATION_SCALES),
+         lambda s: replace(paper[s], policy=EXTENDED_POLICY, imitation_expert="srpt"), ABLATION_SCALES),
         (AblationStep("advice-srpt-imitation-only", "+ srpt's advice, cloning srpt only (40 iterations, no RL)",
                       "ablation/advice-srpt-imitation-only/{scale}"), warm_start_only, ABLATION_SCALES),
         (AblationStep("extended", "+ PPO, 16 rollouts, entropy 0.05 (the extended policy)", "extended/{scale}"),
@@ -166,7 +167,7 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
         entropy_end=0.005,
         entropy_decay_iterations=300,
         validate_every=10,
-        policy=PolicyConfig(decision_features=True, rule_advice=True),
+        policy=EXTENDED_POLICY,
     )
 
     def continued(scale: str, start: str, **changes) -> TrainConfig:
@@ -238,9 +239,9 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # four PPO runs at 10x10 on the same 50 instances: 38414, against 38498 to 38606). Probes: the same at 5x5, where
     # it was worse than the DAgger stage from scratch (37598 against 37171 on 20 validation instances without noise),
     # and that stage's DAgger continued at the smaller learning rate.
-    relabel = dict(init_from=str(CHECKPOINTS / "dagger/20x20-ppo.pt"), imitation_iterations=60, iterations=60,
-                   instances_per_iteration=1, imitation_labels=40, learning_rate=3e-4,
-                   validation_instances=20)  # fmt: skip
+    fine_tuning = dict(imitation_iterations=60, iterations=60, learning_rate=3e-4, validation_instances=20)
+    relabel = fine_tuning | dict(init_from=str(CHECKPOINTS / "dagger/20x20-ppo.pt"), instances_per_iteration=1,
+                                 imitation_labels=40)  # fmt: skip
     runs += [Run(f"dagger/{s}-from-20x20", "dagger", dagger(s, **relabel)) for s in ("5x5", *DAGGER_RELABELLED_SCALES)]
 
     def after_taught_again(scale: str, **changes) -> TrainConfig:
@@ -250,8 +251,7 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
 
     runs += [Run(f"dagger/{s}-ppo", "dagger", after_taught_again(s)) for s in DAGGER_RELABELLED_SCALES]
     runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", after_taught_again("10x10", **gentle)))
-    refine = dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"), imitation_iterations=60, iterations=60,
-                  learning_rate=3e-4, validation_instances=20)  # fmt: skip
+    refine = fine_tuning | dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"))
     runs.append(Run("dagger/5x5-continued", "dagger", dagger("5x5", **refine)))
     # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
     # at the entropy bonus it ended with (0.005), validated on 50 instances.
