@@ -35,16 +35,20 @@ POLICIES = {
     "dagger_noisy_states": "dagger/{}-noisy-states",
     "dagger": "dagger/{}",
     "dagger_continued": "dagger/{}-continued",
+    "dagger_batched": "dagger/{}-batched",
     "dagger_from_20x20": "dagger/{}-from-20x20",
+    "dagger_from_10x10": "dagger/{}-from-10x10",
     "dagger_ppo_from_5x5": "dagger/{}-ppo-from-5x5",
     "dagger_ppo_from_20x20": "dagger/{}-ppo-from-20x20",
     DAGGER: "dagger/{}-ppo",
+    "dagger_ppo_batched": "dagger/{}-ppo-batched",
 }
 """The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
-runs that fine-tuned it (stopped early), the wider network taught from scratch and that DAgger continued, the 20x20
-DAgger policy taught again by the search at a smaller scale, and the PPO continuations: at 20x20 the 5x5 one
-continued by PPO there; at 15x15 the 20x20 one; at 10x10 the 20x20 one taught again there, beside the PPO from the
-20x20 one and from the 5x5 one."""
+runs that fine-tuned it (stopped early), the wider network taught from scratch and that DAgger continued (twice), the
+20x20 DAgger policy and the 10x10 DAgger stage taught again by the search at a smaller scale, and the PPO
+continuations: at 20x20 the 5x5 one continued by PPO there; at 15x15 the 20x20 one; at 10x10 the 20x20 one taught
+again there, beside the PPO from the 20x20 one and from the 5x5 one, and the shipped one's PPO continued with larger
+batches."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
@@ -56,11 +60,14 @@ LABELS = {
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
     "dagger_continued": "that DAgger continued, a third of the learning rate (ours)",
+    "dagger_batched": "that continued again, four instances per iteration, a tenth of the learning rate (ours)",
     "dagger_from_20x20": "DAgger again at this scale from the DAgger policy of 20x20, no noise (ours)",
+    "dagger_from_10x10": "DAgger again at this scale from the 10x10 DAgger stage, no noise (ours)",
     "dagger_ppo_from_5x5": "DAgger (at 5x5), then PPO on the calibrated model at 5x5, then at this scale (ours)",
     "dagger_ppo_from_20x20": "the DAgger policy of 20x20, then PPO at this scale (ours)",
     DAGGER: "DAgger policy: DAgger at 5x5, then PPO on the calibrated model (ours; at 15x15 via the 20x20 one, "
     "at 10x10 via the 20x20 one taught again there)",
+    "dagger_ppo_batched": "that PPO continued, four instances per iteration, gentle settings (ours; stopped early)",
 }
 REFERENCES = ("srpt", SEARCH)
 

@@ -253,9 +253,10 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", after_taught_again("10x10", **gentle)))
     refine = fine_tuning | dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"))
     runs.append(Run("dagger/5x5-continued", "dagger", dagger("5x5", **refine)))
-    # Probes: the 10x10 DAgger stage, as good as the search there without noise, taught again at 5x5 the same way;
-    # and the shipped 10x10 PPO continued with four instances per iteration (8 episodes each) instead of one of 16,
-    # the gentle settings and 50 validation instances: its validation was still at its best at its last iteration.
+    # Probes: the 10x10 DAgger stage, as good as the search there without noise, taught again at 5x5 the same way
+    # (best validation 37150, against 37171 from scratch); and the shipped 10x10 PPO continued with four instances
+    # per iteration (8 episodes each) instead of one of 16, the gentle settings and 50 validation instances, for its
+    # validation was still at its best at its last iteration. Stopped at 56 of 80: 38444 to 38505 against 38414.
     relabel_10x10 = relabel | dict(init_from=str(CHECKPOINTS / "dagger/10x10-from-20x20.pt"))
     runs.append(Run("dagger/5x5-from-10x10", "dagger", dagger("5x5", **relabel_10x10)))
     batched = gentle | dict(instances_per_iteration=4, rollouts=8)
