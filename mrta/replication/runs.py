@@ -261,7 +261,8 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     runs.append(Run("dagger/5x5-from-10x10", "dagger", dagger("5x5", **relabel_10x10)))
     batched = gentle | dict(instances_per_iteration=4, rollouts=8)
     # And the best 5x5 DAgger stage on its validation set continued with four instances per iteration at a tenth of
-    # the first learning rate: from one iteration to the next its validation moved by up to 2%.
+    # the first learning rate: from one iteration to the next its validation moved by up to 2%. Stopped at 30 of
+    # 60: 37179 to 37416 against its start's 37081.
     runs.append(Run("dagger/5x5-batched", "dagger", dagger("5x5", **refine | dict(
         init_from=str(CHECKPOINTS / "dagger/5x5-continued.pt"), instances_per_iteration=4, learning_rate=1e-4))))
     batched_ppo = continued("10x10", "dagger/10x10-ppo", policy=DAGGER_POLICY, validation_instances=50, **batched)
