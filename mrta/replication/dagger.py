@@ -35,8 +35,7 @@ POLICIES = {
     "dagger_noisy_states": "dagger/{}-noisy-states",
     "dagger": "dagger/{}",
     "dagger_continued": "dagger/{}-continued",
-    "dagger_batched": "that continued again, 4 instances per iteration, a tenth of the first learning rate "
-    "(ours; stopped early)",
+    "dagger_batched": "dagger/{}-batched",
     "dagger_from_20x20": "dagger/{}-from-20x20",
     "dagger_from_10x10": "dagger/{}-from-10x10",
     "dagger_ppo_from_5x5": "dagger/{}-ppo-from-5x5",
@@ -61,7 +60,8 @@ LABELS = {
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
     "dagger_continued": "that DAgger continued, a third of the learning rate (ours)",
-    "dagger_batched": "that continued again, 4 instances per iteration, a tenth of its learning rate (ours; stopped early)",
+    "dagger_batched": "that continued again, 4 instances per iteration, a tenth of the first learning rate "
+    "(ours; stopped early)",
     "dagger_from_20x20": "DAgger again at this scale from the DAgger policy of 20x20, no noise (ours)",
     "dagger_from_10x10": "DAgger again at this scale from the 10x10 DAgger stage, no noise (ours)",
     "dagger_ppo_from_5x5": "DAgger (at 5x5), then PPO on the calibrated model at 5x5, then at this scale (ours)",

@@ -263,8 +263,9 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # And the best 5x5 DAgger stage on its validation set continued with four instances per iteration at a tenth of
     # the first learning rate: from one iteration to the next its validation moved by up to 2%. Stopped at 30 of
     # 60: 37179 to 37416 against its start's 37081.
-    runs.append(Run("dagger/5x5-batched", "dagger", dagger("5x5", **refine | dict(
-        init_from=str(CHECKPOINTS / "dagger/5x5-continued.pt"), instances_per_iteration=4, learning_rate=1e-4))))
+    refine_batched = refine | dict(init_from=str(CHECKPOINTS / "dagger/5x5-continued.pt"), instances_per_iteration=4,
+                                   learning_rate=1e-4)  # fmt: skip
+    runs.append(Run("dagger/5x5-batched", "dagger", dagger("5x5", **refine_batched)))
     batched_ppo = continued("10x10", "dagger/10x10-ppo", policy=DAGGER_POLICY, validation_instances=50, **batched)
     runs.append(Run("dagger/10x10-ppo-batched", "dagger", batched_ppo))
     # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
