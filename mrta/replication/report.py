@@ -43,16 +43,21 @@ def calibration_summary(results: Path) -> str:
 
 def training_summary(checkpoints: Path) -> str:
     """One line per shipped checkpoint of each policy and scale (the paper policy, at the paper's budget, the
-    extended and the DAgger policies): iterations, phases, training time."""
+    extended policy, and the DAgger policy with the DAgger stages it continues): iterations, phases, training
+    time."""
     lines = []
-    kinds = (("paper policy", "{}"), ("paper policy at the paper's budget (ours)", "paper-budget/{}"),
-             ("extended policy (ours)", "extended/{}"), ("DAgger policy, no noise (ours)", "dagger/{}"),
-             ("DAgger policy then PPO (ours)", "dagger/{}-ppo"))  # fmt: skip
-    for label, pattern in kinds:
-        for m, n in paper.SCALES:
-            name = pattern.format(f"{m}x{n}")
+    every = [f"{m}x{n}" for m, n in paper.SCALES]
+    kinds = (("paper policy", "{}", every), ("paper policy at the paper's budget (ours)", "paper-budget/{}", every),
+             ("extended policy (ours)", "extended/{}", every), ("DAgger stage, no noise (ours)", "dagger/{}", every),
+             ("DAgger stage from the 20x20 DAgger policy, no noise (ours)", "dagger/{}-from-20x20",
+              runs.DAGGER_RELABELLED_SCALES),
+             ("DAgger policy then PPO (ours)", "dagger/{}-ppo", every))  # fmt: skip
+    for label, pattern, scales in kinds:
+        for scale in scales:
+            name = pattern.format(scale)
             if name not in runs.RUNS:
                 continue
+            m, n = map(int, scale.split("x"))
             run, path = runs.run(name), runs.checkpoint_path(name, checkpoints)
             if not log_path(path).exists():
                 lines.append(f"- {label} {m}x{n}: no checkpoint")

@@ -39,3 +39,15 @@ def test_the_results_page_says_which_files_a_run_did_not_make(tmp_path, monkeypa
     page = report.markdown(tmp_path, "make reproduce", tmp_path)
     assert "TABLE ONE" in page and report.CONVENTION in page
     assert "*Not made by this run: no figure4.md.*" in page and "*Not made by this run: no figure4.png.*" in page
+
+
+def test_the_training_summary_names_every_stage_of_the_shipped_dagger_policies(tmp_path):
+    from mrta.replication import runs
+
+    summary = report.training_summary(runs.in_repository(runs.CHECKPOINTS))
+    stages = [line for line in summary.splitlines() if "DAgger stage" in line]
+    assert any(" 5x5: " in line for line in stages)  # the 5x5 stage the curriculum starts from
+    assert all(any(f" {s}: " in line and "20x20 DAgger policy" in line for line in stages)
+               for s in runs.DAGGER_RELABELLED_SCALES)  # fmt: skip
+    assert not any("5x5" in line and "20x20 DAgger policy" in line for line in stages)  # a probe, not shipped
+    assert report.training_summary(tmp_path).count("no checkpoint") == summary.count("\n") + 1
