@@ -95,6 +95,60 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     return statistics.median(policy_ms), statistics.median(baseline_ms)
 
 
+DECISION_STAGES = ("encoding", "cached embeddings", "embedding", "task head", "robot head")
+"""The stages of one greedy decision, in order (:func:`time_decision_stages`): the observation encoded as a graph,
+the unchanged tasks' embeddings looked up, the three levels of the encoder run on the others, then the two heads."""
+
+
+def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, float]:
+    """Median time (ms) of each of :data:`DECISION_STAGES` over every decision of ``episodes`` test episodes, one
+    thread, a fresh policy: where a decision's time goes, for the decision-time target. Each decision is the
+    scheduler's own (checked), taken stage by stage as :meth:`~mrta.nn.policy.PolicyScheduler.act` takes it."""
+    import torch
+
+    from mrta.nn.encode import encode_single
+    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings, as_dtype
+    from mrta.nominal import NominalTables
+    from mrta.sim import SetParallelism
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    times: dict[str, list[float]] = {stage: [] for stage in DECISION_STAGES}
+
+    class Staged(PolicyScheduler):
+        def act(self, obs):
+            policy = self.policy
+            if self._unstarted is None or self._unstarted.instance is not obs.instance:
+                self._unstarted = UnstartedEmbeddings(policy, obs.instance)
+                self._tables = NominalTables.of(obs.instance, obs.model) if policy.config.decision_features else None
+            with torch.inference_mode():
+                marks = [time.perf_counter()]
+                batch = encode_single(obs, self._tables)
+                marks.append(time.perf_counter())
+                batch = as_dtype(self._unstarted.view(batch), self.dtype)
+                marks.append(time.perf_counter())
+                h, y, z = policy.embed(batch)
+                marks.append(time.perf_counter())
+                node = int(policy.task_scores(batch, h, y, z).argmax())
+                marks.append(time.perf_counter())
+                limit = int(policy.limit_scores(batch, h, y, z, torch.tensor([node])).argmax()) + 1
+                marks.append(time.perf_counter())
+                if (node, limit) != policy.greedy_action(batch):
+                    raise AssertionError("the staged decision is not the policy's own")
+            for stage, start, end in zip(DECISION_STAGES, marks[:-1], marks[1:], strict=True):
+                times[stage].append((end - start) * 1e3)
+            return SetParallelism(int(batch.task_id[node]), limit)
+
+    staged = Staged(SchedulingPolicy(bench.policy))
+    instances = instance_set("test", bench.robots, bench.groups, episodes)
+    run_episode(instances[0], staged, seed=0, record_schedule=False)  # warm-up
+    for values in times.values():
+        values.clear()
+    for i, instance in enumerate(instances):
+        run_episode(instance, staged, seed=i, record_schedule=False)
+    return {stage: statistics.median(values) for stage, values in times.items()}
+
+
 SEARCH_SCALES = ((5, 5), (10, 10))
 SEARCH_RATIO_TARGET = 0.1
 """A learned policy that amortizes the search may take at most a tenth of the search's time per decision."""
@@ -205,6 +259,9 @@ def main(repeats: int = 30) -> int:
             f"{policy_ms / baseline_ms:>7.0f}  {verdict}"
         )
     print("(the paper: 5.9 ms per decision for its policy and 1.8 ms for MinInterfere at 20x20, i9-9900k + RTX 3090)")
+    staged = DECISION_BENCHMARKS[-1]
+    stages = time_decision_stages(staged, episodes=max(2, repeats // 10))
+    print(f"{staged.label}, median ms per stage: " + ", ".join(f"{k} {v:.3f}" for k, v in stages.items()))
     print()
     print(f"{'benchmark (no noise)':<46}{'rollout ms':>12}{'policy ms':>10}{'ratio':>8}{'target':>8}  verdict")
     for robots, groups in SEARCH_SCALES:

@@ -25,3 +25,9 @@ def test_policy_and_search_decisions_are_timed():
 def test_episodes_are_timed():
     episode_ms, decision_ms = bench.time_episodes(bench.EpisodeBenchmark("tiny", "srpt", 3, 3, None), repeats=2)
     assert episode_ms >= decision_ms > 0
+
+
+def test_a_decision_is_timed_stage_by_stage():
+    narrow = replace(bench.EXTENDED_POLICY, embed_channels=8, hidden_channels=8)
+    stages = bench.time_decision_stages(bench.DecisionBenchmark("tiny", 3, 3, 1.0, narrow), episodes=1)
+    assert list(stages) == list(bench.DECISION_STAGES) and all(ms > 0 for ms in stages.values())
