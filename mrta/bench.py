@@ -107,8 +107,7 @@ def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, f
     import torch
 
     from mrta.nn.encode import encode_single
-    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings, as_dtype
-    from mrta.nominal import NominalTables
+    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, as_dtype
     from mrta.sim import SetParallelism
 
     torch.set_num_threads(1)
@@ -117,15 +116,12 @@ def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, f
 
     class Staged(PolicyScheduler):
         def act(self, obs):
-            policy = self.policy
-            if self._unstarted is None or self._unstarted.instance is not obs.instance:
-                self._unstarted = UnstartedEmbeddings(policy, obs.instance)
-                self._tables = NominalTables.of(obs.instance, obs.model) if policy.config.decision_features else None
+            policy, (unstarted, tables) = self.policy, self.instance_caches(obs)
             with torch.inference_mode():
                 marks = [time.perf_counter()]
-                batch = encode_single(obs, self._tables)
+                batch = encode_single(obs, tables)
                 marks.append(time.perf_counter())
-                batch = as_dtype(self._unstarted.view(batch), self.dtype)
+                batch = as_dtype(unstarted.view(batch), self.dtype)
                 marks.append(time.perf_counter())
                 h, y, z = policy.embed(batch)
                 marks.append(time.perf_counter())

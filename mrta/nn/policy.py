@@ -357,12 +357,18 @@ class PolicyScheduler(Scheduler):
         self._unstarted = None
         self._tables = None
 
-    @torch.inference_mode()
-    def act(self, obs: Observation) -> SetParallelism:
+    def instance_caches(self, obs: Observation) -> tuple[UnstartedEmbeddings, NominalTables | None]:
+        """What the decisions of ``obs``'s instance share, made at its first decision: the unstarted tasks'
+        embeddings and (for the decision features) the nominal model's tables."""
         if self._unstarted is None or self._unstarted.instance is not obs.instance:
             self._unstarted = UnstartedEmbeddings(self.policy, obs.instance)
             self._tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
-        batch = as_dtype(self._unstarted.view(encode_single(obs, self._tables)), self.dtype)
+        return self._unstarted, self._tables
+
+    @torch.inference_mode()
+    def act(self, obs: Observation) -> SetParallelism:
+        unstarted, tables = self.instance_caches(obs)
+        batch = as_dtype(unstarted.view(encode_single(obs, tables)), self.dtype)
         if self.greedy:
             node, limit = self.policy.greedy_action(batch)
         else:

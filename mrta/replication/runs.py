@@ -253,19 +253,19 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", after_taught_again("10x10", **gentle)))
     refine = fine_tuning | dict(init_from=str(CHECKPOINTS / "dagger/5x5.pt"))
     runs.append(Run("dagger/5x5-continued", "dagger", dagger("5x5", **refine)))
-    # Probes: the 10x10 DAgger stage, as good as the search there without noise, taught again at 5x5 the same way
-    # (best validation 37150, against 37171 from scratch); and the shipped 10x10 PPO continued with four instances
-    # per iteration (8 episodes each) instead of one of 16, the gentle settings and 50 validation instances, for its
-    # validation was still at its best at its last iteration. Stopped at 56 of 80: 38444 to 38505 against 38414.
+    # Probes, not shipped. At 5x5: the 10x10 DAgger stage, as good as the search there without noise, taught again
+    # the same way (best validation 37150, against 37171 from scratch); and the best 5x5 stage on validation
+    # continued with four instances per iteration at a tenth of the first learning rate, for from one iteration to
+    # the next its validation moved by up to 2% (stopped at 30 of 60: 37179 to 37416 against its start's 37081).
     relabel_10x10 = relabel | dict(init_from=str(CHECKPOINTS / "dagger/10x10-from-20x20.pt"))
     runs.append(Run("dagger/5x5-from-10x10", "dagger", dagger("5x5", **relabel_10x10)))
-    batched = gentle | dict(instances_per_iteration=4, rollouts=8)
-    # And the best 5x5 DAgger stage on its validation set continued with four instances per iteration at a tenth of
-    # the first learning rate: from one iteration to the next its validation moved by up to 2%. Stopped at 30 of
-    # 60: 37179 to 37416 against its start's 37081.
     refine_batched = refine | dict(init_from=str(CHECKPOINTS / "dagger/5x5-continued.pt"), instances_per_iteration=4,
                                    learning_rate=1e-4)  # fmt: skip
     runs.append(Run("dagger/5x5-batched", "dagger", dagger("5x5", **refine_batched)))
+    # At 10x10: the shipped PPO continued with four instances per iteration (8 episodes each) instead of one of 16,
+    # the gentle settings and 50 validation instances, for its validation was still at its best at its last
+    # iteration (stopped at 56 of 80: 38444 to 38505 against 38414).
+    batched = gentle | dict(instances_per_iteration=4, rollouts=8)
     batched_ppo = continued("10x10", "dagger/10x10-ppo", policy=DAGGER_POLICY, validation_instances=50, **batched)
     runs.append(Run("dagger/10x10-ppo-batched", "dagger", batched_ppo))
     # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
