@@ -102,8 +102,8 @@ the unchanged tasks' embeddings looked up, the three levels of the encoder run o
 
 def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, float]:
     """Median time (ms) of each of :data:`DECISION_STAGES` over every decision of ``episodes`` test episodes, one
-    thread, a fresh policy: where a decision's time goes, for the decision-time target. Each decision is the
-    scheduler's own (checked), taken stage by stage as :meth:`~mrta.nn.policy.PolicyScheduler.act` takes it."""
+    thread, a fresh policy: where a decision's time goes, for the decision-time target. Each decision is taken as
+    :meth:`~mrta.nn.policy.PolicyScheduler.act` takes it, through the methods ``greedy_action`` composes."""
     import torch
 
     from mrta.nn.encode import encode_single
@@ -125,12 +125,10 @@ def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, f
                 marks.append(time.perf_counter())
                 h, y, z = policy.embed(batch)
                 marks.append(time.perf_counter())
-                node = int(policy.task_scores(batch, h, y, z).argmax())
+                node = policy.greedy_task(batch, h, y, z)
                 marks.append(time.perf_counter())
-                limit = int(policy.limit_scores(batch, h, y, z, torch.tensor([node])).argmax()) + 1
+                limit = policy.greedy_limit(batch, h, y, z, node)
                 marks.append(time.perf_counter())
-                if (node, limit) != policy.greedy_action(batch):
-                    raise AssertionError("the staged decision is not the policy's own")
             for stage, start, end in zip(DECISION_STAGES, marks[:-1], marks[1:], strict=True):
                 times[stage].append((end - start) * 1e3)
             return SetParallelism(int(batch.task_id[node]), limit)

@@ -57,10 +57,9 @@ def training_summary(checkpoints: Path) -> str:
             name = pattern.format(scale)
             if name not in runs.RUNS:
                 continue
-            m, n = map(int, scale.split("x"))
             run, path = runs.run(name), runs.checkpoint_path(name, checkpoints)
             if not log_path(path).exists():
-                lines.append(f"- {label} {m}x{n}: no checkpoint")
+                lines.append(f"- {label} {scale}: no checkpoint")
                 continue
             log = read_log(path)
             hours = log["time/seconds"].sum() / 3600
@@ -71,7 +70,7 @@ def training_summary(checkpoints: Path) -> str:
             config = config_path(path)
             start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
             lines.append(
-                f"- {label} {m}x{n}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
+                f"- {label} {scale}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
                 f"REINFORCE), {hours:.2f} h on this machine's CPU"
                 + (f" after starting from {start}" if start else "")
                 + f", best greedy validation {log['validation/average_completion'].min():.0f}"

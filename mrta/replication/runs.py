@@ -222,10 +222,15 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
         name = f"dagger/{s}-ppo-from-5x5" if s in DAGGER_DOWNWARD_SCALES else f"dagger/{s}-ppo"
         runs.append(Run(name, "dagger", continued(s, "dagger/5x5-ppo", policy=DAGGER_POLICY)))
 
+    def validated_ppo(scale: str, start: str, **changes) -> TrainConfig:
+        """The extended recipe's PPO at ``scale`` continuing the DAgger network of run ``start``. The validation set
+        is five times the usual: on 10 instances the runs' differences (tenths of a percent) are within the
+        selection's own noise."""
+        return continued(scale, start, policy=DAGGER_POLICY, validation_instances=50, **changes)
+
     def downward(scale: str, **changes) -> TrainConfig:
-        """The extended recipe's PPO at ``scale`` from the 20x20 DAgger policy. The validation set is five times the
-        usual: on 10 instances the runs' differences (tenths of a percent) are within the selection's own noise."""
-        return continued(scale, "dagger/20x20-ppo", policy=DAGGER_POLICY, validation_instances=50, **changes)
+        """That PPO from the 20x20 DAgger policy."""
+        return validated_ppo(scale, "dagger/20x20-ppo", **changes)
 
     for s in DAGGER_DOWNWARD_SCALES:
         name = f"dagger/{s}-ppo-from-20x20" if s in DAGGER_RELABELLED_SCALES else f"dagger/{s}-ppo"
@@ -246,8 +251,7 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
 
     def after_taught_again(scale: str, **changes) -> TrainConfig:
         """The same PPO from the 20x20 policy taught again at ``scale``."""
-        start = f"dagger/{scale}-from-20x20"
-        return continued(scale, start, policy=DAGGER_POLICY, validation_instances=50, **changes)
+        return validated_ppo(scale, f"dagger/{scale}-from-20x20", **changes)
 
     runs += [Run(f"dagger/{s}-ppo", "dagger", after_taught_again(s)) for s in DAGGER_RELABELLED_SCALES]
     runs.append(Run("dagger/10x10-from-20x20-ppo-gentle", "dagger", after_taught_again("10x10", **gentle)))
@@ -266,8 +270,7 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # the gentle settings and 50 validation instances, for its validation was still at its best at its last
     # iteration (stopped at 56 of 80: 38444 to 38505 against 38414).
     batched = gentle | dict(instances_per_iteration=4, rollouts=8)
-    batched_ppo = continued("10x10", "dagger/10x10-ppo", policy=DAGGER_POLICY, validation_instances=50, **batched)
-    runs.append(Run("dagger/10x10-ppo-batched", "dagger", batched_ppo))
+    runs.append(Run("dagger/10x10-ppo-batched", "dagger", validated_ppo("10x10", "dagger/10x10-ppo", **batched)))
     # A probe for the curriculum's root: the 20x20 PPO's validation still improved at its last iteration; 80 more
     # at the entropy bonus it ended with (0.005), validated on 50 instances.
     longer = dict(policy=DAGGER_POLICY, entropy_start=0.005, entropy_end=0.005, validation_instances=50)
