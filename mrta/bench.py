@@ -80,7 +80,8 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     The network's weights do not change its cost, so a freshly initialised policy is timed."""
     import torch
 
-    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
+    from mrta.nn.policy import SchedulingPolicy
+    from mrta.nn.scheduler import PolicyScheduler
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
@@ -95,43 +96,30 @@ def time_policy_decisions(bench: DecisionBenchmark, episodes: int) -> tuple[floa
     return statistics.median(policy_ms), statistics.median(baseline_ms)
 
 
-DECISION_STAGES = ("encoding", "cached embeddings", "embedding", "task head", "robot head")
-"""The stages of one greedy decision, in order (:func:`time_decision_stages`): the observation encoded as a graph,
-the unchanged tasks' embeddings looked up, the three levels of the encoder run on the others, then the two heads."""
-
-
 def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, float]:
-    """Median time (ms) of each of :data:`DECISION_STAGES` over every decision of ``episodes`` test episodes, one
-    thread, a fresh policy: where a decision's time goes, for the decision-time target. Each decision is taken as
-    :meth:`~mrta.nn.policy.PolicyScheduler.act` takes it, through the methods ``greedy_action`` composes."""
+    """Median time (ms) of each of :data:`~mrta.nn.scheduler.DECODER_STAGES` over every decision of ``episodes`` test
+    episodes, one thread, a fresh policy: where a decision's time goes, for the decision-time target. Each decision
+    is :meth:`~mrta.nn.scheduler.PolicyScheduler.act`'s own, timed by the decoder's marks."""
     import torch
 
-    from mrta.nn.encode import encode_single
-    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, as_dtype
+    from mrta.nn.policy import SchedulingPolicy
+    from mrta.nn.scheduler import DECODER_STAGES, PolicyScheduler
     from mrta.sim import SetParallelism
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    times: dict[str, list[float]] = {stage: [] for stage in DECISION_STAGES}
+    times: dict[str, list[float]] = {stage: [] for stage in DECODER_STAGES}
 
     class Staged(PolicyScheduler):
+        @torch.inference_mode()
         def act(self, obs):
-            policy, (unstarted, tables) = self.policy, self.instance_caches(obs)
-            with torch.inference_mode():
-                marks = [time.perf_counter()]
-                batch = encode_single(obs, tables)
-                marks.append(time.perf_counter())
-                batch = as_dtype(unstarted.view(batch), self.dtype)
-                marks.append(time.perf_counter())
-                h, y, z = policy.embed(batch)
-                marks.append(time.perf_counter())
-                node = policy.greedy_task(batch, h, y, z)
-                marks.append(time.perf_counter())
-                limit = policy.greedy_limit(batch, h, y, z, node)
-                marks.append(time.perf_counter())
-            for stage, start, end in zip(DECISION_STAGES, marks[:-1], marks[1:], strict=True):
+            decoder, _ = self.instance_caches(obs)
+            marks = [time.perf_counter()]
+            action = SetParallelism(*decoder.greedy(obs, marks))
+            # No marks where the decoder took the full pass (not a simulator state).
+            for stage, start, end in zip(DECODER_STAGES, marks[:-1], marks[1:], strict=False):
                 times[stage].append((end - start) * 1e3)
-            return SetParallelism(int(batch.task_id[node]), limit)
+            return action
 
     staged = Staged(SchedulingPolicy(bench.policy))
     instances = instance_set("test", bench.robots, bench.groups, episodes)
@@ -157,7 +145,8 @@ def time_search_decisions(
     import torch
 
     from mrta.execution import ExecutionModel
-    from mrta.nn.policy import PolicyScheduler, SchedulingPolicy
+    from mrta.nn.policy import SchedulingPolicy
+    from mrta.nn.scheduler import PolicyScheduler
 
     torch.set_num_threads(1)
     torch.manual_seed(0)

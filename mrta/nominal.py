@@ -68,10 +68,8 @@ def group_critical_path(obs: Observation, tables: NominalTables) -> np.ndarray:
     time still ahead of its running ones plus their successors' tails."""
     inst = obs.instance
     state = obs.task_state
-    ahead = np.clip(np.nan_to_num(obs.task_expected_end - obs.time), 0.0, None)
+    ahead = np.fmax(obs.task_expected_end - obs.time, 0.0)  # read for running tasks only (NaN before a start)
     successors_tail = tables.tail - tables.solo  # the longest tail among a task's successors
     path = np.where(state == RUNNING, ahead + successors_tail, tables.tail)
     path[state == DONE] = 0.0
-    out = np.zeros(inst.num_groups)
-    np.maximum.at(out, inst.task_group, path)
-    return out
+    return np.maximum.reduceat(path, inst.group_offsets[:-1])  # every group has a task; every path is >= 0

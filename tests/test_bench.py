@@ -6,6 +6,7 @@ Each was once broken only in ``make bench`` itself: the training throughput's co
 from dataclasses import replace
 
 from mrta import bench
+from mrta.nn.scheduler import DECODER_STAGES
 
 
 def test_training_throughput_runs_a_tiny_training():
@@ -30,4 +31,4 @@ def test_episodes_are_timed():
 def test_a_decision_is_timed_stage_by_stage():
     narrow = replace(bench.EXTENDED_POLICY, embed_channels=8, hidden_channels=8)
     stages = bench.time_decision_stages(bench.DecisionBenchmark("tiny", 3, 3, 1.0, narrow), episodes=1)
-    assert list(stages) == list(bench.DECISION_STAGES) and all(ms > 0 for ms in stages.values())
+    assert list(stages) == list(DECODER_STAGES) and all(ms > 0 for ms in stages.values())

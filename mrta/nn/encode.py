@@ -158,24 +158,31 @@ def decision_features(obs: Observation, tables: NominalTables, kept: np.ndarray,
     least_path = path[ready].min() if ready.any() else 0.0
     at = obs.free_robot_location
     free_here = np.bincount(at[at >= 0], minlength=inst.num_groups)
-    g = group[kept]
-    advice = srpt_advice(obs, tables)[kept]
-    per_task = np.stack(
+    # The group-level columns per group, then gathered per task (one gather instead of eight).
+    per_group = np.stack(
         [
-            tables.tail[kept] / WORKLOAD_SCALE,
-            work[g] / GROUP_WORK_SCALE,
-            (work[g] - least_work) / WORKLOAD_SCALE,
-            path[g] / WORKLOAD_SCALE,
-            (path[g] - least_path) / WORKLOAD_SCALE,
-            free_here[g] / ROBOT_SCALE,
-            (free_here[g] > 0).astype(np.float64),
-            obs.group_busy[g] / ROBOT_SCALE,
-            exec_per_group[g] / ROBOT_SCALE,
-            advice[:, 0] == 0,
-            advice[:, 1],
-            advice[:, 2] / ROBOT_SCALE,
+            work / GROUP_WORK_SCALE,
+            (work - least_work) / WORKLOAD_SCALE,
+            path / WORKLOAD_SCALE,
+            (path - least_path) / WORKLOAD_SCALE,
+            free_here / ROBOT_SCALE,
+            free_here > 0,
+            obs.group_busy / ROBOT_SCALE,
+            exec_per_group / ROBOT_SCALE,
         ],
         axis=1,
+    )
+    advice = srpt_advice(obs, tables)[kept]
+    per_task = np.concatenate(
+        [
+            (tables.tail[kept] / WORKLOAD_SCALE)[:, None],
+            per_group[group[kept]],
+            advice[:, :1] == 0,
+            advice[:, 1:2],
+            advice[:, 2:] / ROBOT_SCALE,
+        ],
+        axis=1,
+        dtype=np.float32,
     )
     num_exec = int(executable.sum())
     state = np.array(
@@ -189,7 +196,7 @@ def decision_features(obs: Observation, tables: NominalTables, kept: np.ndarray,
         ]
     )
     return {
-        "decision_x": torch.from_numpy(per_task.astype(np.float32)),
+        "decision_x": torch.from_numpy(per_task),
         "coalition_time": torch.from_numpy((tables.times[kept] / tables.solo[kept, None]).astype(np.float32)),
         "global_x": torch.from_numpy(state.astype(np.float32)).unsqueeze(0),
     }

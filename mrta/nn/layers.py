@@ -39,6 +39,18 @@ class MLP(nn.Sequential):
             x = F.linear(x, layer["weight"], layer["bias"]).relu_()
         return F.linear(x, linears[-1]["weight"], linears[-1]["bias"])
 
+    def forward_shared(self, shared: Tensor, rows: Tensor) -> Tensor:
+        """``forward(cat([shared, rows[i]]))`` for every row ``i`` of ``rows``, with the first layer's product
+        of ``shared`` computed once: ``shared`` :math:`(1, F_s)`, ``rows`` :math:`(R, F_r)`, output
+        :math:`(R, F_{out})`."""
+        linears = self._linears
+        weight, width = linears[0]["weight"], shared.size(-1)
+        x = F.linear(shared, weight[:, :width], linears[0]["bias"]) + F.linear(rows, weight[:, width:])
+        x = x.relu_() if len(linears) > 1 else x
+        for layer in linears[1:-1]:
+            x = F.linear(x, layer["weight"], layer["bias"]).relu_()
+        return F.linear(x, linears[-1]["weight"], linears[-1]["bias"]) if len(linears) > 1 else x
+
 
 def mlp(in_channels: int, hidden_channels: int, out_channels: int, num_hidden: int = NUM_HIDDEN_LAYERS) -> MLP:
     """``num_hidden`` hidden ReLU layers of width ``hidden_channels``, a plain linear output."""
@@ -177,6 +189,29 @@ class TaskAttentionConv(MessagePassing):
         score = (h[edges[0]] * self.att_successor).sum(-1) + own_score[edges[1]]
         return softmax(F.leaky_relu(score, self.negative_slope), edges[1], num_nodes=num_nodes)
 
+    def successor_terms(self, h: Tensor) -> tuple[Tensor, Tensor]:
+        r"""What each task contributes as a successor :math:`u`, a function of its own embedding only: its part
+        :math:`\mathbf{a}^\top \mathbf{h}_u` of the attention score, ``(N,)``, and its message before the
+        weight, :math:`\mathrm{MLP}_2(\mathrm{LN}(\mathbf{h}_u))`, ``(N, F_out)`` (kept for the tasks that did
+        not change, see :meth:`from_successors`)."""
+        normalized = F.layer_norm(h, (self.out_channels,)) if self.message_norm else h
+        return (h * self.att_successor).sum(-1), self.mlp_message(normalized)
+
+    def from_successors(self, x: Tensor, score: Tensor, message: Tensor, inner: Tensor) -> Tensor:
+        r"""Eq. 2 and 3 for the tasks ``x`` whose successors' :meth:`successor_terms` are known. ``inner`` lists the
+        rows with at least one successor (the others are sinks, :math:`\mathbf{h} = \mathbf{s}`), ``score`` and
+        ``message`` their successors' terms, padded to the same number of successors per row with ``-inf`` scores
+        (and any finite message). The same function as :meth:`forward` with those successors known (tested equal
+        to rounding), with each successor's message computed once instead of once per edge, and dense.
+
+        Shapes: ``x`` :math:`(R, F_{in})`, ``inner`` :math:`(I,)`, ``score`` :math:`(I, D)`, ``message``
+        :math:`(I, D, F_{out})`; output :math:`(R, F_{out})`."""
+        own = self.mlp_self(x)
+        own_score = (own[inner] * self.att_self).sum(-1, keepdim=True)
+        alpha = torch.softmax(F.leaky_relu(score + own_score, self.negative_slope), -1)
+        aggregated = torch.bmm(alpha.unsqueeze(1), message).squeeze(1)
+        return own.index_copy(0, inner, self.mlp_update(aggregated) + own[inner])
+
     def message(self, h_j: Tensor, alpha: Tensor) -> Tensor:
         if self.message_norm:
             h_j = F.layer_norm(h_j, (self.out_channels,))
@@ -244,6 +279,13 @@ class AttentionPooling(nn.Module):
         ``LeakyReLU(a_DAG^T h_u)``, ``(M,)``, and ``MLP_5(h_u)``, ``(M, F_out)`` (kept for members that did not
         change, see :class:`~mrta.nn.policy.UnstartedEmbeddings`)."""
         return F.leaky_relu((x * self.att).sum(-1), self.negative_slope), self.mlp_member(x)
+
+    def pool_padded(self, score: Tensor, value: Tensor) -> Tensor:
+        """:meth:`pool` with each set's members given densely, padded to the same number with ``-inf`` scores (and
+        any finite value): ``score`` :math:`(S, M)`, ``value`` :math:`(S, M, F_{in})`, output :math:`(S, F_{out})`.
+        The same to rounding, without the scatters; every set needs a member."""
+        beta = torch.softmax(score, -1)
+        return self.mlp_out(torch.bmm(beta.unsqueeze(1), value).squeeze(1))
 
     def pool(
         self, score: Tensor, value: Tensor, index: Tensor, num_sets: int, return_attention_weights: bool = False

@@ -1,4 +1,4 @@
-"""The two-headed policy network (paper Section IV-D) and its scheduler.
+"""The two-headed policy network (paper Section IV-D); its scheduler is :mod:`mrta.nn.scheduler`.
 
 Task head (eq. 6, 7): ``lambda_v = MLP_6(h_v, y_i, z, s)``, a softmax over the
 executable tasks of each graph. Robot head (eq. 8): ``eta_p = MLP_7(y_i, z, s, b_i, p)``
@@ -17,8 +17,7 @@ embedding and, per ``p``, the coalition size it gives and its nominal time.
 
 from __future__ import annotations
 
-import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
@@ -31,14 +30,9 @@ from mrta.nn.encode import (
     GLOBAL_FEATURES,
     ROBOT_SCALE,
     GraphBatch,
-    encode_single,
     initial_features,
 )
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
-from mrta.nominal import NominalTables
-from mrta.schedulers.base import Scheduler
-from mrta.seeding import derive_seed
-from mrta.sim import Observation, SetParallelism
 
 NUM_FEATURES = 3
 
@@ -136,6 +130,47 @@ class Decision:
         return task + limit
 
 
+@dataclass
+class HeadRows:
+    """What the two heads read about some tasks, one row each (:meth:`SchedulingPolicy.head_rows`, or
+    :class:`IncrementalDecoder` for one state)."""
+
+    h: Tensor
+    """``(R, E)`` the tasks' embeddings."""
+    y: Tensor
+    """``(R, E)`` their groups' embeddings."""
+    z: Tensor
+    """``(R, E)`` their states' global embeddings."""
+    extra: list[Tensor]
+    """What both heads read after ``(h,) y, z``, as the config says: the state's free robots
+    (:func:`free_inputs`), then the decision features and the state's global features."""
+    busy: Tensor
+    """``(R,)`` robots busy in each task's group."""
+    free: Tensor
+    """``(R,)`` free robots of each task's state."""
+    num_robots: Tensor
+    """``(R,)`` robots of each task's state."""
+    coalition_time: Tensor | None = None
+    """``(R, robots)`` with decision features: each coalition size's nominal time over one robot's."""
+    advised: Tensor | None = None
+    """``(R,)`` with rule advice: srpt's coalition size for each task, over ``ROBOT_SCALE``."""
+
+    def select(self, index: Tensor | int) -> HeadRows:
+        """The rows ``index`` (an int keeps a row of one)."""
+        index = slice(index, index + 1) if isinstance(index, int) else index
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        return HeadRows(**{
+            name: [v[index] for v in value] if name == "extra" else None if value is None else value[index]
+            for name, value in values.items()
+        })  # fmt: skip
+
+
+def free_inputs(free: Tensor, num_robots: Tensor, dtype: torch.dtype) -> Tensor:
+    """The heads' view of a state's free robots, ``(R, 2)``: their number over ``ROBOT_SCALE`` and over all robots."""
+    free = free.to(dtype)
+    return torch.stack([free / ROBOT_SCALE, free / num_robots.to(dtype)], dim=-1)
+
+
 NUM_FREE_INPUTS = 2  # free / ROBOT_SCALE, free / num_robots
 NUM_COALITION_INPUTS = 4  # k / ROBOT_SCALE, delta(d, k) / delta(d, 1), k delta(d, k) / (ROBOT_SCALE delta(d, 1)),
 # and 1 where k is srpt's coalition size for the task
@@ -181,21 +216,24 @@ class SchedulingPolicy(nn.Module):
         z = self.global_pool(y, batch.group_graph, batch.num_graphs)
         return h, y, z
 
-    def _free_inputs(self, batch: GraphBatch, dtype: torch.dtype) -> Tensor:
-        free = batch.free_robots.to(dtype)
-        return torch.stack([free / ROBOT_SCALE, free / batch.num_robots.to(dtype)], dim=-1)
-
-    def _head_inputs(self, batch: GraphBatch, z: Tensor, nodes: Tensor) -> list[Tensor]:
-        """What both heads read about the tasks ``nodes``, after ``(h_v,) y_i, z``: the state's free robots and
-        the decision features, as the config says."""
-        graph = batch.batch[nodes]
-        parts = []
+    def head_rows(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> HeadRows:
+        """What the heads read about the tasks ``nodes`` of ``batch``."""
+        group, graph = batch.task_group[nodes], batch.batch[nodes]
+        free = batch.free_robots[graph]
+        extra = []
         if self.config.free_robot_input:
-            parts.append(self._free_inputs(batch, z.dtype)[graph])
+            extra.append(free_inputs(free, batch.num_robots[graph], z.dtype))
+        decision = coalition = advised = None
         if self.config.decision_features:
-            features = batch.decision_x[nodes, : self.num_decision_features]
-            parts += [features.to(z.dtype), batch.global_x[graph].to(z.dtype)]
-        return parts
+            decision = batch.decision_x[nodes]
+            extra += [decision[:, : self.num_decision_features].to(z.dtype), batch.global_x[graph].to(z.dtype)]
+            coalition = batch.coalition_time[nodes]
+            if self.config.rule_advice:
+                advised = decision[:, SRPT_ROBOTS]
+        return HeadRows(
+            h[nodes], y[group], z[graph], extra, batch.group_busy[group], free, batch.num_robots[graph], coalition,
+            advised,
+        )  # fmt: skip
 
     def task_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> Tensor:
         """``lambda_v`` of eq. 6 for every task, ``-inf`` where it is not executable.
@@ -203,36 +241,51 @@ class SchedulingPolicy(nn.Module):
         The head runs on the executable tasks only (typically a few of every ten unfinished ones): the others'
         scores would be masked anyway."""
         nodes = batch.executable.nonzero().squeeze(-1)
-        inputs = [h[nodes], y[batch.task_group[nodes]], z[batch.batch[nodes]], *self._head_inputs(batch, z, nodes)]
         score = h.new_full((len(h),), float("-inf"))
-        return score.index_put((nodes,), self.task_head(torch.cat(inputs, dim=-1)).squeeze(-1))
+        return score.index_put((nodes,), self.task_head_scores(self.head_rows(batch, h, y, z, nodes)))
+
+    def task_head_scores(self, rows: HeadRows) -> Tensor:
+        """``lambda_v`` of eq. 6 for each of ``rows``, ``(len(rows),)``."""
+        return self.task_head(torch.cat([rows.h, rows.y, rows.z, *rows.extra], dim=-1)).squeeze(-1)
 
     def limit_scores(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, nodes: Tensor) -> Tensor:
         """``eta_p`` of eq. 8 for the groups of the tasks ``nodes`` and ``p = 1..max robots of the batch``,
         ``(len(nodes), max_robots)``, ``-inf`` where ``p`` is infeasible (it would assign no robot)."""
-        group, graph = batch.task_group[nodes], batch.batch[nodes]
-        max_robots = int(batch.num_robots.max())
-        p = torch.arange(1, max_robots + 1, device=y.device).expand(len(nodes), -1)
-        busy = batch.group_busy[group].unsqueeze(-1)
-        context = [y[group], z[graph]]
+        return self.robot_head_scores(self.head_rows(batch, h, y, z, nodes), int(batch.num_robots.max()))
+
+    def robot_head_scores(self, rows: HeadRows, max_robots: int) -> Tensor:
+        """``eta_p`` of eq. 8 for each of ``rows`` had it been chosen, ``p = 1..max_robots``,
+        ``(len(rows), max_robots)``, ``-inf`` where ``p`` is infeasible."""
+        p = torch.arange(1, max_robots + 1, device=rows.y.device).expand(len(rows.y), -1)
+        context = torch.cat(self.robot_context(rows), dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
+        score = self.robot_head(torch.cat([context, *self.per_coalition(rows, p)], dim=-1)).squeeze(-1)
+        feasible = (p > rows.busy.unsqueeze(-1)) & (p <= rows.num_robots.unsqueeze(-1))
+        return score.masked_fill(~feasible, float("-inf"))
+
+    def robot_context(self, rows: HeadRows) -> list[Tensor]:
+        """What the robot head reads about each of ``rows`` whatever ``p``, ``(R, .)`` each."""
+        context = [rows.y, rows.z]
         if self.config.free_robot_input:
-            context.append((batch.group_busy[group].to(y.dtype) / ROBOT_SCALE).unsqueeze(-1))
+            context.append((rows.busy.to(rows.y.dtype) / ROBOT_SCALE).unsqueeze(-1))
         if self.config.decision_features:
-            context.append(h[nodes])
-        context += self._head_inputs(batch, z, nodes)
-        per_p = [(p.to(y.dtype) / ROBOT_SCALE).unsqueeze(-1)]
+            context.append(rows.h)
+        return context + rows.extra
+
+    def per_coalition(self, rows: HeadRows, p: Tensor) -> list[Tensor]:
+        """What the robot head reads about each ``p`` of ``p`` ``(R, P)`` for each of ``rows``, ``(R, P, .)`` each:
+        ``p`` and, with decision features, the coalition size ``k`` it gives, its time over one robot's, ``k`` times
+        that, and (with rule advice) whether ``k`` is srpt's."""
+        dtype = rows.y.dtype
+        per_p = [(p.to(dtype) / ROBOT_SCALE).unsqueeze(-1)]
         if self.config.decision_features:
-            k = torch.minimum(p - busy, batch.free_robots[graph].unsqueeze(-1)).clamp(min=1)
-            ratio = batch.coalition_time[nodes].to(y.dtype).gather(1, k - 1)
-            k = k.to(y.dtype)
+            k = torch.minimum(p - rows.busy.unsqueeze(-1), rows.free.unsqueeze(-1)).clamp(min=1)
+            ratio = rows.coalition_time.to(dtype).gather(1, k - 1)
+            k = k.to(dtype)
             per_p += [(k / ROBOT_SCALE).unsqueeze(-1), ratio.unsqueeze(-1), (k * ratio / ROBOT_SCALE).unsqueeze(-1)]
             if self.config.rule_advice:
-                advised = torch.round(batch.decision_x[nodes, SRPT_ROBOTS] * ROBOT_SCALE).unsqueeze(-1)
-                per_p.append((k == advised.to(y.dtype)).to(y.dtype).unsqueeze(-1))
-        context = torch.cat(context, dim=-1).unsqueeze(1).expand(-1, max_robots, -1)
-        score = self.robot_head(torch.cat([context, *per_p], dim=-1)).squeeze(-1)
-        feasible = (p > busy) & (p <= batch.num_robots[graph].unsqueeze(-1))
-        return score.masked_fill(~feasible, float("-inf"))
+                advised = torch.round(rows.advised * ROBOT_SCALE).unsqueeze(-1)
+                per_p.append((k == advised.to(dtype)).to(dtype).unsqueeze(-1))
+        return per_p
 
     def forward(self, batch: GraphBatch) -> PolicyOutput:
         h, y, z = self.embed(batch)
@@ -337,54 +390,3 @@ class UnstartedEmbeddings:
             known_score=self.member_score[ids],
             known_value=self.member_value[ids],
         )
-
-
-class PolicyScheduler(Scheduler):
-    """The learned policy behind the scheduler interface: greedy or sampled decoding.
-
-    It decides with a copy of the policy in ``dtype`` (default float64). Float32 kernels round
-    differently on different CPUs (vector widths, summation order) by about 1e-6 of a score, enough
-    to flip a greedy choice between two nearly tied tasks and change a whole episode; in float64 two
-    scores would have to agree to about 15 digits, so the same checkpoint gives the same decisions
-    on every machine."""
-
-    def __init__(
-        self, policy: SchedulingPolicy, greedy: bool = True, name: str = "policy", dtype: torch.dtype = torch.float64
-    ):
-        self.policy = copy.deepcopy(policy).to(dtype).eval()
-        self.dtype = dtype
-        self.greedy = greedy
-        self.name = name
-        self._generator = torch.Generator().manual_seed(0)
-        self._unstarted: UnstartedEmbeddings | None = None
-        self._tables: NominalTables | None = None
-
-    def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
-        self._generator = torch.Generator().manual_seed(derive_seed(seed))
-        self._unstarted = None
-        self._tables = None
-
-    def instance_caches(self, obs: Observation) -> tuple[UnstartedEmbeddings, NominalTables | None]:
-        """What the decisions of ``obs``'s instance share, made at its first decision: the unstarted tasks'
-        embeddings and (for the decision features) the nominal model's tables."""
-        if self._unstarted is None or self._unstarted.instance is not obs.instance:
-            self._unstarted = UnstartedEmbeddings(self.policy, obs.instance)
-            self._tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
-        return self._unstarted, self._tables
-
-    @torch.inference_mode()
-    def act(self, obs: Observation) -> SetParallelism:
-        unstarted, tables = self.instance_caches(obs)
-        batch = as_dtype(unstarted.view(encode_single(obs, tables)), self.dtype)
-        if self.greedy:
-            node, limit = self.policy.greedy_action(batch)
-        else:
-            decision = self.policy.decide(batch, generator=self._generator)
-            node, limit = int(decision.task_node[0]), int(decision.limit[0])
-        return SetParallelism(int(batch.task_id[node]), limit)
-
-
-def as_dtype(batch: GraphBatch, dtype: torch.dtype) -> GraphBatch:
-    """``batch`` with its floating-point inputs in ``dtype``."""
-    names = ("x", "decision_x", "coalition_time", "global_x", "known", "known_score", "known_value")
-    return batch._replace(**{n: getattr(batch, n).to(dtype) for n in names if getattr(batch, n) is not None})

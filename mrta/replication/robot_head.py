@@ -19,7 +19,7 @@ from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.nn.encode import encode_single
-from mrta.nn.policy import as_dtype
+from mrta.nn.scheduler import as_dtype
 from mrta.nominal import NominalTables
 from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv, SetParallelism

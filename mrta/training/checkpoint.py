@@ -23,7 +23,8 @@ from pathlib import Path
 import torch
 
 from mrta.files import atomic_write_bytes, atomic_write_text
-from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy
+from mrta.nn.policy import PolicyConfig, SchedulingPolicy
+from mrta.nn.scheduler import PolicyScheduler
 from mrta.schedulers import Scheduler
 from mrta.training.config import ConfigError, TrainConfig
 

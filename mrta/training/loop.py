@@ -41,7 +41,8 @@ from mrta.files import atomic_write_text
 from mrta.generate import instance_set
 from mrta.instance import Instance
 from mrta.nn.encode import collate
-from mrta.nn.policy import PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings
+from mrta.nn.policy import SchedulingPolicy, UnstartedEmbeddings
+from mrta.nn.scheduler import PolicyScheduler
 from mrta.training.checkpoint import (
     RunLocked,
     TrainingState,

@@ -5,6 +5,7 @@ from torch_geometric.data import Batch, Data
 from torch_geometric.utils import scatter
 
 from mrta.nn import AttentionPooling, TaskAttentionConv
+from mrta.nn.layers import mlp
 
 torch.manual_seed(0)
 
@@ -152,3 +153,48 @@ def test_mlp_follows_its_parameters_through_copies_conversions_and_loading():
     other.load_state_dict(net.state_dict())
     torch.testing.assert_close(other(x), net(x))
     torch.testing.assert_close(net(x), reference(net, x))
+
+
+@pytest.mark.parametrize("message_norm", [True, False])
+def test_from_successors_equals_the_pass_with_the_successors_known(message_norm):
+    conv = TaskAttentionConv(3, 8, message_norm=message_norm).double()
+    x, edges = DIAMOND.x.double(), DIAMOND.edge_index
+    before = conv(x, edges, DIAMOND.level)
+    score, message = conv.successor_terms(before)
+    # The diamond's middle tasks started (their successor, the sink 3, did not); or the sink alone did.
+    for started, successors, inner in (([1, 2], [[3], [3]], [0, 1]), ([3], [[3]], [])):
+        changed = x.clone()
+        changed[started] += 0.5
+        level = torch.zeros(4, dtype=torch.long)
+        level[started] = 1
+        full = conv(changed, edges, level, known=before)[started]
+        successors, inner = torch.tensor(successors)[: len(inner)], torch.tensor(inner, dtype=torch.long)
+        h = conv.from_successors(changed[started], score[successors], message[successors], inner)
+        torch.testing.assert_close(h, full)
+        # A padding successor (score -inf) takes no weight.
+        padded = conv.from_successors(
+            changed[started],
+            torch.cat([score[successors], torch.full((len(inner), 1), float("-inf"), dtype=torch.float64)], 1),
+            torch.cat([message[successors], torch.zeros(len(inner), 1, 8, dtype=torch.float64)], 1),
+            inner,
+        )
+        torch.testing.assert_close(padded, h)
+
+
+def test_padded_pooling_equals_the_scattered_one():
+    pool = AttentionPooling(5, 6, hidden_channels=4).double()
+    members = torch.randn(5, 5, dtype=torch.float64)
+    index = torch.tensor([0, 0, 1, 1, 1])
+    score, value = pool.members(members)
+    rows = torch.tensor([[0, 1, 5], [2, 3, 4]])  # 5: a padding member
+    padded_score = torch.cat([score, torch.tensor([float("-inf")], dtype=torch.float64)])[rows]
+    padded_value = torch.cat([value, torch.zeros(1, 6, dtype=torch.float64)])[rows]
+    torch.testing.assert_close(pool.pool_padded(padded_score, padded_value), pool(members, index, 2))
+
+
+@pytest.mark.parametrize("hidden", [3, 0])
+def test_mlp_with_a_shared_input_equals_it_on_the_concatenation(hidden):
+    network = mlp(8, 16, 2, num_hidden=hidden).double()
+    shared, rows = torch.randn(1, 3, dtype=torch.float64), torch.randn(4, 5, dtype=torch.float64)
+    expected = network(torch.cat([shared.expand(4, -1), rows], -1))
+    torch.testing.assert_close(network.forward_shared(shared, rows), expected)

@@ -20,7 +20,8 @@ from mrta.nn.encode import (
     pyg_collate,
     single,
 )
-from mrta.nn.policy import PolicyConfig, PolicyScheduler, SchedulingPolicy, UnstartedEmbeddings, _choose, per_graph
+from mrta.nn.policy import PolicyConfig, SchedulingPolicy, UnstartedEmbeddings, _choose, per_graph
+from mrta.nn.scheduler import PolicyScheduler
 from mrta.nominal import NominalTables, group_remaining_work
 from mrta.sim import DONE, MRTAEnv
 
