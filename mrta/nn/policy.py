@@ -133,7 +133,7 @@ class Decision:
 @dataclass
 class HeadRows:
     """What the two heads read about some tasks, one row each (:meth:`SchedulingPolicy.head_rows`, or
-    :class:`IncrementalDecoder` for one state)."""
+    :class:`~mrta.nn.scheduler.IncrementalDecoder` for one state)."""
 
     h: Tensor
     """``(R, E)`` the tasks' embeddings."""
@@ -158,11 +158,11 @@ class HeadRows:
     def select(self, index: Tensor | int) -> HeadRows:
         """The rows ``index`` (an int keeps a row of one)."""
         index = slice(index, index + 1) if isinstance(index, int) else index
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        return HeadRows(**{
-            name: [v[index] for v in value] if name == "extra" else None if value is None else value[index]
-            for name, value in values.items()
-        })  # fmt: skip
+        rows = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            rows[f.name] = [v[index] for v in value] if f.name == "extra" else None if value is None else value[index]
+        return HeadRows(**rows)
 
 
 def free_inputs(free: Tensor, num_robots: Tensor, dtype: torch.dtype) -> Tensor:

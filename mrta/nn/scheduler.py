@@ -165,19 +165,19 @@ class PolicyScheduler(Scheduler):
         self.greedy = greedy
         self.name = name
         self._generator = torch.Generator().manual_seed(0)
-        self._unstarted: IncrementalDecoder | None = None
+        self._decoder: IncrementalDecoder | None = None
 
     def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
         self._generator = torch.Generator().manual_seed(derive_seed(seed))
-        self._unstarted = None
+        self._decoder = None
 
     def instance_caches(self, obs: Observation) -> tuple[IncrementalDecoder, NominalTables | None]:
-        """What the decisions of ``obs``'s instance share, made at its first decision: the unstarted tasks'
-        embeddings and (for the decision features) the nominal model's tables."""
-        if self._unstarted is None or self._unstarted.instance is not obs.instance:
+        """What the decisions of ``obs``'s instance share, made at its first decision: its incremental decoder and
+        (for the decision features) the nominal model's tables."""
+        if self._decoder is None or self._decoder.instance is not obs.instance:
             tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
-            self._unstarted = IncrementalDecoder(self.policy, obs.instance, tables)
-        return self._unstarted, self._unstarted.tables
+            self._decoder = IncrementalDecoder(self.policy, obs.instance, tables)
+        return self._decoder, self._decoder.tables
 
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
