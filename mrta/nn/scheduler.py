@@ -6,9 +6,8 @@ state as a graph and runs the three levels on the tasks that changed. Decoding o
 that is known before the state is: what an unstarted successor sends its predecessor, every unstarted task's
 embedding and pooling terms, every group's members. The decoder keeps them per instance, runs the network's layers
 on dense padded rows instead of scattered edges, and scores only the executable tasks and the feasible coalition
-sizes: the same function to rounding, in float64 (tested: the same decisions in every state visited by every
-shipped checkpoint), about twice as fast (``make bench``).
-"""
+sizes: the same function to rounding (tested: the same decisions as the full pass in every visited state of every
+network variant), 1.5 to 1.7 times as fast (``make bench``)."""
 
 from __future__ import annotations
 
@@ -36,7 +35,7 @@ head, the robot head."""
 class IncrementalDecoder(UnstartedEmbeddings):
     """Greedy decisions on one instance's states, one state at a time, evaluating only what a decision changed: the
     path of :class:`PolicyScheduler`, the same function as :meth:`SchedulingPolicy.greedy_action` on
-    :meth:`UnstartedEmbeddings.view` (tested: the same decisions, the scores equal to rounding).
+    :meth:`UnstartedEmbeddings.view` (tested: the same decisions; the scores differ by rounding only).
 
     In a simulator state the started, unfinished tasks are the only ones whose features differ from the start;
     their successors have not started, so what a successor sends them (:meth:`TaskAttentionConv.successor_terms`)
