@@ -113,7 +113,7 @@ def time_decision_stages(bench: DecisionBenchmark, episodes: int) -> dict[str, f
     class Staged(PolicyScheduler):
         @torch.inference_mode()
         def act(self, obs):
-            decoder, _ = self.instance_caches(obs)
+            decoder = self.decoder(obs)
             marks = [time.perf_counter()]
             action = SetParallelism(*decoder.greedy(obs, marks))
             # No marks where the decoder took the full pass (not a simulator state).

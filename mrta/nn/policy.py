@@ -297,16 +297,8 @@ class SchedulingPolicy(nn.Module):
     def greedy_action(self, batch: GraphBatch) -> tuple[int, int]:
         """The most likely ``(task node, p)`` of a one-graph batch, scoring only the chosen task's ``p``."""
         h, y, z = self.embed(batch)
-        node = self.greedy_task(batch, h, y, z)
-        return node, self.greedy_limit(batch, h, y, z, node)
-
-    def greedy_task(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor) -> int:
-        """The task node of :meth:`greedy_action`, from the embeddings."""
-        return int(self.task_scores(batch, h, y, z).argmax())
-
-    def greedy_limit(self, batch: GraphBatch, h: Tensor, y: Tensor, z: Tensor, node: int) -> int:
-        """The ``p`` of :meth:`greedy_action` for task ``node``, scoring only that task's ``p``."""
-        return int(self.limit_scores(batch, h, y, z, torch.tensor([node])).argmax()) + 1
+        node = int(self.task_scores(batch, h, y, z).argmax())
+        return node, int(self.limit_scores(batch, h, y, z, torch.tensor([node])).argmax()) + 1
 
     def decide(
         self,

@@ -70,9 +70,7 @@ class IncrementalDecoder(UnstartedEmbeddings):
         features = scaled_features(obs.task_features())
         changed = keep & (features.numpy() != self.initial).any(-1)
         if bool((changed[self.edges[1]] & keep[self.edges[0]]).any()):  # not a simulator state
-            batch = as_dtype(self.view(encode_single(obs, self.tables)), self.dtype)
-            node, limit = self.policy.greedy_action(batch)
-            return int(batch.task_id[node]), limit
+            return self.full_pass_greedy(obs)
         policy, started = self.policy, np.flatnonzero(changed)
         rows, inner = torch.from_numpy(started), np.flatnonzero(self.successor_count[started])
         successors = torch.from_numpy(self.successors[started[inner]])
@@ -108,6 +106,16 @@ class IncrementalDecoder(UnstartedEmbeddings):
         mark(time.perf_counter())
         return int(obs.executable[choice]), limit
 
+    def batch(self, obs: Observation) -> GraphBatch:
+        """``obs`` as the full batch path reads it: its graph, through :meth:`view`, in the decoder's dtype."""
+        return as_dtype(self.view(encode_single(obs, self.tables)), self.dtype)
+
+    def full_pass_greedy(self, obs: Observation) -> tuple[int, int]:
+        """What :meth:`greedy` decides, by :meth:`SchedulingPolicy.greedy_action` on :meth:`batch`."""
+        batch = self.batch(obs)
+        node, limit = self.policy.greedy_action(batch)
+        return int(batch.task_id[node]), limit
+
     def head_rows(self, obs: Observation, y: Tensor, z: Tensor, group_row: np.ndarray) -> HeadRows:
         """The executable tasks of ``obs`` as the heads read them (:meth:`SchedulingPolicy.head_rows`), ``group_row``
         the row of ``y`` of each group."""
@@ -126,11 +134,10 @@ class IncrementalDecoder(UnstartedEmbeddings):
             ]
             coalition = features["coalition_time"].to(self.dtype)
             advised = decision[:, SRPT_ROBOTS] if config.rule_advice else None
-        task = torch.from_numpy(executable)
+        task, group = torch.from_numpy(executable), self.instance.task_group[executable]
         return HeadRows(
-            self.embeddings[task], y[group_row[self.instance.task_group[executable]]], z.expand(rows, -1), extra,
-            torch.from_numpy(obs.group_busy[self.instance.task_group[executable]]), free, num_robots, coalition,
-            advised,
+            self.embeddings[task], y[group_row[group]], z.expand(rows, -1), extra,
+            torch.from_numpy(obs.group_busy[group]), free, num_robots, coalition, advised,
         )  # fmt: skip
 
 
@@ -170,20 +177,20 @@ class PolicyScheduler(Scheduler):
         self._generator = torch.Generator().manual_seed(derive_seed(seed))
         self._decoder = None
 
-    def instance_caches(self, obs: Observation) -> tuple[IncrementalDecoder, NominalTables | None]:
-        """What the decisions of ``obs``'s instance share, made at its first decision: its incremental decoder and
+    def decoder(self, obs: Observation) -> IncrementalDecoder:
+        """What the decisions of ``obs``'s instance share, made at its first decision: its incremental decoder, with
         (for the decision features) the nominal model's tables."""
         if self._decoder is None or self._decoder.instance is not obs.instance:
             tables = NominalTables.of(obs.instance, obs.model) if self.policy.config.decision_features else None
             self._decoder = IncrementalDecoder(self.policy, obs.instance, tables)
-        return self._decoder, self._decoder.tables
+        return self._decoder
 
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
-        decoder, tables = self.instance_caches(obs)
+        decoder = self.decoder(obs)
         if self.greedy:
             return SetParallelism(*decoder.greedy(obs))
-        batch = as_dtype(decoder.view(encode_single(obs, tables)), self.dtype)
+        batch = decoder.batch(obs)
         decision = self.policy.decide(batch, generator=self._generator)
         return SetParallelism(int(batch.task_id[decision.task_node[0]]), int(decision.limit[0]))
 

@@ -5,16 +5,7 @@ import torch
 from test_policy import EXTENDED, FEATURES_ONLY, POLICY, WITHOUT_FREE_INPUT, visited_observations
 
 from mrta.execution import ExecutionModel
-from mrta.nn.encode import encode_single
-from mrta.nn.policy import SchedulingPolicy
-from mrta.nn.scheduler import IncrementalDecoder, PolicyScheduler, as_dtype, padded_rows
-
-
-def reference_greedy(policy: SchedulingPolicy, decoder: IncrementalDecoder, obs) -> tuple[int, int]:
-    """The greedy decision of the full batch path, on the incremental view, in the decoder's dtype."""
-    batch = as_dtype(decoder.view(encode_single(obs, decoder.tables)), decoder.dtype)
-    node, limit = decoder.policy.greedy_action(batch)
-    return int(batch.task_id[node]), limit
+from mrta.nn.scheduler import PolicyScheduler, padded_rows
 
 
 def test_the_incremental_decoder_decides_as_the_full_pass_in_every_visited_state():
@@ -25,9 +16,9 @@ def test_the_incremental_decoder_decides_as_the_full_pass_in_every_visited_state
         for seed, model in enumerate(models):
             with torch.inference_mode():
                 for obs in visited_observations(robots=6, groups=4, seed=seed, model=model):
-                    decoder, _ = scheduler.instance_caches(obs)
+                    decoder = scheduler.decoder(obs)
                     task, limit = decoder.greedy(obs)
-                    assert (task, limit) == reference_greedy(policy, decoder, obs)
+                    assert (task, limit) == decoder.full_pass_greedy(obs)
                     limits.add(limit)
     assert len(limits) > 1  # the robot head's choice varies, so the check has teeth
 
@@ -38,9 +29,9 @@ def test_the_incremental_decoder_takes_the_full_pass_where_a_changed_task_has_an
     sink = int(obs.instance.edge_index[1, 0])
     obs.robots_on_task[sink] = 1  # robots on a task whose predecessor has not finished: not a simulator state
     with torch.inference_mode():
-        decoder, _ = scheduler.instance_caches(obs)
+        decoder = scheduler.decoder(obs)
         marks: list[float] = []
-        assert decoder.greedy(obs, marks) == reference_greedy(EXTENDED, decoder, obs) and not marks
+        assert decoder.greedy(obs, marks) == decoder.full_pass_greedy(obs) and not marks
 
 
 def test_padded_rows_cut_values_into_rows_of_the_given_lengths():
