@@ -68,7 +68,7 @@ else
 OUT    := results
 # CP-SAT: 0.5 deterministic seconds per instance (a few wall seconds here); the lookahead only where it is cheap.
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
-	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10], rollout_scales: [5x5], search_scales_noise_free: [5x5, 10x10], search_scales_noisy: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], size_instances: 10, probe_instances: 3, \
+	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10], rollout_scales: [5x5], search_scales_noise_free: [5x5, 10x10], search_scales_noisy: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, \
 	ablation_scales: [10x10, 20x20]}'
 endif
 ifeq ($(RETRAIN),1)

@@ -75,7 +75,8 @@ Method = str | Scheduler | SchedulerFactory
 """A registry name, a scheduler (reset before each episode, so one object serves them all) or a factory."""
 
 
-def _resolve(method: Method) -> SchedulerFactory:
+def scheduler_factory(method: Method) -> SchedulerFactory:
+    """A function making ``method``'s scheduler (a ``TypeError`` for anything that is not a :data:`Method`)."""
     if isinstance(method, str):
         return lambda: make_scheduler(method)
     if isinstance(method, Scheduler):
@@ -91,7 +92,7 @@ def _run_jobs(
     job: tuple[str, Method, list[tuple[int, Instance]], Sequence[int], ExecutionModel],
 ) -> list[EpisodeRecord]:
     name, method, indexed, seeds, model = job
-    factory = _resolve(method)
+    factory = scheduler_factory(method)
     scheduler = factory()
     rows = []
     for index, instance in indexed:
@@ -141,7 +142,7 @@ def evaluate(
     if not isinstance(methods, Mapping) and len(named) < len(methods):
         raise ValueError("methods: a method is given more than once")
     for method in named.values():
-        _resolve(method)  # refuse a wrong kind here, not in a worker
+        scheduler_factory(method)  # refuse a wrong kind here, not in a worker
     instances = list(instances)
     if not instances:
         raise ValueError("instances: give at least one instance")

@@ -22,6 +22,7 @@ from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.ablation import versus_text
 from mrta.replication.headroom import CLAIRVOYANT, evaluate_clairvoyant
+from mrta.replication.imitation import CLOSE, COSTLY, DecisionRegret, decision_regrets
 from mrta.replication.paper_tables import DAGGER, EXTENDED
 from mrta.replication.paper_tables import LABELS as TABLE_LABELS
 from mrta.stats import markdown, relative_difference, summarize
@@ -37,6 +38,7 @@ POLICIES = {
     "dagger_continued": "dagger/{}-continued",
     "dagger_batched": "dagger/{}-batched",
     "dagger_from_20x20": "dagger/{}-from-20x20",
+    "dagger_from_20x20_batched": "dagger/{}-from-20x20-batched",
     "dagger_from_10x10": "dagger/{}-from-10x10",
     "dagger_ppo_from_5x5": "dagger/{}-ppo-from-5x5",
     "dagger_ppo_from_20x20": "dagger/{}-ppo-from-20x20",
@@ -45,10 +47,10 @@ POLICIES = {
 }
 """The learned methods of the comparison, each with its run's name pattern: the extended policy, the three DAgger
 runs that fine-tuned it (stopped early), the wider network taught from scratch and that DAgger continued (twice), the
-20x20 DAgger policy and the 10x10 DAgger stage taught again by the search at a smaller scale, and the PPO
-continuations: at 20x20 the 5x5 one continued by PPO there; at 15x15 the 20x20 one; at 10x10 the 20x20 one taught
-again there, beside the PPO from the 20x20 one and from the 5x5 one, and the shipped one's PPO continued with larger
-batches."""
+20x20 DAgger policy and the 10x10 DAgger stage taught again by the search at a smaller scale (the former then
+continued with larger batches), and the PPO continuations: at 20x20 the 5x5 one continued by PPO there; at 15x15 the
+20x20 one; at 10x10 the 20x20 one taught again there, beside the PPO from the 20x20 one and from the 5x5 one, and the
+shipped one's PPO continued with larger batches."""
 LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
@@ -60,9 +62,9 @@ LABELS = {
     "dagger_noisy_states": "the same on the calibrated model's states (ours; stopped early)",
     "dagger": "DAgger, a 3x wider network from scratch, soft labels, no noise (ours)",
     "dagger_continued": "that DAgger continued, a third of the learning rate (ours)",
-    "dagger_batched": "that continued again, 4 instances per iteration, a tenth of the first learning rate "
-    "(ours; stopped early)",
+    "dagger_batched": "that continued again, 4 instances per iteration, a tenth of the first learning rate (ours)",
     "dagger_from_20x20": "DAgger again at this scale from the DAgger policy of 20x20, no noise (ours)",
+    "dagger_from_20x20_batched": "that continued, 4 instances per iteration, a third of its learning rate (ours)",
     "dagger_from_10x10": "DAgger again at this scale from the 10x10 DAgger stage, no noise (ours)",
     "dagger_ppo_from_5x5": "DAgger (at 5x5), then PPO on the calibrated model at 5x5, then at this scale (ours)",
     "dagger_ppo_from_20x20": "the DAgger policy of 20x20, then PPO at this scale (ours)",
@@ -128,6 +130,45 @@ def run_test_sets(
         if scale in clairvoyant_scales:
             rows += evaluate_clairvoyant(test_set, model, workers=workers)
     return rows
+
+
+def regret_test_sets(
+    scale_names: Sequence[str], root: str | os.PathLike, instances: int, workers: int | None = None
+) -> list[DecisionRegret]:
+    """The teacher's regret (:mod:`mrta.replication.imitation`) of every decision of ``srpt`` and of each learned
+    policy under ``root``, on the first ``instances`` test instances of each scale, without noise."""
+    rows: list[DecisionRegret] = []
+    for scale in scale_names:
+        m, n = map(int, scale.split("x"))
+        chosen = methods(scale, root, noisy=False, search=False)
+        rows += decision_regrets(chosen, instance_set("test", m, n, size=instances), workers=workers)
+    return rows
+
+
+def regret_markdown(table: Sequence[dict], command: str) -> str:
+    """:func:`mrta.replication.imitation.regret_summary` as a table, one row per scale and method."""
+    header = ["scale", "method", "decisions", "as good as the teacher's", f"within {100 * CLOSE:g}%",
+              f"costing over {100 * COSTLY:g}%", "mean regret"]  # fmt: skip
+
+    def share(r: dict, key: str) -> str:
+        return f"{100 * r[key]:.0f}% ± {100 * r[f'{key}_ci95']:.0f}"
+
+    cells = [
+        [r["scale"], LABELS.get(r["method"], r["method"]), r["decisions"], share(r, "as_good"), share(r, "close"),
+         share(r, "costly"), f"{r['mean_regret_pct']:.2f}% ± {r['mean_regret_pct_ci95']:.2f}"]
+        for r in table
+    ]  # fmt: skip
+    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    note = (
+        f"Without noise, each method's own greedy episodes on the first {episodes} test instances of each scale. At "
+        "every decision with more than one candidate the teacher (`rollout_nominal`, the exact search) scores its "
+        "candidates and the method's choice by a rollout of srpt after each; the choice's regret is its cost over "
+        "the best candidate's, minus 1. Shares of decisions and the mean regret are means over episodes (each "
+        "episode's own share) ± their 95% CI. This measures how closely a method follows the teacher, not how good "
+        "it is: after its choice a policy goes on with its own decisions, not srpt's, so regrets do not add up to "
+        "a difference in completion time."
+    )
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 SWEEP_SCALE = "20x20"

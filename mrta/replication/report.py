@@ -121,6 +121,7 @@ SECTIONS = (
     ("Beyond the paper (ours): the learned policies in settings they were not trained on", "generalization.md", None),
     ("Beyond the paper (ours): DAgger, a learned policy taught by the search", "dagger.md", "dagger_curves.png"),
     ("Beyond the paper (ours): the DAgger policy along Figure 4's sweep", "dagger_figure4.md", "dagger_figure4.png"),
+    ("Beyond the paper (ours): how closely the learned policies follow the search", "dagger_regret.md", None),
 )
 """The result files shown in ``results/README.md``, in order, each with its figure."""
 

@@ -260,12 +260,21 @@ def _registry() -> tuple[list[Run], tuple[AblationStep, ...]]:
     # Probes, not shipped. At 5x5: the 10x10 DAgger stage, as good as the search there without noise, taught again
     # the same way (best validation 37150, against 37171 from scratch); and the best 5x5 stage on validation
     # continued with four instances per iteration at a tenth of the first learning rate, for from one iteration to
-    # the next its validation moved by up to 2% (stopped at 30 of 60: 37179 to 37416 against its start's 37081).
+    # the next its validation moved by up to 2% (37179 to 37416 in 60 iterations against its start's 37081; its
+    # best is that of iteration 20, the same after its last 30 iterations as when it was stopped at 30).
     relabel_10x10 = relabel | dict(init_from=str(CHECKPOINTS / "dagger/10x10-from-20x20.pt"))
     runs.append(Run("dagger/5x5-from-10x10", "dagger", dagger("5x5", **relabel_10x10)))
     refine_batched = refine | dict(init_from=str(CHECKPOINTS / "dagger/5x5-continued.pt"), instances_per_iteration=4,
                                    learning_rate=1e-4)  # fmt: skip
     runs.append(Run("dagger/5x5-batched", "dagger", dagger("5x5", **refine_batched)))
+    # The 5x5 stage closest to the search on the test set without noise (the 20x20 policy taught again at 5x5)
+    # continued the same way for 30 iterations, validated on 50 instances: the stages above take a choice as good
+    # as the search's in a third to a half of their decisions (notebook 09), and each continuation at a smaller
+    # learning rate did so more often. Its best validation, 35764 (iteration 15), against its start's 36232 and the
+    # search's 34962 on the same 50 instances.
+    closer = refine_batched | dict(init_from=str(CHECKPOINTS / "dagger/5x5-from-20x20.pt"), iterations=30,
+                                   imitation_iterations=30, validation_instances=50)  # fmt: skip
+    runs.append(Run("dagger/5x5-from-20x20-batched", "dagger", dagger("5x5", **closer)))
     # At 10x10: the shipped PPO continued with four instances per iteration (8 episodes each) instead of one of 16,
     # the gentle settings and 50 validation instances, for its validation was still at its best at its last
     # iteration (stopped at 56 of 80: 38444 to 38505 against 38414).

@@ -8,7 +8,7 @@ import pytest
 from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
-from mrta.replication import dagger, runs
+from mrta.replication import dagger, imitation, runs
 
 
 def test_the_methods_are_srpt_the_search_where_asked_and_the_policies_found(tmp_path):
@@ -35,6 +35,15 @@ def test_the_comparison_pairs_every_method_with_srpt_and_the_search(tmp_path):
     )
     text = dagger.comparison_markdown(table, "pytest")
     assert "| no noise " in text and "Rollout search (ours)" in text and "Made by: `pytest`" in text
+
+
+def test_the_regret_table_scores_srpt_and_each_policy_found(tmp_path):
+    (tmp_path / "extended").mkdir()
+    shutil.copy(runs.in_repository(runs.run("extended/5x5").path), tmp_path / "extended/5x5.pt")
+    rows = dagger.regret_test_sets(["5x5"], tmp_path, 1, workers=1)
+    assert {r.method for r in rows} == {"srpt", "extended"} and {r.instance for r in rows} == {0}
+    text = dagger.regret_markdown(imitation.regret_summary(rows), "pytest")
+    assert "| SRPT (ours) " in text and "within 0.2%" in text and "Made by: `pytest`" in text
 
 
 def _copy_run(name, root):
