@@ -8,7 +8,8 @@ PPO on the calibrated model (``-ppo``; at 20x20 from the 5x5 policy, at 15x15 fr
 teacher), with noise its Monte Carlo version; under noise the teacher itself (``rollout_nominal``) is shown too, to
 tell how good a label it gives there, and the clairvoyant rollout (:mod:`mrta.replication.headroom`), to tell how
 much room there is. :func:`sweep` puts the 20x20 DAgger policy on Figure 4's sizes beside ``srpt`` and the extended
-policy.
+policy, and :func:`regret_test_sets` scores each policy's own decisions by the teacher
+(:mod:`mrta.replication.imitation`).
 """
 
 from __future__ import annotations
@@ -132,6 +133,18 @@ def run_test_sets(
     return rows
 
 
+def _episodes(table: Sequence[dict]) -> str:
+    """The table's numbers of episodes per row, each once (``50``, or ``10/50``)."""
+    return "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+
+
+def _with_note(header: Sequence[str], cells: list, note: str, command: str, checkpoints: str = "") -> str:
+    """A table, its note (with the checkpoints' names when given) and the command that made it."""
+    if checkpoints:
+        note += f" Checkpoints: {checkpoints}."
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
 def regret_test_sets(
     scale_names: Sequence[str], root: str | os.PathLike, instances: int, workers: int | None = None
 ) -> list[DecisionRegret]:
@@ -158,7 +171,7 @@ def regret_markdown(table: Sequence[dict], command: str) -> str:
          share(r, "costly"), f"{r['mean_regret_pct']:.2f}% ± {r['mean_regret_pct_ci95']:.2f}"]
         for r in table
     ]  # fmt: skip
-    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    episodes = _episodes(table)
     note = (
         f"Without noise, each method's own greedy episodes on the first {episodes} test instances of each scale. At "
         "every decision with more than one candidate the teacher (`rollout_nominal`, the exact search) scores its "
@@ -168,7 +181,7 @@ def regret_markdown(table: Sequence[dict], command: str) -> str:
         "it is: after its choice a policy goes on with its own decisions, not srpt's, so regrets do not add up to "
         "a difference in completion time."
     )
-    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return _with_note(header, cells, note, command)
 
 
 SWEEP_SCALE = "20x20"
@@ -264,7 +277,7 @@ def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = 
          f"{r['time_vs_rollout']:.3g}" if "time_vs_rollout" in r else "-"]
         for r in table
     ]  # fmt: skip
-    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    episodes = _episodes(table)
     note = (
         f"Mean average task-group completion time over the {episodes} test episodes of each scale (noise seed 0, the "
         "same instances and noise for every method), ± its 95% CI. Differences are paired per instance, in % of the "
@@ -273,9 +286,7 @@ def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = 
         "Monte Carlo samples. Decision times are measured during these evaluations (two worker processes sharing "
         "the machine)."
     )
-    if checkpoints:
-        note += f" Checkpoints: {checkpoints}."
-    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return _with_note(header, cells, note, command, checkpoints)
 
 
 def sweep_markdown(table: Sequence[dict], command: str, checkpoints: str = "") -> str:
@@ -286,7 +297,7 @@ def sweep_markdown(table: Sequence[dict], command: str, checkpoints: str = "") -
          versus_text(r, "srpt"), versus_text(r, EXTENDED), f"{r['decision_ms']:.3g}"]
         for r in table
     ]  # fmt: skip
-    episodes = "/".join(str(e) for e in sorted({r["episodes"] for r in table}))
+    episodes = _episodes(table)
     note = (
         f"Figure 4's sweep (20 robots, the calibrated model): mean average task-group completion time over the "
         f"{episodes} test episodes of each number of groups (noise seed 0: the instances and noise of Figure 4, the "
@@ -295,6 +306,4 @@ def sweep_markdown(table: Sequence[dict], command: str, checkpoints: str = "") -
         "policy's episodes are notebook 05's (`figure4_strong_episodes.csv`). Decision times are measured during "
         "the evaluations (two worker processes sharing the machine)."
     )
-    if checkpoints:
-        note += f" Checkpoints: {checkpoints}."
-    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+    return _with_note(header, cells, note, command, checkpoints)
