@@ -105,6 +105,15 @@ def decision_regrets(
     return [row for batch in parallel_map(_job, jobs, workers) for row in batch]
 
 
+_MEASURES = {
+    "as_good": lambda x: np.mean(x == 0.0),
+    "close": lambda x: np.mean(x <= CLOSE),
+    "costly": lambda x: np.mean(x > COSTLY),
+    "mean_regret_pct": lambda x: 100 * np.mean(x),
+}
+"""What :func:`regret_summary` reports of each episode's regrets."""
+
+
 def regret_summary(rows: Sequence[DecisionRegret]) -> list[dict]:
     """Per scale and method: the decisions scored, and over episodes (mean ± 95% CI of each episode's value) the
     share of decisions as good as the teacher's choice, the share within :data:`CLOSE`, the share above
@@ -117,13 +126,7 @@ def regret_summary(rows: Sequence[DecisionRegret]) -> list[dict]:
         per_episode = [np.array([r.regret for r in sel if r.instance == i]) for i in episodes]
         row: dict = {"scale": f"{robots}x{groups}", "method": method, "episodes": len(episodes),
                      "decisions": len(sel)}  # fmt: skip
-        measures = {
-            "as_good": lambda x: np.mean(x == 0.0),
-            "close": lambda x: np.mean(x <= CLOSE),
-            "costly": lambda x: np.mean(x > COSTLY),
-            "mean_regret_pct": lambda x: 100 * np.mean(x),
-        }
-        for name, measure in measures.items():
+        for name, measure in _MEASURES.items():
             row[name], row[f"{name}_ci95"] = mean_ci([measure(x) for x in per_episode])
         out.append(row)
     return out
