@@ -24,6 +24,7 @@ from mrta.evaluate import Method, scheduler_factory
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.parallel import default_workers, parallel_map
+from mrta.schedulers.base import Scheduler
 from mrta.schedulers.rollout import NominalRollout
 from mrta.sim import Assign, MRTAEnv, SetParallelism
 from mrta.stats import mean_ci
@@ -50,7 +51,7 @@ class DecisionRegret:
 
 
 def episode_regrets(
-    method: str, scheduler, instance: Instance, index: int, model: ExecutionModel, teacher: NominalRollout
+    method: str, scheduler: Scheduler, instance: Instance, index: int, model: ExecutionModel, teacher: NominalRollout
 ) -> list[DecisionRegret]:
     """Every scored decision of ``scheduler``'s episode on ``instance`` (test index ``index``, noise seed 0)."""
     env = MRTAEnv(instance, model, record_schedule=False)
