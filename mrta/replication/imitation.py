@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrta.evaluate import Method, scheduler_factory
+from mrta.evaluate import Method, run_episode, scheduler_factory
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.parallel import default_workers, parallel_map
 from mrta.schedulers.base import Scheduler
 from mrta.schedulers.rollout import NominalRollout
-from mrta.sim import Assign, MRTAEnv, SetParallelism
+from mrta.sim import Assign, Observation, SetParallelism
 from mrta.stats import mean_ci
 
 CLOSE = 0.002
@@ -50,20 +50,25 @@ class DecisionRegret:
     """The policy's choice's cost over the best candidate's, minus 1 (0: the teacher's choice or one as good)."""
 
 
-def episode_regrets(
-    method: str, scheduler: Scheduler, instance: Instance, index: int, model: ExecutionModel, teacher: NominalRollout
-) -> list[DecisionRegret]:
-    """Every scored decision of ``scheduler``'s episode on ``instance`` (test index ``index``, noise seed 0)."""
-    env = MRTAEnv(instance, model, record_schedule=False)
-    seed = (0, index)
-    scheduler.reset(instance, (0, index, 1))
-    teacher.reset(instance, seed)
-    obs, _ = env.reset(seed=seed)
-    rows, step, done = [], 0, False
-    while not done:
-        action = scheduler.act(obs)
+class ScoredScheduler(Scheduler):
+    """``scheduler`` itself in the episode of test instance ``index``, its every decision scored by ``teacher`` as it
+    is taken (into :attr:`rows`)."""
+
+    def __init__(self, method: str, scheduler: Scheduler, teacher: NominalRollout, index: int):
+        self.method, self.scheduler, self.teacher, self.index = method, scheduler, teacher, index
+        self.rows: list[DecisionRegret] = []
+        self.step = 0
+
+    def reset(self, instance: Instance, seed: int | tuple[int, ...] | None = None) -> None:
+        self.scheduler.reset(instance, seed)
+        self.teacher.reset(instance, seed)
+        self.step = 0
+
+    def act(self, obs: Observation) -> Assign:
+        action = self.scheduler.act(obs)
         if isinstance(action, SetParallelism):
             action = Assign(action.task, obs.robots_for_limit(action.task, action.limit))
+        teacher = self.teacher
         options, costs = teacher.scores(obs)
         if len(options) > 1:
             if action in options:
@@ -71,11 +76,21 @@ def episode_regrets(
             else:
                 cost = teacher.trial(teacher.exact_copy(obs), action, ~obs.group_done)
             regret = max(0.0, float(cost / costs.min() - 1.0))  # max: a tie may round a hair below the best
-            rows.append(DecisionRegret(method, instance.num_robots, instance.num_groups, index, step, len(options),
-                                       regret))  # fmt: skip
-        obs, _, done, _, _ = env.step(action)
-        step += 1
-    return rows
+            instance = obs.instance
+            self.rows.append(DecisionRegret(self.method, instance.num_robots, instance.num_groups, self.index,
+                                            self.step, len(options), regret))  # fmt: skip
+        self.step += 1
+        return action
+
+
+def episode_regrets(
+    method: str, scheduler: Scheduler, instance: Instance, index: int, model: ExecutionModel, teacher: NominalRollout
+) -> list[DecisionRegret]:
+    """Every scored decision of ``scheduler``'s episode on ``instance`` (test index ``index``): the harness's
+    episode of that index and noise seed 0 (:func:`mrta.evaluate.run_episode`)."""
+    scored = ScoredScheduler(method, scheduler, teacher, index)
+    run_episode(instance, scored, model, (0, index), (0, index, 1), record_schedule=False)
+    return scored.rows
 
 
 def _job(job: tuple[str, Method, list[tuple[int, Instance]], ExecutionModel]) -> list[DecisionRegret]:
