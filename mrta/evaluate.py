@@ -54,14 +54,23 @@ def run_episode(
     record_schedule: bool = True,
 ) -> tuple[EpisodeResult, np.ndarray]:
     """Run one episode; return its result and the wall time of every decision, in seconds. An
-    :class:`~mrta.schedulers.base.Oracle` is handed the environment after its reset."""
+    :class:`~mrta.schedulers.base.Oracle` is handed the environment after its reset. A scheduler that is a
+    compiled rule (:meth:`~mrta.schedulers.base.Scheduler.compiled_rule`) plays the whole episode in compiled
+    code, with the same decisions; each of its decision times is then the episode's wall time over its decisions
+    (the simulator's steps included)."""
     env = MRTAEnv(instance, model, record_schedule=record_schedule)
     scheduler.reset(instance, scheduler_seed if scheduler_seed is not None else seed)
     obs, _ = env.reset(seed=seed)
     if isinstance(scheduler, Oracle):
         scheduler.attach(env)
-    decision_times = []
     clock = time.perf_counter
+    compiled = None if isinstance(scheduler, Oracle) else scheduler.compiled_rule()
+    if compiled is not None:
+        start = clock()
+        env.run(compiled.rule, compiled.params, compiled.rng)
+        elapsed = clock() - start
+        return env.result(), np.full(env.decisions, elapsed / env.decisions)
+    decision_times = []
     done = False
     while not done:
         start = clock()

@@ -21,28 +21,43 @@ Reward (paper eq. 1): after each decision, ``-(integral of the number of
 unfinished groups)`` over the simulated time until the next decision (or the end),
 so the undiscounted return is minus the sum of the groups' completion times.
 
-The module is longer than 400 lines because it is the measured fast core: the state,
-events and actions are kept in one class, whose hot paths (``step``, ``_assign``,
-``_advance_to_decision``) read plain lists and arrays without calls across modules.
+The rules themselves are compiled and written once, in :mod:`mrta.core` (the state as flat arrays, the
+events, the classical rules, rollouts); :class:`MRTAEnv` is their Python interface: it checks actions, builds
+observations and keeps the schedule log. :mod:`mrta.reference.sim` keeps the pure-Python simulator this one
+replaced, against which the tests check every schedule.
 """
 
 from __future__ import annotations
 
-import heapq
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from mrta.execution import DEPOT, ExecutionModel
+from mrta.core import build, events, rollout
+from mrta.core.rules import Seen
+from mrta.core.events import CLOCK_RESOLUTION  # noqa: F401 (re-exported)
+from mrta.core.state import (  # the task states, re-exported
+    COST,
+    DECISIONS,
+    DONE,
+    EXECUTABLE,
+    LOG_FULL,
+    LOG_LENGTH,
+    NUM_FREE,
+    OK,
+    RUNNING,
+    TIME,
+    UNFINISHED,
+    WAITING,  # noqa: F401
+    State,
+    Static,
+    with_log_capacity,
+)
+from mrta.core.tables import nominal_tables
+from mrta.execution import ExecutionModel
 from mrta.instance import Instance
-
-WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
-"""Task states, as stored in :attr:`Observation.task_state`."""
-CLOCK_RESOLUTION = 1e-12
-"""Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
 
 
 def _index(value: object, what: str, smallest: int) -> int:
@@ -135,6 +150,12 @@ class Observation:
         return np.flatnonzero(self.task_state == EXECUTABLE)
 
     @cached_property
+    def core_view(self) -> tuple[Seen, Static]:
+        """What the compiled rules (:mod:`mrta.core.rules`) read of this observation: its observable state, and the
+        instance's arrays with the nominal model."""
+        return build.seen(self), build.rule_static(self.instance, self.model)
+
+    @cached_property
     def group_done(self) -> np.ndarray:
         done = self.task_state == DONE
         return np.logical_and.reduceat(done, self.instance.group_offsets[:-1])
@@ -207,83 +228,131 @@ class MRTAEnv:
         self.instance = instance
         self.model = model if model is not None else ExecutionModel()
         self.record_schedule = record_schedule
-        self._successors = [
-            [int(off) + s for s in succ]
-            for off, g in zip(instance.group_offsets[:-1], instance.groups, strict=True)
-            for succ in g.successors
-        ]
-        self._num_preds = np.array([len(p) for g in instance.groups for p in g.predecessors], dtype=np.int64)
-        self._task_group = instance.task_group.tolist()
-        self._workloads = instance.workloads.tolist()
-        self._group_size = [g.num_tasks for g in instance.groups]
-        self._started = False
+        self._state: State | None = None
 
     # ----------------------------------------------------------------- episode
     def reset(self, seed: int | None = None) -> tuple[Observation, dict[str, Any]]:
-        inst, model = self.instance, self.model
+        inst = self.instance
         rng = np.random.default_rng(seed)
-        n, m = inst.num_tasks, inst.num_robots
-        self._congestion = model.sample_congestion(rng, n)
-        self._uniforms = rng.random((n, m))
-
-        self.time = 0.0
-        self._state = np.where(self._num_preds == 0, EXECUTABLE, WAITING).astype(np.int8)
-        self._pending_preds = self._num_preds.copy()
-        self._robots_on_task = np.zeros(n, dtype=np.int64)
-        self._parts_left = [0] * n
-        self._coalition: list[list[int]] = [[] for _ in range(n)]
-        self._task_start = np.full(n, np.nan)
-        self._task_expected_end = np.full(n, np.nan)
-        self._group_busy = np.zeros(inst.num_groups, dtype=np.int64)
-        self._group_tasks_left = list(self._group_size)
-        self._group_completion = np.full(inst.num_groups, np.nan)
-        self._unfinished_groups = inst.num_groups
-        self._location = [DEPOT] * m
-        self._robot_task = [-1] * m
-        self._robot_work_start = [math.nan] * m
-        self._robot_end = [math.nan] * m
-        self._free = list(range(m))
-        self._events: list[tuple[float, int, int, int]] = []
-        self._seq = 0
-        self._cost_since_decision = 0.0
-        self.decisions = 0
-        self.schedule: list[SchedulePart] = []
-        self._started = True
+        self._congestion = self.model.sample_congestion(rng, inst.num_tasks)
+        self._uniforms = rng.random((inst.num_tasks, inst.num_robots))
+        self._static = build.static(inst, self.model, self._congestion, self._uniforms)
+        capacity = inst.num_tasks * min(inst.num_robots, 4) if self.record_schedule else 0
+        self._state = build.initial_state(inst, capacity)
+        self._schedule: list[SchedulePart] = []
         return self._observation(), {"time": self.time}
 
     def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         self._require_reset("step()")
         if not isinstance(action, (Assign, SetParallelism)):
             raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
-        if self._unfinished_groups == 0:
+        if self.done:
             raise RuntimeError("the episode is over; call reset()")
         task, k = self._resolve(action)
-        self._assign(task, k)
-        self.decisions += 1
-        self._advance_to_decision()
-        reward = -self._cost_since_decision
-        self._cost_since_decision = 0.0
+        self._take(task, k)
+        state = self._state
+        reward = -float(state.clock[COST])
+        state.clock[COST] = 0.0
         info: dict[str, Any] = {"time": self.time}
-        done = self._unfinished_groups == 0
+        done = self.done
         if done:
-            info["average_completion"] = float(self._group_completion.mean())
-            info["makespan"] = float(self._group_completion.max())
+            info["average_completion"] = float(state.group_completion.mean())
+            info["makespan"] = float(state.group_completion.max())
         return self._observation(), reward, done, False, info
 
+    def _take(self, task: int, k: int) -> None:
+        """One checked step of the core, the log grown first where it must hold ``k`` more parts."""
+        state = self._state
+        capacity = len(state.log_robot)
+        if self.record_schedule and state.count[LOG_LENGTH] + k > capacity:
+            self._state = state = with_log_capacity(state, max(2 * capacity, int(state.count[LOG_LENGTH]) + k))
+        status = events.step(state, self._static, task, k)
+        if status != OK:
+            build.raise_step_error(status, self.instance, self.model, self._congestion, self._uniforms, task, k)
+
+    def run(self, rule: int, rule_params: np.ndarray, rng: np.random.Generator | None = None) -> None:
+        """Let compiled rule ``rule`` (:mod:`mrta.core.rules`) decide every step to the end of the episode: the
+        schedule, completion times and decisions of the rule's Python scheduler stepping this environment."""
+        self._require_reset("run()")
+        tables = nominal_tables(self.instance, self.model.duration)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        while not self.done:
+            status, task, k = rollout.run_rule(self._state, self._static, tables, rule, rule_params, rng)
+            if status == LOG_FULL:
+                self._take(task, k)  # grows the log, then takes the step the rule chose
+            elif status != OK:
+                build.raise_step_error(status, self.instance, self.model, self._congestion, self._uniforms, task, k)
+        self._state.clock[COST] = 0.0
+
+    def rollouts(self, actions: list[Assign], rule: int, rule_params: np.ndarray,
+                 rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
+        """For each action, the group completion times when a copy of this environment takes it and compiled rule
+        ``rule`` decides every later step, shape ``(actions, groups)`` (``nan`` for groups finished before now).
+        This environment does not change."""
+        self._require_reset("rollouts()")
+        tasks = np.array([a.task for a in actions], dtype=np.int64)
+        robots = np.array([a.robots for a in actions], dtype=np.int64)
+        tables = nominal_tables(self.instance, self.model.duration)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        status, out = rollout.score_candidates(self._state, self._static, tables, tasks, robots, rule, rule_params,
+                                               rng)  # fmt: skip
+        if status != OK:  # play the failing candidate step by step, which raises its error
+            for action in actions:
+                twin = self.copy()
+                twin.step(action)
+                twin.run(rule, rule_params, rng)
+        return out
+
     def _require_reset(self, what: str) -> None:
-        if not self._started:
+        if self._state is None:
             raise RuntimeError(f"call reset() before {what}")
+
+    @property
+    def time(self) -> float:
+        """The simulated time."""
+        self._require_reset("time")
+        return float(self._state.clock[TIME])
+
+    @property
+    def decisions(self) -> int:
+        """Decisions taken in this episode (in a copy: since the copy was made)."""
+        self._require_reset("decisions")
+        return int(self._state.count[DECISIONS])
 
     @property
     def done(self) -> bool:
         self._require_reset("done")
-        return self._unfinished_groups == 0
+        return bool(self._state.count[UNFINISHED] == 0)
+
+    @property
+    def schedule(self) -> list[SchedulePart]:
+        """Every robot's part so far, in the order the parts were assigned (empty unless ``record_schedule``)."""
+        self._require_reset("schedule")
+        state, parts = self._state, self._schedule
+        length = int(state.count[LOG_LENGTH])
+        if len(parts) < length:
+            groups = self.instance.task_group
+            rows = zip(state.log_robot[len(parts):length].tolist(), state.log_task[len(parts):length].tolist(),
+                       state.log_start[len(parts):length].tolist(), state.log_work_start[len(parts):length].tolist(),
+                       state.log_end[len(parts):length].tolist(), strict=True)  # fmt: skip
+            parts.extend(SchedulePart(r, t, int(groups[t]), s, w, e) for r, t, s, w, e in rows)
+        return list(parts)
 
     def result(self) -> EpisodeResult:
         self._require_reset("result()")
         if not self.done:
             raise RuntimeError("the episode is not over")
-        return EpisodeResult(self._group_completion.copy(), list(self.schedule), self.decisions)
+        return EpisodeResult(self._state.group_completion.copy(), self.schedule, self.decisions)
+
+    def copy(self) -> MRTAEnv:
+        """An independent copy of this environment mid-episode, its future draws included (the instance, model
+        and tables, which no step changes, are shared); the copy records no schedule."""
+        self._require_reset("copy()")
+        twin = MRTAEnv(self.instance, self.model, record_schedule=False)
+        twin._congestion, twin._uniforms, twin._static = self._congestion, self._uniforms, self._static
+        twin._state = events.copy_state(self._state, False)
+        twin._schedule = []
+        return twin
 
     @classmethod
     def from_observation(
@@ -310,58 +379,32 @@ class MRTAEnv:
         if model is None:
             model = obs.model if sampled else obs.model.nominal()
         env = cls(obs.instance, model, record_schedule=False)
-        # Fresh bookkeeping; the future draws are the sample's own (or irrelevant, for the nominal copy).
-        env.reset(seed=int(rng.integers(2**63 - 1)) if sampled else 0)
         inst = obs.instance
+        # The future draws are the sample's own (or, for the nominal copy, those of seed 0, as a reset would draw).
+        draws = np.random.default_rng(int(rng.integers(2**63 - 1)) if sampled else 0)
+        env._congestion = model.sample_congestion(draws, inst.num_tasks)
+        env._uniforms = draws.random((inst.num_tasks, inst.num_robots))
         if not sampled:
             env._congestion = np.ones(inst.num_tasks)
-        env.time = now = float(obs.time)
-        env._state = obs.task_state.astype(np.int8)
-        done = env._state == DONE
-        for u, v in inst.edge_index.T:
-            env._pending_preds[v] -= int(done[u])
-        env._robots_on_task = obs.robots_on_task.astype(np.int64)
-        env._task_start = obs.task_start.copy()
-        env._task_expected_end = obs.task_expected_end.copy()
-        env._group_busy = obs.group_busy.astype(np.int64)
-        env._group_tasks_left = np.add.reduceat(~done, inst.group_offsets[:-1]).tolist()
-        env._unfinished_groups = int((~obs.group_done).sum())
-        env._free = obs.free_robots.tolist()
-        for robot, where in zip(env._free, obs.free_robot_location.tolist(), strict=True):
-            env._location[robot] = where
-        env._parts_left = [0] * inst.num_tasks
-        uniforms = rng.random(inst.num_robots) if sampled else None
-        for robot in np.flatnonzero(obs.robot_task >= 0).tolist():
-            task = int(obs.robot_task[robot])
-            env._location[robot] = env._task_group[task]
-            env._coalition[task].append(robot)
-            env._robot_task[robot] = task
-            env._robot_work_start[robot] = start = float(obs.robot_work_start[robot])
-            nominal_end = float(obs.robot_expected_end[robot])
-            if math.isnan(nominal_end):  # its part is over; it waits for its coalition
-                continue
-            env._robot_end[robot] = nominal_end
-            env._parts_left[task] += 1
-            end = nominal_end
-            if sampled:
-                work = model.time_given_elapsed(nominal_end - start, now - start, float(uniforms[robot]))
-                end = start + work
-            heapq.heappush(env._events, (max(end, now), env._seq, robot, task))
-            env._seq += 1
+        env._static = build.static(inst, model, env._congestion, env._uniforms)
+        running = rng.random(inst.num_robots) if sampled else None
+        env._state = build.state_from_observation(obs, model, running)
+        env._schedule = []
         return env
 
     @property
     def group_completion(self) -> np.ndarray:
         """Completion time of each group so far (``nan`` while unfinished)."""
         self._require_reset("group_completion")
-        return self._group_completion.copy()
+        return self._state.group_completion.copy()
 
     # ---------------------------------------------------------------- actions
     def _resolve(self, action: Action) -> tuple[int, int]:
         task = int(action.task)
-        if not 0 <= task < self.instance.num_tasks or self._state[task] != EXECUTABLE:
+        state = self._state
+        if not 0 <= task < self.instance.num_tasks or state.task_state[task] != EXECUTABLE:
             raise ValueError(f"task {task} is not executable now")
-        free = len(self._free)
+        free = int(state.count[NUM_FREE])
         if isinstance(action, Assign):
             k = int(action.robots)
             if not 1 <= k <= free:
@@ -371,126 +414,27 @@ class MRTAEnv:
             limit = int(action.limit)
             if not 1 <= limit <= self.instance.num_robots:
                 raise ValueError(f"parallelism limit {limit} is outside 1..{self.instance.num_robots}")
-            k = min(free, limit - int(self._group_busy[self._task_group[task]]))
+            k = min(free, limit - int(state.group_busy[self.instance.task_group[task]]))
             if k < 1:
                 raise ValueError(f"parallelism limit {limit} assigns no robot to task {task}")
             return task, k
         raise TypeError(f"unknown action {action!r}")
 
-    def _assign(self, task: int, k: int) -> None:
-        model, now, group = self.model, self.time, self._task_group[task]
-        transfer = model.transfer
-        self._free.sort(key=lambda r: (transfer(self._location[r], group), r))
-        chosen, self._free = self._free[:k], self._free[k:]
-        workload = self._workloads[task]
-        mean = model.mean_time(workload, k, float(self._congestion[task]))
-        times = model.robot_times(mean, self._uniforms[task, :k]).tolist()
-        if not all(0.0 < x < math.inf for x in times):  # only a custom noise law can get here
-            raise ValueError(f"task {task}: the noise law gave the times {times}: each must be finite and positive")
-        longest_transfer = 0.0
-        nominal = model.nominal_time(workload, k)
-        for robot, work in zip(chosen, times, strict=True):
-            travel = transfer(self._location[robot], group)
-            longest_transfer = max(longest_transfer, travel)
-            end = now + travel + work
-            heapq.heappush(self._events, (end, self._seq, robot, task))
-            self._seq += 1
-            self._location[robot] = group
-            self._robot_task[robot] = task
-            self._robot_work_start[robot] = now + travel
-            self._robot_end[robot] = now + travel + nominal
-            if self.record_schedule:
-                self.schedule.append(SchedulePart(robot, task, group, now, now + travel, end))
-        self._state[task] = RUNNING
-        self._robots_on_task[task] = k
-        self._parts_left[task] = k
-        self._coalition[task] = chosen
-        self._group_busy[group] += k
-        self._task_start[task] = now
-        self._task_expected_end[task] = now + longest_transfer + nominal
-
-    # ----------------------------------------------------------------- events
-    def _advance_to_decision(self) -> None:
-        """Apply events until a robot is free while a task is executable (at a decision tick,
-        when ``decision_interval > 0``), or the episode ends."""
-        interval = self.model.decision_interval
-        while self._unfinished_groups:
-            if self._free and self._any_executable():
-                if interval == 0.0:
-                    return
-                tick = self._next_tick(interval)
-                if not self._events or self._events[0][0] > tick:
-                    self._move_clock(tick)
-                    return
-            t = self._events[0][0]
-            self._move_clock(t)
-            while self._events and self._events[0][0] == t:
-                _, _, robot, task = heapq.heappop(self._events)
-                self._finish_part(robot, task)
-
-    def _next_tick(self, interval: float) -> float:
-        """The first decision tick at or after now. A time within the clock's resolution of a tick
-        (:data:`CLOCK_RESOLUTION` of the time itself, which absorbs the rounding of sums of durations)
-        counts as that tick, so the clock neither skips a period nor moves back; otherwise the next
-        multiple of ``interval``, never earlier than now. The tolerance is relative to the clock, not
-        to the interval: a huge interval does not make times far from any tick count as one."""
-        now = self.time
-        periods = now / interval
-        if abs(now - round(periods) * interval) <= CLOCK_RESOLUTION * now:
-            return now
-        return max(now, math.ceil(periods) * interval)
-
-    def _move_clock(self, t: float) -> None:
-        self._cost_since_decision += (t - self.time) * self._unfinished_groups
-        self.time = t
-
-    def _any_executable(self) -> bool:
-        return bool((self._state == EXECUTABLE).any())
-
-    def _finish_part(self, robot: int, task: int) -> None:
-        group = self._task_group[task]
-        self._parts_left[task] -= 1
-        self._robot_end[robot] = math.nan
-        coalition_release = self.model.release == "coalition"
-        if not coalition_release:
-            self._release([robot], task, group)
-        if self._parts_left[task] > 0:
-            return
-        if coalition_release:
-            self._release(self._coalition[task], task, group)
-        self._state[task] = DONE
-        self._task_expected_end[task] = self.time
-        for succ in self._successors[task]:
-            self._pending_preds[succ] -= 1
-            if self._pending_preds[succ] == 0:
-                self._state[succ] = EXECUTABLE
-        self._group_tasks_left[group] -= 1
-        if self._group_tasks_left[group] == 0:
-            self._group_completion[group] = self.time
-            self._unfinished_groups -= 1
-
-    def _release(self, robots: list[int], task: int, group: int) -> None:
-        for robot in robots:
-            self._free.append(robot)
-            self._robot_task[robot] = -1
-            self._robot_work_start[robot] = math.nan
-        self._robots_on_task[task] -= len(robots)
-        self._group_busy[group] -= len(robots)
-
     def _observation(self) -> Observation:
-        free = sorted(self._free)
+        state = self._state
+        free = np.flatnonzero(state.free)
         return Observation(
-            time=self.time,
+            time=float(state.clock[TIME]),
             instance=self.instance,
             model=self.model,
-            task_state=self._state.copy(),
-            robots_on_task=self._robots_on_task.copy(),
-            task_start=self._task_start.copy(),
-            task_expected_end=self._task_expected_end.copy(),
-            group_busy=self._group_busy.copy(),
-            free_robots=np.array(free, dtype=np.int64),
-            free_robot_location=np.array([self._location[r] for r in free], dtype=np.int64),
-            robot_task=np.array(self._robot_task, dtype=np.int64),
-            robot_work_start=np.array(self._robot_work_start),
-            robot_expected_end=np.array(self._robot_end),
+            task_state=state.task_state.copy(),
+            robots_on_task=state.robots_on_task.copy(),
+            task_start=state.task_start.copy(),
+            task_expected_end=state.task_expected_end.copy(),
+            group_busy=state.group_busy.copy(),
+            free_robots=free,
+            free_robot_location=state.location[free],
+            robot_task=state.robot_task.copy(),
+            robot_work_start=state.robot_work_start.copy(),
+            robot_expected_end=state.robot_end.copy(),
         )

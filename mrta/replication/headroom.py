@@ -13,7 +13,6 @@ legal scheduler knows less.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 
 from mrta.evaluate import EpisodeRecord, evaluate
@@ -25,15 +24,6 @@ from mrta.sim import MRTAEnv, Observation
 
 CLAIRVOYANT = "rollout_clairvoyant"
 """The method label of the clairvoyant rollout's episode rows."""
-
-
-def fork(env: MRTAEnv) -> MRTAEnv:
-    """An independent copy of ``env`` mid-episode, its future draws included (the instance and model, which no
-    step changes, are shared)."""
-    shared = {id(env.instance): env.instance, id(env.model): env.model}
-    forked = copy.deepcopy(env, memo=shared)
-    forked.record_schedule = False
-    return forked
 
 
 class ClairvoyantRollout(Rollout, Oracle):
@@ -56,7 +46,7 @@ class ClairvoyantRollout(Rollout, Oracle):
     def exact_copy(self, obs: Observation) -> MRTAEnv:
         if self._env is None or self._env.instance is not obs.instance:
             raise RuntimeError("the clairvoyant rollout decides only in an episode the harness attached it to")
-        return fork(self._env)
+        return self._env.copy()
 
 
 def evaluate_clairvoyant(

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
 
 from mrta.instance import Instance
 from mrta.sim import Action, MRTAEnv, Observation
@@ -24,6 +27,19 @@ class Scheduler(ABC):
     @abstractmethod
     def act(self, obs: Observation) -> Action:
         """The action for this decision; it must be feasible in ``obs``."""
+
+    def compiled_rule(self) -> CompiledRule | None:
+        """The compiled rule that decides as :meth:`act` does, if this scheduler is one: the harness then plays
+        its whole episode in compiled code (:meth:`~mrta.sim.MRTAEnv.run`), with the same decisions."""
+        return None
+
+
+class CompiledRule(NamedTuple):
+    """A rule of :mod:`mrta.core.rules`, with its parameters and the generator its random choices come from."""
+
+    rule: int
+    params: np.ndarray
+    rng: np.random.Generator | None = None
 
 
 class Oracle(Scheduler):

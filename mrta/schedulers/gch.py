@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrta.schedulers.base import Scheduler
+from mrta.core import rules
+from mrta.nominal import NominalTables
+from mrta.schedulers.base import CompiledRule, Scheduler
 from mrta.sim import Assign, Observation
 
 
@@ -29,15 +31,9 @@ class GreedyConstructive(Scheduler):
     name = "gch"
 
     def act(self, obs: Observation) -> Assign:
-        inst, model = obs.instance, obs.model
-        tasks = obs.executable
-        free = obs.num_free
-        groups = inst.task_group[tasks]
-        # The longest trip of the free robots to each candidate's group.
-        far = model.transfer_times(obs.free_robot_location[None, :], groups[:, None]).max(axis=1)
-        expected_end = obs.time + far + model.nominal_time(inst.workloads[tasks], free)
-        assigned_end = np.nan_to_num(obs.task_expected_end, nan=0.0)
-        partial_completion = np.maximum.reduceat(assigned_end, inst.group_offsets[:-1])[groups]
-        increase = np.maximum(0.0, expected_end - partial_completion)
-        best = np.lexsort((tasks, expected_end, increase))[0]
-        return Assign(int(tasks[best]), free)
+        seen, static = obs.core_view
+        task, k = rules.gch(seen, static, NominalTables.of(obs.instance, obs.model))
+        return Assign(int(task), int(k))
+
+    def compiled_rule(self) -> CompiledRule | None:
+        return CompiledRule(rules.GCH, np.zeros(2)) if type(self) is GreedyConstructive else None

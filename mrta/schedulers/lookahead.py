@@ -14,8 +14,7 @@ With a deterministic base rule, the rollout's schedule on the nominal model is n
 worse than the rule's own (the rule's choice is among the candidates and its trial is
 exactly the rule's schedule), the cost-improvement property of rollout. Under noise this
 holds only in expectation of the nominal model, and the tables report what happens.
-A decision costs up to ``candidates`` simulated episode remainders: milliseconds, not
-microseconds (the harness measures it).
+A decision costs up to ``candidates`` simulated episode remainders, in compiled code (the harness measures it).
 """
 
 from __future__ import annotations
@@ -60,15 +59,7 @@ class Lookahead(Scheduler):
         # Fewer robots than tasks: which tasks start is the choice; each candidate keeps the rule's coalition.
         options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates], k, strict=False)]
         unfinished = ~obs.group_done
-        costs = [self.trial(obs, action, unfinished) for action in options]
-        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
-
-    def trial(self, obs: Observation, action: Assign, unfinished: np.ndarray) -> float:
-        """Sum of the completion times of the ``unfinished`` groups if ``action`` is taken now and the rule
-        decides every later step, on the nominal model."""
         env = MRTAEnv.from_observation(obs, self._nominal_model(obs))
-        pilot = self.pilot
-        state, _, done, _, _ = env.step(action)
-        while not done:
-            state, _, done, _, _ = env.step(pilot.act(state))
-        return float(env.group_completion[unfinished].sum())
+        pilot = self.pilot.compiled_rule()
+        costs = [float(row[unfinished].sum()) for row in env.rollouts(options, pilot.rule, pilot.params)]
+        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own

@@ -11,7 +11,10 @@ an order, and longest-first keeps the big tasks from becoming stragglers.
 
 from __future__ import annotations
 
-from mrta.schedulers.base import Scheduler
+import numpy as np
+
+from mrta.core import rules
+from mrta.schedulers.base import CompiledRule, Scheduler
 from mrta.sim import Assign, Observation
 
 
@@ -21,6 +24,9 @@ class MinInterfere(Scheduler):
     name = "mininterfere"
 
     def act(self, obs: Observation) -> Assign:
-        tasks = obs.executable
-        task = int(tasks[int(obs.instance.workloads[tasks].argmax())])
-        return Assign(task, -(-obs.num_free // len(tasks)))
+        seen, static = obs.core_view
+        task, k = rules.mininterfere(seen, static)
+        return Assign(int(task), int(k))
+
+    def compiled_rule(self) -> CompiledRule | None:
+        return CompiledRule(rules.MININTERFERE, np.zeros(2)) if type(self) is MinInterfere else None

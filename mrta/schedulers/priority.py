@@ -39,38 +39,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from mrta.core import rules
 from mrta.instance import Instance
-from mrta.nominal import NominalTables, group_critical_path, group_remaining_work
-from mrta.schedulers.base import Scheduler
+from mrta.nominal import NominalTables
+from mrta.schedulers.base import CompiledRule, Scheduler
 from mrta.sim import Assign, Observation
 
 
 def coalition_sizes(ordered: np.ndarray, free: int, tables: NominalTables, min_marginal_speedup: float) -> np.ndarray:
     """Robots for each task of ``ordered`` (priority order) when ``free`` robots are shared among them."""
-    count = len(ordered)
-    k = np.ones(count, dtype=np.int64)
-    spare = free - count
-    if spare <= 0:
-        return k
-    solo = tables.solo[ordered]
-    times = tables.times[ordered]
-    cap = tables.num_robots
-    for _ in range(spare):
-        grow = np.minimum(k, cap - 1)  # index of delta(d, k + 1)
-        gain = solo / times[np.arange(count), grow] - solo / times[np.arange(count), k - 1]
-        gain = np.round(gain, 9)  # equal speed-ups (same k, any workload) must tie exactly despite rounding
-        gain[k >= cap] = -np.inf
-        best = int(np.argmax(gain))  # the first in priority order among equal gains
-        if gain[best] < min_marginal_speedup:
-            break
-        k[best] += 1
-    return k
+    return rules.coalition_sizes(np.asarray(ordered, dtype=np.int64), int(free), tables, float(min_marginal_speedup))
 
 
 class PriorityListScheduler(Scheduler):
     """List scheduling by :meth:`group_key` (smaller first), then longest tail, then lower id."""
 
     name = "priority"
+    rule = -1
+    """The compiled rule (:mod:`mrta.core.rules`) of a subclass whose key is compiled; -1: none."""
 
     def __init__(self, min_marginal_speedup: float = 0.5, locality_weight: float = 5.0):
         if not 0.0 < min_marginal_speedup <= 1.0:
@@ -79,18 +65,13 @@ class PriorityListScheduler(Scheduler):
             raise ValueError("locality_weight must be non-negative")
         self.min_marginal_speedup = min_marginal_speedup
         self.locality_weight = locality_weight
-        self._tables: NominalTables | None = None
-        self._for: tuple | None = None
-
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self._tables, self._for = None, None
+        self.rule_params = np.zeros(2)
+        self.rule_params[rules.MIN_MARGINAL_SPEEDUP] = min_marginal_speedup
+        self.rule_params[rules.LOCALITY_WEIGHT] = locality_weight
 
     def tables(self, obs: Observation) -> NominalTables:
-        """The nominal tables of the observation's instance and duration law, computed once per episode."""
-        key = (obs.instance, obs.model.duration)
-        if self._for is None or self._for[0] is not key[0] or self._for[1] is not key[1]:
-            self._tables, self._for = NominalTables.of(obs.instance, obs.model), key
-        return self._tables
+        """The nominal tables of the observation's instance and duration law (computed once per instance and law)."""
+        return NominalTables.of(obs.instance, obs.model)
 
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         """One number per group; the group with the smallest goes first."""
@@ -102,33 +83,42 @@ class PriorityListScheduler(Scheduler):
 
     def ordered_with_tables(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         """:meth:`priority_order` with the instance's nominal tables given."""
-        tasks = obs.executable
-        groups = obs.instance.task_group[tasks]
-        here = np.zeros(obs.instance.num_groups + 1, dtype=bool)  # the last slot stands for the depot (-1)
-        here[obs.free_robot_location] = True
-        away = ~here[groups]
-        score = self.group_key(obs, tables)[groups] + self.locality_weight * obs.model.transfer_time * away
-        return tasks[np.lexsort((tasks, -tables.tail[tasks], score))]
+        seen, static = obs.core_view
+        return rules.priority_order(seen, static, tables, self.group_key(obs, tables), float(self.locality_weight))
 
     def act(self, obs: Observation) -> Assign:
+        if self.compiled_rule() is not None:
+            seen, static = obs.core_view
+            task, k = rules.priority_rule(seen, static, self.tables(obs), self.rule == rules.CPATH, self.rule_params)
+            return Assign(int(task), int(k))
         ordered = self.priority_order(obs)
         k = coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
         return Assign(int(ordered[0]), int(k[0]))
+
+    def compiled_rule(self) -> CompiledRule | None:
+        # Only the rules themselves: a subclass may change the key or the order in Python.
+        if self.rule < 0 or type(self) not in (ShortestRemainingWork, ShortestCriticalPath):
+            return None
+        return CompiledRule(self.rule, self.rule_params)
 
 
 class ShortestRemainingWork(PriorityListScheduler):
     """Smith's rule / SRPT over groups: least remaining robot-time first."""
 
     name = "srpt"
+    rule = rules.SRPT
 
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        return group_remaining_work(obs, tables)
+        seen, static = obs.core_view
+        return rules.group_remaining_work(seen, static, tables)
 
 
 class ShortestCriticalPath(PriorityListScheduler):
     """Critical-path list scheduling: the group with the shortest remaining critical path first."""
 
     name = "cpath"
+    rule = rules.CPATH
 
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        return group_critical_path(obs, tables)
+        seen, static = obs.core_view
+        return rules.group_critical_path(seen, static, tables)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mrta.core import rules
 from mrta.instance import Instance
-from mrta.schedulers.base import Scheduler
+from mrta.schedulers.base import CompiledRule, Scheduler
 from mrta.sim import Assign, Observation
 
 
@@ -21,5 +22,9 @@ class RandomScheduler(Scheduler):
         self._rng = np.random.default_rng(seed)
 
     def act(self, obs: Observation) -> Assign:
-        executable = obs.executable
-        return Assign(int(executable[self._rng.integers(len(executable))]), obs.num_free)
+        seen, _ = obs.core_view
+        task, k = rules.random_rule(seen, self._rng)
+        return Assign(int(task), int(k))
+
+    def compiled_rule(self) -> CompiledRule | None:
+        return CompiledRule(rules.RANDOM, np.zeros(2), self._rng) if type(self) is RandomScheduler else None

@@ -17,9 +17,9 @@ unfinished groups is taken (ties to the rule's own choice, which is always a can
 
 ``budget`` caps the rollouts of one decision: the candidates are then the first ``budget // max(1, samples)`` of
 that order (the rule's own choice first). With noise and no ``samples`` given, 16 samples: with the default budget,
-4 candidates (on 10 test instances at 5x5, 4 candidates x 16 samples gave -1.0% ± 1.4 against srpt where 8 x 8 gave
-+0.8% ± 2.6: the more candidates, the more the lowest of their noisy estimates is luck). A decision costs up to
-``budget`` simulated episode remainders: milliseconds to seconds, which the harness measures.
+4 candidates (the more candidates, the more the lowest of their noisy estimates is luck: ``results/`` has the
+measurements). A decision costs up to ``budget`` simulated episode remainders, in compiled code
+(:mod:`mrta.core.rollout`); the harness measures it.
 """
 
 from __future__ import annotations
@@ -90,18 +90,14 @@ class Rollout(Scheduler):
         unfinished = ~obs.group_done
         samples = self._samples(obs)
         if samples == 0:
-            costs = [self.trial(self.exact_copy(obs), a, unfinished) for a in options]
+            costs = self.trials(self.exact_copy(obs), options, unfinished)
         else:
             seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
-            costs = [
-                np.mean(
-                    [
-                        self.trial(MRTAEnv.from_observation(obs, rng=np.random.default_rng(s)), a, unfinished)
-                        for s in seeds
-                    ]
-                )  # fmt: skip
-                for a in options
+            sampled = [
+                self.trials(MRTAEnv.from_observation(obs, rng=np.random.default_rng(s)), options, unfinished)
+                for s in seeds
             ]
+            costs = [np.mean([per_sample[i] for per_sample in sampled]) for i in range(len(options))]
         return options, np.asarray(costs, dtype=float)
 
     def exact_copy(self, obs: Observation) -> MRTAEnv:
@@ -114,14 +110,16 @@ class Rollout(Scheduler):
             self._nominal = (obs.model, obs.model.nominal())
         return self._nominal[1]
 
+    def trials(self, env: MRTAEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
+        """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in
+        ``env`` (a copy of the state) and the rule decides every later step, in compiled code."""
+        pilot = self.pilot.compiled_rule()
+        completions = env.rollouts(actions, pilot.rule, pilot.params)
+        return [float(row[unfinished].sum()) for row in completions]
+
     def trial(self, env: MRTAEnv, action: Assign, unfinished: np.ndarray) -> float:
-        """Sum of the completion times of the ``unfinished`` groups when ``action`` is taken in ``env`` (a copy of
-        the state) and the rule decides every later step."""
-        pilot = self.pilot
-        state, _, done, _, _ = env.step(action)
-        while not done:
-            state, _, done, _, _ = env.step(pilot.act(state))
-        return float(env.group_completion[unfinished].sum())
+        """:meth:`trials` of one action."""
+        return self.trials(env, [action], unfinished)[0]
 
 
 class NominalRollout(Rollout):

@@ -1,0 +1,249 @@
+"""The simulator's rules, compiled and written once: assignment, events, decision epochs, copies of a state.
+
+The semantics are :mod:`mrta.sim`'s (its module docstring states them); :class:`~mrta.sim.MRTAEnv` checks an
+action, then calls :func:`step`. Every function works on a :class:`~mrta.core.state.State` in place and reads a
+:class:`~mrta.core.state.Static`; the arithmetic is the reference's (:mod:`mrta.reference.sim`), operation for
+operation, so that times agree to the last bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mrta.core.noise import robot_time
+from mrta.core.state import (
+    BAD_MEAN,
+    BAD_NOMINAL,
+    BAD_TIMES,
+    COALITION_RELEASE,
+    COST,
+    DECISION_INTERVAL,
+    DECISIONS,
+    DEPOT_TRANSFER_TIME,
+    DONE,
+    EXECUTABLE,
+    LOG_FULL,
+    LOG_LENGTH,
+    MIN_TIME_FRACTION,
+    NOISE_STD,
+    NUM_EXECUTABLE,
+    NUM_FREE,
+    OK,
+    RUNNING,
+    SEQ,
+    TIME,
+    TRANSFER_TIME,
+    UNFINISHED,
+    State,
+)
+
+DEPOT = -1
+CLOCK_RESOLUTION = 1e-12
+"""Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
+
+
+@njit(cache=True)
+def transfer(static, origin: int, group: int) -> float:
+    """Travel time from ``origin`` (a group, or the depot) to a task of ``group``."""
+    if origin == group:
+        return 0.0
+    if origin == DEPOT:
+        return static.params[DEPOT_TRANSFER_TIME]
+    return static.params[TRANSFER_TIME]
+
+
+@njit(cache=True)
+def copy_state(s, keep_log: bool):
+    """An independent copy of ``s`` (its log only if ``keep_log``; else a copy that logs nothing)."""
+    if keep_log:
+        log = (s.log_robot.copy(), s.log_task.copy(), s.log_start.copy(), s.log_work_start.copy(), s.log_end.copy())
+    else:
+        log = (s.log_robot[:0].copy(), s.log_task[:0].copy(), s.log_start[:0].copy(), s.log_work_start[:0].copy(),
+               s.log_end[:0].copy())  # fmt: skip
+    count = s.count.copy()
+    if not keep_log:
+        count[LOG_LENGTH] = 0
+    return State(
+        s.clock.copy(), count, s.task_state.copy(), s.pending_preds.copy(), s.robots_on_task.copy(),
+        s.parts_left.copy(), s.task_start.copy(), s.task_expected_end.copy(), s.group_busy.copy(),
+        s.group_tasks_left.copy(), s.group_completion.copy(), s.location.copy(), s.robot_task.copy(),
+        s.robot_work_start.copy(), s.robot_end.copy(), s.free.copy(), s.event_end.copy(), s.event_seq.copy(),
+        log[0], log[1], log[2], log[3], log[4],
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def check_assignment(s, static, task: int, k: int) -> int:
+    """``OK`` if ``Assign(task, k)`` can be carried out with usable durations, else why not (nothing changes)."""
+    mean = static.mean[task, k - 1]
+    if not 0.0 < mean < math.inf:
+        return BAD_MEAN
+    noise_std = static.params[NOISE_STD]
+    fraction = static.params[MIN_TIME_FRACTION]
+    for slot in range(k):
+        if static.noisy.shape[0] > 0:
+            time = static.noisy[task, k - 1, slot]
+        else:
+            time = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
+        if not 0.0 < time < math.inf:
+            return BAD_TIMES
+    nominal = static.nominal[task, k - 1]
+    if not 0.0 < nominal < math.inf:
+        return BAD_NOMINAL
+    if s.log_robot.shape[0] > 0 and s.count[LOG_LENGTH] + k > s.log_robot.shape[0]:
+        return LOG_FULL
+    return OK
+
+
+@njit(cache=True)
+def chosen_robots(s, static, group: int, k: int) -> np.ndarray:
+    """The ``k`` free robots an assignment to ``group`` takes: the nearest first, ties by id."""
+    free = np.flatnonzero(s.free)
+    travel = np.empty(free.size)
+    for i in range(free.size):
+        travel[i] = transfer(static, s.location[free[i]], group)
+    order = np.argsort(travel, kind="mergesort")  # stable: ties keep ascending ids
+    return free[order[:k]]
+
+
+@njit(cache=True)
+def assign(s, static, task: int, k: int) -> None:
+    """Start ``task`` with ``k`` free robots (checked by :func:`check_assignment`)."""
+    now = s.clock[TIME]
+    group = static.task_group[task]
+    chosen = chosen_robots(s, static, group, k)
+    mean = static.mean[task, k - 1]
+    nominal = static.nominal[task, k - 1]
+    noise_std = static.params[NOISE_STD]
+    fraction = static.params[MIN_TIME_FRACTION]
+    longest_transfer = 0.0
+    logging = s.log_robot.shape[0] > 0
+    for slot in range(k):
+        robot = chosen[slot]
+        if static.noisy.shape[0] > 0:
+            work = static.noisy[task, k - 1, slot]
+        else:
+            work = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
+        travel = transfer(static, s.location[robot], group)
+        longest_transfer = max(longest_transfer, travel)
+        end = now + travel + work
+        s.event_end[robot] = end
+        s.event_seq[robot] = s.count[SEQ]
+        s.count[SEQ] += 1
+        s.location[robot] = group
+        s.robot_task[robot] = task
+        s.robot_work_start[robot] = now + travel
+        s.robot_end[robot] = now + travel + nominal
+        s.free[robot] = False
+        if logging:
+            row = s.count[LOG_LENGTH]
+            s.log_robot[row] = robot
+            s.log_task[row] = task
+            s.log_start[row] = now
+            s.log_work_start[row] = now + travel
+            s.log_end[row] = end
+            s.count[LOG_LENGTH] += 1
+    s.count[NUM_FREE] -= k
+    s.task_state[task] = RUNNING
+    s.count[NUM_EXECUTABLE] -= 1
+    s.robots_on_task[task] = k
+    s.parts_left[task] = k
+    s.group_busy[group] += k
+    s.task_start[task] = now
+    s.task_expected_end[task] = now + longest_transfer + nominal
+
+
+@njit(cache=True)
+def release(s, robot: int, task: int, group: int) -> None:
+    s.free[robot] = True
+    s.count[NUM_FREE] += 1
+    s.robot_task[robot] = -1
+    s.robot_work_start[robot] = math.nan
+    s.robots_on_task[task] -= 1
+    s.group_busy[group] -= 1
+
+
+@njit(cache=True)
+def finish_part(s, static, robot: int, task: int) -> None:
+    """Robot ``robot``'s part of ``task`` ends now."""
+    group = static.task_group[task]
+    s.parts_left[task] -= 1
+    s.robot_end[robot] = math.nan
+    s.event_end[robot] = math.inf
+    coalition_release = static.params[COALITION_RELEASE] != 0.0
+    if not coalition_release:
+        release(s, robot, task, group)
+    if s.parts_left[task] > 0:
+        return
+    if coalition_release:
+        for other in range(s.robot_task.size):
+            if s.robot_task[other] == task:
+                release(s, other, task, group)
+    s.task_state[task] = DONE
+    s.task_expected_end[task] = s.clock[TIME]
+    for i in range(static.successors_ptr[task], static.successors_ptr[task + 1]):
+        succ = static.successors[i]
+        s.pending_preds[succ] -= 1
+        if s.pending_preds[succ] == 0:
+            s.task_state[succ] = EXECUTABLE
+            s.count[NUM_EXECUTABLE] += 1
+    s.group_tasks_left[group] -= 1
+    if s.group_tasks_left[group] == 0:
+        s.group_completion[group] = s.clock[TIME]
+        s.count[UNFINISHED] -= 1
+
+
+@njit(cache=True)
+def next_tick(now: float, interval: float) -> float:
+    """The first decision tick at or after ``now`` (a time within the clock's resolution of a tick is that tick)."""
+    periods = now / interval
+    if abs(now - round(periods) * interval) <= CLOCK_RESOLUTION * now:
+        return now
+    return max(now, math.ceil(periods) * interval)
+
+
+@njit(cache=True)
+def move_clock(s, t: float) -> None:
+    s.clock[COST] += (t - s.clock[TIME]) * s.count[UNFINISHED]
+    s.clock[TIME] = t
+
+
+@njit(cache=True)
+def advance_to_decision(s, static) -> None:
+    """Apply events until a robot is free while a task is executable (at a decision tick, when the decision
+    interval is positive), or the episode ends. Simultaneous part ends are applied in the order they were
+    scheduled."""
+    interval = static.params[DECISION_INTERVAL]
+    while s.count[UNFINISHED] > 0:
+        t = np.min(s.event_end)
+        if s.count[NUM_FREE] > 0 and s.count[NUM_EXECUTABLE] > 0:
+            if interval == 0.0:
+                return
+            tick = next_tick(s.clock[TIME], interval)
+            if t > tick:  # no event before the tick (none at all: t is inf)
+                move_clock(s, tick)
+                return
+        if t == math.inf:  # nothing pending and nothing to decide: only a corrupt state gets here
+            return
+        move_clock(s, t)
+        ending = np.flatnonzero(s.event_end == t)
+        order = np.argsort(s.event_seq[ending])
+        for i in order:
+            robot = ending[i]
+            finish_part(s, static, robot, s.robot_task[robot])
+
+
+@njit(cache=True)
+def step(s, static, task: int, k: int) -> int:
+    """Carry out the checked ``Assign(task, k)``, then advance to the next decision epoch; the status of
+    :func:`check_assignment` (nothing changes unless ``OK``)."""
+    status = check_assignment(s, static, task, k)
+    if status != OK:
+        return status
+    assign(s, static, task, k)
+    s.count[DECISIONS] += 1
+    advance_to_decision(s, static)
+    return OK
