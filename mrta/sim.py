@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from mrta.core import build, events, rollout
+from mrta.core import build, events, rollout, rules
 from mrta.core.rules import Seen
 from mrta.core.events import CLOCK_RESOLUTION  # noqa: F401 (re-exported)
 from mrta.core.state import (  # the task states, re-exported
@@ -211,6 +211,13 @@ class EpisodeResult:
         return float(self.group_completion.max())
 
 
+def _check_rule(rule: int, rng: np.random.Generator | None) -> None:
+    if rule not in (rules.RANDOM, rules.GCH, rules.MININTERFERE, rules.SRPT, rules.CPATH):
+        raise ValueError(f"unknown compiled rule {rule!r}")
+    if rule == rules.RANDOM and not isinstance(rng, np.random.Generator):
+        raise ValueError("the random rule draws its choices from a numpy Generator: give rng")
+
+
 class MRTAEnv:
     """The simulator as an environment: ``reset(seed) -> (obs, info)``, ``step(a) -> (obs, r, term, trunc, info)``.
 
@@ -272,10 +279,11 @@ class MRTAEnv:
 
     def run(self, rule: int, rule_params: np.ndarray, rng: np.random.Generator | None = None) -> None:
         """Let compiled rule ``rule`` (:mod:`mrta.core.rules`) decide every step to the end of the episode: the
-        schedule, completion times and decisions of the rule's Python scheduler stepping this environment."""
+        schedule, completion times and decisions of the rule's Python scheduler stepping this environment
+        (``rng``: the generator of a random rule's choices)."""
         self._require_reset("run()")
+        _check_rule(rule, rng)
         tables = nominal_tables(self.instance, self.model.duration)
-        rng = rng if rng is not None else np.random.default_rng(0)
         while not self.done:
             status, task, k = rollout.run_rule(self._state, self._static, tables, rule, rule_params, rng)
             if status == LOG_FULL:
@@ -290,10 +298,10 @@ class MRTAEnv:
         ``rule`` decides every later step, shape ``(actions, groups)`` (``nan`` for groups finished before now).
         This environment does not change."""
         self._require_reset("rollouts()")
+        _check_rule(rule, rng)
         tasks = np.array([a.task for a in actions], dtype=np.int64)
         robots = np.array([a.robots for a in actions], dtype=np.int64)
         tables = nominal_tables(self.instance, self.model.duration)
-        rng = rng if rng is not None else np.random.default_rng(0)
         status, out = rollout.score_candidates(self._state, self._static, tables, tasks, robots, rule, rule_params,
                                                rng)  # fmt: skip
         if status != OK:  # play the failing candidate step by step, which raises its error

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mrta.core.noise import robot_time
+from mrta.core.noise import BELOW_ONE, ndtr, ndtri
 from mrta.core.state import (
     BAD_MEAN,
     BAD_NOMINAL,
@@ -45,7 +45,7 @@ CLOCK_RESOLUTION = 1e-12
 """Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def transfer(static, origin: int, group: int) -> float:
     """Travel time from ``origin`` (a group, or the depot) to a task of ``group``."""
     if origin == group:
@@ -55,7 +55,7 @@ def transfer(static, origin: int, group: int) -> float:
     return static.params[TRANSFER_TIME]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def copy_state(s, keep_log: bool):
     """An independent copy of ``s`` (its log only if ``keep_log``; else a copy that logs nothing)."""
     if keep_log:
@@ -75,20 +75,34 @@ def copy_state(s, keep_log: bool):
     )  # fmt: skip
 
 
-@njit(cache=True)
-def check_assignment(s, static, task: int, k: int) -> int:
-    """``OK`` if ``Assign(task, k)`` can be carried out with usable durations, else why not (nothing changes)."""
+@njit(cache=True, inline="always")
+def robot_times(static, task: int, k: int, mean: float, out: np.ndarray) -> None:
+    """Each of the ``k`` robots' times on ``task`` with mean ``mean``, into ``out[:k]``: the built-in noise law
+    computed (its truncation point once), or a custom law's table read."""
+    if static.noisy.shape[0] > 0:
+        out[:k] = static.noisy[task, k - 1, :k]
+        return
+    noise_std = static.params[NOISE_STD]
+    if noise_std == 0.0:
+        out[:k] = mean
+        return
+    floor = static.params[MIN_TIME_FRACTION] * mean
+    low = ndtr((floor - mean) / noise_std)
+    for slot in range(k):
+        time = mean + noise_std * ndtri(min(low + static.uniforms[task, slot] * (1.0 - low), BELOW_ONE))
+        out[slot] = max(time, floor)
+
+
+@njit(cache=True, inline="always")
+def check_assignment(s, static, task: int, k: int, times: np.ndarray) -> int:
+    """``OK`` if ``Assign(task, k)`` can be carried out with usable durations (each robot's time then in
+    ``times[:k]``), else why not; the state does not change."""
     mean = static.mean[task, k - 1]
     if not 0.0 < mean < math.inf:
         return BAD_MEAN
-    noise_std = static.params[NOISE_STD]
-    fraction = static.params[MIN_TIME_FRACTION]
+    robot_times(static, task, k, mean, times)
     for slot in range(k):
-        if static.noisy.shape[0] > 0:
-            time = static.noisy[task, k - 1, slot]
-        else:
-            time = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
-        if not 0.0 < time < math.inf:
+        if not 0.0 < times[slot] < math.inf:
             return BAD_TIMES
     nominal = static.nominal[task, k - 1]
     if not 0.0 < nominal < math.inf:
@@ -98,35 +112,31 @@ def check_assignment(s, static, task: int, k: int) -> int:
     return OK
 
 
-@njit(cache=True)
-def chosen_robots(s, static, group: int, k: int) -> np.ndarray:
-    """The ``k`` free robots an assignment to ``group`` takes: the nearest first, ties by id."""
-    free = np.flatnonzero(s.free)
-    travel = np.empty(free.size)
-    for i in range(free.size):
-        travel[i] = transfer(static, s.location[free[i]], group)
-    order = np.argsort(travel, kind="mergesort")  # stable: ties keep ascending ids
-    return free[order[:k]]
+@njit(cache=True, inline="always")
+def take_nearest_free(s, static, group: int) -> int:
+    """The free robot nearest to ``group`` (the lowest id among equals), now no longer free."""
+    best, best_travel = -1, 0.0
+    for robot in range(s.free.size):
+        if s.free[robot]:
+            travel = transfer(static, s.location[robot], group)
+            if best < 0 or travel < best_travel:
+                best, best_travel = robot, travel
+    s.free[best] = False
+    return best
 
 
-@njit(cache=True)
-def assign(s, static, task: int, k: int) -> None:
-    """Start ``task`` with ``k`` free robots (checked by :func:`check_assignment`)."""
+@njit(cache=True, inline="always")
+def assign(s, static, task: int, k: int, times: np.ndarray) -> None:
+    """Start ``task`` with ``k`` free robots (checked by :func:`check_assignment`, which gave their ``times``):
+    robots at the task's group first, then the rest by transfer time, ties by id."""
     now = s.clock[TIME]
     group = static.task_group[task]
-    chosen = chosen_robots(s, static, group, k)
-    mean = static.mean[task, k - 1]
     nominal = static.nominal[task, k - 1]
-    noise_std = static.params[NOISE_STD]
-    fraction = static.params[MIN_TIME_FRACTION]
     longest_transfer = 0.0
     logging = s.log_robot.shape[0] > 0
     for slot in range(k):
-        robot = chosen[slot]
-        if static.noisy.shape[0] > 0:
-            work = static.noisy[task, k - 1, slot]
-        else:
-            work = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
+        robot = take_nearest_free(s, static, group)
+        work = times[slot]
         travel = transfer(static, s.location[robot], group)
         longest_transfer = max(longest_transfer, travel)
         end = now + travel + work
@@ -137,7 +147,6 @@ def assign(s, static, task: int, k: int) -> None:
         s.robot_task[robot] = task
         s.robot_work_start[robot] = now + travel
         s.robot_end[robot] = now + travel + nominal
-        s.free[robot] = False
         if logging:
             row = s.count[LOG_LENGTH]
             s.log_robot[row] = robot
@@ -156,7 +165,7 @@ def assign(s, static, task: int, k: int) -> None:
     s.task_expected_end[task] = now + longest_transfer + nominal
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def release(s, robot: int, task: int, group: int) -> None:
     s.free[robot] = True
     s.count[NUM_FREE] += 1
@@ -166,7 +175,7 @@ def release(s, robot: int, task: int, group: int) -> None:
     s.group_busy[group] -= 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def finish_part(s, static, robot: int, task: int) -> None:
     """Robot ``robot``'s part of ``task`` ends now."""
     group = static.task_group[task]
@@ -196,7 +205,7 @@ def finish_part(s, static, robot: int, task: int) -> None:
         s.count[UNFINISHED] -= 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_tick(now: float, interval: float) -> float:
     """The first decision tick at or after ``now`` (a time within the clock's resolution of a tick is that tick)."""
     periods = now / interval
@@ -205,13 +214,13 @@ def next_tick(now: float, interval: float) -> float:
     return max(now, math.ceil(periods) * interval)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def move_clock(s, t: float) -> None:
     s.clock[COST] += (t - s.clock[TIME]) * s.count[UNFINISHED]
     s.clock[TIME] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_to_decision(s, static) -> None:
     """Apply events until a robot is free while a task is executable (at a decision tick, when the decision
     interval is positive), or the episode ends. Simultaneous part ends are applied in the order they were
@@ -229,21 +238,25 @@ def advance_to_decision(s, static) -> None:
         if t == math.inf:  # nothing pending and nothing to decide: only a corrupt state gets here
             return
         move_clock(s, t)
-        ending = np.flatnonzero(s.event_end == t)
-        order = np.argsort(s.event_seq[ending])
-        for i in order:
-            robot = ending[i]
+        while True:  # the parts ending at t, in the order they were scheduled
+            robot = -1
+            for r in range(s.event_end.size):
+                if s.event_end[r] == t and (robot < 0 or s.event_seq[r] < s.event_seq[robot]):
+                    robot = r
+            if robot < 0:
+                break
             finish_part(s, static, robot, s.robot_task[robot])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step(s, static, task: int, k: int) -> int:
     """Carry out the checked ``Assign(task, k)``, then advance to the next decision epoch; the status of
     :func:`check_assignment` (nothing changes unless ``OK``)."""
-    status = check_assignment(s, static, task, k)
+    times = np.empty(k)
+    status = check_assignment(s, static, task, k, times)
     if status != OK:
         return status
-    assign(s, static, task, k)
+    assign(s, static, task, k, times)
     s.count[DECISIONS] += 1
     advance_to_decision(s, static)
     return OK

@@ -43,12 +43,12 @@ class Seen(NamedTuple):
     location: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def executable_tasks(s) -> np.ndarray:
     return np.flatnonzero(s.task_state == EXECUTABLE)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def group_remaining_work(s, static, tables) -> np.ndarray:
     """Per group, the robot-time still ahead at one robot's pace (the key of ``srpt``)."""
     now = s.clock[TIME]
@@ -67,7 +67,7 @@ def group_remaining_work(s, static, tables) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def group_critical_path(s, static, tables) -> np.ndarray:
     """Per group, its remaining critical path (the key of ``cpath``)."""
     now = s.clock[TIME]
@@ -88,7 +88,7 @@ def group_critical_path(s, static, tables) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def priority_order(s, static, tables, group_key: np.ndarray, locality_weight: float) -> np.ndarray:
     """The executable tasks by their group's key (a free robot at the group takes ``locality_weight`` transfer
     times off it), then the longest tail, then the lower id."""
@@ -103,29 +103,13 @@ def priority_order(s, static, tables, group_key: np.ndarray, locality_weight: fl
     for i in range(tasks.size):
         g = static.task_group[tasks[i]]
         score[i] = group_key[g] + (0.0 if here[g] else bonus)
-    # Insertion sort on (score, -tail, id): few tasks are executable at once.
-    order = tasks.copy()
-    keys = score.copy()
-    for i in range(1, order.size):
-        task, key = order[i], keys[i]
-        j = i - 1
-        while j >= 0 and _before(key, task, keys[j], order[j], tables.tail):
-            order[j + 1], keys[j + 1] = order[j], keys[j]
-            j -= 1
-        order[j + 1], keys[j + 1] = task, key
-    return order
+    # By (score, -tail, id): two stable sorts of the tasks, which come in ascending ids.
+    by_tail = np.argsort(-tables.tail[tasks], kind="mergesort")
+    by_score = np.argsort(score[by_tail], kind="mergesort")
+    return tasks[by_tail[by_score]]
 
 
-@njit(cache=True)
-def _before(key: float, task: int, other_key: float, other: int, tail: np.ndarray) -> bool:
-    if key != other_key:
-        return key < other_key
-    if tail[task] != tail[other]:
-        return tail[task] > tail[other]
-    return task < other
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def coalition_sizes(ordered: np.ndarray, free: int, tables, min_marginal_speedup: float) -> np.ndarray:
     """Robots for each task of ``ordered`` when ``free`` robots are shared among them: one each, then each spare
     robot where it adds the most speed-up, while it adds at least ``min_marginal_speedup``."""
@@ -150,7 +134,7 @@ def coalition_sizes(ordered: np.ndarray, free: int, tables, min_marginal_speedup
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def priority_rule(s, static, tables, critical_path: bool, rule_params: np.ndarray) -> tuple[int, int]:
     key = group_critical_path(s, static, tables) if critical_path else group_remaining_work(s, static, tables)
     ordered = priority_order(s, static, tables, key, rule_params[LOCALITY_WEIGHT])
@@ -158,19 +142,20 @@ def priority_rule(s, static, tables, critical_path: bool, rule_params: np.ndarra
     return ordered[0], k[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mininterfere(s, static) -> tuple[int, int]:
     """The largest executable task (the lower id among equals), with ``ceil(free / executable)`` robots."""
-    tasks = executable_tasks(s)
-    best = tasks[0]
-    for t in tasks:
-        if static.workloads[t] > static.workloads[best]:
-            best = t
+    best, count = -1, 0
+    for t in range(s.task_state.size):
+        if s.task_state[t] == EXECUTABLE:
+            count += 1
+            if best < 0 or static.workloads[t] > static.workloads[best]:
+                best = t
     free = s.count[NUM_FREE]
-    return best, -(-free // tasks.size)
+    return best, -(-free // count)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gch(s, static, tables) -> tuple[int, int]:
     """All free robots to the executable task whose expected end raises its group's partial completion least."""
     tasks = executable_tasks(s)
@@ -200,16 +185,17 @@ def gch(s, static, tables) -> tuple[int, int]:
     return best, free
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def random_rule(s, rng) -> tuple[int, int]:
     """All free robots to a uniformly random executable task (``rng``: a numpy ``Generator``)."""
     tasks = executable_tasks(s)
     return tasks[rng.integers(0, tasks.size)], s.count[NUM_FREE]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def decide(rule: int, s, static, tables, rule_params: np.ndarray, rng) -> tuple[int, int]:
-    """Rule ``rule``'s action ``(task, robots)`` in state ``s``."""
+    """Rule ``rule``'s action ``(task, robots)`` in state ``s`` (``rng``: a numpy ``Generator`` for ``RANDOM``,
+    else ``None``)."""
     if rule == SRPT:
         return priority_rule(s, static, tables, False, rule_params)
     if rule == CPATH:
@@ -218,4 +204,6 @@ def decide(rule: int, s, static, tables, rule_params: np.ndarray, rng) -> tuple[
         return mininterfere(s, static)
     if rule == GCH:
         return gch(s, static, tables)
+    if rng is None:  # compiled away for a generator: the other rules take None, which is cheaper to pass
+        return -1, 0
     return random_rule(s, rng)
