@@ -242,7 +242,7 @@ def test_running_tasks_with_a_span_of_zero_are_over():
     env = MRTAEnv(Instance(1, (TaskGroup((1e-300,)),)), ExecutionModel(noise_std=0.0, depot_transfer_time=0.0))
     obs, _ = env.reset(seed=0)
     env.step(SetParallelism(0, 1))
-    assert env._state[0] != RUNNING or np.isfinite(env._observation().remaining_workload).all()
+    assert env._state.task_state[0] != RUNNING or np.isfinite(env._observation().remaining_workload).all()
 
 
 @pytest.mark.parametrize("interval", [0.5, 0.001, 1e-6])

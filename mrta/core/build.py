@@ -3,6 +3,7 @@ observation (the search's copies), and the errors a step that could not be taken
 
 from __future__ import annotations
 
+import contextlib
 import math
 import weakref
 from typing import NamedTuple
@@ -228,8 +229,9 @@ def state_from_observation(obs, model: ExecutionModel, running_uniforms: np.ndar
     log = empty_log()
     return State(
         clock=np.array([now, 0.0]),
-        count=np.array([unfinished, len(working), 0, int(free.sum()), int((task_state == EXECUTABLE).sum()), 0],
-                       dtype=np.int64),  # fmt: skip
+        count=np.array(
+            [unfinished, len(working), 0, int(free.sum()), int((task_state == EXECUTABLE).sum()), 0], dtype=np.int64
+        ),  # fmt: skip
         task_state=task_state,
         pending_preds=pending,
         robots_on_task=obs.robots_on_task.astype(np.int64),
@@ -288,10 +290,8 @@ def rule_static(instance: Instance, model: ExecutionModel) -> Static:
         g, nominal = graph(instance), nominal_tables(instance, model.duration).times
         made = Static(g.successors_ptr, g.successors, g.task_group, g.group_offsets, g.workloads, nominal, nominal,
                       np.zeros((0, 0)), np.zeros((0, 0, 0)), params(model))  # fmt: skip
-        try:
+        with contextlib.suppress(TypeError):
             entry[1][model] = made
-        except TypeError:
-            pass
         return made
 
 

@@ -40,7 +40,6 @@ from __future__ import annotations
 import numpy as np
 
 from mrta.core import rules
-from mrta.instance import Instance
 from mrta.nominal import NominalTables
 from mrta.schedulers.base import CompiledRule, Scheduler
 from mrta.sim import Assign, Observation

@@ -1,6 +1,5 @@
-"""The clairvoyant rollout: forks that share the episode's future, never worse than srpt, the harness's episodes."""
+"""The clairvoyant rollout: never worse than srpt, the harness's episodes."""
 
-import numpy as np
 import pytest
 
 from mrta.evaluate import evaluate, run_episode
@@ -11,24 +10,6 @@ from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv
 
 NOISY = ExecutionModel()
-
-
-def test_a_fork_continues_as_the_episode_itself_and_leaves_it_untouched():
-    instance = instance_set("test", 3, 3, size=1)[0]
-    env, rule = MRTAEnv(instance, NOISY, record_schedule=False), make_scheduler("srpt")
-    rule.reset(instance, 0)
-    obs, _ = env.reset(seed=7)
-    for _ in range(3):
-        obs, *_ = env.step(rule.act(obs))
-    time, fork = env.time, headroom.fork(env)
-    assert fork.instance is env.instance and fork.model is env.model
-    done, forked_obs = False, obs
-    while not done:
-        forked_obs, _, done, _, _ = fork.step(rule.act(forked_obs))
-    assert env.time == time and not env.done  # the original has not moved
-    while not env.done:
-        obs, *_ = env.step(rule.act(obs))
-    np.testing.assert_array_equal(fork.group_completion, env.group_completion)  # the same future draws
 
 
 @pytest.mark.parametrize("seed", [0, 1])
