@@ -97,6 +97,5 @@ def nominal_tables(instance: Instance, duration: DurationModel) -> NominalTables
 
 def _compute(instance: Instance, duration: DurationModel) -> NominalTables:
     times = duration_table(instance, duration)
-    times.setflags(write=False)
     solo = times[:, 0].copy()
     return NominalTables(times, solo, longest_paths(instance, solo), solo / instance.workloads)
