@@ -16,40 +16,137 @@ from mrta.evaluate import run_episode
 from mrta.generate import instance_set
 from mrta.nn.policy import PolicyConfig
 from mrta.replication.runs import DAGGER_POLICY, EXTENDED_POLICY
-from mrta.schedulers import make_scheduler
+from mrta.schedulers import Rollout, make_scheduler
 
 
 @dataclass(frozen=True)
-class EpisodeBenchmark:
+class SpeedupBenchmark:
+    """The compiled core against the pure-Python reference it replaced (:mod:`mrta.reference`), in the same run:
+    whole episodes of a rule, or decisions of a search on the same states."""
+
     label: str
     method: str
     robots: int
     groups: int
-    target_ms: float | None
+    target: float
+    """The least speed-up (reference time over compiled time) the core must reach."""
+    noise: bool = False
+    samples: int | None = None
+    """A search's Monte Carlo samples per candidate (``None``: the scheduler's default)."""
 
 
-SIMULATOR_BENCHMARKS = (
-    EpisodeBenchmark("episode 20x20, MinInterfere", "mininterfere", 20, 20, 20.0),
-    EpisodeBenchmark("episode 20 robots x 80 groups, MinInterfere", "mininterfere", 20, 80, 100.0),
-    EpisodeBenchmark("episode 20x20, GCH", "gch", 20, 20, None),
-    EpisodeBenchmark("episode 20x20, Random", "random", 20, 20, None),
+EPISODE_SPEEDUPS = (
+    SpeedupBenchmark("episode 20x20, srpt", "srpt", 20, 20, 30.0, noise=True),
+    SpeedupBenchmark("episode 20x20, MinInterfere", "mininterfere", 20, 20, 5.0, noise=True),
+    SpeedupBenchmark("episode 20 robots x 80 groups, MinInterfere", "mininterfere", 20, 80, 5.0, noise=True),
+    SpeedupBenchmark("episode 20x20, GCH", "gch", 20, 20, 5.0, noise=True),
+    SpeedupBenchmark("episode 20x20, Random", "random", 20, 20, 5.0, noise=True),
+)
+DECISION_SPEEDUPS = (
+    SpeedupBenchmark("rollout decision 5x5, no noise (64 rollouts)", "rollout", 5, 5, 20.0),
+    SpeedupBenchmark("rollout decision 10x10, no noise (64 rollouts)", "rollout", 10, 10, 20.0),
+    SpeedupBenchmark("rollout decision 10x10, noise (4 x 16 samples)", "rollout", 10, 10, 20.0, noise=True),
+    SpeedupBenchmark("lookahead decision 10x10, noise", "lookahead", 10, 10, 20.0, noise=True),
 )
 
 
-def time_episodes(bench: EpisodeBenchmark, repeats: int) -> tuple[float, float]:
-    """Median wall time of one episode (ms) and the median time per decision (ms)."""
+def _model(noise: bool):
+    from mrta.execution import ExecutionModel
+
+    return ExecutionModel() if noise else ExecutionModel().nominal()
+
+
+def _reference_scheduler(method: str, samples: int | None = None):
+    from mrta.reference import rules as reference
+
+    factories = {
+        "srpt": reference.ShortestRemainingWork,
+        "cpath": reference.ShortestCriticalPath,
+        "mininterfere": reference.MinInterfere,
+        "gch": reference.GreedyConstructive,
+        "random": reference.RandomScheduler,
+        "rollout": lambda: reference.Rollout(samples=samples),
+        "lookahead": reference.Lookahead,
+    }
+    return factories[method]()
+
+
+def time_episode_speedup(bench: SpeedupBenchmark, repeats: int) -> tuple[float, float]:
+    """Median wall time of one whole episode (ms) on the compiled core and on the reference, the same episodes."""
+    from mrta.reference.sim import run_reference_episode
+
+    model = _model(bench.noise)
     instances = instance_set("test", bench.robots, bench.groups, min(repeats, 10))
-    scheduler = make_scheduler(bench.method)
-    run_episode(instances[0], scheduler, seed=0, record_schedule=False)  # warm-up
-    episode_ms, decision_ms = [], []
+    compiled, reference = make_scheduler(bench.method), _reference_scheduler(bench.method)
+    run_episode(instances[0], compiled, model, seed=0, record_schedule=False)  # warm-up
+    times: tuple[list[float], list[float]] = ([], [])
     for i in range(repeats):
         instance = instances[i % len(instances)]
+        for out, play in ((times[0], lambda: run_episode(instance, compiled, model, i, record_schedule=False)),
+                          (times[1], lambda: run_reference_episode(instance, reference, model, i, record_schedule=False))):  # fmt: skip
+            start = time.perf_counter()
+            play()
+            out.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
+def search_states(robots: int, groups: int, noise: bool, count: int) -> list:
+    """``count`` observations of ``srpt`` test episodes, spread over each episode, where a search has a choice."""
+    from mrta.sim import MRTAEnv
+
+    model = _model(noise)
+    rule = make_scheduler("srpt")
+    states = []
+    for i, instance in enumerate(instance_set("test", robots, groups, 10)):
+        env = MRTAEnv(instance, model, record_schedule=False)
+        obs, _ = env.reset(seed=i)
+        episode = []
+        while not env.done:
+            if obs.num_free > 0 and len(obs.executable) > 1:
+                episode.append(obs)
+            obs, *_ = env.step(rule.act(obs))
+        states.extend(episode[:: max(1, len(episode) // 4)][:4])
+        if len(states) >= count:
+            break
+    return states[:count]
+
+
+def time_decision_speedup(bench: SpeedupBenchmark, states: int) -> tuple[float, float]:
+    """Median time of one search decision (ms) on the compiled core and on the reference, on the same states."""
+    compiled = make_scheduler(bench.method) if bench.samples is None else Rollout(samples=bench.samples)
+    reference = _reference_scheduler(bench.method, bench.samples)
+    observations = search_states(bench.robots, bench.groups, bench.noise, states)
+    times: tuple[list[float], list[float]] = ([], [])
+    compiled.reset(observations[0].instance, 0)
+    compiled.act(observations[0])  # warm-up
+    for obs in observations:
+        for scheduler, out in ((compiled, times[0]), (reference, times[1])):
+            scheduler.reset(obs.instance, 0)
+            start = time.perf_counter()
+            scheduler.act(obs)
+            out.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
+def cold_compile_seconds() -> float:
+    """Seconds a fresh process takes to compile every path of the core (:mod:`mrta.core.warm`) with an empty
+    cache (a temporary ``NUMBA_CACHE_DIR``, so the project's own cache is left as it is)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         start = time.perf_counter()
-        result, _ = run_episode(instance, scheduler, seed=i, record_schedule=False)
-        elapsed = (time.perf_counter() - start) * 1e3
-        episode_ms.append(elapsed)
-        decision_ms.append(elapsed / result.decisions)
-    return statistics.median(episode_ms), statistics.median(decision_ms)
+        subprocess.run([sys.executable, "-m", "mrta.core.warm"], env=env, check=True, capture_output=True)
+        return time.perf_counter() - start
+
+
+def _speedup_line(label: str, compiled: float, reference: float, target: float) -> str:
+    ratio = reference / compiled
+    verdict = "meets target" if ratio >= target else "MISSES target"
+    return f"{label:<50}{compiled:>10.3f}{reference:>11.2f}{ratio:>8.1f}x{target:>7.0f}x  {verdict}"
 
 
 @dataclass(frozen=True)
@@ -226,12 +323,13 @@ def main(repeats: int = 30) -> int:
         f"mrta benchmarks on {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
         f"{repeats} episodes each (medians)"
     )
-    print(f"{'benchmark':<46}{'ms/episode':>12}{'target':>9}{'ms/decision':>13}  verdict")
-    for bench in SIMULATOR_BENCHMARKS:
-        episode, per_decision = time_episodes(bench, repeats)
-        target = f"{bench.target_ms:.0f}" if bench.target_ms else "-"
-        verdict = "" if bench.target_ms is None else ("meets target" if episode <= bench.target_ms else "MISSES target")
-        print(f"{bench.label:<46}{episode:>12.2f}{target:>9}{per_decision:>13.4f}  {verdict}")
+    print(f"{'compiled core vs reference (ms, median)':<50}{'compiled':>10}{'reference':>11}{'speed-up':>9}"
+          f"{'target':>8}  verdict")  # fmt: skip
+    for bench in EPISODE_SPEEDUPS:
+        print(_speedup_line(bench.label, *time_episode_speedup(bench, max(3, repeats // 3)), bench.target))
+    for bench in DECISION_SPEEDUPS:
+        print(_speedup_line(bench.label, *time_decision_speedup(bench, states=max(4, repeats // 3)), bench.target))
+    print(f"compiling every path of the core with an empty cache (once per machine): {cold_compile_seconds():.0f} s")
     print()
     print(f"{'benchmark':<46}{'ms/decision':>12}{'target':>9}{'MinInterfere':>13}{'ratio':>7}  verdict")
     for bench in DECISION_BENCHMARKS:

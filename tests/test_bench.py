@@ -23,9 +23,12 @@ def test_policy_and_search_decisions_are_timed():
     assert search_ms > 0 and policy_ms > 0
 
 
-def test_episodes_are_timed():
-    episode_ms, decision_ms = bench.time_episodes(bench.EpisodeBenchmark("tiny", "srpt", 3, 3, None), repeats=2)
-    assert episode_ms >= decision_ms > 0
+def test_the_core_and_its_reference_are_timed_on_the_same_episodes_and_states():
+    compiled, reference = bench.time_episode_speedup(bench.SpeedupBenchmark("tiny", "srpt", 3, 3, 1.0), repeats=2)
+    assert compiled > 0 and reference > 0
+    tiny = bench.SpeedupBenchmark("tiny", "rollout", 3, 3, 1.0, noise=True, samples=2)
+    compiled, reference = bench.time_decision_speedup(tiny, states=2)
+    assert compiled > 0 and reference > 0
 
 
 def test_a_decision_is_timed_stage_by_stage():

@@ -335,3 +335,18 @@ class ReferenceEnv:
             robot_work_start=np.array(self._robot_work_start),
             robot_expected_end=np.array(self._robot_end),
         )
+
+
+def run_reference_episode(instance: Instance, scheduler, model: ExecutionModel | None = None, seed=0,
+                          scheduler_seed=None, record_schedule: bool = True) -> EpisodeResult:  # fmt: skip
+    """One episode of ``scheduler`` on the reference simulator, as :func:`mrta.evaluate.run_episode` plays it (an
+    oracle, which has ``attach``, is handed the environment after its reset)."""
+    env = ReferenceEnv(instance, model, record_schedule=record_schedule)
+    scheduler.reset(instance, scheduler_seed if scheduler_seed is not None else seed)
+    obs, _ = env.reset(seed=seed)
+    if hasattr(scheduler, "attach"):
+        scheduler.attach(env)
+    done = False
+    while not done:
+        obs, _, done, _, _ = env.step(scheduler.act(obs))
+    return env.result()

@@ -14,7 +14,7 @@ from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
 from mrta.generate import GeneratorConfig, generate_instance, instance_set
 from mrta.reference import rules as reference
-from mrta.reference.sim import ReferenceEnv
+from mrta.reference.sim import ReferenceEnv, run_reference_episode
 from mrta.replication.headroom import ClairvoyantRollout
 from mrta.schedulers import Lookahead, Rollout, make_scheduler
 from mrta.sim import MRTAEnv
@@ -51,19 +51,6 @@ instances = st.builds(
 )
 
 
-def reference_episode(instance, scheduler, model, seed, scheduler_seed=None):
-    """The episode on the reference simulator, as the harness plays it."""
-    env = ReferenceEnv(instance, model)
-    scheduler.reset(instance, scheduler_seed if scheduler_seed is not None else seed)
-    obs, _ = env.reset(seed=seed)
-    if hasattr(scheduler, "attach"):
-        scheduler.attach(env)
-    done = False
-    while not done:
-        obs, _, done, _, _ = env.step(scheduler.act(obs))
-    return env.result()
-
-
 def stepped_episode(instance, scheduler, model, seed):
     """The episode on the compiled simulator, its scheduler deciding in Python at every step."""
     env = MRTAEnv(instance, model)
@@ -87,7 +74,7 @@ def assert_same(result, expected):
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances, models, st.sampled_from(sorted(RULES)), st.integers(0, 10**6))
 def test_every_rule_gives_the_reference_schedule(instance, model, rule, seed):
-    expected = reference_episode(instance, RULES[rule](), model, seed)
+    expected = run_reference_episode(instance, RULES[rule](), model, seed)
     compiled, _ = run_episode(instance, make_scheduler(rule), model, seed)  # the whole episode in compiled code
     assert_same(compiled, expected)
     assert_same(stepped_episode(instance, make_scheduler(rule), model, seed), expected)  # one step at a time
@@ -97,7 +84,7 @@ def test_every_rule_gives_the_reference_schedule(instance, model, rule, seed):
 @given(instances, models, st.integers(0, 10**6))
 def test_the_papers_parallelism_action_gives_the_reference_schedule(instance, model, seed):
     assert_same(stepped_episode(instance, RandomParallelism(), model, seed),
-                reference_episode(instance, RandomParallelism(), model, seed))  # fmt: skip
+                run_reference_episode(instance, RandomParallelism(), model, seed))  # fmt: skip
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -148,7 +135,7 @@ SEARCHES = {
 def test_the_searches_make_the_references_decisions(search, model):
     ours, theirs = SEARCHES[search]
     for i, instance in enumerate(instance_set("test", 3, 3, 2)):
-        expected = reference_episode(instance, theirs(), model, (0, i), (0, i, 1))
+        expected = run_reference_episode(instance, theirs(), model, (0, i), (0, i, 1))
         result, _ = run_episode(instance, ours(), model, (0, i), (0, i, 1))
         assert_same(result, expected)
 
@@ -193,7 +180,7 @@ def test_a_custom_duration_law_and_noise_law_give_the_reference_schedule(rule):
     for model in (ExecutionModel(duration=Stepped()), Uniform(duration=Stepped(), noise_std=100.0),
                   Uniform(noise_std=300.0, congestion_spread=0.3)):  # fmt: skip
         for seed, instance in enumerate(instance_set("test", 4, 3, 2)):
-            expected = reference_episode(instance, RULES[rule](), model, seed)
+            expected = run_reference_episode(instance, RULES[rule](), model, seed)
             assert_same(run_episode(instance, make_scheduler(rule), model, seed)[0], expected)
             assert_same(stepped_episode(instance, make_scheduler(rule), model, seed), expected)
 
@@ -202,7 +189,7 @@ def test_an_unusable_duration_raises_the_references_error():
     instance = instance_set("test", 3, 3, 1)[0]
     model = ExecutionModel(duration=Stepped(broken=float(np.median(instance.workloads))))
     with pytest.raises(ValueError) as expected:
-        reference_episode(instance, reference.MinInterfere(), model, 0)
+        run_reference_episode(instance, reference.MinInterfere(), model, 0)
     for play in (lambda: run_episode(instance, make_scheduler("mininterfere"), model, 0),
                  lambda: stepped_episode(instance, make_scheduler("mininterfere"), model, 0)):  # fmt: skip
         with pytest.raises(ValueError) as raised:
@@ -214,7 +201,7 @@ def test_a_noise_law_giving_unusable_times_raises_the_references_error():
     model = Uniform(noise_std=1e9)  # times below zero
     instance = instance_set("test", 3, 3, 1)[0]
     with pytest.raises(ValueError) as expected:
-        reference_episode(instance, reference.GreedyConstructive(), model, 0)
+        run_reference_episode(instance, reference.GreedyConstructive(), model, 0)
     with pytest.raises(ValueError) as raised:
         run_episode(instance, make_scheduler("gch"), model, 0)
     assert str(raised.value) == str(expected.value) and "noise law" in str(raised.value)
@@ -222,7 +209,7 @@ def test_a_noise_law_giving_unusable_times_raises_the_references_error():
 
 def test_a_long_episode_grows_its_schedule_log():
     instance, model = instance_set("test", 20, 5, 1)[0], ExecutionModel()
-    expected = reference_episode(instance, reference.GreedyConstructive(), model, 3)
+    expected = run_reference_episode(instance, reference.GreedyConstructive(), model, 3)
     assert len(expected.schedule) > instance.num_tasks * 4  # past the log's first capacity
     assert_same(run_episode(instance, make_scheduler("gch"), model, 3)[0], expected)
     assert_same(stepped_episode(instance, make_scheduler("gch"), model, 3), expected)
