@@ -82,10 +82,9 @@ def time_episode_speedup(bench: SpeedupBenchmark, repeats: int) -> tuple[float, 
     times: tuple[list[float], list[float]] = ([], [])
     for i in range(repeats):
         instance = instances[i % len(instances)]
-        for out, play in ((times[0], lambda: run_episode(instance, compiled, model, i, record_schedule=False)),
-                          (times[1], lambda: run_reference_episode(instance, reference, model, i, record_schedule=False))):  # fmt: skip
+        for out, play in ((times[0], run_episode), (times[1], run_reference_episode)):
             start = time.perf_counter()
-            play()
+            play(instance, compiled if play is run_episode else reference, model, i, record_schedule=False)
             out.append((time.perf_counter() - start) * 1e3)
     return statistics.median(times[0]), statistics.median(times[1])
 

@@ -129,9 +129,12 @@ SEARCHES = {
 }
 
 
+VARIANTS = [ExecutionModel(), ExecutionModel().nominal(),
+            ExecutionModel(release="coalition", decision_interval=0.0, congestion_spread=0.5)]  # fmt: skip
+
+
 @pytest.mark.parametrize("search", sorted(SEARCHES))
-@pytest.mark.parametrize("model", [ExecutionModel(), ExecutionModel().nominal(),
-                                   ExecutionModel(release="coalition", decision_interval=0.0, congestion_spread=0.5)])  # fmt: skip
+@pytest.mark.parametrize("model", VARIANTS)
 def test_the_searches_make_the_references_decisions(search, model):
     ours, theirs = SEARCHES[search]
     for i, instance in enumerate(instance_set("test", 3, 3, 2)):
