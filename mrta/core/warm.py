@@ -34,5 +34,17 @@ def compile_all() -> float:
     return time.perf_counter() - started
 
 
+_LOADED = False
+
+
+def load() -> None:
+    """Load every compiled path into this process once (from the disk cache; compiled first on a cold one), so
+    that the workers a pool forks from it inherit the code instead of each loading it again."""
+    global _LOADED
+    if not _LOADED:
+        compile_all()
+        _LOADED = True
+
+
 if __name__ == "__main__":
     print(f"compiled in {compile_all():.1f} s")
