@@ -49,14 +49,23 @@ class SampledRollout(Rollout):
         super().__init__(samples=samples, budget=candidates * samples)
 
 
-def configurations() -> dict[str, object]:
-    """Every method of the study by its label: ``srpt``, the clairvoyant rollout, the grid."""
-    grid = {method(c, s): functools.partial(SampledRollout, c, s) for c in CANDIDATES for s in SAMPLES}
-    return {"srpt": "srpt", CLAIRVOYANT: ClairvoyantRollout, **grid}
+GRID = tuple((c, s) for c in CANDIDATES for s in SAMPLES)
+"""Every (candidates, samples) of the study."""
 
 
-def run(path: str | os.PathLike = EPISODES, instances: dict[tuple[int, int], int] = INSTANCES,
-        workers: int | None = None, log=print) -> list[EpisodeRecord]:  # fmt: skip
+def configurations(grid: Sequence[tuple[int, int]] = GRID) -> dict[str, object]:
+    """Every method of the study by its label: ``srpt``, the clairvoyant rollout, the grid's searches."""
+    searches = {method(c, s): functools.partial(SampledRollout, c, s) for c, s in grid}
+    return {"srpt": "srpt", CLAIRVOYANT: ClairvoyantRollout, **searches}
+
+
+def run(
+    path: str | os.PathLike = EPISODES,
+    instances: dict[tuple[int, int], int] = INSTANCES,
+    grid: Sequence[tuple[int, int]] = GRID,
+    workers: int | None = None,
+    log=print,
+) -> list[EpisodeRecord]:
     """Every (scale, method) not yet in ``path``, each appended to it (atomically) once its episodes are done."""
     path = Path(path)
     rows = read_episodes(path) if path.exists() else []
@@ -64,7 +73,7 @@ def run(path: str | os.PathLike = EPISODES, instances: dict[tuple[int, int], int
     model = ExecutionModel()
     for scale, count in instances.items():
         chosen = instance_set("test", *scale, size=count)
-        for label, factory in configurations().items():
+        for label, factory in configurations(grid).items():
             if (*scale, label) in done:
                 continue
             rows += evaluate({label: factory}, chosen, model, workers=workers)

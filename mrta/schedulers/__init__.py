@@ -10,7 +10,7 @@ from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
 from mrta.schedulers.priority import PriorityListScheduler, ShortestCriticalPath, ShortestRemainingWork
 from mrta.schedulers.random_task import RandomScheduler
-from mrta.schedulers.rollout import NominalRollout, Rollout
+from mrta.schedulers.rollout import DeepRollout, NominalRollout, Rollout
 
 SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "random": RandomScheduler,
@@ -21,6 +21,7 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "lookahead": Lookahead,
     "rollout": Rollout,
     "rollout_nominal": NominalRollout,
+    "rollout_deep": DeepRollout,
 }
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""
@@ -54,6 +55,7 @@ __all__ = [
     "Scheduler",
     "ShortestCriticalPath",
     "ShortestRemainingWork",
+    "DeepRollout",
     "describe",
     "make_scheduler",
 ]

@@ -134,3 +134,37 @@ class NominalRollout(Rollout):
 
     def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64):
         super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
+
+
+class DeepRollout(Rollout):
+    """Rollout search two decisions deep: the best few candidates scored again by every continuation of their next
+    decision, each rolled out by the rule, on the nominal copy.
+
+    A first pass scores every candidate as :class:`NominalRollout` does. Then each of the ``deep`` candidates with
+    the lowest scores is taken on a copy of the state, the copy runs to its next decision, and each of that
+    decision's candidates is rolled out by the rule; the candidate's score becomes the lowest of these, or stays
+    its first-pass score if lower (the rule's own next choice is among them, so without noise a score can only
+    fall). Without noise it is exact, so the search is never worse than :class:`NominalRollout`'s choice's rollout;
+    under noise it plans as if the rest of the episode went as expected. A decision costs up to
+    ``(deep + 1) x budget`` rollouts."""
+
+    name = "rollout_deep"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64, deep: int = 4):
+        super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
+        if isinstance(deep, bool) or not isinstance(deep, int) or deep < 1:
+            raise ValueError(f"deep must be an integer of at least 1, got {deep!r}")
+        self.deep = deep
+
+    def scores(self, obs: Observation) -> tuple[list[Assign], np.ndarray]:
+        options, costs = super().scores(obs)
+        if len(options) == 1:
+            return options, costs
+        unfinished = ~obs.group_done
+        costs = costs.copy()
+        for i in np.argsort(costs, kind="stable")[: self.deep].tolist():
+            copy = self.exact_copy(obs)
+            following, _, done, _, _ = copy.step(options[i])
+            if not done:
+                costs[i] = min(costs[i], min(self.trials(copy, self.candidates(following), unfinished)))
+        return options, costs

@@ -9,10 +9,19 @@ from hypothesis import strategies as st
 
 from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
-from mrta.generate import GeneratorConfig, generate_instance
+from mrta.generate import GeneratorConfig, generate_instance, instance_set
 from mrta.instance import Instance, TaskGroup
 from mrta.nominal import NominalTables
-from mrta.schedulers import Lookahead, Rollout, ShortestCriticalPath, ShortestRemainingWork, describe, make_scheduler
+from mrta.schedulers import (
+    SCHEDULERS,
+    DeepRollout,
+    Lookahead,
+    Rollout,
+    ShortestCriticalPath,
+    ShortestRemainingWork,
+    describe,
+    make_scheduler,
+)
 from mrta.schedulers.priority import coalition_sizes
 from mrta.sim import Assign, MRTAEnv
 
@@ -96,7 +105,7 @@ def test_strong_schedulers_see_only_the_nominal_model(method):
 
 
 def test_every_method_has_a_description():
-    for name in ("random", "gch", "mininterfere", "srpt", "cpath", "lookahead", "rollout"):
+    for name in SCHEDULERS:
         assert len(describe(name)) > 20
 
 
@@ -121,7 +130,11 @@ def test_a_nominal_copy_continues_exactly_like_the_real_episode():
 
 # The property holds as far as MRTAEnv.from_observation copies the state exactly: without noise it does
 # (tests/test_sim_copy.py), so a fresh random search finds no counterexample.
-@pytest.mark.parametrize("search", [Lookahead, lambda: Rollout(tasks=3, sizes=1)], ids=["lookahead", "rollout"])
+@pytest.mark.parametrize(
+    "search",
+    [Lookahead, lambda: Rollout(tasks=3, sizes=1), lambda: DeepRollout(tasks=3, sizes=1, deep=2)],
+    ids=["lookahead", "rollout", "rollout_deep"],
+)
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(1, 5), st.integers(1, 4), st.integers(0, 10**6), st.sampled_from([0.0, 750.0]))
 def test_a_search_is_never_worse_than_its_rule_without_noise(search, robots, groups, seed, interval):
@@ -141,6 +154,28 @@ def test_rollout_is_not_worse_than_its_rule_where_the_old_copy_was_inexact():
     look, _ = run_episode(instance, Lookahead(), model, seed=0)
     # 49916 against 46579 when the copy guessed which robots were on running tasks
     assert look.group_completion.sum() <= rule.group_completion.sum() + 1e-6
+
+
+def test_the_deep_search_scores_its_best_candidates_two_decisions_deep():
+    instance = instance_set("test", 5, 5, 1)[0]
+    model = ExecutionModel().nominal()
+    env, rule = MRTAEnv(instance, model), ShortestRemainingWork()
+    obs, _ = env.reset(seed=0)
+    for _ in range(4):
+        obs, *_ = env.step(rule.act(obs))
+    one, deep = Rollout(samples=0), DeepRollout(deep=3)
+    for search in (one, deep):
+        search.reset(instance, 0)
+    options, first = one.scores(obs)
+    deep_options, second = deep.scores(obs)
+    assert options == deep_options and np.all(second <= first)
+    best = np.argsort(first, kind="stable")[:3]
+    others = np.setdiff1d(np.arange(len(first)), best)
+    np.testing.assert_array_equal(second[others], first[others])
+    copy = MRTAEnv.from_observation(obs, model)
+    following, *_ = copy.step(options[best[0]])
+    expected = min(first[best[0]], min(one.trials(copy, one.candidates(following), ~obs.group_done)))
+    assert second[best[0]] == expected
 
 
 def test_the_strong_rules_beat_mininterfere_on_average():
