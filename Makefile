@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client reproduce lab clean FORCE
+.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -57,6 +57,9 @@ train-dagger: $(STAMP) ## Train (or continue) the DAgger runs: the extended poli
 train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
 	$(BIN)/python -m mrta.replication.client
 
+search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates under noise (results/search_samples_episodes.csv; resumable)
+	$(BIN)/python -m mrta.replication.search_samples
+
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))
 QUICK   ?= 0
@@ -68,7 +71,7 @@ else
 OUT    := results
 # CP-SAT: 0.5 deterministic seconds per instance (a few wall seconds here); the lookahead only where it is cheap.
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
-	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10], rollout_scales: [5x5], search_scales_noise_free: [5x5, 10x10], search_scales_noisy: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, \
+	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, \
 	ablation_scales: [10x10, 20x20]}'
 endif
 ifeq ($(RETRAIN),1)

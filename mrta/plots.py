@@ -37,6 +37,7 @@ METHOD_COLOURS = {
     "maskable_ppo": "C9",
     "rollout": "C7",
     "rollout_nominal": "dimgray",
+    "rollout_deep": "black",
     "dagger": "darkgoldenrod",
     "dagger_ppo": "teal",
 }

@@ -29,7 +29,7 @@ from mrta.replication.paper_tables import LABELS as TABLE_LABELS
 from mrta.stats import markdown, relative_difference, summarize
 from mrta.training.checkpoint import CheckpointPolicy, read_log
 
-SEARCH, TEACHER = "rollout", "rollout_nominal"
+SEARCH, TEACHER, DEEP = "rollout", "rollout_nominal", "rollout_deep"
 POLICIES = {
     EXTENDED: "extended/{}",
     "dagger_narrow": "dagger/{}-narrow",
@@ -56,6 +56,7 @@ LABELS = {
     "srpt": "SRPT (ours)",
     SEARCH: "Rollout search (ours)",
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
+    DEEP: "Rollout search two decisions deep (ours)",
     CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
     EXTENDED: "Extended policy (ours; at 5x5 the start of the fine-tuning runs)",
     "dagger_narrow": "DAgger fine-tuning the extended policy, soft labels (ours; stopped early)",
@@ -98,14 +99,16 @@ def union(*scale_lists: Sequence[str]) -> list[str]:
     return sorted({s for scales in scale_lists for s in scales}, key=lambda s: tuple(map(int, s.split("x"))))
 
 
-def methods(scale: str, root: str | os.PathLike, noisy: bool, search: bool) -> dict:
-    """``srpt``, the search where ``search`` (and its teacher under noise), and each learned policy whose checkpoint
-    is under ``root``, as the harness takes them."""
+def methods(scale: str, root: str | os.PathLike, noisy: bool, search: bool, deep: bool = False) -> dict:
+    """``srpt``, the search where ``search`` (and its teacher under noise), the deep search where ``deep``, and each
+    learned policy whose checkpoint is under ``root``, as the harness takes them."""
     out: dict = {"srpt": "srpt"}
     if search:
         out[SEARCH] = SEARCH
         if noisy:
             out[TEACHER] = TEACHER
+    if deep:
+        out[DEEP] = DEEP
     out |= {label: CheckpointPolicy(path, name=label) for label, (_, path) in shipped(scale, root).items()}
     return out
 
@@ -118,16 +121,25 @@ def run_test_sets(
     search_scales: Sequence[str],
     workers: int | None = None,
     clairvoyant_scales: Sequence[str] = (),
+    deep_scales: Sequence[str] = (),
+    known: Sequence[EpisodeRecord] = (),
 ) -> list[EpisodeRecord]:
-    """Every method of :func:`methods` on each scale's test set under ``model`` (noise seed 0), and at
-    ``clairvoyant_scales`` the clairvoyant rollout (:mod:`mrta.replication.headroom`) on the same episodes."""
+    """Every method of :func:`methods` on each scale's test set under ``model`` (noise seed 0; the deep search at
+    ``deep_scales``), and at ``clairvoyant_scales`` the clairvoyant rollout (:mod:`mrta.replication.headroom`) on
+    the same episodes. A method whose episodes at a scale are among ``known`` (notebook 05's, on the same test
+    sets and noise seeds under the same model) is read from them instead of run again."""
     noisy = model.noise_std > 0 or model.congestion_spread > 0
     rows: list[EpisodeRecord] = []
     for scale in scale_names:
         m, n = map(int, scale.split("x"))
-        chosen = methods(scale, root, noisy, scale in search_scales)
+        chosen = methods(scale, root, noisy, scale in search_scales, scale in deep_scales)
         test_set = instance_set("test", m, n, size=instances)
-        rows += evaluate(chosen, test_set, model, workers=workers)
+        reused = {label: [r for r in known if (r.method, r.robots, r.groups) == (label, m, n)] for label in chosen}
+        reused = {label: found for label, found in reused.items() if len(found) == instances}
+        run = {label: method for label, method in chosen.items() if label not in reused}
+        evaluated = evaluate(run, test_set, model, workers=workers) if run else []
+        rows += [r for label in chosen for r in (reused[label] if label in reused else
+                                                  [e for e in evaluated if e.method == label])]  # fmt: skip
         if scale in clairvoyant_scales:
             rows += evaluate_clairvoyant(test_set, model, workers=workers)
     return rows
@@ -283,8 +295,10 @@ def comparison_markdown(table: Sequence[dict], command: str, checkpoints: str = 
         "same instances and noise for every method), ± its 95% CI. Differences are paired per instance, in % of the "
         "reference's mean, with their 95% CI (negative: better). The search is `rollout`: without noise one rollout "
         "of srpt per candidate on the exact copy of the state (the DAgger teacher); with noise 4 candidates x 16 "
-        "Monte Carlo samples. Decision times are measured during these evaluations (two worker processes sharing "
-        "the machine)."
+        "Monte Carlo samples. The deep search (`rollout_deep`) scores the search's 4 best candidates again by every "
+        "candidate of their next decision, each rolled out by srpt, on the nominal copy. srpt's and the search's "
+        "episodes are notebook 05's, on the same test sets. Decision times are measured during these evaluations "
+        "(two worker processes sharing the machine; a compiled rule's is its episode's time over its decisions)."
     )
     return _with_note(header, cells, note, command, checkpoints)
 
