@@ -109,9 +109,9 @@ def _grid_point(label: str) -> tuple[int | None, int | None]:
     return int(candidates), int(samples)
 
 
-def markdown(rows: Sequence[dict], command: str) -> str:
+def markdown(rows: Sequence[dict], command: str, source: str | os.PathLike = EPISODES) -> str:
     """The study's table: one line per scale and candidates, a column per samples, the clairvoyant rollout last."""
-    lines = [f"Made by: `{command}`, from `{EPISODES.as_posix()}` (`make search-samples`).", "",
+    lines = [f"Made by: `{command}`, from `{Path(source).as_posix()}` (`make search-samples`).", "",
              "The Monte Carlo rollout search against srpt under the calibrated noise (% of srpt's mean, 95% paired "
              "CI; negative: better), by candidates per decision and samples per candidate; mean decision time in "
              "brackets.", ""]  # fmt: skip
