@@ -128,7 +128,7 @@ def time_decision_speedup(bench: SpeedupBenchmark, states: int) -> tuple[float, 
 
 
 def cold_compile_seconds() -> float:
-    """Seconds a fresh process takes to compile every path of the core (:mod:`mrta.core.warm`) with an empty
+    """Seconds a fresh process takes to compile every path of the core (:mod:`mrta.warmup`) with an empty
     cache (a temporary ``NUMBA_CACHE_DIR``, so the project's own cache is left as it is)."""
     import os
     import subprocess
@@ -138,7 +138,7 @@ def cold_compile_seconds() -> float:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "mrta.core.warm"], env=env, check=True, capture_output=True)
+        subprocess.run([sys.executable, "-m", "mrta.warmup"], env=env, check=True, capture_output=True)
         return time.perf_counter() - start
 
 

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from mrta.core import warm
+from mrta import warmup
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.instance import Instance
@@ -165,7 +165,7 @@ def evaluate(
         raise ValueError(f"workers must be a positive integer or None (one per core), got {workers!r}")
     workers = workers or default_workers(backend)
     if workers > 1:
-        warm.load()  # the pool's forked workers inherit the compiled core instead of each loading it
+        warmup.load()  # the pool's forked workers inherit the compiled core instead of each loading it
     indexed = list(enumerate(instances))
     chunks = len(indexed) if progress else max(1, min(len(indexed), 4 * workers // max(1, len(named))))
     jobs = [

@@ -1,5 +1,5 @@
-"""Compile every entry point of the core once (``python -m mrta.core.warm``): what a fresh machine pays before its
-first episode, and then never again, since the compiled code is cached on disk."""
+"""Compile every entry point of the compiled core (:mod:`mrta.core`) once (``python -m mrta.warmup``): what a
+fresh machine pays before its first episode, and then never again, since the compiled code is cached on disk."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import numpy as np
 def compile_all() -> float:
     """Run each compiled path once on a tiny instance (an episode of each rule, stepped and whole, the copies
     and the searches); return the seconds it took."""
-    from mrta.evaluate import run_episode
     from mrta.execution import ExecutionModel
     from mrta.instance import Instance, TaskGroup
     from mrta.schedulers import SCHEDULERS, make_scheduler
@@ -21,13 +20,16 @@ def compile_all() -> float:
     instance = Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
     for model in (ExecutionModel(), ExecutionModel().nominal()):
         for name in SCHEDULERS:
-            run_episode(instance, make_scheduler(name), model, seed=0)
             scheduler = make_scheduler(name)
             scheduler.reset(instance, 0)
             env = MRTAEnv(instance, model)
             obs, _ = env.reset(seed=0)
-            while not env.done:  # one step at a time: the rules on observations
+            while not env.done:  # one step at a time: the rules on observations, the searches
                 obs, *_ = env.step(scheduler.act(obs))
+            compiled = scheduler.compiled_rule()
+            if compiled is not None:  # the whole episode in compiled code, as the harness plays a rule
+                env.reset(seed=0)
+                env.run(*compiled)
         env = MRTAEnv(instance, model)
         env.reset(seed=0)
         MRTAEnv.from_observation(env._observation(), rng=np.random.default_rng(0))
