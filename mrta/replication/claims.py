@@ -1,4 +1,4 @@
-"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O5), from the result files.
+"""The claims, judged once: each of the paper's (C1-C4) and each of ours (O1-O6), from the result files.
 
 Each claim has a stated criterion; the judgement says *reproduced* (ours: *holds*) or not,
 with the measured numbers. Nothing here is typed by hand: it is all read from the tables
@@ -13,8 +13,8 @@ from pathlib import Path
 
 from mrta.replication import paper
 from mrta.replication.baselines import METHODS, OURS
+from mrta.replication.dagger import DEEP, SEARCH, TEACHER
 from mrta.replication.dagger import LABELS as DAGGER_LABELS
-from mrta.replication.dagger import SEARCH, TEACHER
 from mrta.replication.headroom import CLAIRVOYANT
 from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
 from mrta.stats import compared, read_table
@@ -232,7 +232,7 @@ SEARCH_MARGIN = 0.015
 """O5: how close to the rollout search a learned policy must come without noise (the issue of the learned scheduler)."""
 SEARCH_TIME_RATIO = 0.1
 """O5: the most of the search's decision time it may take."""
-NOT_LEARNED = ("srpt", SEARCH, TEACHER, CLAIRVOYANT)
+NOT_LEARNED = ("srpt", SEARCH, TEACHER, DEEP, CLAIRVOYANT)
 """The rows of ``dagger.csv`` that are not learned policies."""
 
 
@@ -260,6 +260,32 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
         lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
     return Claim("O5", statement, ok, "; ".join(lines))
+
+
+DEEP_MARGIN = 0.04
+"""O6: the margin over ``srpt`` without noise that the search given the compiled core's budget aims at (issue 31)."""
+DEEP_SCALES = ("5x5", "10x10")
+
+
+def claim_o6(dagger_rows: list[dict]) -> Claim:
+    """Ours: without noise, the deep search is at least :data:`DEEP_MARGIN` better than ``srpt`` at 5x5 and 10x10
+    (``dagger.csv``, notebook 09)."""
+    statement = (
+        f"Without noise, the rollout search two decisions deep (ours) is at least {100 * DEEP_MARGIN:.0f}% better than "
+        f"SRPT at 5x5 and 10x10 (criterion: mean paired difference at or beyond -{100 * DEEP_MARGIN:.0f}% and its "
+        "95% CI below zero at both scales)."
+    )
+    rows = {r["scale"]: r for r in dagger_rows if r["setting"] == "no noise" and r["method"] == DEEP
+            and r.get("vs_srpt")}  # fmt: skip
+    if not set(DEEP_SCALES) <= set(rows):
+        return Claim("O6", statement, False, f"the deep search ran at {', '.join(rows) or 'no scale'} only")
+    lines, ok = [], True
+    for scale in DEEP_SCALES:
+        rel, half = float(rows[scale]["vs_srpt"]), float(rows[scale]["vs_srpt_ci95"])
+        ok &= rel <= -DEEP_MARGIN and rel + half < 0
+        lines.append(f"{scale}: {100 * rel:+.1f}% ± {100 * half:.1f}, {float(rows[scale]['decision_ms']):.3g} ms per "
+                     "decision")  # fmt: skip
+    return Claim("O6", statement, ok, "; ".join(lines))
 
 
 SEED_POLICY_NAMES = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
@@ -312,7 +338,7 @@ def our_claims(results: Path) -> list[Claim]:
     found = [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
     if (results / "dagger.csv").exists():
         dagger_rows = read_table(results / "dagger.csv")
-        found += [claim_o4(dagger_rows), claim_o5(dagger_rows)]
+        found += [claim_o4(dagger_rows), claim_o5(dagger_rows), claim_o6(dagger_rows)]
     return [replace(c, ours=True) for c in found]
 
 

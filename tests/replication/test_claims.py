@@ -110,3 +110,20 @@ def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_sca
     assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
     assert not claims.claim_o5([row("10x10", "dagger", 0.0, 0.2)]).reproduced  # too slow
     assert claims.claim_o5(others).evidence == "no learned policy beside the search"
+
+
+def test_o6_needs_the_deep_search_four_percent_better_than_srpt_at_5x5_and_10x10():
+    def row(scale, rel, half=0.005, method="rollout_deep", setting="no noise"):
+        return {"setting": setting, "scale": scale, "method": method, "vs_srpt": str(rel), "vs_srpt_ci95": str(half),
+                "decision_ms": "12.5"}  # fmt: skip
+
+    met = [row("5x5", -0.045), row("10x10", -0.05)]
+    others = [row("5x5", -0.2, method="rollout"), row("10x10", -0.2, setting="calibrated noise")]
+    judged = claims.claim_o6(met + others)
+    assert (
+        judged.reproduced
+        and judged.evidence == "5x5: -4.5% ± 0.5, 12.5 ms per decision; 10x10: -5.0% ± 0.5, 12.5 ms per decision"
+    )
+    assert not claims.claim_o6([row("5x5", -0.039), met[1]]).reproduced  # short of the margin
+    assert not claims.claim_o6([row("5x5", -0.045, 0.05), met[1]]).reproduced  # its CI reaches zero
+    assert claims.claim_o6([met[0], *others]).evidence == "the deep search ran at 5x5 only"
