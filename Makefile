@@ -21,6 +21,8 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
 
 test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everything up from nothing)
+	@# Compile the core once (cached on disk), not once in each of pytest's workers.
+	$(BIN)/python -m mrta.warmup
 	$(BIN)/pytest -q -n 2
 	$(MAKE) --no-print-directory reproduce QUICK=1
 	$(BIN)/python -m mrta.replication.notebook_check .quick
