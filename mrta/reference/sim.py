@@ -130,23 +130,7 @@ class ReferenceEnv:
     def from_observation(
         cls, obs: Observation, model: ExecutionModel | None = None, rng: np.random.Generator | None = None
     ) -> ReferenceEnv:
-        """An environment in the state ``obs`` shows, built from what a scheduler may know: the search's copy.
-
-        Each engaged robot keeps its task, its location (the task's group) and its part's timing
-        (``robot_work_start``, ``robot_expected_end``); groups finished before ``obs.time`` have a ``nan``
-        completion time; the copy records no schedule and counts decisions from zero.
-
-        * Without ``rng``, the *nominal* copy: ``model`` defaults to ``obs.model.nominal()``, every running part
-          ends at its nominal end (now, if that has passed), every later duration is nominal. When ``obs.model``
-          has no noise and no hidden congestion it is exact: the copy continues as the episode itself would
-          (tested at every state of many episodes).
-        * With ``rng`` (a numpy ``Generator``), a *sampled* copy for Monte Carlo search: ``model`` defaults to
-          ``obs.model`` (its noise law and congestion law, none of the episode's own draws); each running part's
-          work time is drawn from the noise law around its nominal time, conditioned on the part not having
-          ended by now (:meth:`~mrta.execution.ExecutionModel.time_given_elapsed`; a running task's own hidden
-          congestion factor is taken as 1); every later duration and congestion factor is a fresh draw from
-          ``rng``. The same ``rng`` seeds across candidate actions give common random numbers.
-        """
+        """:meth:`mrta.sim.MRTAEnv.from_observation`, as it was."""
         sampled = rng is not None
         if model is None:
             model = obs.model if sampled else obs.model.nominal()
