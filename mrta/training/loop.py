@@ -145,14 +145,15 @@ def train(
     before anything is written (:func:`check_outputs`); while the run lasts it holds a lock beside ``out``
     (``.NAME.pt.lock``), so a second run into the same file is refused (:class:`RunLocked`) instead of
     racing it. The log and config are written with the first checkpoint, so a run stopped before its first
-    iteration leaves nothing. ``stop_after`` ends this call after that many iterations (the run stays
+    iteration leaves nothing (its lock file is removed then, while still held, so no other run can hold it). ``stop_after`` ends this call after that many iterations (the run stays
     resumable). Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
     pass otherwise sum in a thread-dependent order, and resumed runs would drift by rounding."""
     from filelock import FileLock, Timeout
 
     out = Path(out)
     check_outputs(out, resume, overwrite)
-    lock = FileLock(out.parent / f".{out.name}.lock", timeout=0)
+    lock_path = out.parent / f".{out.name}.lock"
+    lock = FileLock(lock_path, timeout=0)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         lock.acquire()
@@ -166,6 +167,8 @@ def train(
         return _train(config, out, resume, progress, stop_after)
     finally:
         torch.use_deterministic_algorithms(previous)
+        if not out.exists():  # refused before its first checkpoint: it leaves nothing, its lock file included
+            lock_path.unlink(missing_ok=True)
         lock.release()
 
 

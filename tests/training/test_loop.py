@@ -293,6 +293,7 @@ def test_cli_init_from_starts_from_a_checkpoint_and_resumes_with_it(tmp_path, ca
     assert main([*other, str(tmp_path / "other.pt")]) == 2
     err = capsys.readouterr().err.splitlines()[-1]
     assert err.startswith("mrta train: error: --init-from ") and "embed_channels 8 (this run: 16)" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir() if "other" in p.name) == []  # no lock file left either
 
 
 @pytest.mark.parametrize("decision_features", [False, True])
