@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 from mrta.evaluate import run_episode
 from mrta.generate import instance_set
-from mrta.nn.policy import PolicyConfig
-from mrta.replication.runs import DAGGER_POLICY, EXTENDED_POLICY
+from mrta.nn.policy import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
 from mrta.schedulers import Rollout, make_scheduler
 
 

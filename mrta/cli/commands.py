@@ -153,13 +153,11 @@ def add_run(sub) -> None:
 
 
 def methods(args: argparse.Namespace) -> int:
-    from mrta.replication import paper
-    from mrta.schedulers import SCHEDULERS, describe
+    from mrta.schedulers import SCHEDULERS, describe, origin
 
     width = max(map(len, SCHEDULERS))
     for name in SCHEDULERS:
-        origin = "paper" if name in paper.BASELINES else "ours"
-        print(f"{name:<{width}}  {'[' + origin + ']':<8} {describe(name)}")
+        print(f"{name:<{width}}  {'[' + origin(name) + ']':<8} {describe(name)}")
     print(f"{'(policy)':<{width}}  {'[paper]':<8} the learned policy: mrta run --checkpoint PATH")
     return 0
 

@@ -7,10 +7,13 @@ whose values the text does not give; only its claim is recorded.
 
 from __future__ import annotations
 
+from mrta.schedulers import PAPER_SCHEDULERS
+
 SCALES: tuple[tuple[int, int], ...] = ((5, 5), (10, 10), (15, 15), (20, 20))
 """Table I/II scales as (robots, task groups)."""
 
-BASELINES: tuple[str, ...] = ("random", "gch", "mininterfere")
+BASELINES: tuple[str, ...] = PAPER_SCHEDULERS
+"""The paper's three baselines of Table I, by their registry names."""
 
 TABLE1_AVERAGE_COMPLETION: dict[str, tuple[float, ...]] = {
     "random": (59083.2, 82585.3, 108738.0, 133422.5),

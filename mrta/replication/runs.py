@@ -43,7 +43,7 @@ import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from mrta.nn.policy import PolicyConfig
+from mrta.nn.policy import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
 from mrta.training.config import TrainConfig
 
 CHECKPOINTS = Path("results/checkpoints")
@@ -64,11 +64,6 @@ the 10x10 one on 50 validation instances). Those runs stay, as ``dagger/{scale}-
 DAGGER_RELABELLED_SCALES = ("10x10",)
 """Of those, the scales where the 20x20 policy is first taught again by the search (``dagger/{scale}-from-20x20``),
 then continued by PPO; the PPO from the 20x20 policy itself stays as ``dagger/{scale}-ppo-from-20x20``."""
-EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
-"""The extended policy's network (ours): the paper's with the decision features and srpt's advice."""
-DAGGER_POLICY = replace(EXTENDED_POLICY, embed_channels=96, hidden_channels=96)
-"""The DAgger policy's network: the extended one, three times as wide (fine-tuned by DAgger, the 32-wide extended
-policy hardly changed its greedy decisions without noise; see notebook 09)."""
 TRAINING_SEEDS = (1, 2)
 """The seeds beside each shipped seed-0 run."""
 

@@ -25,6 +25,15 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
 }
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""
+PAPER_SCHEDULERS: tuple[str, ...] = ("random", "gch", "mininterfere")
+"""The registry's entries that the paper defines (its Table I baselines); every other entry is ours."""
+
+
+def origin(name: str) -> str:
+    """Where a registered scheduler comes from: ``"paper"`` or ``"ours"``."""
+    if name not in SCHEDULERS:
+        raise ValueError(f"unknown method {name!r}")
+    return "paper" if name in PAPER_SCHEDULERS else "ours"
 
 
 def describe(name: str) -> str:
@@ -44,6 +53,7 @@ def make_scheduler(name: str) -> Scheduler:
 
 
 __all__ = [
+    "PAPER_SCHEDULERS",
     "SCHEDULERS",
     "GreedyConstructive",
     "Lookahead",
@@ -58,4 +68,5 @@ __all__ = [
     "DeepRollout",
     "describe",
     "make_scheduler",
+    "origin",
 ]

@@ -145,9 +145,10 @@ def train(
     before anything is written (:func:`check_outputs`); while the run lasts it holds a lock beside ``out``
     (``.NAME.pt.lock``), so a second run into the same file is refused (:class:`RunLocked`) instead of
     racing it. The log and config are written with the first checkpoint, so a run stopped before its first
-    iteration leaves nothing (its lock file is removed then, while still held, so no other run can hold it). ``stop_after`` ends this call after that many iterations (the run stays
-    resumable). Deterministic kernels are used throughout: several CPU accumulation kernels of the backward
-    pass otherwise sum in a thread-dependent order, and resumed runs would drift by rounding."""
+    iteration leaves nothing (its lock file is removed then, while still held). ``stop_after`` ends this call
+    after that many iterations (the run stays resumable). Deterministic kernels are used throughout: several CPU
+    accumulation kernels of the backward pass otherwise sum in a thread-dependent order, and resumed runs would
+    drift by rounding."""
     from filelock import FileLock, Timeout
 
     out = Path(out)
