@@ -25,7 +25,7 @@ test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everyth
 	$(BIN)/python -m mrta.warmup
 	$(BIN)/pytest -q -n 2
 	$(MAKE) --no-print-directory reproduce QUICK=1
-	$(BIN)/python -m mrta.replication.notebook_check .quick
+	$(BIN)/python -m mrta.replication check-notebooks .quick
 
 lint: $(STAMP) ## Check the code with ruff
 	$(BIN)/ruff check mrta tests notebooks
@@ -35,26 +35,26 @@ bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
 
 # The shipped checkpoints: every run, its recipe and its checkpoint are listed once, in mrta/replication/runs.py.
-# `mrta train --runs GROUP` trains a group's runs into results/checkpoints, each after the run it continues (the
+# `python -m mrta.replication train GROUP` trains a group's runs into results/checkpoints, each after the run it continues (the
 # extended 5x5, 15x15 and 20x20 start from 10x10), resuming where each stopped; rerunning it finishes what is left.
 # BACKEND=ray: every run of the target at once, as one graph of Ray tasks (RAY_ADDRESS's cluster, else local Ray).
 BACKEND ?= local
 export MRTA_BACKEND := $(BACKEND)
 
 train: $(STAMP) ## Train (or continue) the paper and extended policies' checkpoints in results/checkpoints (BACKEND=ray)
-	$(BIN)/mrta train --runs paper extended
+	$(BIN)/python -m mrta.replication train paper extended
 
 train-seeds: $(STAMP) ## Train (or continue) the learned policies' training seeds 1 and 2 at 20x20 (results/checkpoints/seeds)
-	$(BIN)/mrta train --runs seeds
+	$(BIN)/python -m mrta.replication train seeds
 
 train-ablation: $(STAMP) ## Train (or continue) the ablation's runs (results/checkpoints/ablation)
-	$(BIN)/mrta train --runs ablation
+	$(BIN)/python -m mrta.replication train ablation
 
 train-paper-budget: $(STAMP) ## Continue the paper policy at 5x5 and 10x10 to the paper's 12000 iterations (hours)
-	$(BIN)/mrta train --runs paper-budget
+	$(BIN)/python -m mrta.replication train paper-budget
 
 train-dagger: $(STAMP) ## Train (or continue) the DAgger runs: the extended policy taught by the rollout search, then PPO
-	$(BIN)/mrta train --runs dagger
+	$(BIN)/python -m mrta.replication train dagger
 
 train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
 	$(BIN)/python -m mrta.replication.client

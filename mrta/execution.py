@@ -115,7 +115,7 @@ class USLDuration:
 
 
 CALIBRATED_DURATION = USLDuration(alpha=0.0, beta=0.0512, rate=0.937)
-"""The duration law fitted to the paper's Table I baselines (``mrta calibrate``; see the README)."""
+"""The duration law fitted to the paper's Table I baselines (``python -m mrta.replication calibrate``; see README)."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,7 @@ class ExecutionModel:
     """Every parameter of execution that the paper leaves open, in one place.
 
     The defaults are the profile fitted to the paper's Table I baseline columns
-    (``mrta calibrate``, rounded to three or four significant digits), except
+    (``python -m mrta.replication calibrate``, rounded to three or four significant digits), except
     ``transfer_time``, which the paper states, and ``congestion_spread`` and
     ``min_time_fraction``, which the paper's numbers cannot identify.
 

@@ -74,11 +74,16 @@ def snapshot(folder: Path) -> dict:
 
 
 def cli(capsys, *args: str) -> tuple[int, str]:
-    """Run the CLI in-process; return its exit status and its stderr."""
-    from mrta.cli import main
+    """Run the CLI in-process (``"replication", COMMAND, ...``: ``python -m mrta.replication COMMAND ...``); return
+    its exit status and its stderr."""
+    from mrta.cli import build_parser, main
+    from mrta.replication import commands
 
+    build = build_parser
+    if args and args[0] == "replication":
+        build, args = commands.build_parser, args[1:]
     try:
-        code = main([str(a) for a in args])
+        code = main([str(a) for a in args], build=build)
     except SystemExit as exc:  # argparse's usage errors
         code = exc.code
     return code, capsys.readouterr().err
@@ -115,10 +120,11 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
-def start_cli(args: list[str], cwd: Path) -> subprocess.Popen:
+def start_cli(args: list[str], cwd: Path, module: str = "mrta.cli") -> subprocess.Popen:
+    """The command of ``python -m module`` (the ``mrta`` command by default) started in ``cwd``."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen(
-        [sys.executable, "-m", "mrta.cli", *args],
+        [sys.executable, "-m", module, *args],
         cwd=cwd,
         stderr=subprocess.PIPE,
         text=True,

@@ -22,8 +22,8 @@ from mrta.generate import instance_set  # noqa: E402
 from mrta.replication import calibrate  # noqa: E402
 from mrta.training.checkpoint import read_checkpoint  # noqa: E402
 from mrta.training.config import TrainConfig  # noqa: E402
-from mrta.training.graph import train_graph  # noqa: E402
 from mrta.training.loop import train  # noqa: E402
+from mrta.training.plan import PlannedRun, train_graph  # noqa: E402
 
 LINUX = pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 
@@ -117,9 +117,9 @@ def test_training_runs_on_a_two_node_cluster_survive_a_dead_node(tmp_path):
     try:
         out = tmp_path / "ray"
         plan = [
-            ("first", first, out / "first.pt", None),
-            ("second", TrainConfig(**{**follow.__dict__, "init_from": str(out / "first.pt")}), out / "second.pt",
-             "first"),
+            PlannedRun("first", first, out / "first.pt"),
+            PlannedRun("second", TrainConfig(**{**follow.__dict__, "init_from": str(out / "first.pt")}),
+                       out / "second.pt", after="first"),
         ]  # fmt: skip
         done: dict = {}
         thread = threading.Thread(target=lambda: done.update(train_graph(plan)))

@@ -85,7 +85,7 @@ def refused_in(folder: Path, capsys, args, *needles: str) -> None:
         (["run", "--instance", "inst5.json", "--gantt", "inst5.json"], ["--gantt", "input"]),
         (["run", "--instance", "inst5.json", "--gantt", "tiny.pt"], ["--gantt tiny.pt", "exists already"]),
         (["train", *TINY, "--init-from", "tiny.pt", "--force", "--out", "tiny.pt"], ["--init-from", "--out"]),
-        (["calibrate", "--out", "."], ["--out", "is a directory"]),
+        (["replication", "calibrate", "--out", "."], ["--out", "is a directory"]),
         (["generate", "--robots", "2", "--groups", "2", "--out", ""], ["--out ''", "empty"]),
     ],
 )
@@ -461,7 +461,8 @@ def test_a_gantt_chart_of_too_many_robots_is_refused_before_the_run(tmp_path, ca
 
 def test_calibrate_checks_its_output_before_the_fit(tmp_path, capsys):
     (tmp_path / "fit.json").write_text("{}\n")
-    assert_refused(capsys, tmp_path, ["calibrate", "--out", tmp_path / "fit.json"], "--out", "exists already")
+    args = ["replication", "calibrate", "--out", tmp_path / "fit.json"]
+    assert_refused(capsys, tmp_path, args, "--out", "exists already")
 
 
 @LINUX

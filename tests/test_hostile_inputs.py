@@ -210,7 +210,7 @@ def test_train_never_overwrites_a_checkpoint_silently(tmp_path, capsys, checkpoi
         (["--robots", "0"], "--robots: must be at least 1"),
         (["--seed", "-1"], "--seed: must be at least 0"),
         (["--alpha", "nan"], "--alpha: must be finite"),
-        (["--preset", "7x7"], "--preset '7x7': unknown"),
+        (["--config", "missing.json"], "--config missing.json: No such file or directory"),
         (["--threads", "0"], "--threads: must be at least 1"),
     ],
 )
@@ -234,7 +234,8 @@ def test_resume_with_contradicting_options_is_refused(tmp_path, capsys, checkpoi
     assert_refused(
         capsys, tmp_path, ["train", "--resume", "--out", out, "--rollouts", "4"], "--rollouts 4 (checkpoint: 2)"
     )
-    assert_refused(capsys, tmp_path, ["train", "--resume", "--out", out, "--preset", "20x20"], "--robots 20")
+    shipped = "results/checkpoints/20x20.config.json"
+    assert_refused(capsys, tmp_path, ["train", "--resume", "--out", out, "--config", shipped], "--robots 20")
     assert_refused(capsys, tmp_path, ["train", "--resume", "--out", out, "--beta", "0.2"], "execution-model")
 
 
@@ -320,7 +321,8 @@ def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_interrupted_calibration_writes_nothing(tmp_path):
-    proc = start_cli(["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"], tmp_path)
+    args = ["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"]
+    proc = start_cli(args, tmp_path, module="mrta.replication")
     wait_for(lambda: len(children(proc.pid)) >= 2)
     workers = children(proc.pid)
     proc.send_signal(signal.SIGINT)
@@ -328,7 +330,7 @@ def test_interrupted_calibration_writes_nothing(tmp_path):
     wait_for(lambda: not any(alive(w) for w in workers), seconds=10)
     err = proc.stderr.read()
     assert proc.returncode == 130 and err.count("\n") == 1, err
-    assert "mrta calibrate: interrupted; nothing was written (fit.json is as it was)" in err
+    assert "python -m mrta.replication calibrate: interrupted; nothing was written (fit.json is as it was)" in err
     assert not (tmp_path / "fit.json").exists()
 
 

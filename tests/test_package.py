@@ -72,6 +72,18 @@ def test_the_import_graph_has_no_cycle():
     assert not cycles, " ; ".join(" -> ".join(c) for c in cycles)
 
 
+def test_nothing_outside_the_replication_imports_it():
+    # The library is what a user of it gets; the replication is one of its users (it may import anything below).
+    found = modules()
+    upward = {
+        name: sorted(t for t in imported(name, path, set(found)) if t.startswith("mrta.replication"))
+        for name, path in found.items()
+        if not name.startswith("mrta.replication")
+    }
+    upward = {name: targets for name, targets in upward.items() if targets}
+    assert not upward, upward
+
+
 def test_every_module_imports_alone_in_a_fresh_interpreter():
     def alone(name: str) -> tuple[str, str]:
         proc = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True, text=True, timeout=300)

@@ -1,4 +1,4 @@
-"""The ``mrta`` command line: generate, run, evaluate, train, methods, bound, calibrate, bench.
+"""The ``mrta`` command line: generate, run, evaluate, train, methods, bound, bench.
 
 Every option is checked before anything runs or is written; a bad option, file or
 combination is one line on stderr naming it (exit status 2, no traceback). Ctrl-C
@@ -13,7 +13,7 @@ import argparse
 import os
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from mrta.cli.options import Parser, UsageError
 
@@ -33,7 +33,6 @@ def build_parser() -> argparse.ArgumentParser:
     training.add_train(sub)
     commands.add_methods(sub)
     commands.add_bound(sub)
-    commands.add_calibrate(sub)
     commands.add_bench(sub)
     return parser
 
@@ -49,8 +48,9 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt  # SIGTERM ends a command like Ctrl-C: cleanly, with the same farewell
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command: its exit status (0; 2 for a refusal or an error, in one line; 130 when interrupted)."""
+def main(argv: Sequence[str] | None = None, build: Callable[[], argparse.ArgumentParser] = build_parser) -> int:
+    """The command: its exit status (0; 2 for a refusal or an error, in one line; 130 when interrupted). ``build``
+    makes its parser (another command, the replication's, runs under the same rules)."""
     global _interrupted
     _interrupted = False
     # First of all, so that an interrupt while the package loads is handled too. An ignored SIGINT (a job started
@@ -58,14 +58,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _interrupt)}
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
-    command = None
+    command, prog = None, "mrta"
     try:
-        parser = build_parser()
+        parser = build()
+        prog = parser.prog
         args = parser.parse_args(argv)
         command = args
         return args.func(args)
     except BaseException as exc:
-        name = f"mrta {command.command}" if command is not None else "mrta"
+        name = f"{prog} {command.command}" if command is not None else prog
         if isinstance(exc, KeyboardInterrupt) or (_interrupted and isinstance(exc, Exception)):
             kept = command.kept(command) if command is not None else "nothing was written"
             print(f"{name}: interrupted; {kept}", file=sys.stderr)
@@ -88,11 +89,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signum, handler)
 
 
-def run() -> None:
+def run(build: Callable[[], argparse.ArgumentParser] = build_parser) -> None:
     """The ``mrta`` console script: :func:`main`, then exit with its status. After an interrupt, exit at once:
     an interrupt inside an extension module's code can leave CPython set to kill itself with SIGINT at exit,
     whatever the status."""
-    code = main()
+    code = main(build=build)
     sys.stdout.flush()
     sys.stderr.flush()
     if code == 130:

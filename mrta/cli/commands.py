@@ -7,12 +7,10 @@ Each command is a function ``args -> exit status`` and an ``add_*`` that declare
 from __future__ import annotations
 
 import argparse
-import sys
 
 from mrta.cli.options import (
     COUNT,
     SEED,
-    WORKERS,
     UsageError,
     add_backend,
     add_force,
@@ -230,47 +228,6 @@ def add_bound(sub) -> None:
     add_backend(p, "the instances' bounds")
     add_model_options(p)
     p.set_defaults(func=bound, kept=kept_nothing)
-
-
-def calibrate(args: argparse.Namespace) -> int:
-    use_backend(args)
-    from mrta.replication.calibrate import calibrate, write_result
-
-    out = output(args, "--out")  # before the fit, which takes minutes
-    result = calibrate(
-        grid_instances=args.grid_instances,
-        refine_instances=args.refine_instances,
-        max_evaluations=args.max_evaluations,
-        workers=args.workers,
-        progress=sys.stderr.isatty(),  # bars for a person watching; none in logs and pipes
-    )
-    write_result(result, out.target, replace=args.force)
-    best = result.best
-    print(f"best loss (RMS log ratio over 12 cells): {best.loss:.4f}")
-    print(f"profile: {best.profile}")
-    for method, errors in best.relative_errors().items():
-        print(f"  {method:<13}" + "  ".join(f"{100 * e:+6.1f}%" for e in errors))
-    print(out.wrote())
-    return 0
-
-
-def add_calibrate(sub) -> None:
-    p = sub.add_parser("calibrate", help="fit the unstated simulator parameters to Table I's baseline columns")
-    p.add_argument(
-        "--grid-instances", type=COUNT, default=10, help="instances per scale in the grid stage (default %(default)s)"
-    )
-    p.add_argument(
-        "--refine-instances",
-        type=COUNT,
-        default=50,
-        help="instances per scale in the Nelder-Mead stage (default %(default)s)",
-    )
-    p.add_argument("--max-evaluations", type=COUNT, default=120, help="Nelder-Mead budget (default %(default)s)")
-    p.add_argument("--workers", type=WORKERS, default=None, help="processes (default: one per core)")
-    p.add_argument("--out", default="results/calibration.json", help="the fit's JSON file (default %(default)s)")
-    add_force(p)
-    add_backend(p, "the grid's and the refinement's episodes")
-    p.set_defaults(func=calibrate, kept=kept_nothing)
 
 
 def bench(args: argparse.Namespace) -> int:

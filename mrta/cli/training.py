@@ -1,9 +1,10 @@
-"""``mrta train``: one run into ``--out``, or the registry's runs into their checkpoints (``--runs``).
+"""``mrta train``: one run into ``--out``.
 
 Its options are generated from the field metadata of :class:`~mrta.training.config.TrainConfig`
 and :class:`~mrta.nn.policy.PolicyConfig` (help, type, range), so a new setting is one edit,
-in the config. An option left out takes the ``--preset``'s value, the resumed checkpoint's,
-or else the config's default.
+in the config. An option left out takes the ``--config`` file's value (the ``NAME.config.json``
+beside any checkpoint), the resumed checkpoint's, or else the config's default. The
+replication's registered runs are trained by ``python -m mrta.replication train GROUP``.
 """
 
 from __future__ import annotations
@@ -15,18 +16,15 @@ from pathlib import Path
 
 from mrta.cli.options import (
     UsageError,
-    add_backend,
     add_force,
     add_model_options,
     add_threads,
     integer,
     model_from_args,
-    model_options,
     number,
     set_threads,
 )
 from mrta.files import OutputError, check_output
-from mrta.parallel import backend_name
 
 SHORT_NAMES = {"embed_channels": "embed", "hidden_channels": "hidden"}
 """PolicyConfig fields whose option has a shorter name."""
@@ -48,28 +46,19 @@ def option_of(name: str) -> str:
 
 
 def add_train(sub) -> None:
-    from mrta.replication.runs import GROUPS, RUNS
     from mrta.training.config import default_of, settings
 
     p = sub.add_parser(
         "train",
         help="train the policy with REINFORCE or PPO (checkpoints every iteration)",
-        description="Train one run into --out, or the registry's runs (--runs) into results/checkpoints. Options "
-        "left out take the --preset's value, the resumed checkpoint's, or else TrainConfig's default (shown).",
+        description="Train one run into --out. Options left out take the --config file's value, the resumed "
+        "checkpoint's, or else TrainConfig's default (shown). The shipped runs: python -m mrta.replication train.",
     )
     p.add_argument(
-        "--preset",
-        metavar="RUN",
-        help="the recipe of a shipped run, by its name: 5x5 .. 20x20 (the paper policy: a MinInterfere warm start, "
-        "then REINFORCE), extended/20x20 (ours: cloning srpt, then PPO, i.e. --update-epochs above 1), "
-        f"ablation/features/10x10, ... ({len(RUNS)} runs, listed in mrta.replication.runs; - may stand for /)",
-    )
-    p.add_argument(
-        "--runs",
-        nargs="+",
-        metavar="RUN",
-        help=f"train these shipped runs or groups ({', '.join(GROUPS)}) into their checkpoints, each after the run "
-        "it continues, resuming where each stopped",
+        "--config",
+        metavar="FILE",
+        help="a run's settings as JSON: the NAME.config.json beside any checkpoint (results/checkpoints/20x20"
+        ".config.json is the paper policy's recipe at 20x20); the options given override it",
     )
     group = p.add_argument_group("training settings (TrainConfig)")
     for f in settings():
@@ -111,76 +100,47 @@ def add_train(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     add_force(p, "--overwrite", help="replace an existing --out (and its log and config) with a new run")
     add_threads(p)
-    add_backend(p, "--runs")
-    add_model_options(p, base="the preset's, the checkpoint's or the calibrated profile")
+    add_model_options(p, base="the --config file's, the checkpoint's or the calibrated profile")
     p.set_defaults(func=train, kept=kept_training)
 
 
 def train(args: argparse.Namespace) -> int:
-    from mrta.replication import runs
-
-    if not args.runs:
-        if args.out is None:
-            raise UsageError("train needs --out (a checkpoint file), or --runs of the shipped runs")
-        preset = _preset(args.preset)
-        return _train_one(args, Path(args.out), preset)
-    given = (
-        [f"--{o}" for o in ("out", "preset", "force") if getattr(args, o)]
-        + [
-            option_of(name.removeprefix("policy_"))
-            for name in _settings_and_network()
-            if getattr(args, name) is not None
-        ]
-        + [f"--{name.replace('_', '-')}" for name in (*model_options(), "release") if getattr(args, name) is not None]
-    )
-    if given:
-        raise UsageError(f"--runs trains each run with its registered recipe, into its checkpoint; drop {given[0]}")
-    try:
-        selected = runs.selected(args.runs)
-    except KeyError as exc:
-        raise UsageError(f"--runs {exc.args[0]}") from None
-    args.resume = True
-    if backend_name(args.backend) == "ray":  # every run at once, as one graph of Ray tasks
-        from mrta.training.graph import train_graph
-
-        plan, before = [], {}
-        for run in selected:
-            args.out = str(run.path)
-            config, before[run.name] = _prepare(args, run.path, run.config)
-            plan.append((run.name, config, run.path, run.after))
-        print(f"mrta train: {len(plan)} runs submitted to Ray: {', '.join(name for name, *_ in plan)}")
-        for name, (path, iterations) in train_graph(plan).items():
-            _report(Path(path), iterations, before[name])
-        return 0
-    for run in selected:
-        print(f"mrta train --preset {run.name} --resume --out {run.path}")
-        args.out = str(run.path)
-        _train_one(args, run.path, run.config)
-    return 0
+    if args.out is None:
+        raise UsageError("train needs --out (a checkpoint file)")
+    return _train_one(args, Path(args.out), _base_config(args.config))
 
 
-def _settings_and_network() -> list[str]:
-    from mrta.training.config import settings
-
-    return [f.name for f in settings()] + [f"policy_{f.name}" for f in _policy_fields()]
-
-
-def _preset(name: str | None):
-    if name is None:
+def _base_config(path: str | None):
+    """The ``--config`` file's settings, or ``None``."""
+    if path is None:
         return None
-    from mrta.replication import runs
+    import json
+
+    from mrta.files import read_bounded
+    from mrta.training.config import ConfigError, TrainConfig
 
     try:
-        return runs.run(name).config
-    except KeyError as exc:
-        raise UsageError(f"--preset {exc.args[0]}") from None
+        data = json.loads(read_bounded(path, 2**20).decode("utf-8"))
+        if not isinstance(data, dict) or not isinstance(data.get("policy", {}), dict):
+            raise ValueError("expected a JSON object of TrainConfig's settings")
+        # A setting left out takes its default, as in a checkpoint written before the setting existed.
+        defaults = TrainConfig().to_dict()
+        policy = {**defaults["policy"], **data.get("policy", {})}
+        return TrainConfig.from_dict({**defaults, **data, "policy": policy})
+    except ConfigError as exc:
+        raise UsageError(f"--config {path}: {exc.field}: {exc.problem}") from None
+    except OSError as exc:
+        raise UsageError(f"--config {path}: {exc.strerror or exc}") from None
+    except (ValueError, TypeError) as exc:  # not JSON, not UTF-8, too large, not a mapping
+        raise UsageError(f"--config {path}: {exc}") from None
 
 
-def _prepare(args: argparse.Namespace, out: Path, preset):
-    """Every check of one run before it trains: its output, its config (from the preset, the resumed checkpoint
-    and the options) and the iterations already done. Returns ``(config, iterations done)``."""
+def _prepare(args: argparse.Namespace, out: Path, base):
+    """Every check of one run before it trains: its output, its config (from the ``--config`` file, the resumed
+    checkpoint and the options) and the iterations already done. Returns ``(config, iterations done)``."""
     from mrta.training.checkpoint import OutputsExist, check_outputs, read_checkpoint
     from mrta.training.config import ConfigError, TrainConfig
+    from mrta.training.plan import config_differences
 
     if args.resume and args.force:
         raise UsageError("--resume and --force (--overwrite) exclude each other")
@@ -201,17 +161,17 @@ def _prepare(args: argparse.Namespace, out: Path, preset):
         if args.resume and out.exists():
             data, stored = read_checkpoint(out)
             done_before = data["iteration"]
-            config = _config(args, preset if preset is not None else stored)
-            differences = _differences(config, stored)
+            config = _config(args, base if base is not None else stored)
+            differences = config_differences(config, stored, option_of)
             if differences:
                 raise UsageError(
                     f"--resume {out}: {'; '.join(differences)}: a resumed run keeps its checkpoint's settings "
                     "(only --iterations may extend it); drop these options or train to another --out"
                 )
         else:
-            if preset is None and (args.robots is None or args.groups is None):
-                raise UsageError("train needs --robots and --groups, or a --preset (or --resume of an existing --out)")
-            config = _config(args, preset if preset is not None else TrainConfig())
+            if base is None and (args.robots is None or args.groups is None):
+                raise UsageError("train needs --robots and --groups, or a --config (or --resume of an existing --out)")
+            config = _config(args, base if base is not None else TrainConfig())
     except ConfigError as exc:
         raise UsageError(f"{option_of(exc.field)}: {exc.problem}") from None
     if config.init_from and os.path.realpath(config.init_from) == os.path.realpath(out):
@@ -219,11 +179,11 @@ def _prepare(args: argparse.Namespace, out: Path, preset):
     return config, done_before
 
 
-def _train_one(args: argparse.Namespace, out: Path, preset) -> int:
+def _train_one(args: argparse.Namespace, out: Path, base) -> int:
     from mrta.training.config import ConfigError
     from mrta.training.loop import train
 
-    config, done_before = _prepare(args, out, preset)
+    config, done_before = _prepare(args, out, base)
     if args.resume and done_before >= config.iterations:
         # Complete: nothing will be written, so no lock is taken (a run continuing from this one may hold it).
         _report(out, done_before, done_before)
@@ -259,26 +219,6 @@ def _config(args: argparse.Namespace, base):
         field, _, problem = str(exc).partition(": ")
         raise UsageError(f"{option_of(field)}: {problem}") from None
     return replace(base, **given, policy=policy, model=model_from_args(args, base.model))
-
-
-def _differences(wanted, stored) -> list[str]:
-    """The options on which a resumed run's wanted config departs from its checkpoint's (``iterations`` may)."""
-    out = []
-    for f in fields(stored):
-        if f.name == "iterations":
-            continue
-        a, b = getattr(wanted, f.name), getattr(stored, f.name)
-        if f.name == "policy":
-            out += [
-                f"{option_of(p.name)} {getattr(a, p.name)} (checkpoint: {getattr(b, p.name)})"
-                for p in fields(b)
-                if getattr(a, p.name) != getattr(b, p.name)
-            ]
-        elif f.name == "model":
-            out += ["the execution-model options"] if a != b else []
-        elif a != b:
-            out.append(f"{option_of(f.name)} {a} (checkpoint: {b})")
-    return out
 
 
 def kept_training(args: argparse.Namespace) -> str:

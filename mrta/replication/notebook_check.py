@@ -1,6 +1,6 @@
 """Check executed notebooks: each one that draws shows its figures inline, and none shows warnings meant for us.
 
-``python -m mrta.replication.notebook_check .quick`` (run by ``make test`` after the quick
+``python -m mrta.replication check-notebooks .quick`` (run by ``make test`` after the quick
 reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
 ``DIR/NAME.ipynb``: a notebook whose code calls ``plots.`` must hold at least one
 ``image/png`` output, no figure may be shown twice, and no output may hold an error or one of
@@ -10,7 +10,6 @@ reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 FORBIDDEN_TEXT = ("IProgress not found", "TqdmWarning", "Passed unknown parameter", "MissingIDFieldWarning")
@@ -55,20 +54,3 @@ def problems(source: Path, executed: Path) -> list[str]:
 def check(executed_dir: Path, notebooks_dir: Path = Path("notebooks")) -> list[str]:
     """:func:`problems` of every notebook in ``notebooks_dir`` against its copy in ``executed_dir``."""
     return [p for source in sorted(notebooks_dir.glob("*.ipynb")) for p in problems(source, executed_dir / source.name)]
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("usage: python -m mrta.replication.notebook_check EXECUTED_DIR", file=sys.stderr)
-        return 2
-    found = check(Path(args[0]))
-    for line in found:
-        print(line)
-    if not found:
-        print(f"{args[0]}: every executed notebook shows its figures, with no error or stray warning")
-    return 1 if found else 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,10 +1,10 @@
 """The one registry of the shipped training runs: each checkpoint in ``results/checkpoints``, its recipe and its place.
 
 A run's name is its checkpoint's path under :data:`CHECKPOINTS` without ``.pt``
-(``extended/20x20`` is ``results/checkpoints/extended/20x20.pt``), and it is also the
-``mrta train --preset`` that repeats its recipe elsewhere (``extended-20x20`` is accepted
-too). ``mrta train --runs GROUP ...`` and the Makefile's train targets train the runs of a
-group (or named runs) into their checkpoints, each after the run it continues
+(``extended/20x20`` is ``results/checkpoints/extended/20x20.pt``; ``extended-20x20`` is accepted
+too). ``python -m mrta.replication train GROUP ...`` and the Makefile's train targets train the
+runs of a group (or named runs) into their checkpoints (:func:`plan`, on the library's executor
+:func:`mrta.training.plan.train_plan`), each after the run it continues
 (``init_from``), resuming where each stopped. The tables (the ablation, the training
 seeds) and the notebooks read their checkpoints from here; nothing else lists runs or paths.
 Adding a run is one entry in :func:`_registry`. The module is longer than most because every run, probes
@@ -313,7 +313,7 @@ def run(name: str) -> Run:
 
 def selected(names: list[str]) -> list[Run]:
     """The runs of the given groups or names, each after the run it continues (which is included, as training
-    it is needed first): the order in which ``mrta train --runs`` trains them."""
+    it is needed first): the order in which they are trained."""
     chosen: dict[str, Run] = {}
     for name in names:
         for r in [r for r in RUNS.values() if r.group == name] if name in GROUPS else [run(name)]:
@@ -340,31 +340,31 @@ def smoke(config: TrainConfig) -> TrainConfig:
                    validation_instances=2)  # fmt: skip
 
 
-def train_runs(
-    names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False, backend: str | None = None
-) -> list[Path]:
-    """Train (or continue) the runs of ``names`` (:func:`selected`) into ``root``, each after the run it continues;
-    ``quick``: their :func:`smoke` versions (never into the shipped checkpoints). On the Ray backend
-    (``backend`` or ``MRTA_BACKEND``) all of them are submitted at once as one task graph
-    (:func:`mrta.training.graph.train_graph`). Returns the checkpoints."""
-    from mrta.parallel import backend_name
+def plan(names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False) -> list:
+    """The training plan (:class:`~mrta.training.plan.PlannedRun`) of the runs of ``names`` (:func:`selected`) with
+    their checkpoints under ``root``; ``quick``: their :func:`smoke` versions (never into the shipped checkpoints)."""
+    from mrta.training.plan import PlannedRun
 
     if quick and Path(root).resolve() == CHECKPOINTS.resolve():
         raise ValueError("the quick path's runs never go into the shipped checkpoints; give another root")
-    plan = []
+    out = []
     for r in selected(names):
         config, path = relocated(r, root)
-        plan.append((r.name, smoke(config) if quick else config, path, r.after))
-    if backend_name(backend) == "ray":
-        from mrta.training.graph import train_graph
+        out.append(PlannedRun(r.name, smoke(config) if quick else config, path, r.after))
+    return out
 
-        train_graph(plan)
-    else:
-        from mrta.training.loop import train
 
-        for _, config, path, _ in plan:
-            train(config, path, resume=True)
-    return [path for _, _, path, _ in plan]
+def train_runs(
+    names: list[str], root: str | os.PathLike = CHECKPOINTS, quick: bool = False, backend: str | None = None
+) -> list[Path]:
+    """Train (or continue) the runs of ``names`` into ``root`` (:func:`plan`), each after the run it continues, on
+    the library's one executor (:func:`mrta.training.plan.train_plan`; the Ray backend submits them all at once).
+    Returns the checkpoints."""
+    from mrta.training.plan import train_plan
+
+    runs = plan(names, root, quick)
+    train_plan(runs, backend=backend)
+    return [r.path for r in runs]
 
 
 REPOSITORY = Path(__file__).resolve().parents[2]

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import torch
 from conftest import Scripted
-from filelock import FileLock
 
 from mrta.cli import main
 from mrta.evaluate import run_episode
@@ -120,19 +119,25 @@ def test_cli_trains_resumes_and_schedules_a_user_instance(tmp_path, capsys):
     assert main(["run", "--instance", str(inst), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
 
 
-def test_cli_preset_gives_the_shipped_settings_and_options_override_them(tmp_path, capsys):
-    out = tmp_path / "preset.pt"
+def test_cli_config_gives_a_runs_settings_and_options_override_them(tmp_path, capsys):
+    out = tmp_path / "again.pt"
+    shipped = runs.run("5x5")
+    recipe = shipped.path.with_suffix(".config.json")
     overrides = ["--iterations", "1", "--rollouts", "2", "--embed", "8", "--hidden", "8", "--out", str(out)]
-    assert main(["train", "--preset", "5x5", *overrides]) == 0
+    assert main(["train", "--config", str(recipe), *overrides]) == 0
     config = json.loads(out.with_suffix(".config.json").read_text())
-    shipped = runs.run("5x5").config
-    assert (config["robots"], config["groups"]) == (shipped.robots, shipped.groups)
-    assert config["imitation_iterations"] == shipped.imitation_iterations
-    assert config["validate_every"] == shipped.validate_every
+    assert (config["robots"], config["groups"]) == (shipped.config.robots, shipped.config.groups)
+    assert config["imitation_iterations"] == shipped.config.imitation_iterations
+    assert config["validate_every"] == shipped.config.validate_every
     assert (config["iterations"], config["rollouts"], config["policy"]["embed_channels"]) == (1, 2, 8)
     assert main(["train", "--iterations", "1", "--out", str(out)]) == 2
-    assert main(["train", "--preset", "7x7", "--out", str(out)]) == 2
-    assert "unknown; the runs are 5x5" in capsys.readouterr().err
+    for text, problem in (("[1]", "expected a JSON object"), ("{", "Expecting"), ('{"robot": 3}', "unknown key")):
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        assert main(["train", "--config", str(bad), "--out", str(tmp_path / "new.pt")]) == 2
+        err = capsys.readouterr().err.splitlines()[-1]
+        assert err.startswith(f"mrta train: error: --config {bad}: ") and problem in err, err
+    assert not (tmp_path / "new.pt").exists()
 
 
 def test_expert_actions_become_equivalent_parallelism_actions():
@@ -330,21 +335,3 @@ def test_several_instances_per_iteration_share_one_update(tmp_path):
     assert states_three == pytest.approx(3 * states_one, rel=0.5)  # three instances' decisions in the update
     again = train(three, tmp_path / "again.pt", progress=False)
     assert all(torch.equal(again.policy.state_dict()[k], v) for k, v in b.policy.state_dict().items())
-
-
-def test_train_runs_refuses_what_would_contradict_the_registry(tmp_path, capsys):
-    assert main(["train", "--runs", "7x7"]) == 2
-    assert "--runs '7x7': unknown; the runs are 5x5" in capsys.readouterr().err
-    assert main(["train", "--runs", "paper", "--out", str(tmp_path / "x.pt")]) == 2
-    assert "--runs trains each run with its registered recipe" in capsys.readouterr().err
-    assert main(["train", "--runs", "paper", "--rollouts", "4"]) == 2
-    assert "drop --rollouts" in capsys.readouterr().err
-    assert main(["train", "--runs", "paper", "--beta", "0.1"]) == 2
-    assert "drop --beta" in capsys.readouterr().err
-    assert main(["train", "--runs", "5x5"]) == 0  # complete: it says so and writes nothing
-    assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
-    # ... even while another run holds its lock (two --runs sharing a finished start found it locked).
-    shipped = runs.in_repository(runs.run("5x5").path)
-    with FileLock(shipped.parent / f".{shipped.name}.lock", timeout=0):
-        assert main(["train", "--runs", "5x5"]) == 0
-    assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
