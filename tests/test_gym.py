@@ -175,3 +175,16 @@ def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
     assert by["agent"] == by["rule"] and agent.repaired == 0 and agent.decisions > 0
     with pytest.raises(ValueError, match="first: the instance does not fit"):
         evaluate({"agent": agent}, [generate_instance(5, 3, 0)], workers=1)
+
+
+@pytest.mark.parametrize("imports", ["import mrta, gymnasium", "import gymnasium, mrta", "import mrta.cli, gymnasium"])
+def test_the_environments_are_registered_whichever_is_imported_first(imports):
+    import subprocess
+    import sys
+
+    made = "print(gymnasium.make('mrta/MRTAFlat-v0', robots=3, groups=2).spec.id)"
+    out = subprocess.run([sys.executable, "-c", f"{imports}; {made}"], capture_output=True, text=True)
+    assert out.stdout.strip() == "mrta/MRTAFlat-v0", out.stderr
+    # ... and import mrta alone does not load Gymnasium (the CLI's start does not wait for it)
+    alone = "import sys, mrta; print('gymnasium' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", alone], capture_output=True, text=True).stdout.strip() == "False"
