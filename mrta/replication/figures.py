@@ -58,12 +58,34 @@ def loss_landscape(points, x: str, y: str, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def training_curves(logs: dict, references: dict[str, dict[str, float]] | None = None, axes=None):
-    """Per scale (``scale: read_log(checkpoint)``): training episodes' average completion (smoothed) and greedy
-    validation, with the reference methods' validation means in their colours."""
+def panels(count: int, columns: int, width: float, height: float) -> list[Axes]:
+    """``count`` panels of ``width`` x ``height`` inches, ``columns`` a row (a figure stays readable at a page's
+    width however many there are); the last row's spare cells removed."""
+    columns = max(1, min(columns, count))
+    rows = -(-count // columns)
+    fig, grid = plt.subplots(rows, columns, figsize=(width * columns, height * rows), squeeze=False)
+    axes = list(grid.flat)
+    for spare in axes[count:]:
+        fig.delaxes(spare)
+    return axes[:count]
+
+
+def loss_landscapes(points, pairs: Sequence[tuple[str, str]], columns: int = 2) -> list[Axes]:
+    """:func:`loss_landscape` of each pair of parameters, ``columns`` a row."""
+    axes = panels(len(pairs), columns, 5.5, 4)
+    for ax, (x, y) in zip(axes, pairs, strict=True):
+        loss_landscape(points, x, y, ax=ax)
+    return axes
+
+
+def training_curves(
+    logs: dict, references: dict[str, dict[str, float]] | None = None, axes=None, columns: int = 4
+) -> list[Axes]:
+    """Per run (``name: read_log(checkpoint)``), a panel: training episodes' average completion (smoothed) and
+    greedy validation, with the reference methods' validation means in their colours; ``columns`` panels a row,
+    so that many runs stay readable at a page's width."""
     if axes is None:
-        _, axes = plt.subplots(1, len(logs), figsize=(4 * len(logs), 3.5), squeeze=False)
-        axes = axes[0]
+        axes = panels(len(logs), columns, 4, 3.5)
     for ax, (scale, log) in zip(axes, logs.items(), strict=True):
         it = log["iteration"].to_numpy()
         train = log["train/average_completion"].to_numpy(dtype=float)
@@ -81,8 +103,10 @@ def training_curves(logs: dict, references: dict[str, dict[str, float]] | None =
             ax.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
         ax.set_title(scale)
         ax.set_xlabel("iteration")
-    axes[0].set_ylabel("average group completion time")
+    for ax in axes[::columns]:
+        ax.set_ylabel("average group completion time")
     axes[0].legend(fontsize="x-small")
+    axes[0].figure.tight_layout()
     return axes
 
 

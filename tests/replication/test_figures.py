@@ -31,3 +31,20 @@ def test_the_gap_figure_uses_a_log_axis_from_the_bound():
     assert ax.get_yscale() == "log"
     tops = sorted(p.get_y() + p.get_height() for p in ax.patches)
     assert tops == pytest.approx([1.45, 44.0])
+
+
+def test_many_training_curves_wrap_into_rows_a_page_wide(tmp_path):
+    import pandas as pd
+
+    from mrta.plots import save_figure
+
+    log = pd.DataFrame({"iteration": [1, 2, 3, 4], "train/average_completion": [9.0, 8.0, 7.0, 6.0],
+                        "validation/average_completion": [None, 8.5, None, 6.5],
+                        "train/phase": ["imitation"] * 4})  # fmt: skip
+    axes = figures.training_curves({f"run {i}": log for i in range(9)}, {"run 0": {"srpt": 7.0}})
+    assert len(axes) == 9 and len(axes[0].figure.axes) == 9  # three rows of four, the last with one panel
+    (path,) = save_figure(axes[0], tmp_path / "curves.png")
+    from PIL import Image
+
+    width, height = Image.open(path).size
+    assert width <= 2000 and height > width / 2
