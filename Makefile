@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples reproduce lab clean FORCE
+.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -20,12 +20,17 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
 
-test: $(STAMP) ## Run the test suite and the notebooks' quick path (sets everything up from nothing)
+test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everything up from nothing; CI runs it)
+	$(MAKE) --no-print-directory lint
 	@# Compile the core once (cached on disk), not once in each of pytest's workers.
 	$(BIN)/python -m mrta.warmup
 	$(BIN)/pytest -q -n 2
 	$(MAKE) --no-print-directory reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
+
+test-fast: $(STAMP) ## The tests not marked slow (no subprocesses, Ray, README commands or package checks)
+	$(BIN)/python -m mrta.warmup
+	$(BIN)/pytest -q -n 2 -m "not slow"
 
 lint: $(STAMP) ## Check the code with ruff
 	$(BIN)/ruff check mrta tests notebooks

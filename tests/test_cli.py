@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from mrta.cli import main
 from mrta.instance import load_instance
 
@@ -53,6 +55,7 @@ def test_evaluate_writes_a_table(tmp_path, capsys):
     assert len(out.read_text().splitlines()) == 1 + 2 * 2
 
 
+@pytest.mark.slow
 def test_invalid_instance_is_a_clear_error_without_traceback(tmp_path):
     bad = tmp_path / "cyclic.json"
     bad.write_text(

@@ -14,6 +14,8 @@ import pytest
 import torch
 from conftest import start_cli, wait_for
 
+pytestmark = pytest.mark.slow  # Ray clusters
+
 ray = pytest.importorskip("ray", reason="the Ray backend needs the ray extra (make install adds it)")
 
 from mrta import cluster  # noqa: E402

@@ -177,6 +177,7 @@ def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
         evaluate({"agent": agent}, [generate_instance(5, 3, 0)], workers=1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("imports", ["import mrta, gymnasium", "import gymnasium, mrta", "import mrta.cli, gymnasium"])
 def test_the_environments_are_registered_whichever_is_imported_first(imports):
     import subprocess

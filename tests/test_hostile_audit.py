@@ -157,6 +157,7 @@ def test_two_runs_into_one_checkpoint_cannot_both_write_it(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 @LINUX
 def test_two_train_commands_started_together_leave_one_run(tmp_path):
     args = ["train", "--robots", "3", "--groups", "2", "--iterations", "40", "--rollouts", "2", "--out", "shared.pt"]
@@ -413,6 +414,7 @@ def test_the_gym_limit_mask_names_a_task_out_of_range():
         env.limit_mask(1.5)
 
 
+@pytest.mark.slow
 @LINUX
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupt_stops_cpsat_at_once(folder, signum):
@@ -465,6 +467,7 @@ def test_calibrate_checks_its_output_before_the_fit(tmp_path, capsys):
     assert_refused(capsys, tmp_path, args, "--out", "exists already")
 
 
+@pytest.mark.slow
 @LINUX
 def test_a_killed_evaluate_worker_is_one_line_naming_the_job(tmp_path):
     proc = start_cli(
@@ -480,6 +483,7 @@ def test_a_killed_evaluate_worker_is_one_line_naming_the_job(tmp_path):
     assert not (tmp_path / "rows.csv").exists()
 
 
+@pytest.mark.slow
 @LINUX
 def test_an_interrupt_before_the_first_checkpoint_leaves_nothing(tmp_path):
     proc = start_cli(["train", "--robots", "20", "--groups", "20", "--rollouts", "64", "--out", "early.pt"], tmp_path)
@@ -492,6 +496,7 @@ def test_an_interrupt_before_the_first_checkpoint_leaves_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == []  # the lock file aside
 
 
+@pytest.mark.slow
 @LINUX
 def test_an_interrupt_while_the_command_loads_is_one_line(tmp_path):
     proc = start_cli(["evaluate", "--robots", "2", "--groups", "2", "--instances", "1"], tmp_path)
@@ -502,6 +507,7 @@ def test_an_interrupt_while_the_command_loads_is_one_line(tmp_path):
     assert "Traceback" not in err and err.count("\n") <= 1, err
 
 
+@pytest.mark.slow
 @LINUX
 @pytest.mark.parametrize(
     "args, name",

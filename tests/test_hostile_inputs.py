@@ -74,6 +74,7 @@ def test_a_hostile_checkpoint_is_refused_without_running_code(tmp_path, capsys, 
     assert not marker.exists()
 
 
+@pytest.mark.slow
 def test_the_hostile_checkpoint_is_refused_by_a_real_process(tmp_path, instance_file):
     marker = tmp_path / "PWNED"
     evil = tmp_path / "evil.pt"
@@ -290,6 +291,7 @@ def test_a_file_that_is_no_checkpoint_is_named(tmp_path, capsys, instance_file, 
 EVALUATE = ["evaluate", "--robots", "20", "--groups", "40", "--instances", "50", "--workers", "2", "--seeds", "0", "1"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_evaluate_workers_end_with_their_parent(tmp_path, signum):
@@ -306,6 +308,7 @@ def test_evaluate_workers_end_with_their_parent(tmp_path, signum):
     assert not (tmp_path / "rows.csv").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
     args = ["train", "--robots", "3", "--groups", "2", "--iterations", "10000", "--rollouts", "2", "--out", "run.pt"]
@@ -319,6 +322,7 @@ def test_interrupted_training_stops_in_one_line_and_resumes(tmp_path):
     assert data["iteration"] >= 1
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_interrupted_calibration_writes_nothing(tmp_path):
     args = ["calibrate", "--grid-instances", "1", "--workers", "2", "--out", "fit.json"]

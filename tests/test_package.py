@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # 65 fresh interpreters
+
 PACKAGE = Path(__file__).resolve().parents[1] / "mrta"
 LONGEST = 400
 """Lines a module may have unless its docstring says why it is longer."""

@@ -67,6 +67,7 @@ INTERRUPTED = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_an_interrupted_map_with_large_jobs_exits_at_once():
     done = subprocess.run(
         [sys.executable, "-c", INTERRUPTED], capture_output=True, text=True, timeout=30, preexec_fn=default_sigint

@@ -14,6 +14,8 @@ import pytest
 
 from mrta.instance import Instance
 
+pytestmark = pytest.mark.slow  # the README's commands, each a process
+
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = re.findall(r"```(\w+)\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
 MRTA = str(Path(sys.executable).with_name("mrta"))
