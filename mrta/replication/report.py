@@ -79,6 +79,27 @@ def training_summary(checkpoints: Path) -> str:
     return "\n".join(lines)
 
 
+VERDICT_NOTEBOOK = "10_verdict"
+"""The notebook that renders these pages, last: its own time is not yet known when it writes them."""
+
+
+def notebook_times(results: Path) -> str:
+    """How long each executed notebook in ``results`` took (papermill's own duration in its metadata), and their
+    sum: the reproduction's time on the machine that made them."""
+    times = {}
+    for path in sorted(results.glob("[0-9][0-9]_*.ipynb")):
+        if path.stem == VERDICT_NOTEBOOK:
+            continue
+        duration = json.loads(path.read_text()).get("metadata", {}).get("papermill", {}).get("duration")
+        if duration is not None:
+            times[path.stem] = float(duration)
+    if not times:
+        return "*No executed notebook here.*"
+    cells = ", ".join(f"{name} {seconds:.0f} s" for name, seconds in times.items())
+    return (f"{cells}; {sum(times.values()) / 60:.0f} min in all, {VERDICT_NOTEBOOK} not counted (papermill's "
+            "durations, recorded in each executed notebook)")  # fmt: skip
+
+
 def _claim_lines(results: Path) -> list[str]:
     """Every judged claim, the paper's then ours, and our summaries of the gaps and the training seeds."""
     lines = [c.line() for c in claims(results)]
@@ -138,6 +159,7 @@ def markdown(results: Path, command: str, checkpoints: Path) -> str:
         "",
     ]
     lines += ["## Calibration", "", calibration_summary(results), ""]
+    lines += ["## The reproduction's time", "", notebook_times(results), ""]
     lines += ["## Training", "", training_summary(checkpoints), ""]
     for title, table, figure in SECTIONS:  # a missing file is said, never dropped
         lines += [f"## {title}", ""]
@@ -188,6 +210,8 @@ def headline(results: Path, checkpoints: Path) -> str:
         "",
         "Checkpoints:",
         training_summary(checkpoints),
+        "",
+        f"Each notebook's time in this run of `make reproduce`: {notebook_times(results)}.",
         "",
         "Details, Table II, Figure 4, the optimality gaps, the other semantics, the ablation and the seeds: "
         "[results/README.md](results/README.md).",

@@ -51,3 +51,16 @@ def test_the_training_summary_names_every_stage_of_the_shipped_dagger_policies(t
                for s in runs.DAGGER_RELABELLED_SCALES)  # fmt: skip
     assert not any("5x5" in line and "20x20 DAgger policy" in line for line in stages)  # a probe, not shipped
     assert report.training_summary(tmp_path).count("no checkpoint") == summary.count("\n") + 1
+
+
+def test_notebook_times_read_papermills_durations_and_leave_out_the_verdict(tmp_path):
+    import json
+
+    from mrta.replication.report import notebook_times
+
+    assert notebook_times(tmp_path) == "*No executed notebook here.*"
+    for name, seconds in (("00_calibration", 120.4), ("05_baselines", 600.0), ("10_verdict", 9.0)):
+        (tmp_path / f"{name}.ipynb").write_text(json.dumps({"metadata": {"papermill": {"duration": seconds}}}))
+    (tmp_path / "01_training.ipynb").write_text(json.dumps({"metadata": {}}))  # run by hand: no duration
+    text = notebook_times(tmp_path)
+    assert text.startswith("00_calibration 120 s, 05_baselines 600 s; 12 min in all, 10_verdict not counted"), text
