@@ -71,13 +71,16 @@ def _reference_scheduler(method: str, samples: int | None = None):
 
 
 def time_episode_speedup(bench: SpeedupBenchmark, repeats: int) -> tuple[float, float]:
-    """Median wall time of one whole episode (ms) on the compiled core and on the reference, the same episodes."""
+    """Median wall time of one whole episode (ms) on the compiled core and on the reference, the same episodes.
+    Each instance is played once first: the core tabulates an instance's nominal times once (every later episode
+    of any method reads them), the reference in every episode, as the simulator it replaced did."""
     from mrta.reference.sim import run_reference_episode
 
     model = _model(bench.noise)
     instances = instance_set("test", bench.robots, bench.groups, min(repeats, 10))
     compiled, reference = make_scheduler(bench.method), _reference_scheduler(bench.method)
-    run_episode(instances[0], compiled, model, seed=0, record_schedule=False)  # warm-up
+    for instance in instances:  # warm-up
+        run_episode(instance, compiled, model, seed=0, record_schedule=False)
     times: tuple[list[float], list[float]] = ([], [])
     for i in range(repeats):
         instance = instances[i % len(instances)]

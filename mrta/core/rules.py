@@ -43,12 +43,12 @@ class Seen(NamedTuple):
     location: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def executable_tasks(s) -> np.ndarray:
     return np.flatnonzero(s.task_state == EXECUTABLE)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def group_remaining_work(s, static, tables) -> np.ndarray:
     """Per group, the robot-time still ahead at one robot's pace (the key of ``srpt``)."""
     now = s.clock[TIME]
@@ -67,7 +67,7 @@ def group_remaining_work(s, static, tables) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def group_critical_path(s, static, tables) -> np.ndarray:
     """Per group, its remaining critical path (the key of ``cpath``)."""
     now = s.clock[TIME]
@@ -88,7 +88,7 @@ def group_critical_path(s, static, tables) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def priority_order(s, static, tables, group_key: np.ndarray, locality_weight: float) -> np.ndarray:
     """The executable tasks by their group's key (a free robot at the group takes ``locality_weight`` transfer
     times off it), then the longest tail, then the lower id."""
@@ -109,7 +109,7 @@ def priority_order(s, static, tables, group_key: np.ndarray, locality_weight: fl
     return tasks[by_tail[by_score]]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def coalition_sizes(ordered: np.ndarray, free: int, tables, min_marginal_speedup: float) -> np.ndarray:
     """Robots for each task of ``ordered`` when ``free`` robots are shared among them: one each, then each spare
     robot where it adds the most speed-up, while it adds at least ``min_marginal_speedup``."""
@@ -134,7 +134,7 @@ def coalition_sizes(ordered: np.ndarray, free: int, tables, min_marginal_speedup
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def priority_rule(s, static, tables, critical_path: bool, rule_params: np.ndarray) -> tuple[int, int]:
     key = group_critical_path(s, static, tables) if critical_path else group_remaining_work(s, static, tables)
     ordered = priority_order(s, static, tables, key, rule_params[LOCALITY_WEIGHT])
@@ -142,7 +142,7 @@ def priority_rule(s, static, tables, critical_path: bool, rule_params: np.ndarra
     return ordered[0], k[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mininterfere(s, static) -> tuple[int, int]:
     """The largest executable task (the lower id among equals), with ``ceil(free / executable)`` robots."""
     best, count = -1, 0
@@ -155,7 +155,7 @@ def mininterfere(s, static) -> tuple[int, int]:
     return best, -(-free // count)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gch(s, static, tables) -> tuple[int, int]:
     """All free robots to the executable task whose expected end raises its group's partial completion least."""
     tasks = executable_tasks(s)
@@ -185,14 +185,14 @@ def gch(s, static, tables) -> tuple[int, int]:
     return best, free
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def random_rule(s, rng) -> tuple[int, int]:
     """All free robots to a uniformly random executable task (``rng``: a numpy ``Generator``)."""
     tasks = executable_tasks(s)
     return tasks[rng.integers(0, tasks.size)], s.count[NUM_FREE]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def decide(rule: int, s, static, tables, rule_params: np.ndarray, rng) -> tuple[int, int]:
     """Rule ``rule``'s action ``(task, robots)`` in state ``s`` (``rng``: a numpy ``Generator`` for ``RANDOM``,
     else ``None``)."""
