@@ -297,22 +297,42 @@ RAY_SCALING_TARGET = 1.7
 """Ray with 2 workers must be at least 1.7 times as fast as Ray with 1."""
 
 
-def backend_times(instances: int = 100) -> dict[str, float]:
-    """Wall seconds of a 20x20 MinInterfere evaluation of ``instances`` test instances: the local pool with 2
-    workers, and Ray with 2 and with 1 (the local Ray instance started and its workers warmed up first, outside the
-    timing: a forked local worker inherits the imported package, a Ray worker imports it once, at its first job)."""
+BACKEND_WORKLOAD = ("rollout", 5, 5, 60)
+"""The evaluation the backends are timed on: ``rollout`` without noise on 60 test instances at 5x5, seconds of work
+(a MinInterfere evaluation, the workload before the compiled core, now takes a tenth of a second: too little to
+time a backend by)."""
+
+
+def _warm_worker() -> None:
+    """A Ray worker's warm-up: the package and the compiled core loaded, then a second, so that the two warm-up
+    tasks run on two workers."""
+    from mrta import warmup
+
+    warmup.load()
+    time.sleep(1.0)
+
+
+def backend_times() -> dict[str, float]:
+    """Wall seconds of the :data:`BACKEND_WORKLOAD` evaluation: the local pool with 2 workers, and Ray with 2 and
+    with 1 (the local Ray instance started and both its workers warmed up first, outside the timing: a forked
+    local worker inherits the imported package, a Ray worker imports it once, at its first job)."""
     from mrta import cluster
     from mrta.evaluate import evaluate
 
-    chosen = instance_set("test", 20, 20, instances)
-    cluster.connect(2)
-    evaluate(["mininterfere"], chosen[:8], workers=2, backend="ray")  # warm-up: Ray's workers import the package
+    method, robots, groups, count = BACKEND_WORKLOAD
+    chosen = instance_set("test", robots, groups, count)
+    model = _model(noise=False)
+    ray = cluster.connect(2)
+    # Warm-up: both of Ray's workers at once (two tasks that wait for each other's start), each importing the package
+    # and loading the compiled core; else a worker could start cold inside the timing.
+    ray.get([ray.remote(num_cpus=1)(_warm_worker).remote() for _ in range(2)])
+    evaluate([method], chosen[:8], model, workers=2, backend="ray")
     out = {}
     try:
         for label, backend, workers in (("local, 2 workers", "local", 2), ("ray, 2 workers", "ray", 2),
                                         ("ray, 1 worker", "ray", 1)):  # fmt: skip
             started = time.perf_counter()
-            evaluate(["mininterfere"], chosen, workers=workers, backend=backend)
+            evaluate([method], chosen, model, workers=workers, backend=backend)
             out[label] = time.perf_counter() - started
     finally:
         cluster.shutdown()
@@ -365,8 +385,9 @@ def main(repeats: int = 30) -> int:
     except Exception as exc:  # the ray extra absent, or no local instance can start here
         print(f"Ray backend: not measured ({type(exc).__name__}: {exc})")
         return 0
+    method, robots, groups, count = BACKEND_WORKLOAD
     for label, seconds in times.items():
-        print(f"20x20 MinInterfere, 100 instances, {label:<16} {seconds:6.2f} s")
+        print(f"{method} {robots}x{groups} without noise, {count} instances, {label:<16} {seconds:6.2f} s")
     overhead = times["ray, 2 workers"] / times["local, 2 workers"]
     scaling = times["ray, 1 worker"] / times["ray, 2 workers"]
     print(f"Ray overhead (ray 2 / local 2): {overhead:.2f}x (target at most {RAY_OVERHEAD_TARGET}x)  "
