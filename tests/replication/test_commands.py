@@ -19,8 +19,12 @@ def test_train_leaves_a_complete_run_alone_even_while_another_run_holds_its_lock
     assert main(["train", "5x5"]) == 0  # complete: it says so and writes nothing
     assert "5x5.pt: complete at 500 iterations, nothing to do" in capsys.readouterr().out
     shipped = runs.in_repository(runs.run("5x5").path)
-    with FileLock(shipped.parent / f".{shipped.name}.lock", timeout=0):  # two plans sharing a finished start
-        assert main(["train", "5x5"]) == 0
+    lock = shipped.parent / f".{shipped.name}.lock"
+    try:
+        with FileLock(lock, timeout=0):  # two plans sharing a finished start
+            assert main(["train", "5x5"]) == 0
+    finally:
+        lock.unlink(missing_ok=True)  # this test's own lock file, not left among the shipped checkpoints
     assert "complete at 500 iterations, nothing to do" in capsys.readouterr().out
 
 
