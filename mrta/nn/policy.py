@@ -17,7 +17,7 @@ embedding and, per ``p``, the coalition size it gives and its nominal time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import torch
@@ -93,11 +93,9 @@ class PolicyConfig:
             raise ValueError("rule_advice: needs decision_features")
 
 
-PAPER_POLICY = PolicyConfig()
-"""The paper's network (Section IV), with this project's defaults where the paper is silent."""
 EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
 """The extended policy's network (ours): the paper's with the decision features and srpt's advice."""
-DAGGER_POLICY = PolicyConfig(decision_features=True, rule_advice=True, embed_channels=96, hidden_channels=96)
+DAGGER_POLICY = replace(EXTENDED_POLICY, embed_channels=96, hidden_channels=96)
 """The DAgger policy's network (ours): the extended one, three times as wide (fine-tuned by DAgger, the 32-wide
 extended policy hardly changed its greedy decisions without noise; see notebook 09)."""
 

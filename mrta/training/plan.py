@@ -1,6 +1,7 @@
 """A training plan: runs, each after the run it continues, trained one after another in this process or all at once
-as one graph of Ray tasks. The one executor of a plan: ``mrta train`` trains a plan of one run, the replication's
-``python -m mrta.replication train GROUP`` the registry's runs.
+as one graph of Ray tasks. The one executor of a plan of runs (the replication's ``python -m mrta.replication train
+GROUP`` and its notebooks train the registry's runs with it); ``mrta train`` trains one run with
+:func:`mrta.training.loop.train` itself, and shares :func:`config_differences` with it.
 
 Every run resumes its own checkpoint, so an interrupted plan continues where it stopped, and a Ray task whose
 worker died is retried (:data:`mrta.cluster.RETRIES` times) and continues from the run's last saved iteration,
