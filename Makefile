@@ -39,7 +39,7 @@ lint: $(STAMP) ## Check the code with ruff
 bench: $(STAMP) ## Print simulator speed against the targets
 	$(BIN)/mrta bench
 
-# The shipped checkpoints: every run, its recipe and its checkpoint are listed once, in mrta/replication/runs.py.
+# The shipped checkpoints: every run, its recipe, status and note are listed once, in mrta/replication/runs.py.
 # `python -m mrta.replication train GROUP` trains a group's runs into results/checkpoints, each after the run it continues (the
 # extended 5x5, 15x15 and 20x20 start from 10x10), resuming where each stopped; rerunning it finishes what is left.
 # BACKEND=ray: every run of the target at once, as one graph of Ray tasks (RAY_ADDRESS's cluster, else local Ray).
@@ -62,10 +62,10 @@ train-dagger: $(STAMP) ## Train (or continue) the DAgger runs: the extended poli
 	$(BIN)/python -m mrta.replication train dagger
 
 train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
-	$(BIN)/python -m mrta.replication.client
+	$(BIN)/python -m mrta.replication.experiments.client
 
 search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates under noise (results/search_samples_episodes.csv; resumable)
-	$(BIN)/python -m mrta.replication.search_samples
+	$(BIN)/python -m mrta.replication.experiments.search_samples
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))
@@ -102,6 +102,10 @@ $(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
 	echo "    $@: $$(( $$(date +%s) - start )) s"
 
 FORCE:
+
+# Each notebook after the notebooks whose files it reads (from the manifest, mrta/replication/artifacts.py), so any
+# notebook target builds what it reads first and `make -j2 reproduce` runs them in a correct order.
+include notebooks/dependencies.mk
 
 LAB_STAMP := $(VENV)/.lab-installed
 $(LAB_STAMP): $(STAMP)

@@ -1,10 +1,9 @@
-"""The library's figures: the Gantt chart of a schedule, one colour per method, and :func:`save_figure`.
+"""The library's figures: the Gantt chart of a schedule, and :func:`save_figure`.
 
 The replication's figures (calibration, training curves, Figure 4, gaps, the ablation) are in
 :mod:`mrta.replication.figures`. Nothing here picks a backend: notebooks draw inline, and the
-command line selects Agg itself before it writes a chart (``mrta run --gantt``). Every method has one
-colour in every figure (:data:`METHOD_COLOURS`). :func:`save_figure` writes a
-figure in each of :data:`FIGURE_FORMATS` (PNG for reading, SVG for papers).
+command line selects Agg itself before it writes a chart (``mrta run --gantt``). :func:`save_figure`
+writes a figure in each of :data:`FIGURE_FORMATS` (PNG for reading, SVG for papers).
 """
 
 from __future__ import annotations
@@ -24,28 +23,6 @@ from mrta.sim import SchedulePart
 
 FIGURE_FORMATS = ("png", "svg")
 """What :func:`save_figure` writes for a path without a suffix."""
-
-METHOD_COLOURS = {
-    "random": "C0",
-    "gch": "C1",
-    "mininterfere": "C2",
-    "policy": "C3",
-    "srpt": "C4",
-    "cpath": "C5",
-    "lookahead": "C6",
-    "extended": "C8",
-    "maskable_ppo": "C9",
-    "rollout": "C7",
-    "rollout_nominal": "dimgray",
-    "rollout_deep": "black",
-    "dagger": "darkgoldenrod",
-    "dagger_ppo": "teal",
-}
-"""One colour per method in every figure."""
-
-
-def method_colour(method: str) -> str:
-    return METHOD_COLOURS.get(method, "black")
 
 
 def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = None, title: str = "") -> Axes:

@@ -1,5 +1,7 @@
 """Lower bounds: exact on hand-computed instances, never above any noise-free schedule."""
 
+from __future__ import annotations
+
 from dataclasses import replace
 
 import numpy as np
@@ -104,3 +106,17 @@ def test_noisy_models_are_reduced_to_their_nominal_part():
     model = ExecutionModel(noise_std=500.0, congestion_spread=0.3).nominal()
     assert (model.noise_std, model.congestion_spread) == (0.0, 0.0)
     assert np.isclose(model.nominal_time(1000.0, 2), ExecutionModel().nominal_time(1000.0, 2))
+
+
+@pytest.mark.parametrize("interval", [0.5, 0.001, 1e-6])
+def test_cpsat_below_unit_intervals_solves_the_event_driven_relaxation(interval):
+    instance = generate_instance(3, 2, 0)
+    periodic = cpsat_bound(instance, ExecutionModel(decision_interval=interval).nominal(), time_limit=0.2)
+    event = cpsat_bound(instance, ExecutionModel(decision_interval=0.0).nominal(), time_limit=0.2)
+    assert periodic.value == event.value > 0
+
+
+@pytest.mark.parametrize("workers", [0, 100000, 2e10, True])
+def test_cpsat_workers_out_of_range_are_named(workers):
+    with pytest.raises(ValueError, match="cp-sat workers"):
+        cpsat_bound(generate_instance(2, 2, 0), workers=workers)

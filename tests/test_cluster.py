@@ -21,7 +21,7 @@ ray = pytest.importorskip("ray", reason="the Ray backend needs the ray extra (ma
 from mrta import cluster  # noqa: E402
 from mrta.evaluate import evaluate  # noqa: E402
 from mrta.generate import instance_set  # noqa: E402
-from mrta.replication import calibrate  # noqa: E402
+from mrta.replication.experiments import calibrate  # noqa: E402
 from mrta.training.checkpoint import read_checkpoint  # noqa: E402
 from mrta.training.config import TrainConfig  # noqa: E402
 from mrta.training.loop import train  # noqa: E402

@@ -1,3 +1,5 @@
+from __future__ import annotations
+
 import csv
 
 import numpy as np
@@ -5,7 +7,7 @@ import pytest
 
 from mrta.evaluate import evaluate, run_episode, write_csv
 from mrta.execution import ExecutionModel
-from mrta.generate import instance_set
+from mrta.generate import generate_instance, instance_set
 from mrta.schedulers import make_scheduler
 from mrta.stats import paired_difference, summarize
 
@@ -101,3 +103,24 @@ def test_a_progress_bar_changes_nothing_but_the_jobs(capsys):
     shown = evaluate(["gch", "srpt"], instances, workers=2, progress=True)
     untimed = [[(r.method, r.instance, r.average_completion, r.makespan) for r in rows] for rows in (quiet, shown)]
     assert untimed[0] == untimed[1] and "evaluate" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, needle",
+    [
+        (dict(seeds=[0, 0]), ValueError, "0 given more than once"),
+        (dict(seeds=[]), ValueError, "at least one seed"),
+        (dict(seeds=[-1]), ValueError, "seeds: each seed"),
+        (dict(seeds=[2**64]), ValueError, "seeds: each seed"),
+        (dict(instances=[]), ValueError, "at least one instance"),
+        (dict(instances=["inst.json"]), TypeError, "not an Instance"),
+        (dict(workers=-2), ValueError, "workers"),
+        (dict(workers=0), ValueError, "workers"),
+        (dict(methods=[]), ValueError, "at least one method"),
+        (dict(model={"noise_std": 0}), TypeError, "ExecutionModel"),
+    ],
+)
+def test_evaluate_refuses_what_the_cli_refuses(kwargs, error, needle):
+    args = {"methods": ["srpt"], "instances": [generate_instance(2, 2, 0)], "workers": 1, **kwargs}
+    with pytest.raises(error, match=needle):
+        evaluate(**args)

@@ -1,7 +1,13 @@
+from __future__ import annotations
+
+import math
+
 import numpy as np
 import pytest
 
 from mrta.execution import DEPOT, ExecutionModel, USLDuration
+from mrta.generate import generate_instance
+from mrta.sim import MRTAEnv, SetParallelism
 
 
 def test_usl_falls_then_rises():
@@ -67,3 +73,42 @@ def test_transfer():
 def test_bad_parameters_are_refused(kwargs):
     with pytest.raises(ValueError):
         ExecutionModel(**kwargs)
+
+
+class _Backwards:
+    def __init__(self, value: float):
+        self.value = value
+
+    def mean_time(self, workload: float, k: int, congestion: float = 1.0) -> float:
+        return self.value
+
+
+@pytest.mark.parametrize(
+    "field, value, needle",
+    [
+        ("decision_interval", 1e17, "decision_interval must lie in"),
+        ("decision_interval", 1e-320, r"decision_interval must be 0 \(event-driven\) or at least"),
+        ("noise_std", 1e308, "noise_std must lie in"),
+        ("transfer_time", math.inf, "transfer_time must be finite"),
+        ("depot_transfer_time", 1e308, "depot_transfer_time must lie in"),
+        ("congestion_spread", 1e308, "congestion_spread must lie in"),
+        ("min_time_fraction", math.nan, "min_time_fraction must be finite"),
+    ],
+)
+def test_the_model_refuses_values_outside_its_documented_ranges(field, value, needle):
+    with pytest.raises(ValueError, match=needle):
+        ExecutionModel(**{field: value})
+
+
+@pytest.mark.parametrize("field, value", [("alpha", 1e308), ("beta", 1e308), ("rate", 1e-320), ("rate", 1e308)])
+def test_the_duration_law_refuses_values_outside_its_ranges(field, value):
+    with pytest.raises(ValueError, match=f"{field} must lie in"):
+        USLDuration(**{field: value})
+
+
+@pytest.mark.parametrize("value", [-100.0, 0.0, math.inf, math.nan])
+def test_a_duration_law_giving_an_unusable_time_is_named(value):
+    env = MRTAEnv(generate_instance(2, 2, 0), ExecutionModel(duration=_Backwards(value)))
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="a duration must be finite and positive"):
+        env.step(SetParallelism(int(obs.executable[0]), 1))

@@ -1,13 +1,20 @@
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mrta.gym  # noqa: F401  (registers mrta/MRTA-v0)
+from mrta.evaluate import evaluate
 from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.gym import PADDING, MRTAGymEnv
-from mrta.sim import EXECUTABLE
+from mrta.sim import EXECUTABLE, SetParallelism
 
 
 def masked_random_episode(env, rng):
@@ -153,10 +160,8 @@ def test_render_modes_and_no_warning_when_a_vector_env_asks_for_rgb_array():
 
 
 def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
-    from mrta.evaluate import evaluate
     from mrta.gym import GymAgent
     from mrta.schedulers import Scheduler
-    from mrta.sim import SetParallelism
 
     env = flat_env()
 
@@ -180,8 +185,6 @@ def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
 @pytest.mark.slow
 @pytest.mark.parametrize("imports", ["import mrta, gymnasium", "import gymnasium, mrta", "import mrta.cli, gymnasium"])
 def test_the_environments_are_registered_whichever_is_imported_first(imports):
-    import subprocess
-    import sys
 
     made = "print(gymnasium.make('mrta/MRTAFlat-v0', robots=3, groups=2).spec.id)"
     out = subprocess.run([sys.executable, "-c", f"{imports}; {made}"], capture_output=True, text=True)
@@ -189,3 +192,28 @@ def test_the_environments_are_registered_whichever_is_imported_first(imports):
     # ... and import mrta alone does not load Gymnasium (the CLI's start does not wait for it)
     alone = "import sys, mrta; print('gymnasium' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", alone], capture_output=True, text=True).stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, needle",
+    [
+        (dict(reward_scale=math.nan), ValueError, "reward_scale must be finite and positive"),
+        (dict(reward_scale="big"), TypeError, "reward_scale must be a number"),
+        (dict(reward_scale=-1.0), ValueError, "reward_scale"),
+        (dict(groups=10**6), ValueError, "groups must be an integer from 1 to"),
+        (dict(groups=10_000, robots=100), ValueError, "task-robot pairs"),
+        (dict(robots=0), ValueError, "robots must be an integer"),
+    ],
+)
+def test_the_gym_env_refuses_bad_arguments_by_name(kwargs, error, needle):
+    with pytest.raises(error, match=needle):
+        MRTAGymEnv(**{"robots": 2, "groups": 2, **kwargs})
+
+
+def test_the_gym_limit_mask_names_a_task_out_of_range():
+    env = MRTAGymEnv(robots=2, groups=2, seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match=r"limit_mask: task 1000000 is outside"):
+        env.limit_mask(10**6)
+    with pytest.raises(TypeError, match="limit_mask: task must be an integer"):
+        env.limit_mask(1.5)

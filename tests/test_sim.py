@@ -1,13 +1,23 @@
 """The simulator: hand-computed episodes under both release semantics, and invariants."""
 
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import Scripted
 
 from mrta.evaluate import run_episode
 from mrta.execution import ExecutionModel, USLDuration
-from mrta.instance import Instance, TaskGroup
+from mrta.generate import generate_instance
+from mrta.gym import MRTAGymEnv
+from mrta.instance import Instance, InstanceError, TaskGroup
+from mrta.schedulers import make_scheduler
 from mrta.sim import DONE, EXECUTABLE, RUNNING, WAITING, Assign, MRTAEnv, SchedulePart, SetParallelism
+from mrta.training.config import TrainConfig
+from mrta.training.loop import train
 
 # Group 0: A(2000) -> B(2000), A -> E(1000); group 1: C(2000). Global ids: A=0, B=1, E=2, C=3.
 TINY = Instance(2, (TaskGroup((2000.0, 2000.0, 1000.0), ((0, 1), (0, 2))), TaskGroup((2000.0,))))
@@ -190,3 +200,104 @@ def test_events_on_a_tick_are_applied_before_deciding():
     model = ExecutionModel(**{**EXACT, "decision_interval": 1000.0})
     _, scripted, _, times = play(inst, model, [Assign(0, 1), Assign(1, 1), Assign(2, 2)])
     assert times == [0.0, 0.0, 1000.0] and scripted.seen[2].num_free == 2
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("tiny") / "tiny.pt"
+    train(TrainConfig(robots=2, groups=2, iterations=1, rollouts=2, validation_instances=1), out, progress=False)
+    return out
+
+
+def test_a_huge_decision_interval_waits_for_its_tick():
+    instance = generate_instance(5, 5, 0)
+    results = {}
+    for interval in (1e11, 1e12):
+        model = ExecutionModel(decision_interval=interval)
+        results[interval] = run_episode(instance, make_scheduler("mininterfere"), model, seed=0)[0].average_completion
+    assert results[1e11] > 1e11 and results[1e12] > 1e12  # each later decision waits for a tick
+
+
+def test_an_event_just_after_a_tick_cannot_start_its_successor_early():
+    instance = Instance(1, (TaskGroup((1000.0000001, 1000.0), ((0, 1),)),))
+    model = ExecutionModel(duration=USLDuration(rate=1.0), noise_std=0, depot_transfer_time=0, decision_interval=1000)
+    result, _ = run_episode(instance, make_scheduler("mininterfere"), model, seed=0)
+    first, second = result.schedule
+    assert second.transfer_start >= first.end and second.transfer_start == 2000.0
+
+
+def test_the_python_api_refuses_misuse_clearly():
+    instance = generate_instance(2, 2, 0)
+    env = MRTAEnv(instance)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.result()
+    with pytest.raises(RuntimeError, match="reset"):
+        _ = env.done
+    env.reset(seed=0)
+    for action in [(0, 1), None, "Assign(0, 1)"]:
+        with pytest.raises(TypeError, match="an action is an Assign or a SetParallelism"):
+            env.step(action)
+    with pytest.raises(TypeError, match="needs an Instance"):
+        MRTAEnv(None)
+    with pytest.raises(TypeError, match="ExecutionModel"):
+        MRTAEnv(instance, model={"noise_std": 0})
+    with pytest.raises(InstanceError, match="group 0 is a list, not a TaskGroup"):
+        Instance(2, ([1, 2],))
+    with pytest.raises(InstanceError, match=r"edge \(0, 1, 2\) is not a pair"):
+        TaskGroup((1.0, 2.0), ((0, 1, 2),))
+    with pytest.raises(InstanceError, match="workload '5' is not a number"):
+        TaskGroup(("5",))
+    with pytest.raises(ValueError, match="alpha must be finite"):
+        USLDuration(alpha=math.nan)
+    assert Assign(np.int64(1), np.int32(2)) == Assign(1, 2)  # numpy integers are integers
+
+
+@pytest.mark.parametrize(
+    "make, error, message",
+    [
+        (lambda: Assign(0, 0), ValueError, "Assign.robots must be at least 1"),
+        (lambda: SetParallelism(0, 0), ValueError, "SetParallelism.limit must be at least 1"),
+        (lambda: Assign(-1, 1), ValueError, "Assign.task must be at least 0"),
+        (lambda: Assign(0, 1.7), TypeError, "Assign.robots must be an integer, got float"),
+        (lambda: Assign(0.9, 1), TypeError, "Assign.task must be an integer, got float"),
+        (lambda: Assign("0", 1), TypeError, "Assign.task must be an integer, got str"),
+        (lambda: SetParallelism(0, True), TypeError, "SetParallelism.limit must be an integer, got bool"),
+    ],
+)
+def test_malformed_actions_are_refused_at_construction(make, error, message):
+    with pytest.raises(error, match=message):
+        make()
+
+
+# --------------------------------------------------------------------------- 2. the simulator and the bounds
+def test_a_huge_interval_still_decides_only_at_ticks():
+    instance = generate_instance(5, 5, 0)
+    for interval in (1e11, 1e12):
+        result, _ = run_episode(instance, make_scheduler("mininterfere"), ExecutionModel(decision_interval=interval))
+        starts = {p.transfer_start for p in result.schedule}
+        assert all(s % interval == 0 for s in starts) and max(starts) >= interval
+
+
+def test_tiny_workloads_give_finite_observations():
+    instance = Instance(2, (TaskGroup((1e-300, 1e-300), ((0, 1),)), TaskGroup((5000.0,))))
+    env = MRTAEnv(instance, ExecutionModel(noise_std=0.0, depot_transfer_time=0.0, decision_interval=0.0))
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(SetParallelism(2, 1))  # the long task first: the tiny ones run while it does
+    obs, *_ = env.step(SetParallelism(0, 2))
+    assert np.isfinite(obs.remaining_workload).all()
+    gym = MRTAGymEnv(instance=instance, model=ExecutionModel(noise_std=0.0))
+    observation, _ = gym.reset(seed=0)
+    while True:
+        mask = gym.action_masks()
+        task = int(np.flatnonzero(mask[: gym.max_tasks])[0])
+        observation, _, done, _, _ = gym.step(np.array([task, 0]))
+        assert gym.observation_space.contains(observation)
+        if done:
+            break
+
+
+def test_running_tasks_with_a_span_of_zero_are_over():
+    env = MRTAEnv(Instance(1, (TaskGroup((1e-300,)),)), ExecutionModel(noise_std=0.0, depot_transfer_time=0.0))
+    obs, _ = env.reset(seed=0)
+    env.step(SetParallelism(0, 1))
+    assert env._state.task_state[0] != RUNNING or np.isfinite(env._observation().remaining_workload).all()

@@ -1,5 +1,7 @@
 """Invariants of every episode, over many generated instances, models and schedulers."""
 
+from __future__ import annotations
+
 from collections import defaultdict
 
 import numpy as np
@@ -134,3 +136,26 @@ def test_different_noise_seeds_give_different_schedules():
         b, _ = run_episode(instance, make_scheduler(method), ExecutionModel(noise_std=300.0), seed=2)
         assert a.schedule != b.schedule
         assert a.average_completion != b.average_completion
+
+
+# --------------------------------------------------------------------------- 2. wrong results
+intervals = st.sampled_from([0.0, 1e-6, 1e-3, 1.0, 333.3, 972.5, 1000.0, 1e6, 1e11, 1e12])
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(1, 4), st.integers(1, 3), st.integers(0, 10**6), intervals, st.sampled_from([0.0, 500.0]))
+def test_time_never_moves_back_and_precedence_holds(robots, groups, seed, interval, noise):
+    instance = generate_instance(robots, groups, seed, GeneratorConfig(max_tasks=6))
+    model = ExecutionModel(noise_std=noise, decision_interval=interval)
+    env = MRTAEnv(instance, model)
+    obs, _ = env.reset(seed=seed)
+    scheduler = make_scheduler("mininterfere")
+    done, now = False, 0.0
+    while not done:
+        obs, _, done, _, _ = env.step(scheduler.act(obs))
+        assert obs.time >= now
+        now = obs.time
+    end = {p.task: p.end for p in env.schedule}
+    for part in env.schedule:
+        for pred in instance.edge_index[0][instance.edge_index[1] == part.task]:
+            assert part.transfer_start >= end[int(pred)]

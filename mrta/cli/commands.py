@@ -86,10 +86,10 @@ def run(args: argparse.Namespace) -> int:
         )
     model = model_from_args(args)
     if args.checkpoint:
-        from mrta.training.checkpoint import CheckpointPolicy
+        from mrta.training.checkpoint import PolicySchedulerFactory
 
         name = f"policy ({args.checkpoint})"
-        scheduler = CheckpointPolicy(args.checkpoint, name, greedy=not args.sample, threads=args.threads)()
+        scheduler = PolicySchedulerFactory(args.checkpoint, name, greedy=not args.sample, threads=args.threads)()
     else:
         scheduler = make_scheduler(args.method or "mininterfere")
     result, times = run_episode(instance, scheduler, model, seed=args.seed)

@@ -98,7 +98,7 @@ def checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
     """``--checkpoint`` files as methods labelled by file name (by path where that name is taken by a registered
     method or another checkpoint: a label never shadows a method), each checked here so that a bad file is one
     line before any episode runs."""
-    from mrta.training.checkpoint import CheckpointPolicy
+    from mrta.training.checkpoint import PolicySchedulerFactory
 
     refuse_repeated_files("--checkpoint", paths)
     names = [Path(p).name for p in paths]
@@ -107,7 +107,7 @@ def checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
         candidates = [name] if names.count(name) == 1 else []
         candidates += [path, f"checkpoint {path}"]
         label = next(c for c in candidates if c not in taken and c not in out)
-        out[label] = CheckpointPolicy(path, label)  # reads and checks the file, once
+        out[label] = PolicySchedulerFactory(path, label)  # reads and checks the file, once
     return out
 
 

@@ -117,16 +117,13 @@ def _base_config(path: str | None):
     import json
 
     from mrta.files import read_bounded
-    from mrta.training.config import ConfigError, TrainConfig
+    from mrta.training.config import ConfigError, TrainConfig, with_defaults
 
     try:
         data = json.loads(read_bounded(path, 2**20).decode("utf-8"))
         if not isinstance(data, dict) or not isinstance(data.get("policy", {}), dict):
             raise ValueError("expected a JSON object of TrainConfig's settings")
-        # A setting left out takes its default, as in a checkpoint written before the setting existed.
-        defaults = TrainConfig().to_dict()
-        policy = {**defaults["policy"], **data.get("policy", {})}
-        return TrainConfig.from_dict({**defaults, **data, "policy": policy})
+        return TrainConfig.from_dict(with_defaults(data))  # a setting left out takes its default
     except ConfigError as exc:
         raise UsageError(f"--config {path}: {exc.field}: {exc.problem}") from None
     except OSError as exc:

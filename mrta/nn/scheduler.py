@@ -7,7 +7,7 @@ that is known before the state is: what an unstarted successor sends its predece
 embedding and pooling terms, every group's members. The decoder keeps them per instance, runs the network's layers
 on dense padded rows instead of scattered edges, and scores only the executable tasks and the feasible coalition
 sizes: the same function to rounding (tested: the same decisions as the full pass in every visited state of every
-network variant), 1.5 to 1.7 times as fast (``make bench``)."""
+network variant), and faster (``make bench`` measures how much)."""
 
 from __future__ import annotations
 

@@ -12,11 +12,17 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mrta.replication import paper
-from mrta.replication.baselines import METHODS, OURS
-from mrta.replication.dagger import DEEP, SEARCH, TEACHER
-from mrta.replication.dagger import LABELS as DAGGER_LABELS
-from mrta.replication.headroom import CLAIRVOYANT
-from mrta.replication.paper_tables import DAGGER, EXTENDED, POLICY
+from mrta.replication.artifacts import read_path
+from mrta.replication.methods import (
+    CLAIRVOYANT,
+    DAGGER,
+    DEEP,
+    NAMES,
+    SEARCH,
+    STRONG_CLASSICAL,
+    TEACHER,
+    label,
+)
 from mrta.stats import compared, read_table
 
 FLAT_TOLERANCE = 0.15
@@ -192,7 +198,7 @@ def claim_o2(strength: list[dict]) -> Claim:
     """Ours: the strongest classical scheduler is at least 20% better than MinInterfere at every scale."""
     lines, ok = [], bool(strength)
     for row in strength:
-        best = min((m for m in OURS if row.get(f"{m}_mean")), key=lambda m: float(row[f"{m}_mean"]))
+        best = min((m for m in STRONG_CLASSICAL if row.get(f"{m}_mean")), key=lambda m: float(row[f"{m}_mean"]))
         rel, half = float(row[f"{best}_vs_mininterfere"]), float(row[f"{best}_vs_mininterfere_ci95"])
         ok &= rel + half <= -STRONG_MARGIN
         lines.append(f"{row['scale']}: {best} {100 * rel:+.1f}% ± {100 * half:.1f}")
@@ -256,7 +262,7 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
         best = min(here, key=lambda r: float(r["vs_rollout"]))
         rel, half, ratio = (float(best[k]) for k in ("vs_rollout", "vs_rollout_ci95", "time_vs_rollout"))
         ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
-        name = DAGGER_LABELS.get(best["method"], best["method"])
+        name = label(best["method"])
         lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
     return Claim("O5", statement, ok, "; ".join(lines))
@@ -288,10 +294,6 @@ def claim_o6(dagger_rows: list[dict]) -> Claim:
     return Claim("O6", statement, ok, "; ".join(lines))
 
 
-SEED_POLICY_NAMES = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
-"""The learned policies as the seed summary names them (the seed table's keys are its ``policy`` column)."""
-
-
 def seed_summary(rows: list[dict]) -> str:
     """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
     its seeds beat the strongest classical scheduler."""
@@ -299,7 +301,7 @@ def seed_summary(rows: list[dict]) -> str:
     for row in rows:
         if row["seed"] != "all":
             continue
-        name = SEED_POLICY_NAMES.get(row["policy"], row["policy"])
+        name = NAMES.get(row["policy"], row["policy"])
         parts.append(
             f"{name} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
             f"{100 * float(row['vs_best']):+.1f}% vs {row['best_classical']}, {row['seeds_better']} of "
@@ -315,7 +317,7 @@ def gap_summary(gaps: list[dict]) -> str:
     """Ours: how far the best method and the policy are from the lower bound without noise, per scale."""
     parts = []
     for row in gaps:
-        present = [m for m in METHODS if row.get(f"{m}_gap")]
+        present = [k.removesuffix("_gap") for k, v in row.items() if k.endswith("_gap") and v]
         best = min(present, key=lambda m: float(row[f"{m}_gap"]))
         text = f"{row['scale']}: best {best} {100 * float(row[f'{best}_gap']):+.0f}%"
         for learned in ("policy", "extended"):
@@ -331,22 +333,29 @@ def gap_summary(gaps: list[dict]) -> str:
 
 def our_claims(results: Path) -> list[Claim]:
     """The claims of our own (not the paper's), where notebook 05's files exist."""
-    if not (results / "strength.csv").exists():
+    if not _read(results, "strength.csv").exists():
         return []
-    strength = read_table(results / "strength.csv")
-    sweep = read_table(results / "figure4_strength.csv") if (results / "figure4_strength.csv").exists() else []
+    strength = read_table(_read(results, "strength.csv"))
+    sweep = (
+        read_table(_read(results, "figure4_strength.csv")) if _read(results, "figure4_strength.csv").exists() else []
+    )
     found = [claim_o1(strength, sweep), claim_o2(strength), claim_o3(strength, sweep)]
-    if (results / "dagger.csv").exists():
-        dagger_rows = read_table(results / "dagger.csv")
+    if _read(results, "dagger.csv").exists():
+        dagger_rows = read_table(_read(results, "dagger.csv"))
         found += [claim_o4(dagger_rows), claim_o5(dagger_rows), claim_o6(dagger_rows)]
     return [replace(c, ours=True) for c in found]
 
 
 def claims(results: Path) -> list[Claim]:
-    table1 = read_table(results / "table1.csv")
+    table1 = read_table(_read(results, "table1.csv"))
     return [
         claim_c1(table1),
         claim_c2(table1),
-        claim_c3(read_table(results / "table2.csv")),
-        claim_c4(read_table(results / "figure4.csv")),
+        claim_c3(read_table(_read(results, "table2.csv"))),
+        claim_c4(read_table(_read(results, "figure4.csv"))),
     ]
+
+
+def _read(results: Path, name: str) -> Path:
+    """The verdict's result file ``name`` (declared among its reads in the manifest)."""
+    return read_path(results, "10_verdict", name)

@@ -30,6 +30,7 @@ from mrta.cli.options import (
     set_threads,
     use_backend,
 )
+from mrta.replication.checkpoints import plan
 
 PROG = "python -m mrta.replication"
 
@@ -40,19 +41,19 @@ def build_parser() -> argparse.ArgumentParser:
     add_train(sub)
     add_calibrate(sub)
     add_check_notebooks(sub)
+    add_dependencies(sub)
     return parser
 
 
 def train(args: argparse.Namespace) -> int:
-    from mrta.replication import runs
     from mrta.training.plan import train_plan
 
     try:
-        plan = runs.plan(args.runs)
+        planned = plan(args.runs)
     except KeyError as exc:
         raise UsageError(f"train {exc.args[0]}") from None
     set_threads(args.threads)
-    train_plan(plan, backend=args.backend)
+    train_plan(planned, backend=args.backend)
     return 0
 
 
@@ -82,7 +83,7 @@ def kept_checkpoints(args: argparse.Namespace) -> str:
 
 def calibrate(args: argparse.Namespace) -> int:
     use_backend(args)
-    from mrta.replication.calibrate import calibrate, write_result
+    from mrta.replication.experiments.calibrate import calibrate, write_result
 
     out = output(args, "--out")  # before the fit, which takes minutes
     result = calibrate(
@@ -139,6 +140,20 @@ def add_check_notebooks(sub) -> None:
     p = sub.add_parser("check-notebooks", help="the executed notebooks show their figures and no stray warning")
     p.add_argument("executed", metavar="DIR", help="the folder of executed notebooks (.quick or results)")
     p.set_defaults(func=check_notebooks, kept=kept_nothing)
+
+
+def dependencies(args: argparse.Namespace) -> int:
+    from mrta.replication.artifacts import makefile_rules
+
+    print(makefile_rules(), end="")
+    return 0
+
+
+def add_dependencies(sub) -> None:
+    p = sub.add_parser(
+        "dependencies", help="the Makefile's order of the notebooks, from the manifest (notebooks/dependencies.mk)"
+    )
+    p.set_defaults(func=dependencies, kept=kept_nothing)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,6 @@
 """The replication's figures: calibration, training curves, Figure 4, the gaps to the bounds, the ablation.
 
-Every method keeps its one colour (:func:`mrta.plots.method_colour`); :func:`mrta.plots.save_figure` writes them.
+Every method keeps its one colour (:func:`mrta.replication.methods.colour`); :func:`mrta.plots.save_figure` writes them.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from mrta.plots import method_colour
+from mrta.replication.methods import DAGGER, POLICY
+from mrta.replication.methods import colour as method_colour
 from mrta.stats import paired_difference
 
 
@@ -214,7 +215,7 @@ def _ablation_colour(variant: str) -> str:
     """The method whose colour an ablation row takes: the extended policy's, the DAgger policy's, else the paper's."""
     if variant == "extended":
         return "extended"
-    return "dagger_ppo" if variant.startswith("dagger") else "policy"
+    return DAGGER if variant.startswith("dagger") else POLICY
 
 
 def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:

@@ -1,7 +1,7 @@
 """The report: ``results/README.md`` and the README's results block, rendered from the judged claims.
 
 Both show the same claims in the same words (:meth:`~mrta.replication.claims.Claim.line`); the
-results page adds every table and figure (:data:`SECTIONS`), the calibration and the training
+results page adds every table and figure (:func:`mrta.replication.artifacts.sections`), the calibration and the training
 of each shipped checkpoint (from the registry, :mod:`mrta.replication.runs`).
 """
 
@@ -12,9 +12,16 @@ import re
 from pathlib import Path
 
 from mrta.replication import paper, runs
+from mrta.replication.artifacts import found, read_path, sections
+from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.claims import claims, gap_summary, our_claims, seed_summary
 from mrta.stats import read_table
 from mrta.training.checkpoint import config_path, log_path, read_log
+
+
+def _read(results: Path, name: str) -> Path:
+    """The verdict's result file ``name`` (declared among its reads in the manifest)."""
+    return read_path(results, VERDICT_NOTEBOOK, name)
 
 
 def provenance(notebook: str, made_by: str, **parameters: object) -> str:
@@ -29,7 +36,7 @@ def provenance(notebook: str, made_by: str, **parameters: object) -> str:
 
 
 def calibration_summary(results: Path) -> str:
-    data = json.loads((results / "calibration.json").read_text())
+    data = json.loads(_read(results, "calibration.json").read_text())
     best = data["best"]
     profile = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in best["profile"].items())
     cells = "; ".join(
@@ -57,7 +64,7 @@ def training_summary(checkpoints: Path) -> str:
             name = pattern.format(scale)
             if name not in runs.RUNS:
                 continue
-            run, path = runs.run(name), runs.checkpoint_path(name, checkpoints)
+            run, path = runs.run(name), checkpoint_path(name, checkpoints)
             if not log_path(path).exists():
                 lines.append(f"- {label} {scale}: no checkpoint")
                 continue
@@ -106,45 +113,11 @@ def _claim_lines(results: Path) -> list[str]:
     ours = our_claims(results)
     if ours:
         lines += ["", "Claims of our own, not the paper's:", "", *(c.line() for c in ours)]
-        if (results / "gaps.csv").exists():
-            lines.append(f"- **Gap to the bound (ours).** {gap_summary(read_table(results / 'gaps.csv'))}")
-        if (results / SEEDS_FILE).exists():
-            lines.append(f"- **Training variance (ours).** {seed_summary(read_table(results / SEEDS_FILE))}")
+        if _read(results, "gaps.csv").exists():
+            lines.append(f"- **Gap to the bound (ours).** {gap_summary(read_table(_read(results, 'gaps.csv')))}")
+        for seeds in found(results, "seeds_{scale}.csv"):  # one per scale notebook 06 ran its seeds at
+            lines.append(f"- **Training variance (ours).** {seed_summary(read_table(seeds))}")
     return lines
-
-
-SEEDS_FILE = "seeds_20x20.csv"
-"""Notebook 06's training-seed table, summarized in the verdict."""
-
-
-SECTIONS = (
-    ("Table I", "table1.md", None),
-    ("Table II", "table2.md", None),
-    ("Figure 4", "figure4.md", "figure4.png"),
-    ("Beyond the paper (ours): Table I with strong classical schedulers", "strength.md", None),
-    ("Beyond the paper (ours): optimality gaps without noise", "gaps.md", "gaps.png"),
-    (
-        "Beyond the paper (ours): Figure 4's sizes with strong classical schedulers",
-        "figure4_strength.md",
-        "figure4_strength.png",
-    ),
-    ("Beyond the paper (ours): other semantics", "sensitivity.md", None),
-    ("Beyond the paper (ours): ablation at 10x10", "ablation_10x10.md", "ablation_10x10.png"),
-    ("Beyond the paper (ours): ablation at 20x20", "ablation_20x20.md", "ablation_20x20.png"),
-    ("Beyond the paper (ours): three training seeds at 20x20", "seeds_20x20.md", None),
-    (
-        "Beyond the paper (ours): the paper policy at the paper's 12000 iterations",
-        "paper_budget.md",
-        "paper_budget_curves.png",
-    ),
-    ("Beyond the paper (ours): robots per task, and the paper policy's robot head", "coalition_sizes.md", None),
-    ("Beyond the paper (ours): the Gymnasium env's reference client, MaskablePPO", "client.md", None),
-    ("Beyond the paper (ours): the learned policies in settings they were not trained on", "generalization.md", None),
-    ("Beyond the paper (ours): DAgger, a learned policy taught by the search", "dagger.md", "dagger_curves.png"),
-    ("Beyond the paper (ours): the DAgger policy along Figure 4's sweep", "dagger_figure4.md", "dagger_figure4.png"),
-    ("Beyond the paper (ours): how closely the learned policies follow the search", "dagger_regret.md", None),
-)
-"""The result files shown in ``results/README.md``, in order, each with its figure."""
 
 
 def markdown(results: Path, command: str, checkpoints: Path) -> str:
@@ -161,7 +134,7 @@ def markdown(results: Path, command: str, checkpoints: Path) -> str:
     lines += ["## Calibration", "", calibration_summary(results), ""]
     lines += ["## The reproduction's time", "", notebook_times(results), ""]
     lines += ["## Training", "", training_summary(checkpoints), ""]
-    for title, table, figure in SECTIONS:  # a missing file is said, never dropped
+    for title, table, figure in sections(results):  # a missing file is said, never dropped
         lines += [f"## {title}", ""]
         lines += [
             (results / table).read_text() if (results / table).exists() else f"*Not made by this run: no {table}.*"
@@ -199,10 +172,10 @@ def update_readme(readme: Path, block: str) -> None:
 
 def headline(results: Path, checkpoints: Path) -> str:
     """The README's first-screen summary: Table I, the strong classical schedulers, one line per claim."""
-    parts = [CONVENTION, "", (results / "table1.md").read_text(), ""]
-    if (results / "strength.md").exists():
+    parts = [CONVENTION, "", _read(results, "table1.md").read_text(), ""]
+    if _read(results, "strength.md").exists():
         parts += ["Beyond the paper (ours): the same episodes with classical schedulers aimed at the objective.", ""]
-        parts += [(results / "strength.md").read_text(), ""]
+        parts += [_read(results, "strength.md").read_text(), ""]
     parts += _claim_lines(results)
     parts += [
         "",

@@ -48,7 +48,7 @@ class Oracle(Scheduler):
     :func:`mrta.evaluate.run_episode` calls :meth:`attach` after every reset, with the environment whose hidden
     state (the congestion factors, every future noise draw) a legal scheduler never sees. What an oracle scores
     bounds nothing about legal schedulers by itself; it measures what knowing the future is worth
-    (:mod:`mrta.replication.headroom`)."""
+    (:mod:`mrta.replication.experiments.headroom`)."""
 
     @abstractmethod
     def attach(self, env: MRTAEnv) -> None:

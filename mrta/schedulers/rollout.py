@@ -17,8 +17,8 @@ unfinished groups is taken (ties to the rule's own choice, which is always a can
 
 ``budget`` caps the rollouts of one decision: the candidates are then the first ``budget // max(1, samples)`` of
 that order (the rule's own choice first). With noise and no ``samples`` given, 16 samples: with the default budget,
-4 candidates (the more candidates, the more the lowest of their noisy estimates is luck: ``results/`` has the
-measurements). A decision costs up to ``budget`` simulated episode remainders, in compiled code
+4 candidates (the more candidates, the more the lowest of their noisy estimates is luck: the samples study in
+``results/`` measures it). A decision costs up to ``budget`` simulated episode remainders, in compiled code
 (:mod:`mrta.core.rollout`); the harness measures it.
 """
 

@@ -1,5 +1,6 @@
 """Training the scheduling policy: ``config`` (what a run depends on), ``checkpoint`` (its files and the one way to
-load a policy), ``loop`` (rollouts, demonstrations, the loss, the loop, top to bottom).
+load a policy), ``logs`` (what a run's log says), ``loop`` (rollouts, demonstrations, the loss, the loop, top to
+bottom), ``plan`` (the one executor of a plan of runs, each after the run it continues).
 
 The harness (:mod:`mrta.evaluate`) sits below this package: the loop validates through it, and it loads nothing
 from here. The package imports its modules lazily, so that ``mrta.training.checkpoint`` loads without the loop.
@@ -13,11 +14,13 @@ _EXPORTS = {
     "TrainConfig": "config",
     "ConfigError": "config",
     "CheckpointError": "checkpoint",
-    "CheckpointPolicy": "checkpoint",
+    "PolicySchedulerFactory": "checkpoint",
     "TrainingState": "checkpoint",
     "load_policy": "checkpoint",
     "read_checkpoint": "checkpoint",
     "read_log": "checkpoint",
+    "best_validation": "logs",
+    "run_cost": "logs",
     "train": "loop",
 }
 __all__ = sorted(_EXPORTS)

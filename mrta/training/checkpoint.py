@@ -6,14 +6,13 @@ log. It is written atomically after every iteration and read with
 ``torch.load(weights_only=True)``, so a hostile file cannot run code, and then checked in
 full (:func:`read_checkpoint`). Beside it: ``NAME.csv``, the log (:data:`LOG_FIELDS`, one
 row per iteration, read back by :func:`read_log`), and ``NAME.config.json``. The harness
-loads policies through :class:`CheckpointPolicy`; it needs nothing of the trainer.
+loads policies through :class:`PolicySchedulerFactory`; it needs nothing of the trainer.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import pickle
@@ -208,19 +207,19 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
 
 def _with_later_settings(config: dict, version: int) -> dict:
     """``config`` with the settings added after its file was written: for version 2 the values its network and
-    update had (:data:`VERSION_2_DEFAULTS`), and any setting newer than :data:`VERSION_3_FIELDS` at its default."""
+    update had (:data:`VERSION_2_DEFAULTS`), and any setting newer than :data:`VERSION_3_FIELDS` at its default
+    (:func:`~mrta.training.config.with_defaults`; a version-3 setting it lacks stays missing, an error)."""
     from mrta.nn.policy import PolicyConfig
-    from mrta.training.config import default_of
+    from mrta.training.config import with_defaults
 
-    config = {**config, "policy": dict(config["policy"])}
     if version == 2:
         config = {**VERSION_2_DEFAULTS["config"], **config}
         config["policy"] = {**VERSION_2_DEFAULTS["policy"], **config["policy"]}
-    for keys, known, original in ((config, TrainConfig, "config"), (config["policy"], PolicyConfig, "policy")):
-        for f in fields(known):  # every setting has a default
-            if f.name not in VERSION_3_FIELDS[original] and f.name not in keys:
-                keys[f.name] = default_of(f)
-    return config
+    required = {
+        section: [f.name for f in fields(known) if f.name in VERSION_3_FIELDS[section]]
+        for section, known in (("config", TrainConfig), ("policy", PolicyConfig))
+    }
+    return with_defaults(config, required)
 
 
 def _check_log(log: object, iteration: int, path: str | Path) -> None:
@@ -334,7 +333,7 @@ def read_log(checkpoint: str | os.PathLike):
     return table
 
 
-class CheckpointPolicy:
+class PolicySchedulerFactory:
     """A picklable factory of a checkpoint's best policy, greedy or sampled: the one way to make a scheduler from
     a checkpoint file. The file is read and checked once, here (a bad file is an error before any episode); the
     weights travel with the factory to the processes that run it."""
@@ -351,45 +350,3 @@ class CheckpointPolicy:
         torch.set_num_threads(self.threads)  # tiny graphs: more threads only contend (see mrta run --threads)
         policy = _policy_from(self.config, self.weights, self.path).eval()
         return PolicyScheduler(policy, greedy=self.greedy, name=self.name)
-
-
-@dataclass(frozen=True)
-class TrainingCost:
-    """What a checkpoint's training took, from its logs, with the runs it started from."""
-
-    iterations: int
-    """Iterations logged so far."""
-    planned: int
-    """Iterations its configs ask for (more than ``iterations`` while a run is still under way)."""
-    hours: float
-
-    def iterations_text(self) -> str:
-        if self.iterations >= self.planned:
-            return str(self.iterations)
-        return f"{self.iterations} of {self.planned} (still training)"
-
-    def columns(self) -> dict:
-        """The table columns of this cost."""
-        return {"iterations": self.iterations, "planned_iterations": self.planned, "hours": self.hours,
-                "iterations_text": self.iterations_text()}  # fmt: skip
-
-
-def run_cost(checkpoint: str | os.PathLike) -> TrainingCost:
-    """What the run that wrote ``checkpoint`` cost (from its log and config), with the run it started from (its
-    config's ``init_from``, followed back): a curriculum's later stage costs its earlier ones too. A missing log
-    or config counts as nothing done or planned."""
-    iterations, planned, hours = 0, 0, 0.0
-    path, seen = Path(checkpoint), set()
-    while path not in seen:
-        seen.add(path)
-        if log_path(path).exists():
-            log = read_log(path)
-            iterations += len(log)
-            hours += float(log["time/seconds"].sum()) / 3600
-        config = config_path(path)
-        stored = json.loads(config.read_text()) if config.exists() else {}
-        planned += int(stored.get("iterations", 0))
-        if not stored.get("init_from"):
-            break
-        path = Path(stored["init_from"])
-    return TrainingCost(iterations, max(planned, iterations), hours)

@@ -9,6 +9,7 @@ checkpoint it is written as the plain data of :func:`~mrta.execution.model_to_di
 from __future__ import annotations
 
 import math
+from collections.abc import Collection, Mapping
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any
 
@@ -158,6 +159,25 @@ class TrainConfig:
 def settings() -> list:
     """The scalar settings (every field but ``policy`` and ``model``), with their metadata: what the CLI offers."""
     return [f for f in fields(TrainConfig) if "low" in f.metadata]
+
+
+def with_defaults(data: dict, required: Mapping[str, Collection[str]] | None = None) -> dict:
+    """``data`` (a :meth:`TrainConfig.to_dict` mapping) with each setting it leaves out at its default, in the
+    config and in its ``policy``, except those named in ``required`` (``{"config": ..., "policy": ...}``), which
+    stay missing for :meth:`TrainConfig.from_dict` to refuse: the one path by which a partial config (a
+    ``--config`` file, a checkpoint or config file written before a setting existed) is completed."""
+    required = required or {}
+    defaults = TrainConfig().to_dict()
+    out = dict(data)
+    policy = out.get("policy", {})
+    if not isinstance(policy, dict):
+        return out  # from_dict names the problem
+    out["policy"] = dict(policy)
+    for keys, known, section in ((out, defaults, "config"), (out["policy"], defaults["policy"], "policy")):
+        for name, value in known.items():
+            if name not in keys and name not in required.get(section, ()):
+                keys[name] = value
+    return out
 
 
 def default_of(f) -> Any:

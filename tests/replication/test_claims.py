@@ -81,7 +81,7 @@ def test_seed_summary_reads_the_spread_rows_only():
 
 
 def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
-    def row(scale, rel, half, method="dagger_ppo", setting="calibrated noise"):
+    def row(scale, rel, half, method="dagger", setting="calibrated noise"):
         return {"setting": setting, "scale": scale, "method": method, "vs_srpt": str(rel), "vs_srpt_ci95": str(half)}
 
     met = [row("5x5", -0.01, 0.008), *(row(s, -0.031, 0.01) for s in ("10x10", "15x15", "20x20"))]
@@ -100,15 +100,19 @@ def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_sca
         return {"setting": setting, "scale": scale, "method": method, "vs_rollout": str(rel),
                 "vs_rollout_ci95": "0.007", "time_vs_rollout": str(ratio)}  # fmt: skip
 
-    near = [row("5x5", "dagger", 0.026, 0.1), row("5x5", "dagger_ppo", 0.014, 0.09), row("10x10", "dagger", 0.0, 0.05)]
-    others = [row("5x5", "srpt", 0.04, 0.01), row("10x10", "dagger", 0.03, 0.05, setting="calibrated noise"),
-              {"setting": "no noise", "scale": "15x15", "method": "dagger", "vs_rollout": ""}]  # fmt: skip
+    near = [
+        row("5x5", "dagger_stage", 0.026, 0.1),
+        row("5x5", "dagger", 0.014, 0.09),
+        row("10x10", "dagger_stage", 0.0, 0.05),
+    ]
+    others = [row("5x5", "srpt", 0.04, 0.01), row("10x10", "dagger_stage", 0.03, 0.05, setting="calibrated noise"),
+              {"setting": "no noise", "scale": "15x15", "method": "dagger_stage", "vs_rollout": ""}]  # fmt: skip
     judged = claims.claim_o5(near + others)
-    assert judged.reproduced and "5x5: DAgger policy: DAgger at 5x5" in judged.evidence
+    assert judged.reproduced and "5x5: DAgger policy (ours)" in judged.evidence
     assert "+1.4% ± 0.7, time ratio 0.090 (the closest of 2 learned rows)" in judged.evidence
     assert "15x15:" not in judged.evidence and "SRPT" not in judged.evidence
     assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
-    assert not claims.claim_o5([row("10x10", "dagger", 0.0, 0.2)]).reproduced  # too slow
+    assert not claims.claim_o5([row("10x10", "dagger_stage", 0.0, 0.2)]).reproduced  # too slow
     assert claims.claim_o5(others).evidence == "no learned policy beside the search"
 
 

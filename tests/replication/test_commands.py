@@ -3,6 +3,7 @@
 from filelock import FileLock
 
 from mrta.replication import runs
+from mrta.replication.checkpoints import in_repository
 from mrta.replication.commands import main
 
 
@@ -18,7 +19,7 @@ def test_train_refuses_unknown_runs_in_one_line(capsys):
 def test_train_leaves_a_complete_run_alone_even_while_another_run_holds_its_lock(capsys):
     assert main(["train", "5x5"]) == 0  # complete: it says so and writes nothing
     assert "5x5.pt: complete at 500 iterations, nothing to do" in capsys.readouterr().out
-    shipped = runs.in_repository(runs.run("5x5").path)
+    shipped = in_repository(runs.run("5x5").path)
     lock = shipped.parent / f".{shipped.name}.lock"
     try:
         with FileLock(lock, timeout=0):  # two plans sharing a finished start

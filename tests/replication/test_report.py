@@ -3,6 +3,7 @@
 import pytest
 
 from mrta.replication import report
+from mrta.replication.checkpoints import in_repository
 from mrta.replication.claims import Claim
 
 
@@ -44,7 +45,7 @@ def test_the_results_page_says_which_files_a_run_did_not_make(tmp_path, monkeypa
 def test_the_training_summary_names_every_stage_of_the_shipped_dagger_policies(tmp_path):
     from mrta.replication import runs
 
-    summary = report.training_summary(runs.in_repository(runs.CHECKPOINTS))
+    summary = report.training_summary(in_repository(runs.CHECKPOINTS))
     stages = [line for line in summary.splitlines() if "DAgger stage" in line]
     assert any(" 5x5: " in line for line in stages)  # the 5x5 stage the curriculum starts from
     assert all(any(f" {s}: " in line and "20x20 DAgger policy" in line for line in stages)

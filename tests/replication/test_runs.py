@@ -1,23 +1,38 @@
 """The registry of shipped runs: one place for every checkpoint, its recipe and its order."""
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from mrta.replication import ablation, runs, training_seeds
-from mrta.training.checkpoint import read_checkpoint
+from mrta.replication import runs
+from mrta.replication.checkpoints import policy_checkpoints, relocated, smoke, train_runs
+from mrta.replication.experiments import ablation, training_seeds
+from mrta.training.checkpoint import config_path, log_path, read_checkpoint
+from mrta.training.config import TrainConfig, with_defaults
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_every_committed_checkpoint_has_a_run_and_every_run_its_recipe():
+def test_every_shipped_run_has_its_checkpoint_and_every_run_its_recipe():
     committed = {p.relative_to(ROOT / runs.CHECKPOINTS).with_suffix("").as_posix()
                  for p in (ROOT / runs.CHECKPOINTS).rglob("*.pt")}  # fmt: skip
-    assert committed == set(runs.RUNS) | {runs.CLIENT}  # the reference client is an SB3 run, not a TrainConfig one
+    shipped = {name for name, run in runs.RUNS.items() if run.status == "shipped"}
+    assert committed == shipped | {runs.CLIENT}  # the reference client is an SB3 run, not a TrainConfig one
     for run in runs.RUNS.values():  # the recipe is what the checkpoint was trained with (a longer run may stop early)
-        _, stored = read_checkpoint(ROOT / run.path)
+        assert log_path(ROOT / run.path).exists(), run.name  # a probe keeps its log and config, not its weights
+        if run.status == "shipped":
+            stored = read_checkpoint(ROOT / run.path)[1]
+        else:
+            stored = TrainConfig.from_dict(with_defaults(json.loads(config_path(ROOT / run.path).read_text())))
         assert replace(stored, iterations=run.config.iterations) == run.config, run.name
+
+
+def test_a_group_trains_its_shipped_runs_and_a_probe_only_when_named():
+    probe = next(r for r in runs.RUNS.values() if r.status == "probe")
+    assert probe.name not in {r.name for r in runs.selected([probe.group])}
+    assert runs.selected([probe.name])[-1] == probe
 
 
 def test_seed_runs_repeat_the_shipped_recipe_with_another_seed():
@@ -44,9 +59,9 @@ def test_selected_runs_come_after_the_runs_they_continue():
 
 
 def test_relocated_runs_continue_their_relocated_start(tmp_path):
-    config, path = runs.relocated(runs.run("extended/15x15"), tmp_path)
+    config, path = relocated(runs.run("extended/15x15"), tmp_path)
     assert path == tmp_path / "extended/15x15.pt" and config.init_from == str(tmp_path / "extended/10x10.pt")
-    assert runs.smoke(config).iterations == 3
+    assert smoke(config).iterations == 3
 
 
 def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
@@ -65,12 +80,12 @@ def test_the_tables_find_their_checkpoints_in_the_registry(tmp_path):
     assert ablation.checkpoint_of(dagger, tmp_path, "20x20") == tmp_path / "dagger/20x20-ppo.pt"
     assert ablation.checkpoint_of(dagger, tmp_path, "10x10") == tmp_path / "dagger/10x10-ppo.pt"
     with pytest.raises(FileNotFoundError, match="dagger/20x20-ppo.pt"):
-        runs.policy_checkpoints("dagger", [(20, 20)], tmp_path)
+        policy_checkpoints("dagger", [(20, 20)], tmp_path)
     (tmp_path / "dagger/20x20-ppo.pt").parent.mkdir()
     (tmp_path / "dagger/20x20-ppo.pt").touch()
-    assert runs.policy_checkpoints("dagger", [(20, 20)], tmp_path) == {(20, 20): tmp_path / "dagger/20x20-ppo.pt"}
+    assert policy_checkpoints("dagger", [(20, 20)], tmp_path) == {(20, 20): tmp_path / "dagger/20x20-ppo.pt"}
 
 
 def test_the_quick_path_never_trains_into_the_shipped_checkpoints():
     with pytest.raises(ValueError, match="never go into the shipped checkpoints"):
-        runs.train_runs(["paper"], runs.CHECKPOINTS, quick=True)
+        train_runs(["paper"], runs.CHECKPOINTS, quick=True)

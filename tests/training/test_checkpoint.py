@@ -1,6 +1,7 @@
 """The checkpoint's companions: the training log and what a run (with its curriculum) cost."""
 
-from mrta.training.checkpoint import TrainingCost, read_log, run_cost
+from mrta.training.checkpoint import read_log
+from mrta.training.logs import TrainingCost, run_cost
 
 
 def test_training_cost_follows_the_curriculum_back_to_its_start(tmp_path):

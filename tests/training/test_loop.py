@@ -1,5 +1,10 @@
+from __future__ import annotations
+
 import csv
 import json
+import math
+import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,7 +20,7 @@ from mrta.nn.policy import PolicyConfig, SchedulingPolicy
 from mrta.replication import runs
 from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv, SetParallelism
-from mrta.training.checkpoint import TrainingState, config_path, load_policy, log_path
+from mrta.training.checkpoint import RunLocked, TrainingState, config_path, load_policy, log_path, read_checkpoint
 from mrta.training.config import ConfigError, TrainConfig
 from mrta.training.experience import (
     MIN_LABEL_WEIGHT,
@@ -335,3 +340,47 @@ def test_several_instances_per_iteration_share_one_update(tmp_path):
     assert states_three == pytest.approx(3 * states_one, rel=0.5)  # three instances' decisions in the update
     again = train(three, tmp_path / "again.pt", progress=False)
     assert all(torch.equal(again.policy.state_dict()[k], v) for k, v in b.policy.state_dict().items())
+
+
+def test_two_runs_into_one_checkpoint_cannot_both_write_it(tmp_path):
+    config = TrainConfig(robots=2, groups=2, iterations=3, rollouts=2, validation_instances=1)
+    out = tmp_path / "shared.pt"
+    errors: list[BaseException] = []
+    started = threading.Event()
+
+    def second() -> None:
+        started.wait()
+        try:
+            train(replace(config, seed=2), out, progress=False)
+        except BaseException as exc:
+            errors.append(exc)
+
+    from filelock import FileLock
+
+    with FileLock(tmp_path / ".shared.pt.lock"):  # the first run holds the lock, as a running one does
+        thread = threading.Thread(target=second)
+        thread.start()
+        started.set()
+        thread.join()
+    assert len(errors) == 1 and isinstance(errors[0], RunLocked) and "another training run" in str(errors[0])
+    assert not out.exists()
+
+
+def test_a_diverging_update_stops_before_its_checkpoint(tmp_path, monkeypatch):
+    import mrta.training.loop as training
+
+    config = TrainConfig(robots=2, groups=2, iterations=3, rollouts=2, validation_instances=1)
+    out = tmp_path / "run.pt"
+    train(config, out, progress=False, stop_after=1)
+    real_step = torch.optim.Adam.step
+
+    def poisoned(self, *args, **kwargs):
+        result = real_step(self, *args, **kwargs)
+        with torch.no_grad():
+            next(iter(self.param_groups[0]["params"])).fill_(math.inf)
+        return result
+
+    monkeypatch.setattr(torch.optim.Adam, "step", poisoned)
+    with pytest.raises(training.TrainingDiverged, match="iteration 2: .*keeps the 1 iterations"):
+        train(config, out, resume=True, progress=False)
+    assert read_checkpoint(out)[0]["iteration"] == 1

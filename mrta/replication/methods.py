@@ -1,0 +1,112 @@
+"""The replication's one vocabulary: each method's key in the episode files, its label in the tables, its colour in
+the figures, and the spelling of a scale.
+
+A method's key is what the harness writes in an episode file's ``method`` column; the schedulers of the library
+keep their registry names (:mod:`mrta.schedulers`), the learned policies are named here. The DAgger runs shown
+beside the shipped DAgger policy (notebook 09) are methods too: their keys and labels are their runs' own
+(:attr:`mrta.replication.runs.Run.method`), so a run and its row are written once, in the registry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from mrta.replication import runs
+
+POLICY = "policy"
+"""The paper policy: the paper's network, trained by the paper's REINFORCE (Table I's "Ours")."""
+EXTENDED = "extended"
+"""The extended policy (ours): decision features and srpt's advice, cloning srpt, then PPO."""
+DAGGER = "dagger"
+"""The DAgger policy (ours): the extended network 3x wider, taught by the search (DAgger), then PPO."""
+SEARCH = "rollout"
+"""The rollout search (ours): without noise the exact rollout, with noise its Monte Carlo version."""
+TEACHER = "rollout_nominal"
+"""The rollout on the model's noise-free copy: the DAgger teacher."""
+DEEP = "rollout_deep"
+"""The rollout search two decisions deep (ours)."""
+CLAIRVOYANT = "rollout_clairvoyant"
+"""The clairvoyant rollout: an oracle that knows an episode's future draws, not a scheduler."""
+CLIENT = "maskable_ppo"
+"""The Gymnasium env's reference client, sb3-contrib's MaskablePPO (:data:`mrta.gym_client.LABEL`)."""
+
+STRONG_CLASSICAL: tuple[str, ...] = ("srpt", "cpath", "lookahead", SEARCH)
+"""Our strong classical schedulers and the searches over them (not the paper's)."""
+
+LABELS: dict[str, str] = {
+    "random": "Random",
+    "gch": "GCH",
+    "mininterfere": "MinInterfere",
+    POLICY: "Policy ('Ours')",
+    "srpt": "SRPT (ours)",
+    "cpath": "CritPath (ours)",
+    "lookahead": "Lookahead (ours)",
+    SEARCH: "Rollout search (ours)",
+    TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
+    DEEP: "Rollout search two decisions deep (ours)",
+    CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
+    EXTENDED: "Extended policy (ours)",
+    DAGGER: "DAgger policy (ours)",
+    CLIENT: "MaskablePPO on the Gymnasium env (ours; sb3-contrib)",
+}
+"""Each method's label in every table and legend (the DAgger runs' own come from the registry)."""
+
+NAMES: dict[str, str] = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
+"""The learned policies' names inside a sentence."""
+
+SHIPPED_RUNS: dict[str, str] = {POLICY: "{}", EXTENDED: "extended/{}", DAGGER: "dagger/{}-ppo"}
+"""Each learned policy's shipped run at a scale (``{}``), as every table uses it."""
+
+COLOURS: dict[str, str] = {
+    "random": "C0",
+    "gch": "C1",
+    "mininterfere": "C2",
+    POLICY: "C3",
+    "srpt": "C4",
+    "cpath": "C5",
+    "lookahead": "C6",
+    SEARCH: "C7",
+    EXTENDED: "C8",
+    CLIENT: "C9",
+    TEACHER: "dimgray",
+    DEEP: "black",
+    "dagger_stage": "darkgoldenrod",
+    DAGGER: "teal",
+}
+"""One colour per method in every figure; any other method is drawn black."""
+
+
+def _run_labels() -> dict[str, str]:
+    return {r.method: r.label for r in runs.RUNS.values() if r.method and r.label}
+
+
+def label(method: str) -> str:
+    """``method``'s label (:data:`LABELS`, else its run's in the registry, else the key itself)."""
+    return LABELS.get(method) or _run_labels().get(method, method)
+
+
+def labels(methods: Iterable[str]) -> dict[str, str]:
+    """The labels of ``methods``, by key (for a figure's legend)."""
+    return {m: label(m) for m in methods}
+
+
+def colour(method: str) -> str:
+    return COLOURS.get(method, "black")
+
+
+def scale_name(scale: tuple[int, int]) -> str:
+    """``(10, 20)`` as ``"10x20"``: robots by groups."""
+    return f"{scale[0]}x{scale[1]}"
+
+
+def parse_scale(name: str) -> tuple[int, int]:
+    """``"10x20"`` as ``(10, 20)``; a ``ValueError`` naming the text otherwise."""
+    robots, sep, groups = name.partition("x")
+    if not sep or not robots.isdigit() or not groups.isdigit():
+        raise ValueError(f"{name!r}: not a scale (ROBOTSxGROUPS, e.g. 10x10)")
+    return int(robots), int(groups)
+
+
+def by_size(scales: Iterable[str]) -> list[str]:
+    """The scales, each once, smallest first."""
+    return sorted(set(scales), key=parse_scale)
