@@ -112,7 +112,8 @@ BY_TARGETS = {"search_samples_episodes.csv": "make search-samples"}
 """The files no notebook writes, with the target that does (``make reproduce`` reads them)."""
 
 VERDICT_READS = ("calibration.json", "table1.csv", "table2.csv", "figure4.csv", "strength.csv", "figure4_strength.csv",
-                 "gaps.csv", "dagger.csv", "seeds_{scale}.csv")  # fmt: skip
+                 "gaps.csv", "dagger.csv", "seeds_{scale}.csv", "table1_episodes.csv", "strong_episodes.csv",
+                 "dagger_episodes_{setting}.csv")  # fmt: skip
 """The files the verdict's claims and summaries read (:mod:`.claims`, :mod:`.report`)."""
 READS: dict[str, tuple[str, ...]] = {
     "05_baselines": ("table1_episodes.csv", "figure4_episodes.csv", "calibration.json"),

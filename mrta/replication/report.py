@@ -15,7 +15,9 @@ from mrta.replication import paper, runs
 from mrta.replication.artifacts import found, read_path, sections
 from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.claims import claims, gap_summary, our_claims, seed_summary
-from mrta.stats import read_table
+from mrta.replication.methods import DAGGER, EXTENDED, POLICY, SEARCH, label, scale_name
+from mrta.stats import markdown as table_markdown
+from mrta.stats import read_episodes, read_table, relative_difference, summarize
 from mrta.training.checkpoint import config_path, log_path, read_log
 
 
@@ -59,14 +61,14 @@ def training_summary(checkpoints: Path) -> str:
              ("DAgger stage from the 20x20 DAgger policy, no noise (ours)", "dagger/{}-from-20x20",
               runs.DAGGER_RELABELLED_SCALES),
              ("DAgger policy then PPO (ours)", "dagger/{}-ppo", every))  # fmt: skip
-    for label, pattern, scales in kinds:
+    for kind, pattern, scales in kinds:
         for scale in scales:
             name = pattern.format(scale)
             if name not in runs.RUNS:
                 continue
             run, path = runs.run(name), checkpoint_path(name, checkpoints)
             if not log_path(path).exists():
-                lines.append(f"- {label} {scale}: no checkpoint")
+                lines.append(f"- {kind} {scale}: no checkpoint")
                 continue
             log = read_log(path)
             hours = log["time/seconds"].sum() / 3600
@@ -77,7 +79,7 @@ def training_summary(checkpoints: Path) -> str:
             config = config_path(path)
             start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
             lines.append(
-                f"- {label} {scale}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
+                f"- {kind} {scale}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
                 f"REINFORCE), {hours:.2f} h on this machine's CPU"
                 + (f" after starting from {start}" if start else "")
                 + f", best greedy validation {log['validation/average_completion'].min():.0f}"
@@ -170,23 +172,56 @@ def update_readme(readme: Path, block: str) -> None:
     atomic_write_text(readme, pattern.sub(lambda _: f"{README_BEGIN}\n{block}\n{README_END}", text))
 
 
+STRONGEST = ("mininterfere", "srpt", SEARCH, POLICY, EXTENDED, DAGGER)
+"""The headline's methods: the paper's best baseline, ours (classical, the search) and the three learned policies."""
+EPISODE_FILES = ("table1_episodes.csv", "strong_episodes.csv", "dagger_episodes_calibrated.csv")
+"""Where their episodes are: the same test instances and noise seeds under the calibrated model."""
+
+
+def strongest_markdown(results: Path) -> str:
+    """Per scale of Table I, the strongest methods of each kind: mean ± 95% CI over the same test episodes under the
+    calibrated noise, and each one's paired difference to SRPT, the strongest classical rule."""
+    rows: dict = {}
+    for name in EPISODE_FILES:
+        if _read(results, name).exists():
+            for r in read_episodes(_read(results, name)):
+                if r.method in STRONGEST:
+                    rows.setdefault((r.method, r.robots, r.groups, r.instance, r.seed), r)
+    episodes = list(rows.values())
+    cells = []
+    for scale in paper.SCALES:
+        here = [r for r in episodes if (r.robots, r.groups) == scale]
+        summary = {s.method: s for s in summarize(here)}
+        row = [scale_name(scale)]
+        for m in STRONGEST:
+            if m not in summary:
+                row.append("-")
+                continue
+            text = f"{summary[m].mean:.0f} ± {summary[m].ci95:.0f}"
+            if m != "srpt" and "srpt" in summary:
+                rel, half = relative_difference(here, m, "srpt", summary["srpt"].mean)
+                text += f" ({100 * rel:+.1f}% ± {100 * half:.1f})"
+            row.append(text)
+        cells.append(row)
+    note = (
+        "Mean average completion time over the 50 test episodes of each scale under the calibrated noise (the same "
+        "instances and noise seeds as Table I), ± its 95% CI; in brackets the paired difference to SRPT in % of its "
+        "mean (negative: better). MinInterfere is the paper's best baseline; the other columns are ours except "
+        "Policy, the paper's network."
+    )
+    return table_markdown(["scale", *(label(m) for m in STRONGEST)], cells) + f"\n\n{note}\n"
+
+
 def headline(results: Path, checkpoints: Path) -> str:
-    """The README's first-screen summary: Table I, the strong classical schedulers, one line per claim."""
+    """The README's first-screen summary: Table I beside the paper's, the strongest methods per scale, one line per
+    claim."""
     parts = [CONVENTION, "", _read(results, "table1.md").read_text(), ""]
-    if _read(results, "strength.md").exists():
-        parts += ["Beyond the paper (ours): the same episodes with classical schedulers aimed at the objective.", ""]
-        parts += [_read(results, "strength.md").read_text(), ""]
+    parts += ["Beyond the paper (ours): the strongest methods of each kind on the same episodes.", ""]
+    parts += [strongest_markdown(results), ""]
     parts += _claim_lines(results)
     parts += [
         "",
-        f"Simulator calibration: {calibration_summary(results)}",
-        "",
-        "Checkpoints:",
-        training_summary(checkpoints),
-        "",
-        f"Each notebook's time in this run of `make reproduce`: {notebook_times(results)}.",
-        "",
-        "Details, Table II, Figure 4, the optimality gaps, the other semantics, the ablation and the seeds: "
+        "Every table, the calibration, each checkpoint's training and each notebook's time: "
         "[results/README.md](results/README.md).",
     ]
     return "\n".join(parts)
