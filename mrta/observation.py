@@ -166,3 +166,42 @@ class EpisodeResult:
     @property
     def makespan(self) -> float:
         return float(self.group_completion.max())
+
+
+def checked_model(instance: object, model: object) -> ExecutionModel:
+    """A simulator's arguments checked: ``instance`` an :class:`~mrta.instance.Instance`, ``model`` an
+    :class:`~mrta.execution.ExecutionModel` or ``None`` (the calibrated default, returned then)."""
+    if not isinstance(instance, Instance):
+        raise TypeError(f"MRTAEnv needs an Instance, got {type(instance).__name__}")
+    if model is not None and not isinstance(model, ExecutionModel):
+        raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
+    return model if model is not None else ExecutionModel()
+
+
+def check_action(action: object) -> None:
+    if not isinstance(action, (Assign, SetParallelism)):
+        raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
+
+
+def resolve_action(
+    action: Action, instance: Instance, task_state: np.ndarray, free: int, group_busy: np.ndarray
+) -> tuple[int, int]:
+    """The ``(task, robots)`` an action starts in a state (each task's state, the free robots, each group's busy
+    robots); a ``ValueError`` saying why if it starts none."""
+    task = int(action.task)
+    if not 0 <= task < instance.num_tasks or task_state[task] != EXECUTABLE:
+        raise ValueError(f"task {task} is not executable now")
+    if isinstance(action, Assign):
+        k = int(action.robots)
+        if not 1 <= k <= free:
+            raise ValueError(f"cannot assign {k} robots: {free} are free")
+        return task, k
+    if isinstance(action, SetParallelism):
+        limit = int(action.limit)
+        if not 1 <= limit <= instance.num_robots:
+            raise ValueError(f"parallelism limit {limit} is outside 1..{instance.num_robots}")
+        k = min(free, limit - int(group_busy[instance.task_group[task]]))
+        if k < 1:
+            raise ValueError(f"parallelism limit {limit} assigns no robot to task {task}")
+        return task, k
+    raise TypeError(f"unknown action {action!r}")

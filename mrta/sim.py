@@ -39,7 +39,7 @@ from mrta.core.state import (
     COST,
     DECISIONS,
     DONE,  # noqa: F401 (re-exported: the task states)
-    EXECUTABLE,
+    EXECUTABLE,  # noqa: F401
     LOG_FULL,
     LOG_LENGTH,
     NUM_FREE,
@@ -61,6 +61,9 @@ from mrta.observation import (  # noqa: F401 (re-exported: what a scheduler sees
     Observation,
     SchedulePart,
     SetParallelism,
+    check_action,
+    checked_model,
+    resolve_action,
 )
 
 
@@ -81,12 +84,8 @@ class MRTAEnv:
     """
 
     def __init__(self, instance: Instance, model: ExecutionModel | None = None, record_schedule: bool = True):
-        if not isinstance(instance, Instance):
-            raise TypeError(f"MRTAEnv needs an Instance, got {type(instance).__name__}")
-        if model is not None and not isinstance(model, ExecutionModel):
-            raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
+        self.model = checked_model(instance, model)
         self.instance = instance
-        self.model = model if model is not None else ExecutionModel()
         self.record_schedule = record_schedule
         self._state: State | None = None
 
@@ -104,8 +103,7 @@ class MRTAEnv:
 
     def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         self._require_reset("step()")
-        if not isinstance(action, (Assign, SetParallelism)):
-            raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
+        check_action(action)
         if self.done:
             raise RuntimeError("the episode is over; call reset()")
         task, k = self._resolve(action)
@@ -261,25 +259,8 @@ class MRTAEnv:
 
     # ---------------------------------------------------------------- actions
     def _resolve(self, action: Action) -> tuple[int, int]:
-        task = int(action.task)
         state = self._state
-        if not 0 <= task < self.instance.num_tasks or state.task_state[task] != EXECUTABLE:
-            raise ValueError(f"task {task} is not executable now")
-        free = int(state.count[NUM_FREE])
-        if isinstance(action, Assign):
-            k = int(action.robots)
-            if not 1 <= k <= free:
-                raise ValueError(f"cannot assign {k} robots: {free} are free")
-            return task, k
-        if isinstance(action, SetParallelism):
-            limit = int(action.limit)
-            if not 1 <= limit <= self.instance.num_robots:
-                raise ValueError(f"parallelism limit {limit} is outside 1..{self.instance.num_robots}")
-            k = min(free, limit - int(state.group_busy[self.instance.task_group[task]]))
-            if k < 1:
-                raise ValueError(f"parallelism limit {limit} assigns no robot to task {task}")
-            return task, k
-        raise TypeError(f"unknown action {action!r}")
+        return resolve_action(action, self.instance, state.task_state, int(state.count[NUM_FREE]), state.group_busy)
 
     def _observation(self) -> Observation:
         state = self._state

@@ -247,13 +247,8 @@ class AttentionPooling(nn.Module):
           A set without members gets ``MLP_4(0)``.
     """
 
-    def __init__(
-        self,
-        in_channels: int,
-        out_channels: int,
-        hidden_channels: int | None = None,
-        negative_slope: float = 0.2,
-    ):
+    def __init__(self, in_channels: int, out_channels: int, hidden_channels: int | None = None,
+                 negative_slope: float = 0.2):  # fmt: skip
         super().__init__()
         self.in_channels = in_channels
         self.out_channels = out_channels

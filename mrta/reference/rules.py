@@ -6,10 +6,12 @@ each rule. Nothing in the library uses this module.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
 
+from mrta import schedulers
 from mrta.core.tables import longest_paths
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
@@ -88,18 +90,12 @@ def coalition_sizes(ordered: np.ndarray, free: int, tables: NominalTables, min_m
     return k
 
 
-class PriorityListScheduler(Scheduler):
-    """List scheduling by :meth:`group_key` (smaller first), then longest tail, then lower id."""
-
-    name = "priority"
+class PriorityListScheduler(schedulers.PriorityListScheduler):
+    """:class:`mrta.schedulers.PriorityListScheduler`'s arguments; its order and coalitions computed here, in numpy,
+    from this module's tables."""
 
     def __init__(self, min_marginal_speedup: float = 0.5, locality_weight: float = 5.0):
-        if not 0.0 < min_marginal_speedup <= 1.0:
-            raise ValueError("min_marginal_speedup must lie in (0, 1]")
-        if locality_weight < 0:
-            raise ValueError("locality_weight must be non-negative")
-        self.min_marginal_speedup = min_marginal_speedup
-        self.locality_weight = locality_weight
+        super().__init__(min_marginal_speedup, locality_weight)
         self._tables: NominalTables | None = None
         self._for: tuple | None = None
 
@@ -113,16 +109,7 @@ class PriorityListScheduler(Scheduler):
             self._tables, self._for = NominalTables.of(obs.instance, obs.model), key
         return self._tables
 
-    def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        """One number per group; the group with the smallest goes first."""
-        raise NotImplementedError
-
-    def priority_order(self, obs: Observation) -> np.ndarray:
-        """The executable tasks, first to start first."""
-        return self.ordered_with_tables(obs, self.tables(obs))
-
     def ordered_with_tables(self, obs: Observation, tables: NominalTables) -> np.ndarray:
-        """:meth:`priority_order` with the instance's nominal tables given."""
         tasks = obs.executable
         groups = obs.instance.task_group[tasks]
         here = np.zeros(obs.instance.num_groups + 1, dtype=bool)  # the last slot stands for the depot (-1)
@@ -131,26 +118,19 @@ class PriorityListScheduler(Scheduler):
         score = self.group_key(obs, tables)[groups] + self.locality_weight * obs.model.transfer_time * away
         return tasks[np.lexsort((tasks, -tables.tail[tasks], score))]
 
-    def act(self, obs: Observation) -> Assign:
-        ordered = self.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
-        return Assign(int(ordered[0]), int(k[0]))
+    def sizes(self, obs: Observation, ordered: np.ndarray) -> np.ndarray:
+        return coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
+
+    def compiled_rule(self) -> None:
+        return None
 
 
-class ShortestRemainingWork(PriorityListScheduler):
-    """Smith's rule / SRPT over groups: least remaining robot-time first."""
-
-    name = "srpt"
-
+class ShortestRemainingWork(PriorityListScheduler, schedulers.ShortestRemainingWork):
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         return group_remaining_work(obs, tables)
 
 
-class ShortestCriticalPath(PriorityListScheduler):
-    """Critical-path list scheduling: the group with the shortest remaining critical path first."""
-
-    name = "cpath"
-
+class ShortestCriticalPath(PriorityListScheduler, schedulers.ShortestCriticalPath):
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         return group_critical_path(obs, tables)
 
@@ -186,155 +166,45 @@ class MinInterfere(Scheduler):
         return Assign(task, -(-obs.num_free // len(tasks)))
 
 
-class RandomScheduler(Scheduler):
-    """Random: all free robots to a uniformly random executable task."""
-
-    name = "random"
-
-    def __init__(self) -> None:
-        self._rng = np.random.default_rng(0)
-
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self._rng = np.random.default_rng(seed)
-
+class RandomScheduler(schedulers.RandomScheduler):
     def act(self, obs: Observation) -> Assign:
         executable = obs.executable
         return Assign(int(executable[self._rng.integers(len(executable))]), obs.num_free)
 
 
-class Rollout(Scheduler):
-    """Rollout search: the SRPT rule's first tasks x coalition sizes, each scored by rollouts of the rule."""
-
-    name = "rollout"
-
-    def __init__(self, tasks: int = 32, sizes: int = 3, samples: int | None = None, budget: int = 64):
-        for what, value, least in (("tasks", tasks, 1), ("sizes", sizes, 0), ("budget", budget, 1)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < least:
-                raise ValueError(f"{what} must be an integer of at least {least}, got {value!r}")
-        if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 0):
-            raise ValueError(f"samples must be a non-negative integer or None, got {samples!r}")
-        self.tasks, self.sizes, self.samples, self.budget = tasks, sizes, samples, budget
-        self.rule = ShortestRemainingWork()
-        self.pilot = ShortestRemainingWork()
-        self._rng = np.random.default_rng(0)
-        self._nominal = None
-
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self.rule.reset(instance, seed)
-        self.pilot.reset(instance, seed)
-        self._rng = np.random.default_rng(seed)
-        self._nominal = None
-
-    def candidates(self, obs: Observation) -> list[Assign]:
-        """The rule's own choice first, then its other first tasks and coalition sizes, within the budget."""
-        ordered = self.rule.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
-        first = list(zip(ordered[: self.tasks].tolist(), k.tolist(), strict=False))
-        # Breadth first: every task with the rule's size, then one robot fewer or more, and so on, so that a small
-        # budget still spreads over the tasks.
-        options = [
-            Assign(task, size + d)
-            for distance in range(self.sizes + 1)
-            for task, size in first
-            for d in ((0,) if distance == 0 else (-distance, distance))
-            if 1 <= size + d <= obs.num_free
-        ]
-        return options[: max(1, self.budget // max(1, self._samples(obs)))]
-
-    def _samples(self, obs: Observation) -> int:
-        if self.samples is not None:
-            return self.samples
-        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 16
-
-    def act(self, obs: Observation) -> Assign:
-        options, costs = self.scores(obs)
-        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
-
-    def scores(self, obs: Observation) -> tuple[list[Assign], np.ndarray]:
-        """The candidates and each one's estimated sum of the unfinished groups' completion times (lower is
-        better; a single candidate is not rolled out and scores 0): what :meth:`act` takes the lowest of, and what
-        a learner imitating the search may weigh its choices by."""
-        options = self.candidates(obs)
-        if len(options) == 1:
-            return options, np.zeros(1)
-        unfinished = ~obs.group_done
-        samples = self._samples(obs)
-        if samples == 0:
-            costs = [self.trial(self.exact_copy(obs), a, unfinished) for a in options]
-        else:
-            seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
-            costs = [
-                np.mean(
-                    [
-                        self.trial(ReferenceEnv.from_observation(obs, rng=np.random.default_rng(s)), a, unfinished)
-                        for s in seeds
-                    ]
-                )  # fmt: skip
-                for a in options
-            ]
-        return options, np.asarray(costs, dtype=float)
-
-    def exact_copy(self, obs: Observation) -> ReferenceEnv:
-        """The state's copy that one rollout per candidate (``samples=0``) runs on: the nominal copy, exact
-        without noise."""
-        return ReferenceEnv.from_observation(obs, self._nominal_model(obs))
-
-    def _nominal_model(self, obs: Observation):
-        if self._nominal is None or self._nominal[0] is not obs.model:
-            self._nominal = (obs.model, obs.model.nominal())
-        return self._nominal[1]
-
-    def trial(self, env: ReferenceEnv, action: Assign, unfinished: np.ndarray) -> float:
-        """Sum of the completion times of the ``unfinished`` groups when ``action`` is taken in ``env`` (a copy of
-        the state) and the rule decides every later step."""
-        pilot = self.pilot
-        state, _, done, _, _ = env.step(action)
+def _pilot_trials(pilot, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
+    """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in a copy of
+    ``env`` and ``pilot`` decides every later step, one Python step at a time."""
+    costs = []
+    for action in actions:
+        trial = copy.deepcopy(env)  # a fresh copy of the state, its random draws included
+        state, _, done, _, _ = trial.step(action)
         while not done:
-            state, _, done, _, _ = env.step(pilot.act(state))
-        return float(env.group_completion[unfinished].sum())
+            state, _, done, _, _ = trial.step(pilot.act(state))
+        costs.append(float(trial.group_completion[unfinished].sum()))
+    return costs
 
 
-class NominalRollout(Rollout):
-    """Rollout search on the nominal copy whatever the model's noise: the noise-free search, a teacher for DAgger.
+class Rollout(schedulers.Rollout):
+    """:class:`mrta.schedulers.Rollout`'s candidates, from this module's rule, each rolled out on
+    :class:`~mrta.reference.sim.ReferenceEnv`."""
 
-    The same search as :class:`Rollout` with ``samples=0``: every candidate is scored by one rollout of the rule
-    on the state's nominal copy, exact when the model has no noise. Under noise it plans as if the rest of the
-    episode went as expected (cheaper than Monte Carlo and, on noisy states, the label a learned policy is
-    trained to imitate, :attr:`~mrta.training.config.TrainConfig.imitation_states`)."""
+    rule_class = ShortestRemainingWork
+    env_class = ReferenceEnv
 
-    name = "rollout_nominal"
-
-    def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64):
-        super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
+    def trials(self, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
+        return _pilot_trials(self.pilot, env, actions, unfinished)
 
 
-class Lookahead(Scheduler):
-    """The pilot method over the SRPT rule, on nominal copies (:class:`mrta.schedulers.Lookahead`'s reference)."""
+class NominalRollout(Rollout, schedulers.NominalRollout):
+    pass
 
-    name = "lookahead"
 
-    def __init__(self, candidates: int = 3):
-        self.candidates = candidates
-        self.rule = ShortestRemainingWork()
-        self.pilot = ShortestRemainingWork()
+class Lookahead(schedulers.Lookahead):
+    """:class:`mrta.schedulers.Lookahead` over this module's rule, on :class:`~mrta.reference.sim.ReferenceEnv`."""
 
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self.rule.reset(instance, seed)
-        self.pilot.reset(instance, seed)
+    rule_class = ShortestRemainingWork
+    env_class = ReferenceEnv
 
-    def act(self, obs: Observation) -> Assign:
-        ordered = self.rule.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
-        if obs.num_free >= len(ordered) or self.candidates == 1:
-            return Assign(int(ordered[0]), int(k[0]))
-        options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates], k, strict=False)]
-        unfinished = ~obs.group_done
-        nominal = obs.model.nominal()
-        costs = [self.pilot_trial(ReferenceEnv.from_observation(obs, nominal), a, unfinished) for a in options]
-        return options[int(np.argmin(costs))]
-
-    def pilot_trial(self, env: ReferenceEnv, action: Assign, unfinished: np.ndarray) -> float:
-        state, _, done, _, _ = env.step(action)
-        while not done:
-            state, _, done, _, _ = env.step(self.pilot.act(state))
-        return float(env.group_completion[unfinished].sum())
+    def trials(self, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
+        return _pilot_trials(self.pilot, env, actions, unfinished)

@@ -16,37 +16,24 @@ import numpy as np
 
 from mrta.execution import DEPOT, ExecutionModel
 from mrta.instance import Instance
-from mrta.sim import (
-    CLOCK_RESOLUTION,
-    DONE,
-    EXECUTABLE,
-    RUNNING,
-    WAITING,
+from mrta.observation import (
     Action,
-    Assign,
     EpisodeResult,
     Observation,
     SchedulePart,
-    SetParallelism,
+    check_action,
+    checked_model,
+    resolve_action,
 )
+from mrta.sim import CLOCK_RESOLUTION, DONE, EXECUTABLE, RUNNING, WAITING
 
 
 class ReferenceEnv:
-    """The simulator as an environment: ``reset(seed) -> (obs, info)``, ``step(a) -> (obs, r, term, trunc, info)``.
-
-    Every random draw of an episode (hidden congestion factors, then one uniform per
-    task and coalition slot for the execution noise) comes from a generator seeded
-    at :meth:`reset`, before any action: the same seed gives every scheduler the
-    same draws (common random numbers).
-    """
+    """:class:`mrta.sim.MRTAEnv`'s interface and rules, its draws included, one Python step at a time."""
 
     def __init__(self, instance: Instance, model: ExecutionModel | None = None, record_schedule: bool = True):
-        if not isinstance(instance, Instance):
-            raise TypeError(f"MRTAEnv needs an Instance, got {type(instance).__name__}")
-        if model is not None and not isinstance(model, ExecutionModel):
-            raise TypeError(f"model must be an ExecutionModel, got {type(model).__name__}")
+        self.model = checked_model(instance, model)
         self.instance = instance
-        self.model = model if model is not None else ExecutionModel()
         self.record_schedule = record_schedule
         self._successors = [
             [int(off) + s for s in succ]
@@ -94,8 +81,7 @@ class ReferenceEnv:
 
     def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         self._require_reset("step()")
-        if not isinstance(action, (Assign, SetParallelism)):
-            raise TypeError(f"an action is an Assign or a SetParallelism, got {type(action).__name__} {action!r}")
+        check_action(action)
         if self._unfinished_groups == 0:
             raise RuntimeError("the episode is over; call reset()")
         task, k = self._resolve(action)
@@ -177,30 +163,12 @@ class ReferenceEnv:
 
     @property
     def group_completion(self) -> np.ndarray:
-        """Completion time of each group so far (``nan`` while unfinished)."""
         self._require_reset("group_completion")
         return self._group_completion.copy()
 
     # ---------------------------------------------------------------- actions
     def _resolve(self, action: Action) -> tuple[int, int]:
-        task = int(action.task)
-        if not 0 <= task < self.instance.num_tasks or self._state[task] != EXECUTABLE:
-            raise ValueError(f"task {task} is not executable now")
-        free = len(self._free)
-        if isinstance(action, Assign):
-            k = int(action.robots)
-            if not 1 <= k <= free:
-                raise ValueError(f"cannot assign {k} robots: {free} are free")
-            return task, k
-        if isinstance(action, SetParallelism):
-            limit = int(action.limit)
-            if not 1 <= limit <= self.instance.num_robots:
-                raise ValueError(f"parallelism limit {limit} is outside 1..{self.instance.num_robots}")
-            k = min(free, limit - int(self._group_busy[self._task_group[task]]))
-            if k < 1:
-                raise ValueError(f"parallelism limit {limit} assigns no robot to task {task}")
-            return task, k
-        raise TypeError(f"unknown action {action!r}")
+        return resolve_action(action, self.instance, self._state, len(self._free), self._group_busy)
 
     def _assign(self, task: int, k: int) -> None:
         model, now, group = self.model, self.time, self._task_group[task]

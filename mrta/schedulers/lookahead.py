@@ -23,7 +23,7 @@ import numpy as np
 
 from mrta.instance import Instance
 from mrta.schedulers.base import Scheduler
-from mrta.schedulers.priority import ShortestRemainingWork, coalition_sizes
+from mrta.schedulers.priority import ShortestRemainingWork
 from mrta.sim import Assign, MRTAEnv, Observation
 
 
@@ -31,13 +31,18 @@ class Lookahead(Scheduler):
     """Pilot method: the SRPT rule's best few actions, each tried by rolling the rule out on the nominal model."""
 
     name = "lookahead"
+    rule_class = ShortestRemainingWork
+    """The base rule: it proposes the candidates, on the real observation, and completes each trial, on the
+    nominal copies."""
+    env_class = MRTAEnv
+    """What a copy of the state is (:meth:`~mrta.sim.MRTAEnv.from_observation`)."""
 
     def __init__(self, candidates: int = 3):
         if candidates < 1:
             raise ValueError("candidates must be at least 1")
         self.candidates = candidates
-        self.rule = ShortestRemainingWork()  # proposes the candidates, on the real observation
-        self.pilot = ShortestRemainingWork()  # completes each trial, on the nominal copies
+        self.rule = self.rule_class()
+        self.pilot = self.rule_class()
         self._nominal = None
 
     def reset(self, instance: Instance, seed: int | None = None) -> None:
@@ -52,14 +57,18 @@ class Lookahead(Scheduler):
 
     def act(self, obs: Observation) -> Assign:
         ordered = self.rule.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
+        k = self.rule.sizes(obs, ordered)
         if obs.num_free >= len(ordered) or self.candidates == 1:
             # Every executable task starts in this epoch whatever the order: nothing to choose between.
             return Assign(int(ordered[0]), int(k[0]))
         # Fewer robots than tasks: which tasks start is the choice; each candidate keeps the rule's coalition.
         options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates], k, strict=False)]
-        unfinished = ~obs.group_done
-        env = MRTAEnv.from_observation(obs, self._nominal_model(obs))
-        pilot = self.pilot.compiled_rule()
-        costs = [float(row[unfinished].sum()) for row in env.rollouts(options, pilot.rule, pilot.params)]
+        env = self.env_class.from_observation(obs, self._nominal_model(obs))
+        costs = self.trials(env, options, ~obs.group_done)
         return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
+
+    def trials(self, env: MRTAEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
+        """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in
+        ``env`` (a nominal copy of the state) and the rule decides every later step, in compiled code."""
+        pilot = self.pilot.compiled_rule()
+        return [float(row[unfinished].sum()) for row in env.rollouts(actions, pilot.rule, pilot.params)]

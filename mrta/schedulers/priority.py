@@ -91,8 +91,11 @@ class PriorityListScheduler(Scheduler):
             task, k = rules.priority_rule(seen, static, self.tables(obs), self.rule == rules.CPATH, self.rule_params)
             return Assign(int(task), int(k))
         ordered = self.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
-        return Assign(int(ordered[0]), int(k[0]))
+        return Assign(int(ordered[0]), int(self.sizes(obs, ordered)[0]))
+
+    def sizes(self, obs: Observation, ordered: np.ndarray) -> np.ndarray:
+        """Robots for each task of ``ordered`` when the free robots are shared among them (:func:`coalition_sizes`)."""
+        return coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
 
     def compiled_rule(self) -> CompiledRule | None:
         # Only the rules themselves: a subclass may change the key or the order in Python.

@@ -28,7 +28,7 @@ import numpy as np
 
 from mrta.instance import Instance
 from mrta.schedulers.base import Scheduler
-from mrta.schedulers.priority import ShortestRemainingWork, coalition_sizes
+from mrta.schedulers.priority import ShortestRemainingWork
 from mrta.sim import Assign, MRTAEnv, Observation
 
 
@@ -36,6 +36,10 @@ class Rollout(Scheduler):
     """Rollout search: the SRPT rule's first tasks x coalition sizes, each scored by rollouts of the rule."""
 
     name = "rollout"
+    rule_class = ShortestRemainingWork
+    """The base rule: it proposes the candidates and completes each rollout."""
+    env_class = MRTAEnv
+    """What a copy of the state is (:meth:`~mrta.sim.MRTAEnv.from_observation`)."""
 
     def __init__(self, tasks: int = 32, sizes: int = 3, samples: int | None = None, budget: int = 64):
         for what, value, least in (("tasks", tasks, 1), ("sizes", sizes, 0), ("budget", budget, 1)):
@@ -44,8 +48,8 @@ class Rollout(Scheduler):
         if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 0):
             raise ValueError(f"samples must be a non-negative integer or None, got {samples!r}")
         self.tasks, self.sizes, self.samples, self.budget = tasks, sizes, samples, budget
-        self.rule = ShortestRemainingWork()
-        self.pilot = ShortestRemainingWork()
+        self.rule = self.rule_class()
+        self.pilot = self.rule_class()
         self._rng = np.random.default_rng(0)
         self._nominal = None
 
@@ -58,7 +62,7 @@ class Rollout(Scheduler):
     def candidates(self, obs: Observation) -> list[Assign]:
         """The rule's own choice first, then its other first tasks and coalition sizes, within the budget."""
         ordered = self.rule.priority_order(obs)
-        k = coalition_sizes(ordered, obs.num_free, self.rule.tables(obs), self.rule.min_marginal_speedup)
+        k = self.rule.sizes(obs, ordered)
         first = list(zip(ordered[: self.tasks].tolist(), k.tolist(), strict=False))
         # Breadth first: every task with the rule's size, then one robot fewer or more, and so on, so that a small
         # budget still spreads over the tasks.
@@ -94,7 +98,7 @@ class Rollout(Scheduler):
         else:
             seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
             sampled = [
-                self.trials(MRTAEnv.from_observation(obs, rng=np.random.default_rng(s)), options, unfinished)
+                self.trials(self.env_class.from_observation(obs, rng=np.random.default_rng(s)), options, unfinished)
                 for s in seeds
             ]
             costs = [np.mean([per_sample[i] for per_sample in sampled]) for i in range(len(options))]
@@ -103,7 +107,7 @@ class Rollout(Scheduler):
     def exact_copy(self, obs: Observation) -> MRTAEnv:
         """The state's copy that one rollout per candidate (``samples=0``) runs on: the nominal copy, exact
         without noise."""
-        return MRTAEnv.from_observation(obs, self._nominal_model(obs))
+        return self.env_class.from_observation(obs, self._nominal_model(obs))
 
     def _nominal_model(self, obs: Observation):
         if self._nominal is None or self._nominal[0] is not obs.model:
