@@ -3,8 +3,9 @@
 ``python -m mrta.replication check-notebooks .quick`` (run by ``make test`` after the quick
 reproduction) checks every ``notebooks/NAME.ipynb`` against its executed copy
 ``DIR/NAME.ipynb``: a notebook whose code calls ``plots.`` must hold at least one
-``image/png`` output, no figure may be shown twice, and no output may hold an error or one of
-:data:`FORBIDDEN_TEXT`. Prints one line per problem; exit status 1 if any.
+``image/png`` output, no figure may be shown twice, no output may hold an error or one of
+:data:`FORBIDDEN_TEXT`, and no figure file in ``DIR`` may be wider than :data:`WIDEST` pixels (a page's width).
+Prints one line per problem; exit status 1 if any.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from pathlib import Path
 
 FORBIDDEN_TEXT = ("IProgress not found", "TqdmWarning", "Passed unknown parameter", "MissingIDFieldWarning")
 """Output text that means a notebook runs in an environment or with parameters it was not written for."""
+WIDEST = 2000
+"""The widest figure, in pixels, that reads at a page's width."""
 
 
 def _code(notebook: dict) -> str:
@@ -51,6 +54,23 @@ def problems(source: Path, executed: Path) -> list[str]:
     return found
 
 
+def too_wide(folder: Path) -> list[str]:
+    """Each PNG figure in ``folder`` wider than :data:`WIDEST` pixels."""
+    from PIL import Image
+
+    found = []
+    for path in sorted(folder.glob("*.png")):
+        with Image.open(path) as image:
+            width, height = image.size
+        if width > WIDEST:
+            found.append(f"{path}: {width} x {height} pixels, wider than {WIDEST}")
+    return found
+
+
 def check(executed_dir: Path, notebooks_dir: Path = Path("notebooks")) -> list[str]:
-    """:func:`problems` of every notebook in ``notebooks_dir`` against its copy in ``executed_dir``."""
-    return [p for source in sorted(notebooks_dir.glob("*.ipynb")) for p in problems(source, executed_dir / source.name)]
+    """:func:`problems` of every notebook in ``notebooks_dir`` against its copy in ``executed_dir``, and the figures
+    there too wide to read (:func:`too_wide`)."""
+    found = [
+        p for source in sorted(notebooks_dir.glob("*.ipynb")) for p in problems(source, executed_dir / source.name)
+    ]
+    return found + too_wide(executed_dir)

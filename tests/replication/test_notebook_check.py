@@ -1,5 +1,7 @@
 import json
+from pathlib import Path
 
+from mrta.replication import notebook_check
 from mrta.replication.notebook_check import check
 
 
@@ -46,3 +48,15 @@ def test_every_notebook_declares_the_parameters_make_reproduce_passes_to_all():
     for path in sorted(Path("notebooks").glob("*.ipynb")):
         declared = papermill.inspect_notebook(str(path))
         assert {"quick", "out_dir", "made_by"} <= set(declared), path
+
+
+def test_a_figure_wider_than_a_page_is_reported(tmp_path):
+    from PIL import Image
+
+    Image.new("RGB", (notebook_check.WIDEST + 1, 10)).save(tmp_path / "wide.png")
+    Image.new("RGB", (notebook_check.WIDEST, 3000)).save(tmp_path / "tall.png")
+    assert notebook_check.too_wide(tmp_path) == [f"{tmp_path / 'wide.png'}: 2001 x 10 pixels, wider than 2000"]
+
+
+def test_the_committed_figures_read_at_a_page_s_width():
+    assert notebook_check.too_wide(Path(__file__).resolve().parents[2] / "results") == []
