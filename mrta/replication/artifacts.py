@@ -127,6 +127,22 @@ READS: dict[str, tuple[str, ...]] = {
 """The files each notebook reads, beside the checkpoints (a notebook not listed reads none)."""
 
 
+TRAINS: dict[str, tuple[str, ...]] = {"01_training": ("paper", "extended"), "06_ablation": ("ablation", "seeds")}
+"""The registry's groups a notebook trains with ``retrain=True`` (``make reproduce RETRAIN=1``); the others come
+from their own targets (``make train-dagger``, ``make train-paper-budget``)."""
+CHECKPOINTS_READ: dict[str, tuple[str, ...]] = {
+    "02_table1": ("paper", "paper-budget"),
+    "03_table2": ("paper",),
+    "04_figure4": ("paper",),
+    "05_baselines": ("paper", "extended"),
+    "06_ablation": ("paper", "extended", "ablation", "seeds", "paper-budget", "dagger"),
+    "08_generalization": ("paper", "extended", "dagger"),
+    "09_dagger": ("extended", "dagger"),
+    "10_verdict": ("paper", "paper-budget", "extended", "dagger"),
+}
+"""The groups whose checkpoints each notebook reads: it comes after the notebook that trains them (:data:`TRAINS`)."""
+
+
 class ManifestError(KeyError):
     def __str__(self) -> str:
         return str(self.args[0])
@@ -198,15 +214,19 @@ def found(results: Path, name: str) -> list[Path]:
 
 
 def writers(notebook: str) -> list[str]:
-    """The notebooks whose files ``notebook`` reads, in order."""
+    """The notebooks whose files ``notebook`` reads, or that train the checkpoints it reads, in order."""
     out = {artifact(r).notebook for r in READS.get(notebook, ())}
+    groups = set(CHECKPOINTS_READ.get(notebook, ()))
+    out |= {trainer for trainer, trained in TRAINS.items() if groups & set(trained)}
     return sorted(out - {"make", notebook})
 
 
 def makefile_rules() -> str:
     """The Makefile's prerequisites between the executed notebooks (``notebooks/dependencies.mk``)."""
-    lines = ["# Made by `python -m mrta.replication dependencies` from mrta/replication/artifacts.py: do not edit.",
-             "# Each executed notebook after those whose files it reads."]  # fmt: skip
+    lines = [
+        "# Made by `python -m mrta.replication dependencies` from mrta/replication/artifacts.py: do not edit.",
+        "# Each executed notebook after those whose files it reads or that train the checkpoints it reads.",
+    ]
     notebooks = sorted({a.notebook for a in ARTIFACTS} - {"make"})
     for nb in notebooks:
         needed = writers(nb)

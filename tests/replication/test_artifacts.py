@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mrta.replication import artifacts
+from mrta.replication import artifacts, runs
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
@@ -73,7 +73,12 @@ def test_fields_match_one_file_per_value(tmp_path):
                       "Beyond the paper (ours): three training seeds at 20x20"]  # fmt: skip
 
 
-def test_any_notebook_target_comes_after_the_notebooks_it_reads():
-    assert artifacts.writers("05_baselines") == ["00_calibration", "02_table1", "04_figure4"]
-    assert artifacts.writers("09_dagger") == ["05_baselines"]  # search_samples_episodes.csv is make's
-    assert artifacts.writers("02_table1") == []
+def test_any_notebook_target_comes_after_the_notebooks_it_reads_or_that_train_its_checkpoints():
+    assert artifacts.writers("05_baselines") == ["00_calibration", "01_training", "02_table1", "04_figure4"]
+    assert artifacts.writers("09_dagger") == ["01_training", "05_baselines"]  # search_samples_episodes.csv is make's
+    assert artifacts.writers("02_table1") == ["01_training"]  # RETRAIN=1: the paper policy trained first
+    assert artifacts.writers("00_calibration") == [] and artifacts.writers("01_training") == []
+    trained = {g for groups in artifacts.TRAINS.values() for g in groups}
+    assert trained <= set(runs.GROUPS) and {g for gs in artifacts.CHECKPOINTS_READ.values() for g in gs} <= set(
+        runs.GROUPS
+    )
