@@ -156,3 +156,16 @@ def training_stream(num_robots: int, num_groups: int, seed: int = 0, config: Gen
     while True:
         yield training_instance(num_robots, num_groups, i, seed, config)
         i += 1
+
+
+def scale_name(scale: tuple[int, int]) -> str:
+    """``(10, 20)`` as ``"10x20"``: robots by groups."""
+    return f"{scale[0]}x{scale[1]}"
+
+
+def parse_scale(name: str) -> tuple[int, int]:
+    """``"10x20"`` as ``(10, 20)``; a ``ValueError`` naming the text otherwise."""
+    robots, sep, groups = name.partition("x")
+    if not sep or not robots.isdigit() or not groups.isdigit():
+        raise ValueError(f"{name!r}: not a scale (ROBOTSxGROUPS, e.g. 10x10)")
+    return int(robots), int(groups)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from mrta.generate import parse_scale, scale_name  # noqa: F401 (the replication's spelling of a scale)
 from mrta.replication import runs
 
 POLICY = "policy"
@@ -92,19 +93,6 @@ def labels(methods: Iterable[str]) -> dict[str, str]:
 
 def colour(method: str) -> str:
     return COLOURS.get(method, "black")
-
-
-def scale_name(scale: tuple[int, int]) -> str:
-    """``(10, 20)`` as ``"10x20"``: robots by groups."""
-    return f"{scale[0]}x{scale[1]}"
-
-
-def parse_scale(name: str) -> tuple[int, int]:
-    """``"10x20"`` as ``(10, 20)``; a ``ValueError`` naming the text otherwise."""
-    robots, sep, groups = name.partition("x")
-    if not sep or not robots.isdigit() or not groups.isdigit():
-        raise ValueError(f"{name!r}: not a scale (ROBOTSxGROUPS, e.g. 10x10)")
-    return int(robots), int(groups)
 
 
 def by_size(scales: Iterable[str]) -> list[str]:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
+from mrta.generate import parse_scale, scale_name
 from mrta.nn.policy import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
 from mrta.training.config import TrainConfig
 
@@ -79,15 +80,15 @@ class Run:
 
     @property
     def scale(self) -> str:
-        return f"{self.config.robots}x{self.config.groups}"
+        return scale_name((self.config.robots, self.config.groups))
 
 
 # The recipes. Each run below is one of them at a scale, with its changes.
 
 
 def _square(scale: str, config: TrainConfig) -> TrainConfig:
-    m = int(scale.partition("x")[0])
-    return replace(config, robots=m, groups=m)
+    robots, groups = parse_scale(scale)
+    return replace(config, robots=robots, groups=groups)
 
 
 def _paper(scale: str, **changes) -> TrainConfig:

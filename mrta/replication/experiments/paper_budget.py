@@ -18,6 +18,7 @@ from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
 from mrta.replication import runs
 from mrta.replication.checkpoints import checkpoint_path
+from mrta.replication.methods import parse_scale
 from mrta.stats import markdown, relative_difference, summarize
 from mrta.training.checkpoint import PolicySchedulerFactory, read_checkpoint
 from mrta.training.logs import best_validation
@@ -79,7 +80,7 @@ def run_test_sets(scale_names: Sequence[str], root: str | os.PathLike, instances
     """Both checkpoints and the references on each scale's test set (noise seed 0, common random numbers)."""
     rows: list[EpisodeRecord] = []
     for scale in scale_names:
-        m, n = map(int, scale.split("x"))
+        m, n = parse_scale(scale)
         methods: dict = {m: m for m in REFERENCES}
         methods |= {label: PolicySchedulerFactory(path, name=label) for label, path in checkpoints(scale, root).items()}
         rows += evaluate(methods, instance_set("test", m, n, size=instances), workers=workers)
@@ -91,7 +92,7 @@ def budget_table(rows: Sequence[EpisodeRecord], logs: Mapping[str, object]) -> l
     of the reference's mean, negative: better), and the run's :func:`diagnosis`."""
     out = []
     for scale, log in logs.items():
-        m, n = map(int, scale.split("x"))
+        m, n = parse_scale(scale)
         sel = [r for r in rows if (r.robots, r.groups) == (m, n)]
         means = {s.method: s.mean for s in summarize(sel)}
         episodes = sum(r.method == BUDGET for r in sel)

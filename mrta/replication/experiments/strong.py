@@ -25,7 +25,7 @@ from mrta.parallel import parallel_map
 from mrta.replication import paper
 from mrta.replication.experiments.calibrate import Profile
 from mrta.replication.experiments.paper_tables import method_cells
-from mrta.replication.methods import EXTENDED, LABELS, POLICY, STRONG_CLASSICAL
+from mrta.replication.methods import EXTENDED, LABELS, POLICY, STRONG_CLASSICAL, parse_scale
 from mrta.stats import compared, markdown, mean_ci, relative_difference, summarize, table_csv
 
 OURS: tuple[str, ...] = STRONG_CLASSICAL
@@ -163,7 +163,7 @@ def sweep_points(table: Sequence[StrengthRow]) -> list[dict]:
     """A strength table over Figure 4's sizes, as the rows :func:`mrta.plots.figure4` draws."""
     return [
         {
-            "groups": int(r.scale.split("x")[1]),
+            "groups": parse_scale(r.scale)[1],
             **{f"{m}_{k}": v for m in r.means for k, v in (("mean", r.means[m]), ("ci95", r.ci95[m]))},
         }
         for r in table
