@@ -15,7 +15,7 @@ from mrta.replication import paper, runs
 from mrta.replication.artifacts import found, read_path, sections
 from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.claims import claims, gap_summary, our_claims, seed_summary
-from mrta.replication.methods import DAGGER, EXTENDED, POLICY, SEARCH, label, scale_name
+from mrta.replication.methods import DAGGER, EXTENDED, POLICY, SEARCH, SHIPPED_RUNS, label, scale_name
 from mrta.stats import markdown as table_markdown
 from mrta.stats import read_episodes, read_table, relative_difference, summarize
 from mrta.training.checkpoint import config_path, log_path, read_log
@@ -50,41 +50,45 @@ def calibration_summary(results: Path) -> str:
     )
 
 
+def _summarized() -> list[str]:
+    """The runs :func:`training_summary` shows, each once, a run after the runs it continues."""
+    names: list[str] = []
+    for pattern in SHIPPED_RUNS.values():
+        for scale in runs.SCALES:
+            for r in runs.selected([pattern.format(scale)]):
+                if r.name not in names:
+                    names.append(r.name)
+        if pattern == SHIPPED_RUNS[POLICY]:
+            names += [r.name for r in runs.RUNS.values() if r.group == "paper-budget"]
+    return names
+
+
 def training_summary(checkpoints: Path) -> str:
-    """One line per shipped checkpoint of each policy and scale (the paper policy, at the paper's budget, the
-    extended policy, and the DAgger policy with the DAgger stages it continues): iterations, phases, training
+    """One line per checkpoint of each learned policy's shipped runs (:data:`~mrta.replication.methods.SHIPPED_RUNS`)
+    and of the runs they continue, with the paper policy's at the paper's budget: iterations, phases, training
     time."""
     lines = []
-    every = [f"{m}x{n}" for m, n in paper.SCALES]
-    kinds = (("paper policy", "{}", every), ("paper policy at the paper's budget (ours)", "paper-budget/{}", every),
-             ("extended policy (ours)", "extended/{}", every), ("DAgger stage, no noise (ours)", "dagger/{}", every),
-             ("DAgger stage from the 20x20 DAgger policy, no noise (ours)", "dagger/{}-from-20x20",
-              runs.DAGGER_RELABELLED_SCALES),
-             ("DAgger policy then PPO (ours)", "dagger/{}-ppo", every))  # fmt: skip
-    for kind, pattern, scales in kinds:
-        for scale in scales:
-            name = pattern.format(scale)
-            if name not in runs.RUNS:
-                continue
-            run, path = runs.run(name), checkpoint_path(name, checkpoints)
-            if not log_path(path).exists():
-                lines.append(f"- {kind} {scale}: no checkpoint")
-                continue
-            log = read_log(path)
-            hours = log["time/seconds"].sum() / 3600
-            phases = log["train/phase"].value_counts()
-            spent = ", ".join(f"{p} {phases[p]}" for p in ("imitation", "reinforce", "ppo") if p in phases)
-            planned = run.config.iterations
-            done = f"{len(log)} iterations" if len(log) >= planned else f"{len(log)} of {planned} iterations"
-            config = config_path(path)
-            start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
-            lines.append(
-                f"- {kind} {scale}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
-                f"REINFORCE), {hours:.2f} h on this machine's CPU"
-                + (f" after starting from {start}" if start else "")
-                + f", best greedy validation {log['validation/average_completion'].min():.0f}"
-                + (" (without noise)" if run.config.model.noise_std == 0 else "")
-            )
+    for name in _summarized():
+        run, path = runs.run(name), checkpoint_path(name, checkpoints)
+        kind = "paper policy at the paper's budget (ours)" if run.group == "paper-budget" else label(run.method)
+        if not log_path(path).exists():
+            lines.append(f"- {kind} {run.scale}: no checkpoint")
+            continue
+        log = read_log(path)
+        hours = log["time/seconds"].sum() / 3600
+        phases = log["train/phase"].value_counts()
+        spent = ", ".join(f"{p} {phases[p]}" for p in ("imitation", "reinforce", "ppo") if p in phases)
+        planned = run.config.iterations
+        done = f"{len(log)} iterations" if len(log) >= planned else f"{len(log)} of {planned} iterations"
+        config = config_path(path)
+        start = json.loads(config.read_text()).get("init_from", "") if config.exists() else ""
+        lines.append(
+            f"- {kind} {run.scale}: {done} ({spent}; the paper: {paper.TRAINING_ITERATIONS} "
+            f"REINFORCE), {hours:.2f} h on this machine's CPU"
+            + (f" after starting from {start}" if start else "")
+            + f", best greedy validation {log['validation/average_completion'].min():.0f}"
+            + (" (without noise)" if run.config.model.noise_std == 0 else "")
+        )
     return "\n".join(lines)
 
 

@@ -43,14 +43,15 @@ def test_the_results_page_says_which_files_a_run_did_not_make(tmp_path, monkeypa
 
 
 def test_the_training_summary_names_every_stage_of_the_shipped_dagger_policies(tmp_path):
-    from mrta.replication import runs
+    from mrta.replication import methods, runs
 
     summary = report.training_summary(in_repository(runs.CHECKPOINTS))
-    stages = [line for line in summary.splitlines() if "DAgger stage" in line]
-    assert any(" 5x5: " in line for line in stages)  # the 5x5 stage the curriculum starts from
-    assert all(any(f" {s}: " in line and "20x20 DAgger policy" in line for line in stages)
-               for s in runs.DAGGER_RELABELLED_SCALES)  # fmt: skip
-    assert not any("5x5" in line and "20x20 DAgger policy" in line for line in stages)  # a probe, not shipped
+    stage, relabelled = runs.run("dagger/5x5"), runs.run("dagger/10x10-from-20x20")
+    assert f"{methods.label(stage.method)} 5x5: " in summary  # the 5x5 stage the curriculum starts from
+    assert f"{methods.label(relabelled.method)} 10x10: " in summary  # the 10x10 policy's own DAgger stage
+    assert f"{methods.label(relabelled.method)} 5x5: " not in summary  # dagger/5x5-from-20x20: no policy continues it
+    for scale in runs.SCALES:
+        assert f"DAgger policy (ours) {scale}: " in summary
     assert report.training_summary(tmp_path).count("no checkpoint") == summary.count("\n") + 1
 
 

@@ -43,7 +43,7 @@ REFERENCES = ("srpt", SEARCH)
 
 def scales(root: str | os.PathLike = runs.CHECKPOINTS) -> list[str]:
     """The scales with a DAgger checkpoint (any run of the ``dagger`` group) under ``root``."""
-    return [s for s in runs.SCALES if any(label != EXTENDED for label in shipped(s, root))]
+    return [s for s in runs.SCALES if any(key != EXTENDED for key in shipped(s, root))]
 
 
 def compared_runs(scale: str) -> list[runs.Run]:
@@ -79,7 +79,7 @@ def methods(scale: str, root: str | os.PathLike, noisy: bool, search: bool, deep
             out[TEACHER] = TEACHER
     if deep:
         out[DEEP] = DEEP
-    out |= {label: PolicySchedulerFactory(path, name=label) for label, (_, path) in shipped(scale, root).items()}
+    out |= {key: PolicySchedulerFactory(path, name=key) for key, (_, path) in shipped(scale, root).items()}
     return out
 
 
@@ -104,12 +104,12 @@ def run_test_sets(
         m, n = parse_scale(scale)
         chosen = methods(scale, root, noisy, scale in search_scales, scale in deep_scales)
         test_set = instance_set("test", m, n, size=instances)
-        reused = {label: [r for r in known if (r.method, r.robots, r.groups) == (label, m, n)] for label in chosen}
-        reused = {label: found for label, found in reused.items() if len(found) == instances}
-        run = {label: method for label, method in chosen.items() if label not in reused}
+        reused = {key: [r for r in known if (r.method, r.robots, r.groups) == (key, m, n)] for key in chosen}
+        reused = {key: found for key, found in reused.items() if len(found) == instances}
+        run = {key: method for key, method in chosen.items() if key not in reused}
         evaluated = evaluate(run, test_set, model, workers=workers) if run else []
-        rows += [r for label in chosen for r in (reused[label] if label in reused else
-                                                  [e for e in evaluated if e.method == label])]  # fmt: skip
+        rows += [r for key in chosen for r in (reused[key] if key in reused else
+                                                [e for e in evaluated if e.method == key])]  # fmt: skip
         if scale in clairvoyant_scales:
             rows += evaluate_clairvoyant(test_set, model, workers=workers)
     return rows
@@ -240,9 +240,9 @@ def comparison(rows: Sequence[EpisodeRecord], setting: str, references: Sequence
 
 
 def checkpoints_text(scale_names: Sequence[str], root: str | os.PathLike = runs.CHECKPOINTS) -> str:
-    """Each learned method's checkpoint in words (:func:`mrta.replication.describe`), scale by scale."""
+    """Each learned method's checkpoint in words (:func:`mrta.replication.checkpoints.describe`), scale by scale."""
     parts = [
-        f"{label} {describe(name, root)}" for scale in scale_names for label, (name, _) in shipped(scale, root).items()
+        f"{key} {describe(name, root)}" for scale in scale_names for key, (name, _) in shipped(scale, root).items()
     ]
     return "; ".join(parts)
 
