@@ -172,39 +172,33 @@ class RandomScheduler(schedulers.RandomScheduler):
         return Assign(int(executable[self._rng.integers(len(executable))]), obs.num_free)
 
 
-def _pilot_trials(pilot, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
-    """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in a copy of
-    ``env`` and ``pilot`` decides every later step, one Python step at a time."""
-    costs = []
-    for action in actions:
-        trial = copy.deepcopy(env)  # a fresh copy of the state, its random draws included
-        state, _, done, _, _ = trial.step(action)
-        while not done:
-            state, _, done, _, _ = trial.step(pilot.act(state))
-        costs.append(float(trial.group_completion[unfinished].sum()))
-    return costs
-
-
-class Rollout(schedulers.Rollout):
-    """:class:`mrta.schedulers.Rollout`'s candidates, from this module's rule, each rolled out on
-    :class:`~mrta.reference.sim.ReferenceEnv`."""
+class _ReferenceRollouts:
+    """A search of :mod:`mrta.schedulers` over this module's rule, its rollouts on
+    :class:`~mrta.reference.sim.ReferenceEnv`, one Python step at a time."""
 
     rule_class = ShortestRemainingWork
     env_class = ReferenceEnv
 
     def trials(self, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
-        return _pilot_trials(self.pilot, env, actions, unfinished)
+        """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in a copy
+        of ``env`` and the rule decides every later step."""
+        costs = []
+        for action in actions:
+            trial = copy.deepcopy(env)  # a fresh copy of the state, its random draws included
+            state, _, done, _, _ = trial.step(action)
+            while not done:
+                state, _, done, _, _ = trial.step(self.pilot.act(state))
+            costs.append(float(trial.group_completion[unfinished].sum()))
+        return costs
 
 
-class NominalRollout(Rollout, schedulers.NominalRollout):
+class Rollout(_ReferenceRollouts, schedulers.Rollout):
     pass
 
 
-class Lookahead(schedulers.Lookahead):
-    """:class:`mrta.schedulers.Lookahead` over this module's rule, on :class:`~mrta.reference.sim.ReferenceEnv`."""
+class NominalRollout(_ReferenceRollouts, schedulers.NominalRollout):
+    pass
 
-    rule_class = ShortestRemainingWork
-    env_class = ReferenceEnv
 
-    def trials(self, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
-        return _pilot_trials(self.pilot, env, actions, unfinished)
+class Lookahead(_ReferenceRollouts, schedulers.Lookahead):
+    pass

@@ -18,6 +18,14 @@ from pathlib import Path
 from mrta.files import atomic_write_text
 
 FIGURE = ("png", "svg")
+VERDICT_NOTEBOOK = "10_verdict"
+"""The notebook that judges the claims and renders the results pages, last."""
+
+
+def _matches(pattern: str, name: str) -> bool:
+    """Whether file ``name`` is one of ``pattern``'s (its ``{scale}`` and ``{setting}`` fields filled in)."""
+    regex = re.escape(pattern).replace(r"\{scale\}", r"\d+x\d+").replace(r"\{setting\}", r"[a-z_]+")
+    return re.fullmatch(regex, name) is not None
 
 
 @dataclass(frozen=True)
@@ -35,8 +43,7 @@ class Artifact:
     """For a table: the figure shown beside it there."""
 
     def matches(self, name: str) -> bool:
-        pattern = re.escape(self.name).replace(r"\{scale\}", r"\d+x\d+").replace(r"\{setting\}", r"[a-z_]+")
-        return re.fullmatch(pattern, name) is not None
+        return _matches(self.name, name)
 
 
 def _figure(stem: str, notebook: str, what: str) -> list[Artifact]:
@@ -169,9 +176,14 @@ def read_path(out_dir: str | os.PathLike, notebook: str, name: str) -> Path:
     """Where ``notebook`` reads result file ``name`` under ``out_dir``; refused unless the manifest lists the file
     among its reads."""
     artifact(name)
-    if not any(Artifact(r, "", "").matches(name) for r in READS.get(notebook, ())):
+    if not any(_matches(r, name) for r in READS.get(notebook, ())):
         raise ManifestError(f"{name}: not among {notebook}'s reads (mrta/replication/artifacts.py)")
     return Path(out_dir) / name
+
+
+def verdict_path(results: str | os.PathLike, name: str) -> Path:
+    """Where the verdict (:mod:`.claims`, :mod:`.report`) reads result file ``name`` (:func:`read_path`)."""
+    return read_path(results, VERDICT_NOTEBOOK, name)
 
 
 def publish(out_dir: str | os.PathLike, notebook: str, name: str, text: str) -> Path:
@@ -210,7 +222,7 @@ def found(results: Path, name: str) -> list[Path]:
     entry = artifact(name)
     if "{" not in entry.name:
         return [results / name] if (results / name).exists() else []
-    return sorted(p for p in results.iterdir() if entry.matches(p.name) and entry.name.endswith(p.suffix))
+    return sorted(p for p in results.iterdir() if entry.matches(p.name))
 
 
 def writers(notebook: str) -> list[str]:

@@ -7,8 +7,8 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-from mrta.replication.methods import SHIPPED_RUNS, scale_name
-from mrta.replication.runs import CHECKPOINTS, RUNS, Run, run, selected
+from mrta.replication.methods import scale_name
+from mrta.replication.runs import CHECKPOINTS, RUNS, Run, run, run_of, selected
 from mrta.training.config import TrainConfig
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -48,13 +48,13 @@ def table1_runs(scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int
 
 
 def policy_checkpoints(policy: str, scales, root: str | os.PathLike = CHECKPOINTS) -> dict[tuple[int, int], Path]:
-    """The shipped checkpoint of learned method ``policy`` (:data:`~mrta.replication.methods.SHIPPED_RUNS`) at each
+    """The shipped checkpoint of learned method ``policy`` (:func:`~mrta.replication.runs.run_of`) at each
     scale under ``root``, or of Table I's "Ours" for ``table1`` (:func:`table1_runs`); a missing one is a
     ``FileNotFoundError`` naming it (a table never loses its policy column silently)."""
     if policy == "table1":
         names = table1_runs(scales, root)
     else:
-        names = {scale: SHIPPED_RUNS[policy].format(scale_name(scale)) for scale in scales}
+        names = {scale: run_of(policy, scale_name(scale)).name for scale in scales}
     out = {scale: checkpoint_path(name, root) for scale, name in names.items()}
     missing = [str(p) for p in out.values() if not p.exists()]
     if missing:

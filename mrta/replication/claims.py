@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mrta.replication import paper
-from mrta.replication.artifacts import read_path
+from mrta.replication.artifacts import verdict_path as _read
 from mrta.replication.methods import (
     CLAIRVOYANT,
     DAGGER,
@@ -354,8 +354,3 @@ def claims(results: Path) -> list[Claim]:
         claim_c3(read_table(_read(results, "table2.csv"))),
         claim_c4(read_table(_read(results, "figure4.csv"))),
     ]
-
-
-def _read(results: Path, name: str) -> Path:
-    """The verdict's result file ``name`` (declared among its reads in the manifest)."""
-    return read_path(results, "10_verdict", name)

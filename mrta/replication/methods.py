@@ -55,8 +55,8 @@ LABELS: dict[str, str] = {
 NAMES: dict[str, str] = {POLICY: "paper policy", EXTENDED: "extended policy", DAGGER: "DAgger policy"}
 """The learned policies' names inside a sentence."""
 
-SHIPPED_RUNS: dict[str, str] = {POLICY: "{}", EXTENDED: "extended/{}", DAGGER: "dagger/{}-ppo"}
-"""Each learned policy's shipped run at a scale (``{}``), as every table uses it."""
+LEARNED: tuple[str, ...] = (POLICY, EXTENDED, DAGGER)
+"""The learned policies; each one's shipped run at a scale is the registry's (:func:`mrta.replication.runs.run_of`)."""
 
 COLOURS: dict[str, str] = {
     "random": "C0",
@@ -77,13 +77,12 @@ COLOURS: dict[str, str] = {
 """One colour per method in every figure; any other method is drawn black."""
 
 
-def _run_labels() -> dict[str, str]:
-    return {r.method: r.label for r in runs.RUNS.values() if r.method and r.label}
+_RUN_LABELS = {r.method: r.label for r in runs.RUNS.values() if r.method and r.label}
 
 
 def label(method: str) -> str:
     """``method``'s label (:data:`LABELS`, else its run's in the registry, else the key itself)."""
-    return LABELS.get(method) or _run_labels().get(method, method)
+    return LABELS.get(method) or _RUN_LABELS.get(method, method)
 
 
 def labels(methods: Iterable[str]) -> dict[str, str]:

@@ -12,18 +12,14 @@ import re
 from pathlib import Path
 
 from mrta.replication import paper, runs
-from mrta.replication.artifacts import found, read_path, sections
+from mrta.replication.artifacts import VERDICT_NOTEBOOK, found, sections
+from mrta.replication.artifacts import verdict_path as _read
 from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.claims import claims, gap_summary, our_claims, seed_summary
-from mrta.replication.methods import DAGGER, EXTENDED, POLICY, SEARCH, SHIPPED_RUNS, label, scale_name
+from mrta.replication.methods import DAGGER, EXTENDED, LEARNED, POLICY, SEARCH, label, scale_name
 from mrta.stats import markdown as table_markdown
 from mrta.stats import read_episodes, read_table, relative_difference, summarize
 from mrta.training.checkpoint import config_path, log_path, read_log
-
-
-def _read(results: Path, name: str) -> Path:
-    """The verdict's result file ``name`` (declared among its reads in the manifest)."""
-    return read_path(results, VERDICT_NOTEBOOK, name)
 
 
 def provenance(notebook: str, made_by: str, **parameters: object) -> str:
@@ -53,18 +49,18 @@ def calibration_summary(results: Path) -> str:
 def _summarized() -> list[str]:
     """The runs :func:`training_summary` shows, each once, a run after the runs it continues."""
     names: list[str] = []
-    for pattern in SHIPPED_RUNS.values():
+    for method in LEARNED:
         for scale in runs.SCALES:
-            for r in runs.selected([pattern.format(scale)]):
+            for r in runs.selected([runs.run_of(method, scale).name]):
                 if r.name not in names:
                     names.append(r.name)
-        if pattern == SHIPPED_RUNS[POLICY]:
+        if method == POLICY:
             names += [r.name for r in runs.RUNS.values() if r.group == "paper-budget"]
     return names
 
 
 def training_summary(checkpoints: Path) -> str:
-    """One line per checkpoint of each learned policy's shipped runs (:data:`~mrta.replication.methods.SHIPPED_RUNS`)
+    """One line per checkpoint of each learned policy's shipped runs (:func:`~mrta.replication.runs.run_of`)
     and of the runs they continue, with the paper policy's at the paper's budget: iterations, phases, training
     time."""
     lines = []
@@ -90,10 +86,6 @@ def training_summary(checkpoints: Path) -> str:
             + (" (without noise)" if run.config.model.noise_std == 0 else "")
         )
     return "\n".join(lines)
-
-
-VERDICT_NOTEBOOK = "10_verdict"
-"""The notebook that renders these pages, last: its own time is not yet known when it writes them."""
 
 
 def notebook_times(results: Path) -> str:

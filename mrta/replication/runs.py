@@ -321,6 +321,18 @@ def run(name: str) -> Run:
     return RUNS[key]
 
 
+_STANDING = {(r.method, r.scale): r for r in RUNS.values() if r.method and r.status == "shipped"}
+
+
+def run_of(method: str, scale: str) -> Run:
+    """The shipped run that stands as ``method`` at ``scale`` (:attr:`Run.method`): a learned policy's checkpoint
+    there, as every table uses it; a ``KeyError`` if there is none."""
+    try:
+        return _STANDING[(method, scale)]
+    except KeyError:
+        raise KeyError(f"no shipped run stands as {method!r} at {scale}") from None
+
+
 def selected(names: list[str]) -> list[Run]:
     """The runs of the given groups (their shipped runs) or names (probes too), each after the run it continues
     (which is included, as training it is needed first): the order in which they are trained."""

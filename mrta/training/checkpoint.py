@@ -209,17 +209,12 @@ def _with_later_settings(config: dict, version: int) -> dict:
     """``config`` with the settings added after its file was written: for version 2 the values its network and
     update had (:data:`VERSION_2_DEFAULTS`), and any setting newer than :data:`VERSION_3_FIELDS` at its default
     (:func:`~mrta.training.config.with_defaults`; a version-3 setting it lacks stays missing, an error)."""
-    from mrta.nn.policy import PolicyConfig
     from mrta.training.config import with_defaults
 
     if version == 2:
         config = {**VERSION_2_DEFAULTS["config"], **config}
         config["policy"] = {**VERSION_2_DEFAULTS["policy"], **config["policy"]}
-    required = {
-        section: [f.name for f in fields(known) if f.name in VERSION_3_FIELDS[section]]
-        for section, known in (("config", TrainConfig), ("policy", PolicyConfig))
-    }
-    return with_defaults(config, required)
+    return with_defaults(config, VERSION_3_FIELDS)
 
 
 def _check_log(log: object, iteration: int, path: str | Path) -> None:

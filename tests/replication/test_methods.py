@@ -7,7 +7,7 @@ from mrta.schedulers import SCHEDULERS
 
 
 def test_every_scheduler_and_learned_policy_has_one_label():
-    for name in [*SCHEDULERS, *methods.SHIPPED_RUNS]:
+    for name in [*SCHEDULERS, *methods.LEARNED]:
         assert methods.label(name) != name, name
     labels = [methods.label(m) for m in methods.LABELS]
     assert len(labels) == len(set(labels))
@@ -19,10 +19,14 @@ def test_a_dagger_run_s_method_takes_its_label_from_the_registry():
     assert methods.label("unknown") == "unknown" and methods.colour("unknown") == "black"
 
 
-def test_each_learned_method_s_shipped_run_is_in_the_registry():
-    for method, pattern in methods.SHIPPED_RUNS.items():
+def test_each_learned_method_has_one_shipped_run_at_each_scale():
+    names = {"policy": "{}", "extended": "extended/{}", "dagger": "dagger/{}-ppo"}
+    for method in methods.LEARNED:
         for scale in runs.SCALES:
-            assert runs.run(pattern.format(scale)).method == method
+            standing = [r for r in runs.RUNS.values() if (r.method, r.scale, r.status) == (method, scale, "shipped")]
+            assert standing == [runs.run_of(method, scale)] and standing[0].name == names[method].format(scale)
+    with pytest.raises(KeyError, match="no shipped run stands as 'dagger' at 3x3"):
+        runs.run_of("dagger", "3x3")
 
 
 def test_scales_are_spelled_one_way():

@@ -21,7 +21,7 @@ from mrta.evaluate import EpisodeRecord
 from mrta.replication import runs
 from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.experiments.ablation import beside_classical, best_classical, versus_text
-from mrta.replication.methods import DAGGER, EXTENDED, POLICY, SHIPPED_RUNS
+from mrta.replication.methods import DAGGER, EXTENDED, POLICY
 from mrta.stats import markdown as table_markdown
 from mrta.stats import mean_ci, paired_difference, summarize
 from mrta.training.logs import run_cost
@@ -34,7 +34,7 @@ _FOLDER = {POLICY: "paper", EXTENDED: "extended", DAGGER: "dagger"}
 def run_name(policy: str, seed: int, scale: str) -> str:
     """The shipped run of ``policy`` trained with ``seed`` at ``scale`` (:mod:`mrta.replication.runs`)."""
     if seed == 0:
-        return SHIPPED_RUNS[policy].format(scale)
+        return runs.run_of(policy, scale).name
     return f"seeds/{_FOLDER[policy]}/{scale}-seed{seed}"
 
 
