@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples reproduce lab clean FORCE
+.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples exact reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -66,6 +66,11 @@ train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contri
 
 search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates under noise (results/search_samples_episodes.csv; resumable)
 	$(BIN)/python -m mrta.replication.experiments.search_samples
+
+EXACT_SCALES ?= 3x3 4x4 5x5 10x10
+EXACT_LIMIT  ?= 20
+exact: $(STAMP) ## Exact schedules and bounds, noise-free, of the test sets at EXACT_SCALES into results/exact (CP-SAT; hours; resumable)
+	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) --time-limit $(EXACT_LIMIT)
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

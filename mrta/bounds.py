@@ -234,13 +234,15 @@ def cpsat_bound(
     workers: int = 1,
     seed: int = 0,
     deterministic: bool = True,
+    interleave: bool = False,
 ) -> Bound:
     """CP-SAT on the relaxation (module docstring).
 
     ``time_limit`` is in CP-SAT's *deterministic* seconds when ``deterministic`` (the
     default: the same bound on every machine for one worker; a deterministic second is
     several wall seconds here), else in wall seconds. ``workers`` is CP-SAT's number of
-    search workers."""
+    search workers; ``interleave`` runs them interleaved in one thread, which keeps a portfolio of workers
+    deterministic."""
     from ortools.sat.python import cp_model
 
     started = time.perf_counter()
@@ -320,6 +322,7 @@ def cpsat_bound(
     else:
         solver.parameters.max_time_in_seconds = time_limit
     solver.parameters.num_workers = int(workers)
+    solver.parameters.interleave_search = bool(interleave)
     solver.parameters.random_seed = seed
     code = _interruptible_solve(solver, cp)
     if code == cp_model.OPTIMAL:

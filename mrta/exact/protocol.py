@@ -1,0 +1,97 @@
+"""The exact-schedule benchmark: fixed instance sets, one settings record, one resumable file per scale.
+
+``python -m mrta.exact solve 3x3 --out results/exact`` solves the test instances of a scale noise-free under the
+protocol of :mod:`mrta.exact.solve` and writes ``results/exact/3x3.json`` after every instance (atomically), so an
+interrupted run resumes where it stopped; a file written under other settings is refused, never mixed with.
+
+The instance sets are the project's test sets (:func:`mrta.generate.instance_set`, seeds in
+:mod:`mrta.generate`): 50 instances at 3x3, 4x4 and 5x5, and the first 10 at 10x10.
+
+The file (``"format": "mrta-exact"``, version 1): ``settings`` (:class:`SolverSettings`, the model's
+``decision_interval`` among the execution model's fields), ``scale`` and ``instances``, one record per instance:
+``instance`` (its index in the test set), ``tasks``, ``status`` (``optimal``, ``feasible``, ``unknown``),
+``objective`` (the best schedule's average group completion time, replayed in the simulator), ``bound`` (the best
+lower bound), ``exact_bound``, ``relaxation_bound``, ``closed_form``, ``seconds`` (wall), ``solver_status``,
+``replayed``, ``source`` (where the best schedule came from) and ``schedule`` (its assignments: tick, task, robots,
+origins), which :func:`mrta.exact.replay.replay` plays back.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+
+from mrta.exact.replay import Assignment
+from mrta.exact.solve import ExactResult, SolverSettings, solve
+from mrta.execution import ExecutionModel, model_to_dict
+from mrta.files import atomic_write_text, read_bounded
+from mrta.generate import instance_set, parse_scale
+
+FORMAT, VERSION = "mrta-exact", 1
+SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
+"""Each scale of the benchmark and how many of its test instances it solves."""
+
+
+def record(index: int, tasks: int, result: ExactResult) -> dict:
+    out = asdict(result)
+    out["schedule"] = [a.to_dict() for a in result.schedule]
+    return {"instance": index, "tasks": tasks, **out}
+
+
+def result_of(data: dict) -> ExactResult:
+    fields = {k: v for k, v in data.items() if k not in ("instance", "tasks")}
+    fields["schedule"] = tuple(Assignment.from_dict(a) for a in data["schedule"])
+    return ExactResult(**fields)
+
+
+def header(scale: str, settings: SolverSettings, model: ExecutionModel) -> dict:
+    return {"format": FORMAT, "version": VERSION, "scale": scale,
+            "settings": {**settings.to_dict(), "model": model_to_dict(model)}}  # fmt: skip
+
+
+def load(path: str | Path) -> dict:
+    """A benchmark file, checked (one line naming the file and the problem otherwise)."""
+    try:
+        data = json.loads(read_bounded(path, 64 * 2**20))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable exact-schedule file ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("version") != VERSION:
+        raise ValueError(f"{path}: not an {FORMAT} file of version {VERSION}")
+    if not isinstance(data.get("instances"), list):
+        raise ValueError(f"{path}: no list of instances")
+    return data
+
+
+def solve_set(
+    scale: str,
+    out_dir: str | Path,
+    settings: SolverSettings = SolverSettings(),
+    model: ExecutionModel | None = None,
+    count: int | None = None,
+    progress: Callable[[str], None] = print,
+) -> Path:
+    """Solve the first ``count`` (default :data:`SETS`) test instances of ``scale``, resuming ``out_dir/SCALE.json``."""
+    robots, groups = parse_scale(scale)
+    model = (model if model is not None else ExecutionModel()).nominal()
+    count = SETS.get(scale, 10) if count is None else count
+    path = Path(out_dir) / f"{scale}.json"
+    head = header(scale, settings, model)
+    data = {**head, "instances": []}
+    if path.exists():
+        data = load(path)
+        if {k: data.get(k) for k in head} != head:
+            raise ValueError(f"{path}: written under other settings ({data.get('settings')}); move it away to "
+                             "solve again")  # fmt: skip
+    done = {int(r["instance"]) for r in data["instances"]}
+    for index, instance in enumerate(instance_set("test", robots, groups, count)):
+        if index in done:
+            continue
+        result = solve(instance, model, settings)
+        data["instances"].append(record(index, instance.num_tasks, result))
+        data["instances"].sort(key=lambda r: r["instance"])
+        atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+        progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
+                 f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.seconds:.0f} s")  # fmt: skip
+    return path
