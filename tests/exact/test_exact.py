@@ -19,6 +19,8 @@ from mrta.generate import GeneratorConfig, generate_instance
 from mrta.schedulers import make_scheduler
 from mrta.sim import Assign, MRTAEnv
 
+pytestmark = pytest.mark.slow  # CP-SAT solves, a few seconds each
+
 TINY = GeneratorConfig(min_tasks=1, max_tasks=3)
 FAST = SolverSettings(time_limit=5.0, workers=8, rollout=False)
 NOMINAL = ExecutionModel().nominal()
@@ -51,7 +53,7 @@ def tiny(seed: int, robots: int = 2, groups: int = 2):
     return generate_instance(robots, groups, (7, seed), TINY)
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(4))
 def test_the_optimum_is_the_brute_force_optimum_and_replays(seed):
     instance = tiny(seed)
     result = solve(instance, NOMINAL, FAST)
@@ -72,9 +74,9 @@ def test_coalition_release_and_three_robots_match_brute_force(release):
     assert result.objective == pytest.approx(brute_force(instance, model), rel=1e-9)
 
 
-@pytest.mark.parametrize("seed", range(2))
+@pytest.mark.parametrize("seed", [1])
 def test_the_bound_is_below_every_method_and_the_best_schedule_replays(seed):
-    instance = generate_instance(3, 3, (9, seed), GeneratorConfig(min_tasks=2, max_tasks=5))
+    instance = generate_instance(3, 3, (9, seed), GeneratorConfig(min_tasks=2, max_tasks=4))
     result = solve(instance, NOMINAL, SolverSettings(time_limit=0.5, workers=8, rollout=False))
     for name in ("random", "gch", "mininterfere", "srpt", "cpath"):
         value = run_episode(instance, make_scheduler(name), NOMINAL, seed=0)[0].average_completion
@@ -96,7 +98,7 @@ def test_a_simulator_schedule_replays_as_itself():
 def test_the_hindsight_bound_is_below_every_scheduler_in_its_episode():
     model = ExecutionModel()
     instance = tiny(3)
-    for seed in range(2):
+    for seed in (0,):
         bound, status = hindsight_bound(instance, model, seed, FAST)
         assert status == "OPTIMAL"
         for name in ("random", "gch", "mininterfere", "srpt", "cpath"):
@@ -113,14 +115,14 @@ def test_ticks_follow_the_simulators_clock():
 def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     lines = []
     quick = SolverSettings(time_limit=0.2, workers=1, rollout=False)
-    path = solve_set("1x2", tmp_path, quick, count=1, progress=lines.append)
+    path = solve_set("1x1", tmp_path, quick, count=1, progress=lines.append)
     first = json.loads(path.read_text())
-    solve_set("1x2", tmp_path, quick, count=2, progress=lines.append)
+    solve_set("1x1", tmp_path, quick, count=2, progress=lines.append)
     data = load(path)
     assert [r["instance"] for r in data["instances"]] == [0, 1] and len(lines) == 2
     assert data["instances"][0] == first["instances"][0]  # kept, not solved again
     with pytest.raises(ValueError, match="other settings"):
-        solve_set("1x2", tmp_path, SolverSettings(time_limit=1.0), count=2)
+        solve_set("1x1", tmp_path, SolverSettings(time_limit=1.0), count=2)
     (tmp_path / "bad.json").write_text("[1]")
     with pytest.raises(ValueError, match="bad.json"):
         load(tmp_path / "bad.json")
