@@ -40,6 +40,7 @@ from itertools import product
 
 import numpy as np
 
+from mrta.core.events import next_tick
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -49,17 +50,13 @@ SCALE = 1000
 SAME, DEPOT, OTHER = 0, 1, 2
 """A robot's class at a task: where it travels from (the task's group, the depot, another group)."""
 CLASSES = (SAME, DEPOT, OTHER)
-_RESOLUTION = 1e-12  # the simulator's clock resolution (mrta.core.events.CLOCK_RESOLUTION)
 
 
 def ticks_until(offset: float, interval: float) -> int:
     """Whole ticks from an assignment tick until the first tick at or after ``offset`` time units later, as the
-    simulator's clock rounds (a time within its resolution of a tick is that tick)."""
-    periods = offset / interval
-    nearest = round(periods)
-    if abs(offset - nearest * interval) <= _RESOLUTION * max(offset, 1.0):
-        return int(nearest)
-    return int(math.ceil(periods))
+    simulator's clock rounds (:func:`mrta.core.events.next_tick`: a time within its resolution of a tick is that
+    tick)."""
+    return int(round(next_tick(offset, interval) / interval))
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,18 +80,12 @@ class Durations:
     def realized(cls, instance: Instance, model: ExecutionModel, seed: int) -> Durations:
         """The times episode ``seed`` draws (its hidden congestion and noise, as :meth:`MRTAEnv.reset` draws
         them): what no scheduler knows in advance, and the hindsight bound does."""
+        from mrta.core.build import noise_table
         from mrta.sim import MRTAEnv
 
         env = MRTAEnv(instance, model, record_schedule=False)
         env.reset(seed=seed)
-        mean, uniforms = env._static.mean, env._uniforms
-        m = instance.num_robots
-        times = np.full((instance.num_tasks, m, m), np.nan)
-        for t in range(instance.num_tasks):
-            for k in range(1, m + 1):
-                if 0.0 < mean[t, k - 1] < math.inf:
-                    times[t, k - 1, :k] = model.robot_times(float(mean[t, k - 1]), uniforms[t, :k])
-        return cls(times)
+        return cls(noise_table(model, env._static.mean, env._uniforms))
 
     @property
     def equal_slots(self) -> bool:
@@ -130,8 +121,6 @@ class EpisodeModel:
     ``u + 1``)."""
     completion: list = field(default_factory=list)
     """Per group, its completion time scaled by :data:`SCALE`, rounded down."""
-    exact: bool = True
-    """Whether the model is exact but for the choice of robots (the noise-free case)."""
 
 
 def _ancestors(instance: Instance) -> list[set[int]]:
@@ -185,11 +174,13 @@ def build_model(
     horizon = int(math.floor(float(slack.max()) / interval + 1e-9))
     earliest = earliest_ticks(instance, model, durations)
     ancestors = _ancestors(instance)
-    unit = SCALE * interval  # scaled time units per tick; whole for the project's intervals
-    tick_unit = math.floor(unit + 1e-9)
+    tick_unit = math.floor(SCALE * interval + 1e-9)  # scaled time units per tick; whole for the project's intervals
+    # Per task, its longest possible part (the farthest travel, the slowest slot): what bounds its ticks.
+    longest = [max(travel) + float(np.nanmax(times[u])) for u in range(n_tasks)]
+    last_tick = [horizon + ticks_until(longest[u], interval) for u in range(n_tasks)]
 
     cp = cp_model.CpModel()
-    em = EpisodeModel(instance, model, durations, horizon, cp, exact=exact)
+    em = EpisodeModel(instance, model, durations, horizon, cp)
     sizes = [durations.sizes(u) for u in range(n_tasks)]
 
     # --- per task: tick, size, members, completion ----------------------------------------------------------------
@@ -203,16 +194,13 @@ def build_model(
         em.start.append(s)
         em.size.append(y)
         em.member.append(x)
-        longest = max(travel) + float(np.nanmax(times[u]))
-        ready_tick.append(cp.new_int_var(0, horizon + ticks_until(longest, interval), f"P{u}"))
-        end_scaled.append(cp.new_int_var(0, tick_unit * horizon + math.floor(SCALE * longest) + 1, f"E{u}"))
+        ready_tick.append(cp.new_int_var(0, last_tick[u], f"P{u}"))
+        end_scaled.append(cp.new_int_var(0, tick_unit * horizon + math.floor(SCALE * longest[u]) + 1, f"E{u}"))
 
     # --- per robot: a route from the depot --------------------------------------------------------------------------
     arriving = [[{c: [] for c in CLASSES} for _ in range(n_robots)] for _ in range(n_tasks)]
     for r in range(n_robots):
-        arcs = {}
-        idle_robot = cp.new_bool_var(f"unused{r}")
-        arcs[(0, 0)] = idle_robot
+        arcs = {(0, 0): cp.new_bool_var(f"unused{r}")}
         for u in range(n_tasks):
             arcs[(u + 1, u + 1)] = em.member[u][r].Not()
             lit = cp.new_bool_var(f"a{r}_d_{u}")
@@ -244,9 +232,8 @@ def build_model(
                 cp.add(lits[c] == sum(arriving[u][r][c]))
             cp.add(sum(lits.values()) == em.member[u][r])
             cls.append(lits)
-        longest = max(travel) + float(np.nanmax(times[u]))
         for r in range(n_robots):
-            free_tick[u][r] = cp.new_int_var(0, horizon + ticks_until(longest, interval), f"F{u}_{r}")
+            free_tick[u][r] = cp.new_int_var(0, last_tick[u], f"F{u}_{r}")
         if exact:
             # The largest class among the members decides the completion.
             top = {c: cp.new_bool_var(f"m{u}_{c}") for c in CLASSES}
@@ -284,8 +271,7 @@ def build_model(
     for r in range(n_robots):
         parts = []
         for u in range(n_tasks):
-            length = cp.new_int_var(1, horizon + 1 + ticks_until(max(travel) + float(np.nanmax(times[u])), interval),
-                                    f"l{u}_{r}")  # fmt: skip
+            length = cp.new_int_var(1, last_tick[u] + 1, f"l{u}_{r}")
             cp.add(length == free_tick[u][r] - em.start[u]).only_enforce_if(em.member[u][r])
             parts.append(cp.new_optional_interval_var(em.start[u], length, free_tick[u][r], em.member[u][r],
                                                       f"part{u}_{r}"))  # fmt: skip

@@ -69,13 +69,15 @@ class ExactResult:
         return (self.objective - self.bound) / self.objective
 
 
-def incumbents(instance: Instance, model: ExecutionModel, rollout: bool = True) -> dict[str, EpisodeResult]:
-    """The noise-free schedules of the compiled rules (and of the rollout search), by method."""
+def incumbents(
+    instance: Instance, model: ExecutionModel, rollout: bool = True, seed: int = 0
+) -> dict[str, EpisodeResult]:
+    """The compiled rules' schedules (and the rollout search's) in episode ``seed`` under ``model``, by method."""
     from mrta.evaluate import run_episode
     from mrta.schedulers import make_scheduler
 
     names = INCUMBENT_RULES + (("rollout",) if rollout else ())
-    return {name: run_episode(instance, make_scheduler(name), model, seed=0)[0] for name in names}
+    return {name: run_episode(instance, make_scheduler(name), model, seed=seed)[0] for name in names}
 
 
 def _hint(em: EpisodeModel, result: EpisodeResult, interval: float) -> None:
@@ -206,13 +208,9 @@ def hindsight_bound(
     the bound and CP-SAT's status."""
     from ortools.sat.python import cp_model
 
-    from mrta.evaluate import run_episode
-    from mrta.schedulers import make_scheduler
-
     model = model if model is not None else ExecutionModel()
     if upper_bound is None:
-        upper_bound = min(run_episode(instance, make_scheduler(name), model, seed=seed)[0].average_completion
-                          for name in INCUMBENT_RULES)  # fmt: skip
+        upper_bound = min(r.average_completion for r in incumbents(instance, model, rollout=False, seed=seed).values())
     durations = Durations.realized(instance, model, seed)
     n_groups = instance.num_groups
     em = build_model(instance, model, durations, upper_bound * n_groups, np.zeros(n_groups))
