@@ -68,9 +68,9 @@ search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates und
 	$(BIN)/python -m mrta.replication.experiments.search_samples
 
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
-EXACT_LIMIT  ?= 20
-exact: $(STAMP) ## Exact schedules and bounds, noise-free, of the test sets at EXACT_SCALES into results/exact (CP-SAT; hours; resumable)
-	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) --time-limit $(EXACT_LIMIT)
+EXACT_NODES  ?= 2000000
+exact: $(STAMP) ## Exact schedules and bounds, noise-free, of the test sets at EXACT_SCALES into results/exact (branch and bound; hours; resumable)
+	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) --nodes $(EXACT_NODES)
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

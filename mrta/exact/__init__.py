@@ -1,8 +1,11 @@
 """Exact schedules of the noise-free problem in the simulator's own semantics, and hindsight bounds under noise
-(our addition to the paper): a CP-SAT model (:mod:`mrta.exact.model`), its solutions replayed as the simulator's
-actions (:mod:`mrta.exact.replay`), and the solving protocol (:mod:`mrta.exact.solve`)."""
+(our addition to the paper): a branch and bound over the simulator's actions (:mod:`mrta.exact.search`), the
+solving protocol and the hindsight search (:mod:`mrta.exact.solve`), the benchmark files
+(:mod:`mrta.exact.protocol`), and a CP-SAT formulation beside them (:mod:`mrta.exact.model`, solved by
+:mod:`mrta.exact.cpsat`, its solutions replayed by :mod:`mrta.exact.replay`)."""
 
-from mrta.exact.replay import Assignment, Replay, assignments_of, replay
-from mrta.exact.solve import ExactResult, solve
+from mrta.exact.search import SearchResult, branch_and_bound
+from mrta.exact.solve import ExactResult, Hindsight, SolverSettings, hindsight, play, solve
 
-__all__ = ["Assignment", "ExactResult", "Replay", "assignments_of", "replay", "solve"]
+__all__ = ["ExactResult", "Hindsight", "SearchResult", "SolverSettings", "branch_and_bound", "hindsight", "play",
+           "solve"]  # fmt: skip

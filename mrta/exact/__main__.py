@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 
 from mrta.cli import run
-from mrta.cli.options import Parser, UsageError, integer, number
+from mrta.cli.options import Parser, UsageError, integer
+from mrta.exact.solve import SolverSettings
 
 
 def solve(args: argparse.Namespace) -> int:
     from mrta.exact.protocol import solve_set
-    from mrta.exact.solve import SolverSettings
     from mrta.generate import parse_scale
 
     for scale in args.scales:
@@ -18,7 +18,7 @@ def solve(args: argparse.Namespace) -> int:
             parse_scale(scale)
         except ValueError as exc:
             raise UsageError(f"solve: {exc}") from None
-    settings = SolverSettings(time_limit=args.time_limit, workers=args.workers)
+    settings = SolverSettings(nodes=args.nodes)
     for scale in args.scales:
         try:
             path = solve_set(scale, args.out, settings, count=args.count)
@@ -33,15 +33,13 @@ def kept(args: argparse.Namespace) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="python -m mrta.exact", description="Exact schedules of the noise-free problem (CP-SAT).")
+    parser = Parser(prog="python -m mrta.exact", description="Exact schedules of the noise-free problem.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("solve", help="solve a scale's test instances under the protocol, resuming its file")
     p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
     p.add_argument("--out", default="results/exact", help="folder of the SCALE.json files (default %(default)s)")
-    p.add_argument("--time-limit", type=number(0.0, strict=True), default=20.0,
-                   help="CP-SAT's deterministic seconds per model (default %(default)s)")  # fmt: skip
-    p.add_argument("--workers", type=integer(1, 64), default=8,
-                   help="CP-SAT workers, interleaved (default %(default)s)")  # fmt: skip
+    p.add_argument("--nodes", type=integer(1), default=SolverSettings().nodes,
+                   help="the search's node budget per instance (default %(default)s)")  # fmt: skip
     p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
     p.set_defaults(func=solve, kept=kept)
     return parser

@@ -24,9 +24,7 @@ order of each tick's assignments so that the nearest-robot rule takes robots fro
 that replays to its own objective is a schedule of the simulator. That is how a value becomes an optimum, never by
 the model alone.
 
-Under noise (the hindsight bound) each coalition slot has its own realized time: the simulator gives slot ``j``
-to the ``j``-th nearest robot, so a coalition's completion is exact given how many of its robots come from each
-class; each robot's own end is relaxed to the earliest of its class's slots. That model is a bound only.
+Noise-free only: under noise the hindsight bound is the branch and bound's (:func:`mrta.exact.solve.hindsight`).
 
 The horizon: every start is at most ``(UB - sum of the other groups' critical paths) / D`` for a schedule whose
 objective is at most ``UB`` (an incumbent's, say), so no schedule as good as the incumbent is cut off.
@@ -36,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from itertools import product
 
 import numpy as np
 
@@ -75,17 +72,6 @@ class Durations:
         times = np.repeat(table[:, :, None], m, axis=2)
         times[:, np.arange(m)[:, None] < np.arange(m)[None, :]] = np.nan  # slots j >= k do not exist
         return cls(times)
-
-    @classmethod
-    def realized(cls, instance: Instance, model: ExecutionModel, seed: int) -> Durations:
-        """The times episode ``seed`` draws (its hidden congestion and noise, as :meth:`MRTAEnv.reset` draws
-        them): what no scheduler knows in advance, and the hindsight bound does."""
-        from mrta.core.build import noise_table
-        from mrta.sim import MRTAEnv
-
-        env = MRTAEnv(instance, model, record_schedule=False)
-        env.reset(seed=seed)
-        return cls(noise_table(model, env._static.mean, env._uniforms))
 
     @property
     def equal_slots(self) -> bool:
@@ -169,7 +155,8 @@ def build_model(
     n_tasks, n_robots, n_groups = instance.num_tasks, instance.num_robots, instance.num_groups
     groups = instance.task_group
     times = durations.times
-    exact = durations.equal_slots
+    if not durations.equal_slots:
+        raise ValueError("the CP-SAT model takes noise-free durations only (under noise: mrta.exact.solve.hindsight)")
     slack = float(upper_bound) - (float(np.sum(group_lower_bounds)) - np.asarray(group_lower_bounds, float))
     horizon = int(math.floor(float(slack.max()) / interval + 1e-9))
     earliest = earliest_ticks(instance, model, durations)
@@ -234,38 +221,34 @@ def build_model(
             cls.append(lits)
         for r in range(n_robots):
             free_tick[u][r] = cp.new_int_var(0, last_tick[u], f"F{u}_{r}")
-        if exact:
-            # The largest class among the members decides the completion.
-            top = {c: cp.new_bool_var(f"m{u}_{c}") for c in CLASSES}
-            cp.add_exactly_one(top.values())
-            any_other = [cls[r][OTHER] for r in range(n_robots)]
-            any_depot = [cls[r][DEPOT] for r in range(n_robots)]
-            cp.add_max_equality(top[OTHER], any_other)
-            for lit in any_depot:
-                cp.add_bool_or([top[DEPOT], top[OTHER]]).only_enforce_if(lit)
-            cp.add_bool_or(any_depot).only_enforce_if(top[DEPOT])
-            for k, yk in y.items():
-                work = float(times[u, k - 1, 0])
-                # Redundant, one literal each (what the linear relaxation reads): no travel is shorter than none,
-                # and no work starts before the depot's travel.
-                cp.add(ready_tick[u] >= s + ticks_until(work, interval)).only_enforce_if(yk)
-                cp.add(end_scaled[u] >= tick_unit * s + math.floor(SCALE * work)).only_enforce_if(yk)
-                cp.add(end_scaled[u] >= math.floor(SCALE * (travel[DEPOT] + work))).only_enforce_if(yk)
-                cp.add(ready_tick[u] >= ticks_until(travel[DEPOT] + work, interval)).only_enforce_if(yk)
-                for c in CLASSES:
-                    offset = travel[c] + work
-                    ticks = ticks_until(offset, interval)
-                    cp.add(ready_tick[u] == s + ticks).only_enforce_if([yk, top[c]])
-                    cp.add(end_scaled[u] == tick_unit * s + math.floor(SCALE * offset)).only_enforce_if([yk, top[c]])
-                    if per_robot:
-                        for r in range(n_robots):
-                            cp.add(free_tick[u][r] == s + ticks).only_enforce_if([yk, cls[r][c]])
-            if not per_robot:
-                for r in range(n_robots):
-                    cp.add(free_tick[u][r] == ready_tick[u]).only_enforce_if(em.member[u][r])
-        else:
-            _hindsight_completion(cp, u, s, y, cls, times[u], travel, interval, tick_unit, per_robot,
-                                  ready_tick[u], end_scaled[u], free_tick[u], n_robots)  # fmt: skip
+        # The largest class among the members decides the completion.
+        top = {c: cp.new_bool_var(f"m{u}_{c}") for c in CLASSES}
+        cp.add_exactly_one(top.values())
+        any_other = [cls[r][OTHER] for r in range(n_robots)]
+        any_depot = [cls[r][DEPOT] for r in range(n_robots)]
+        cp.add_max_equality(top[OTHER], any_other)
+        for lit in any_depot:
+            cp.add_bool_or([top[DEPOT], top[OTHER]]).only_enforce_if(lit)
+        cp.add_bool_or(any_depot).only_enforce_if(top[DEPOT])
+        for k, yk in y.items():
+            work = float(times[u, k - 1, 0])
+            # Redundant, one literal each (what the linear relaxation reads): no travel is shorter than none,
+            # and no work starts before the depot's travel.
+            cp.add(ready_tick[u] >= s + ticks_until(work, interval)).only_enforce_if(yk)
+            cp.add(end_scaled[u] >= tick_unit * s + math.floor(SCALE * work)).only_enforce_if(yk)
+            cp.add(end_scaled[u] >= math.floor(SCALE * (travel[DEPOT] + work))).only_enforce_if(yk)
+            cp.add(ready_tick[u] >= ticks_until(travel[DEPOT] + work, interval)).only_enforce_if(yk)
+            for c in CLASSES:
+                offset = travel[c] + work
+                ticks = ticks_until(offset, interval)
+                cp.add(ready_tick[u] == s + ticks).only_enforce_if([yk, top[c]])
+                cp.add(end_scaled[u] == tick_unit * s + math.floor(SCALE * offset)).only_enforce_if([yk, top[c]])
+                if per_robot:
+                    for r in range(n_robots):
+                        cp.add(free_tick[u][r] == s + ticks).only_enforce_if([yk, cls[r][c]])
+        if not per_robot:
+            for r in range(n_robots):
+                cp.add(free_tick[u][r] == ready_tick[u]).only_enforce_if(em.member[u][r])
 
     # --- redundant: each robot's parts never overlap; at most m robots are engaged at once -----------------------
     for r in range(n_robots):
@@ -309,36 +292,6 @@ def build_model(
 
     _no_idling(cp, em, ready_tick, free_tick, earliest)
     return em
-
-
-def _hindsight_completion(cp, u, s, y, cls, times, travel, interval, tick_unit, per_robot, ready, end, free,
-                          n_robots) -> None:  # fmt: skip
-    """Completion of task ``u`` under realized per-slot times: exact given how many members come from each class
-    (slot ``j`` goes to the ``j``-th nearest robot); each member's own end relaxed to its class's earliest slot."""
-    counts = {c: sum(cls[r][c] for r in range(n_robots)) for c in CLASSES}
-    for k, yk in y.items():
-        mixes = []
-        for n_same, n_depot in product(range(k + 1), repeat=2):
-            n_other = k - n_same - n_depot
-            if n_other < 0:
-                continue
-            mix = cp.new_bool_var(f"mix{u}_{k}_{n_same}_{n_depot}")
-            cp.add(counts[SAME] == n_same).only_enforce_if(mix)
-            cp.add(counts[DEPOT] == n_depot).only_enforce_if(mix)
-            mixes.append(mix)
-            slots = [SAME] * n_same + [DEPOT] * n_depot + [OTHER] * n_other
-            ends = [travel[c] + float(times[k - 1, j]) for j, c in enumerate(slots)]
-            last = max(ends)
-            cp.add(ready == s + ticks_until(last, interval)).only_enforce_if(mix)
-            cp.add(end == tick_unit * s + math.floor(SCALE * last)).only_enforce_if(mix)
-            for c in CLASSES:
-                own = [e for e, cc in zip(ends, slots, strict=True) if cc == c]
-                if not own:
-                    continue
-                ticks = ticks_until(min(own), interval) if per_robot else ticks_until(last, interval)
-                for r in range(n_robots):
-                    cp.add(free[r] >= s + ticks).only_enforce_if([mix, cls[r][c]])
-        cp.add(sum(mixes) == yk)
 
 
 def _no_idling(cp, em: EpisodeModel, ready_tick, free_tick, earliest) -> None:

@@ -1,19 +1,20 @@
 """The exact-schedule benchmark: fixed instance sets, one settings record, one resumable file per scale.
 
 ``python -m mrta.exact solve 3x3 --out results/exact`` solves the test instances of a scale noise-free under the
-protocol of :mod:`mrta.exact.solve` and writes ``results/exact/3x3.json`` after every instance (atomically), so an
+protocol of :mod:`mrta.exact.solve` (the branch and bound of :mod:`mrta.exact.search`) and writes
+``results/exact/3x3.json`` after every instance (atomically), so an
 interrupted run resumes where it stopped; a file written under other settings is refused, never mixed with.
 
 The instance sets are the project's test sets (:func:`mrta.generate.instance_set`, seeds in
 :mod:`mrta.generate`): 50 instances at 3x3, 4x4 and 5x5, and the first 10 at 10x10.
 
-The file (``"format": "mrta-exact"``, version 1): ``settings`` (:class:`SolverSettings`, the model's
-``decision_interval`` among the execution model's fields), ``scale`` and ``instances``, one record per instance:
-``instance`` (its index in the test set), ``tasks``, ``status`` (``optimal``, ``feasible``, ``unknown``),
-``objective`` (the best schedule's average group completion time, replayed in the simulator), ``bound`` (the best
-lower bound), ``exact_bound``, ``relaxation_bound``, ``closed_form``, ``seconds`` (wall), ``solver_status``,
-``replayed``, ``source`` (where the best schedule came from) and ``schedule`` (its assignments: tick, task, robots,
-origins), which :func:`mrta.exact.replay.replay` plays back.
+The file (``"format": "mrta-exact"``, version 2): ``settings`` (:class:`SolverSettings` and the execution model),
+``scale`` and ``instances``, one record per instance: ``instance`` (its index in the test set), ``tasks``,
+``status`` (``optimal``, ``feasible``, ``unknown``), ``objective`` (the best schedule's average group completion
+time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched), ``source`` (where the best
+schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form`` and ``actions`` (the best
+schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
+them).
 """
 
 from __future__ import annotations
@@ -23,26 +24,25 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from mrta.exact.replay import Assignment
 from mrta.exact.solve import ExactResult, SolverSettings, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
 from mrta.generate import instance_set, parse_scale
 
-FORMAT, VERSION = "mrta-exact", 1
+FORMAT, VERSION = "mrta-exact", 2
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
 
 
 def record(index: int, tasks: int, result: ExactResult) -> dict:
     out = asdict(result)
-    out["schedule"] = [a.to_dict() for a in result.schedule]
+    out["actions"] = [list(a) for a in result.actions]
     return {"instance": index, "tasks": tasks, **out}
 
 
 def result_of(data: dict) -> ExactResult:
     fields = {k: v for k, v in data.items() if k not in ("instance", "tasks")}
-    fields["schedule"] = tuple(Assignment.from_dict(a) for a in data["schedule"])
+    fields["actions"] = tuple((int(t), int(k)) for t, k in data["actions"])
     return ExactResult(**fields)
 
 
@@ -93,5 +93,6 @@ def solve_set(
         data["instances"].sort(key=lambda r: r["instance"])
         atomic_write_text(path, json.dumps(data, indent=1) + "\n")
         progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
-                 f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.seconds:.0f} s")  # fmt: skip
+                 f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.nodes} nodes, "
+                 f"{result.seconds:.0f} s")  # fmt: skip
     return path

@@ -1,19 +1,17 @@
-"""Solving one instance exactly: incumbents, the CP-SAT search, the replay, and the result's status.
+"""Solving one instance exactly, and one episode in hindsight: incumbents, the branch and bound, the status.
 
-The protocol of PyJobShop's benchmark: CP-SAT with a fixed number of workers and a fixed time limit, and per
-instance the status, the best objective, the best lower bound and the wall time. The limit here is in CP-SAT's
-deterministic seconds and the workers are interleaved, so that a solve gives the same answer on every machine
-(the wall time is measured and reported beside it). A status is
+The protocol of PyJobShop's benchmark, with a node budget instead of a time limit: per instance the status, the
+best objective, the best lower bound, the nodes searched and the wall time. A budget of nodes gives the same
+answer on every machine (the wall time is measured and written beside it). A status is
 
-* ``optimal``: CP-SAT proved its solution optimal and the solution replays in the simulator to the same
-  objective (an optimum of the simulator, to ``1 / SCALE`` time units);
-* ``feasible``: a schedule of the simulator and a lower bound below it (CP-SAT stopped at its limit, or its
-  solution did not replay: the model chose robots the nearest-robot rule does not take);
-* ``unknown``: no bound beyond the closed form (CP-SAT proved nothing in time).
+* ``optimal``: the search ended within its budget, so its best schedule is optimal (to a relative
+  :data:`mrta.exact.search.TOLERANCE`);
+* ``feasible``: the budget ran out, with a bound above the closed form;
+* ``unknown``: the budget ran out with no bound above the closed form.
 
-The best schedule is never worse than the incumbents': the compiled rules' schedules and, unless turned off, the
-rollout search's, the best of which is also CP-SAT's hint. The bound is the larger of CP-SAT's proven bound and
-:func:`mrta.bounds.closed_form_bound` (noise-free only).
+The search starts from the best of the incumbents (the compiled rules' noise-free schedules and, unless turned
+off, the rollout search's), so its schedule is never worse than theirs; the bound is the larger of the search's
+and :func:`mrta.bounds.closed_form_bound`.
 """
 
 from __future__ import annotations
@@ -22,18 +20,30 @@ import time
 from dataclasses import dataclass, field
 from typing import Literal
 
-import numpy as np
-
-from mrta.bounds import Relaxation, _interruptible_solve, closed_form_bound
-from mrta.exact.model import SCALE, Durations, EpisodeModel, build_model
-from mrta.exact.replay import Assignment, assignments_of, replay
+from mrta.bounds import closed_form_bound
+from mrta.exact.search import SearchResult, branch_and_bound
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
-from mrta.observation import EpisodeResult
+from mrta.observation import Assign, EpisodeResult
 
 Status = Literal["optimal", "feasible", "unknown"]
 INCUMBENT_RULES = ("srpt", "cpath", "mininterfere", "gch")
-"""The compiled rules whose noise-free schedules are incumbents."""
+"""The compiled rules whose schedules are incumbents."""
+Action = tuple[int, int]
+"""``(task, robots)``: an ``Assign`` of the simulator."""
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """The protocol's settings: fixed, stated, and the same for every instance of a benchmark file."""
+
+    nodes: int = 2_000_000
+    """The branch and bound's budget of searched nodes: the same search on every machine, whatever its speed."""
+    rollout: bool = True
+    """Whether the rollout search's schedule is an incumbent (the compiled rules' always are)."""
+
+    def to_dict(self) -> dict:
+        return {"nodes": self.nodes, "rollout": self.rollout}
 
 
 @dataclass(frozen=True)
@@ -42,31 +52,53 @@ class ExactResult:
 
     status: Status
     objective: float
-    """The best schedule's average group completion time, replayed in the simulator."""
+    """The best schedule's average group completion time."""
     bound: float
-    """The best lower bound on the average group completion time."""
+    """The best lower bound on the average group completion time (the objective when ``optimal``)."""
     seconds: float
-    """Wall time of the whole solve (incumbents, model, search, replay)."""
-    schedule: tuple[Assignment, ...] = field(repr=False)
-    """The best schedule."""
+    """Wall time of the whole solve (incumbents and search)."""
+    nodes: int
+    """Nodes the search took."""
     source: str
-    """Where the best schedule came from: ``cp-sat`` or an incumbent's method."""
-    solver_status: str
-    """CP-SAT's own answer (``OPTIMAL``, ``FEASIBLE``, ``UNKNOWN``)."""
-    replayed: bool
-    """Whether CP-SAT's last solution replayed to its own objective (false: the model chose robots the
-    simulator's rule does not take, so its value was only a bound)."""
-    exact_bound: float
-    """CP-SAT's proven bound on the exact model (average completion)."""
-    relaxation_bound: float
-    """:func:`mrta.bounds.cpsat_bound`'s (the closed form's where the exact model was proven optimal)."""
+    """Where the best schedule came from: ``search`` or an incumbent's method."""
+    incumbent: float
+    """The best incumbent's average completion (the search's starting point)."""
     closed_form: float
     """:func:`mrta.bounds.closed_form_bound`'s."""
+    actions: tuple[Action, ...] = field(repr=False)
+    """The best schedule, as the actions ``MRTAEnv`` takes in order."""
 
     @property
     def gap(self) -> float:
         """``(objective - bound) / objective``."""
         return (self.objective - self.bound) / self.objective
+
+
+def actions_of(result: EpisodeResult) -> tuple[Action, ...]:
+    """A recorded episode's actions in the order taken (the schedule's parts are logged as assigned, a
+    coalition's parts one after another)."""
+    out: list[list[int]] = []
+    for part in result.schedule:
+        if out and out[-1][0] == part.task:
+            out[-1][1] += 1
+        else:
+            out.append([part.task, 1])
+    return tuple((t, k) for t, k in out)
+
+
+def play(instance: Instance, model: ExecutionModel, actions, seed: int = 0) -> EpisodeResult:
+    """Episode ``seed`` under ``model`` with ``actions`` taken in order (a ``ValueError`` if one is refused)."""
+    from mrta.sim import MRTAEnv
+
+    env = MRTAEnv(instance, model)
+    env.reset(seed=seed)
+    for task, k in actions:
+        if env.done:
+            raise ValueError("the episode ended before the last action")
+        env.step(Assign(int(task), int(k)))
+    if not env.done:
+        raise ValueError("the actions end before the episode does")
+    return env.result()
 
 
 def incumbents(
@@ -80,188 +112,53 @@ def incumbents(
     return {name: run_episode(instance, make_scheduler(name), model, seed=seed)[0] for name in names}
 
 
-def _hint(em: EpisodeModel, result: EpisodeResult, interval: float) -> None:
-    """Hint a simulator schedule to CP-SAT: ticks, sizes, members and routes, the robots renamed in the order of
-    their first tasks (the model's symmetry breaking)."""
-    cp = em.cp
-    routes: dict[int, list[int]] = {}
-    ticks: dict[int, int] = {}
-    for part in sorted(result.schedule, key=lambda p: (p.transfer_start, p.task)):
-        routes.setdefault(part.robot, []).append(part.task)
-        ticks[part.task] = int(round(part.transfer_start / interval))
-    for t, tick in ticks.items():
-        cp.add_hint(em.start[t], tick)
-    sizes = {t: sum(1 for r in routes.values() if t in r) for t in range(em.instance.num_tasks)}
-    for t, k in sizes.items():
-        for size, lit in em.size[t].items():
-            cp.add_hint(lit, size == k)
-    unused = [[] for _ in range(len(em.arcs) - len(routes))]  # first: the model orders unused robots first
-    ordered = unused + sorted(routes.values(), key=lambda route: route[0])
-    for r, arcs in enumerate(em.arcs):
-        route = ordered[r]
-        for u in range(em.instance.num_tasks):
-            cp.add_hint(em.member[u][r], u in route)
-        nodes = [0] + [u + 1 for u in route] + [0]
-        used = set(zip(nodes[:-1], nodes[1:], strict=True)) if route else {(0, 0)}
-        for arc, lit in arcs.items():
-            if arc[0] != arc[1] or arc[0] == 0:  # a member's self-loop is hinted through its member literal
-                cp.add_hint(lit, arc in used)
+def _search_from_incumbents(
+    instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: int
+) -> tuple[SearchResult, str, float]:
+    found = incumbents(instance, model, settings.rollout, seed)
+    name = min(found, key=lambda n: found[n].average_completion)
+    upper = found[name].average_completion
+    result = branch_and_bound(instance, model, seed, (upper, actions_of(found[name])), settings.nodes)
+    source = "search" if result.objective < upper else name
+    return result, source, upper
+
+
+def solve(instance: Instance, model: ExecutionModel | None = None, settings: SolverSettings = SolverSettings()
+          ) -> ExactResult:  # fmt: skip
+    """Solve ``instance`` noise-free (``model`` made nominal) under the protocol (module docstring)."""
+    started = time.perf_counter()
+    model = (model if model is not None else ExecutionModel()).nominal()
+    result, source, upper = _search_from_incumbents(instance, model, settings, 0)
+    closed = closed_form_bound(instance, model).value
+    bound = result.bound if result.proven else min(max(result.bound, closed), result.objective)
+    status: Status = "optimal" if result.proven else ("feasible" if bound > closed * (1 + 1e-12) else "unknown")
+    return ExactResult(status, result.objective, bound, time.perf_counter() - started, result.nodes, source, upper,
+                       closed, result.actions)  # fmt: skip
 
 
 @dataclass(frozen=True)
-class SolverSettings:
-    """CP-SAT's settings under the protocol: fixed, stated, and the same for every instance."""
+class Hindsight:
+    """One episode searched with its durations known in advance."""
 
-    time_limit: float = 20.0
-    """CP-SAT's *deterministic* seconds for each of the two models (the exact one, then the relaxation of
-    :func:`mrta.bounds.cpsat_bound`): the same search on every machine, whatever its speed."""
-    workers: int = 8
-    """CP-SAT's workers, interleaved in one thread (``interleave_search``), which keeps the search deterministic
-    with a portfolio of strategies (its lower-bound workers among them)."""
-    seed: int = 0
-    rollout: bool = True
-    """Whether the rollout search's schedule is an incumbent (the compiled rules' always are)."""
-
-    def to_dict(self) -> dict:
-        return {"time_limit": self.time_limit, "workers": self.workers, "seed": self.seed, "rollout": self.rollout}
+    value: float
+    """The best schedule's average completion in the episode (the clairvoyant optimum when ``proven``)."""
+    bound: float
+    """A lower bound on every scheduler's average completion in the episode."""
+    proven: bool
+    nodes: int
+    seconds: float
 
 
-def _solver(settings: SolverSettings, log: bool):
-    from ortools.sat.python import cp_model
-
-    solver = cp_model.CpSolver()
-    params = solver.parameters
-    params.max_deterministic_time = float(settings.time_limit)
-    params.num_workers = int(settings.workers)
-    params.interleave_search = settings.workers > 1
-    params.random_seed = int(settings.seed)
-    params.log_search_progress = log
-    params.log_to_stdout = log
-    return solver
-
-
-def solve(
-    instance: Instance,
-    model: ExecutionModel | None = None,
-    settings: SolverSettings = SolverSettings(),
-    log: bool = False,
-) -> ExactResult:
-    """Solve ``instance`` noise-free (``model`` made nominal) under the protocol (module docstring)."""
-    from ortools.sat.python import cp_model
-
-    from mrta.bounds import cpsat_bound
-
+def hindsight(
+    instance: Instance, model: ExecutionModel | None = None, seed: int = 0, settings: SolverSettings = SolverSettings()
+) -> Hindsight:
+    """Episode ``seed`` under ``model``'s noise, searched with every draw known (as no scheduler knows them): its
+    bound holds for every scheduler in that episode, the clairvoyant ones included."""
     started = time.perf_counter()
-    model = (model if model is not None else ExecutionModel()).nominal()
-    found = incumbents(instance, model, settings.rollout)
-    best_name = min(found, key=lambda n: found[n].average_completion)
-    best = found[best_name]
-    best_schedule = assignments_of(instance, model, best)
-    n_groups = instance.num_groups
-    closed = closed_form_bound(instance, model).value
-    group_bounds = Relaxation.of(instance, model).critical_paths(instance)
-    durations = Durations.nominal(instance, model)
-    em = build_model(instance, model, durations, best.average_completion * n_groups, group_bounds,
-                     completion_cuts(instance, model))  # fmt: skip
-    _hint(em, best, model.decision_interval)
-
-    solver = _solver(settings, log)
-    code = _interruptible_solve(solver, em.cp)
-    if code == cp_model.INFEASIBLE or code == cp_model.MODEL_INVALID:
-        raise RuntimeError(f"the exact model answered {solver.status_name(code)}: the incumbent should be feasible")
-    exact_bound = max(float(solver.best_objective_bound), 0.0) / SCALE / n_groups
-    objective, schedule, source, replayed = best.average_completion, best_schedule, best_name, False
-    if code in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        solution = solution_assignments(em, solver)
-        episode = replay(instance, model, solution)
-        value = episode.result.average_completion
-        model_value = solver.objective_value / SCALE / n_groups
-        replayed = episode.matched and abs(value - model_value) <= 1.0 / SCALE + 1e-9 * value
-        if value < objective - 1e-9 * objective:
-            objective = value
-            schedule = assignments_of(instance, model, episode.result)
-            source = "cp-sat"
-    proven = code == cp_model.OPTIMAL and (replayed or objective <= exact_bound + 1.0 / SCALE)
-    relaxation = closed
-    if not proven:
-        relaxed = cpsat_bound(
-            instance, model, settings.time_limit, settings.workers, settings.seed, interleave=settings.workers > 1
-        )
-        relaxation = relaxed.value
-    bound = objective if proven else min(max(closed, exact_bound, relaxation), objective)
-    status: Status = "optimal" if proven else ("feasible" if bound > closed + 1e-9 * closed else "unknown")
-    return ExactResult(status, objective, bound, time.perf_counter() - started, tuple(schedule), source,
-                       solver.status_name(code), replayed, exact_bound, relaxation, closed)  # fmt: skip
-
-
-def hindsight_bound(
-    instance: Instance,
-    model: ExecutionModel | None = None,
-    seed: int = 0,
-    settings: SolverSettings = SolverSettings(),
-    upper_bound: float | None = None,
-) -> tuple[float, str]:
-    """A lower bound on the average group completion time of *every* scheduler in episode ``seed`` under
-    ``model``'s noise: the exact model on the episode's realized times (each robot's own end relaxed to its
-    class's earliest slot), known in advance as no scheduler knows them. ``upper_bound``: an average completion
-    some schedule of this episode reaches (default: the best compiled rule's), which limits the horizon. Returns
-    the bound and CP-SAT's status."""
-    from ortools.sat.python import cp_model
-
     model = model if model is not None else ExecutionModel()
-    if upper_bound is None:
-        upper_bound = min(r.average_completion for r in incumbents(instance, model, rollout=False, seed=seed).values())
-    durations = Durations.realized(instance, model, seed)
-    n_groups = instance.num_groups
-    em = build_model(instance, model, durations, upper_bound * n_groups, np.zeros(n_groups))
-    solver = _solver(settings, False)
-    code = _interruptible_solve(solver, em.cp)
-    if code in (cp_model.INFEASIBLE, cp_model.MODEL_INVALID):
-        raise RuntimeError(f"the hindsight model answered {solver.status_name(code)}: a schedule reaches "
-                           f"{upper_bound}")  # fmt: skip
-    return min(max(float(solver.best_objective_bound), 0.0) / SCALE / n_groups, upper_bound), solver.status_name(code)
+    result, _, _ = _search_from_incumbents(instance, model, settings, seed)
+    return Hindsight(result.objective, result.bound, result.proven, result.nodes, time.perf_counter() - started)
 
 
-def completion_cuts(instance: Instance, model: ExecutionModel) -> tuple[tuple[float, tuple[int, ...]], ...]:
-    """Valid cuts on sums of group completions: the closed form's on all groups, and on every pair (the pair's
-    own closed form: the two groups alone)."""
-    from mrta.bounds import _sorted_completion_bounds
-
-    relax = Relaxation.of(instance, model)
-    out = [(float(_sorted_completion_bounds(relax, instance).sum()), tuple(range(instance.num_groups)))]
-    for g in range(instance.num_groups):
-        for h in range(g + 1, instance.num_groups):
-            pair = Instance(instance.num_robots, (instance.groups[g], instance.groups[h]))
-            out.append((float(_sorted_completion_bounds(Relaxation.of(pair, model), pair).sum()), (g, h)))
-    return tuple(out)
-
-
-def solution_assignments(em: EpisodeModel, solver) -> list[Assignment]:
-    """CP-SAT's solution as assignments: each robot's route followed from the depot gives its origins."""
-    instance = em.instance
-    groups = instance.task_group
-    origins: dict[int, list[int]] = {u: [] for u in range(instance.num_tasks)}
-    for arcs in em.arcs:
-        nxt = {v: w for (v, w), lit in arcs.items() if v != w and solver.boolean_value(lit)}
-        node, where = 0, -1
-        while node in nxt and nxt[node] != 0:
-            node = nxt[node]
-            origins[node - 1].append(where)
-            where = int(groups[node - 1])
-    out = []
-    for u in range(instance.num_tasks):
-        k = next(k for k, lit in em.size[u].items() if solver.boolean_value(lit))
-        out.append(Assignment(int(solver.value(em.start[u])), u, k, tuple(sorted(origins[u]))))
-    return sorted(out, key=lambda a: (a.tick, a.task))
-
-
-__all__ = [
-    "ExactResult",
-    "INCUMBENT_RULES",
-    "SolverSettings",
-    "completion_cuts",
-    "hindsight_bound",
-    "incumbents",
-    "solution_assignments",
-    "solve",
-]
+__all__ = ["ExactResult", "Hindsight", "INCUMBENT_RULES", "SolverSettings", "actions_of", "hindsight",
+           "incumbents", "play", "solve"]  # fmt: skip

@@ -1,4 +1,6 @@
-"""The exact model against brute force on tiny instances, its schedules replayed, and its bounds' validity."""
+"""The branch and bound against brute force on tiny instances (noise-free and in hindsight, both release rules,
+ticks and event-driven decisions), its bound against every state's true optimum, its schedules replayed, the
+benchmark files, and the CP-SAT formulation against the same brute force."""
 
 from __future__ import annotations
 
@@ -8,101 +10,142 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mrta.evaluate import run_episode
-from mrta.exact import assignments_of, replay, solve
+from mrta.exact import branch_and_bound, hindsight, play, solve
+from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
 from mrta.exact.model import ticks_until
 from mrta.exact.protocol import load, result_of, solve_set
-from mrta.exact.solve import SolverSettings, hindsight_bound
+from mrta.exact.replay import assignments_of, replay
+from mrta.exact.search import lower_bound, tables
+from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance
 from mrta.schedulers import make_scheduler
 from mrta.sim import Assign, MRTAEnv
 
-pytestmark = pytest.mark.slow  # CP-SAT solves, a few seconds each
+pytestmark = pytest.mark.slow  # exhaustive searches, a few seconds each
 
 TINY = GeneratorConfig(min_tasks=1, max_tasks=3)
-FAST = SolverSettings(time_limit=5.0, workers=8, rollout=False)
 NOMINAL = ExecutionModel().nominal()
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "exact"
+METHODS = ("random", "gch", "mininterfere", "srpt", "cpath")
 
 
-def brute_force(instance, model) -> float:
-    """The least average completion over every action sequence the simulator accepts (``Assign`` of any size)."""
-    best = math.inf
+def brute_force(instance, model, seed: int = 0, check_bound: bool = False) -> float:
+    """The least average completion over every action sequence the simulator accepts (``Assign`` of any size);
+    with ``check_bound``, the search's bound is checked at every state against that state's own optimum."""
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=seed)
+    tb = tables(instance, env._static)
 
-    def search(env: MRTAEnv) -> None:
-        nonlocal best
+    def search(env: MRTAEnv) -> float:
         if env.done:
-            best = min(best, float(np.mean(env.group_completion)))
-            return
+            return float(np.sum(env.group_completion))
         obs = env._observation()
+        best = math.inf
         for task in obs.executable.tolist():
             for k in range(1, obs.num_free + 1):
                 twin = env.copy()
                 twin.step(Assign(task, k))
-                search(twin)
+                best = min(best, search(twin))
+        if check_bound:
+            assert lower_bound(env._state, env._static, tb) <= best * (1 + 1e-12)
+        return best
 
-    env = MRTAEnv(instance, model, record_schedule=False)
-    env.reset(seed=0)
-    search(env)
-    return best
-
-
-def tiny(seed: int, robots: int = 2, groups: int = 2):
-    return generate_instance(robots, groups, (7, seed), TINY)
+    return search(env) / instance.num_groups
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_the_optimum_is_the_brute_force_optimum_and_replays(seed):
+def tiny(seed: int, robots: int = 2, groups: int = 2, max_tasks: int = 3):
+    return generate_instance(robots, groups, (7, seed), GeneratorConfig(min_tasks=1, max_tasks=max_tasks))
+
+
+CASES = [
+    ("2 robots", tiny(0), NOMINAL),
+    ("2 robots, other DAGs", tiny(1), NOMINAL),
+    ("3 robots", tiny(2, robots=3), NOMINAL),
+    ("coalition release", tiny(3, robots=3), ExecutionModel(release="coalition").nominal()),
+    ("event-driven", tiny(4), ExecutionModel(decision_interval=0.0).nominal()),
+    ("3 groups", tiny(5, groups=3, max_tasks=2), NOMINAL),
+]
+
+
+@pytest.mark.parametrize(("case", "instance", "model"), CASES, ids=[c[0] for c in CASES])
+def test_the_search_finds_the_brute_force_optimum_and_its_bound_holds_at_every_state(case, instance, model):
+    optimum = brute_force(instance, model, check_bound=True)
+    result = branch_and_bound(instance, model)
+    assert result.proven and result.bound == result.objective
+    assert result.objective == pytest.approx(optimum, rel=1e-9)
+    assert play(instance, model, result.actions).average_completion == pytest.approx(result.objective, rel=1e-12)
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    robots=st.integers(2, 3),
+    groups=st.integers(2, 3),
+    seed=st.integers(0, 10**6),
+    release=st.sampled_from(["robot", "coalition"]),
+    interval=st.sampled_from([972.0, 0.0, 400.0, 3000.0]),
+    noise_free=st.booleans(),
+    episode=st.integers(0, 99),
+)
+def test_on_random_tiny_episodes_the_bound_holds_at_every_state_and_the_search_is_exact(
+    robots, groups, seed, release, interval, noise_free, episode
+):
+    instance = generate_instance(robots, groups, (11, seed), GeneratorConfig(min_tasks=1, max_tasks=5 - groups))
+    model = ExecutionModel(release=release, decision_interval=interval)
+    model = model.nominal() if noise_free else model
+    result = branch_and_bound(instance, model, episode)
+    assert result.proven
+    assert result.objective == pytest.approx(brute_force(instance, model, episode, check_bound=True), rel=1e-9)
+
+
+@pytest.mark.parametrize("release", ["robot", "coalition"])
+def test_in_hindsight_the_search_finds_the_episodes_clairvoyant_optimum(release):
+    model = ExecutionModel(release=release)  # calibrated noise and congestion
+    instance = tiny(6, robots=3)
+    for seed in (0, 1):
+        found = hindsight(instance, model, seed, SolverSettings(rollout=False))
+        assert found.proven and found.value == pytest.approx(brute_force(instance, model, seed, check_bound=True))
+        for name in METHODS:
+            assert found.bound <= run_episode(instance, make_scheduler(name), model, seed=seed)[0].average_completion
+
+
+def test_a_stopped_search_keeps_a_valid_bound_and_the_incumbent():
+    instance = generate_instance(3, 3, (9, 1), GeneratorConfig(min_tasks=3, max_tasks=6))
+    result = solve(instance, NOMINAL, SolverSettings(nodes=300, rollout=False))
+    assert result.status != "optimal" and result.nodes == 300
+    values = {name: run_episode(instance, make_scheduler(name), NOMINAL, seed=0)[0].average_completion
+              for name in METHODS}  # fmt: skip
+    assert result.objective <= min(values.values()) * (1 + 1e-12)
+    assert result.closed_form <= result.bound <= result.objective
+    full = solve(instance, NOMINAL, SolverSettings(nodes=10**7, rollout=False))
+    assert full.status == "optimal" and result.bound <= full.objective * (1 + 1e-12) <= result.objective * (1 + 1e-12)
+    assert play(instance, NOMINAL, result.actions).average_completion == pytest.approx(result.objective, rel=1e-12)
+
+
+def test_a_recorded_episode_plays_back_from_its_actions():
+    instance = generate_instance(3, 3, (10, 0), GeneratorConfig(min_tasks=2, max_tasks=8))
+    for name in ("mininterfere", "srpt", "rollout"):
+        original = run_episode(instance, make_scheduler(name), NOMINAL, seed=0)[0]
+        assert play(instance, NOMINAL, actions_of(original)).average_completion == original.average_completion
+    with pytest.raises(ValueError, match="end before"):
+        play(instance, NOMINAL, actions_of(original)[:-1])
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_cp_sat_formulation_agrees_with_brute_force_and_replays(seed):
     instance = tiny(seed)
-    result = solve(instance, NOMINAL, FAST)
+    result = solve_cp_sat(instance, NOMINAL, CpSatSettings(time_limit=5.0, workers=8, rollout=False))
     assert result.status == "optimal"
     assert result.objective == pytest.approx(brute_force(instance, NOMINAL), rel=1e-9)
     episode = replay(instance, NOMINAL, list(result.schedule))
     assert episode.matched
     assert episode.result.average_completion == pytest.approx(result.objective, rel=1e-12)
-    assert result.bound == pytest.approx(result.objective)
-
-
-@pytest.mark.parametrize("release", ["robot", "coalition"])
-def test_coalition_release_and_three_robots_match_brute_force(release):
-    model = ExecutionModel(release=release).nominal()
-    instance = generate_instance(3, 2, (8, int(release == "coalition")), GeneratorConfig(min_tasks=1, max_tasks=3))
-    result = solve(instance, model, FAST)
-    assert result.status == "optimal"
-    assert result.objective == pytest.approx(brute_force(instance, model), rel=1e-9)
-
-
-@pytest.mark.parametrize("seed", [1])
-def test_the_bound_is_below_every_method_and_the_best_schedule_replays(seed):
-    instance = generate_instance(3, 3, (9, seed), GeneratorConfig(min_tasks=2, max_tasks=4))
-    result = solve(instance, NOMINAL, SolverSettings(time_limit=0.5, workers=8, rollout=False))
-    for name in ("random", "gch", "mininterfere", "srpt", "cpath"):
-        value = run_episode(instance, make_scheduler(name), NOMINAL, seed=0)[0].average_completion
-        assert result.bound <= value * (1 + 1e-12), name
-        assert result.objective <= value * (1 + 1e-12), name
-    assert result.bound <= result.objective
-    episode = replay(instance, NOMINAL, list(result.schedule))
-    assert episode.matched and episode.result.average_completion == pytest.approx(result.objective, rel=1e-12)
-
-
-def test_a_simulator_schedule_replays_as_itself():
-    instance = generate_instance(3, 3, (10, 0), GeneratorConfig(min_tasks=2, max_tasks=8))
     original = run_episode(instance, make_scheduler("mininterfere"), NOMINAL, seed=0)[0]
-    episode = replay(instance, NOMINAL, assignments_of(instance, NOMINAL, original))
-    assert episode.matched
-    assert episode.result.average_completion == original.average_completion
-
-
-def test_the_hindsight_bound_is_below_every_scheduler_in_its_episode():
-    model = ExecutionModel()
-    instance = tiny(3)
-    for seed in (0,):
-        bound, status = hindsight_bound(instance, model, seed, FAST)
-        assert status == "OPTIMAL"
-        for name in ("random", "gch", "mininterfere", "srpt", "cpath"):
-            assert bound <= run_episode(instance, make_scheduler(name), model, seed=seed)[0].average_completion
+    assert replay(instance, NOMINAL, assignments_of(instance, NOMINAL, original)).matched
 
 
 def test_ticks_follow_the_simulators_clock():
@@ -114,7 +157,7 @@ def test_ticks_follow_the_simulators_clock():
 
 def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     lines = []
-    quick = SolverSettings(time_limit=0.2, workers=1, rollout=False)
+    quick = SolverSettings(nodes=1000, rollout=False)
     path = solve_set("1x1", tmp_path, quick, count=1, progress=lines.append)
     first = json.loads(path.read_text())
     solve_set("1x1", tmp_path, quick, count=2, progress=lines.append)
@@ -122,14 +165,14 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     assert [r["instance"] for r in data["instances"]] == [0, 1] and len(lines) == 2
     assert data["instances"][0] == first["instances"][0]  # kept, not solved again
     with pytest.raises(ValueError, match="other settings"):
-        solve_set("1x1", tmp_path, SolverSettings(time_limit=1.0), count=2)
+        solve_set("1x1", tmp_path, SolverSettings(nodes=2000), count=2)
     (tmp_path / "bad.json").write_text("[1]")
     with pytest.raises(ValueError, match="bad.json"):
         load(tmp_path / "bad.json")
 
 
 @pytest.mark.parametrize("path", sorted(RESULTS.glob("*.json")), ids=lambda p: p.name)
-def test_every_shipped_schedule_replays_to_its_objective(path):
+def test_every_shipped_schedule_plays_to_its_objective_and_beats_no_bound(path):
     from mrta.execution import model_from_dict
     from mrta.generate import instance_set, parse_scale
 
@@ -140,7 +183,7 @@ def test_every_shipped_schedule_replays_to_its_objective(path):
     instances = instance_set("test", robots, groups, count)
     for row in data["instances"]:
         result = result_of(row)
-        episode = replay(instances[row["instance"]], model, list(result.schedule))
-        assert episode.matched, row["instance"]
-        assert episode.result.average_completion == pytest.approx(result.objective, rel=1e-12)
-        assert result.bound <= result.objective
+        played = play(instances[row["instance"]], model, result.actions)
+        assert played.average_completion == pytest.approx(result.objective, rel=1e-12), row["instance"]
+        assert result.closed_form <= result.bound * (1 + 1e-12) and result.bound <= result.objective
+        assert result.objective <= result.incumbent

@@ -1,0 +1,397 @@
+"""Branch and bound over the simulator's own actions: exact schedules without a model of the simulator.
+
+The search tree is the episode itself. A node is a decision epoch of the compiled simulator
+(:mod:`mrta.core.events`), its children are every action ``MRTAEnv`` accepts there (each executable task with
+``1..free`` robots), and a leaf is a finished episode, so every schedule found *is* a simulator schedule and the
+tree holds all of them: the nearest-robot rule, the ticks, no idling and either release rule are the simulator's
+code, not constraints that could drift from it. The same search on an episode's realized durations (its noise
+draws known in advance) gives the clairvoyant optimum of that episode: a lower bound on every scheduler there.
+
+Depth first, children in the order of their lower bounds, with
+
+* **bounds** (:func:`lower_bound`): per unfinished group, a critical path from the state (running tasks end when
+  their robots' parts end; a task starts at the first tick after its predecessors end, its work not before a
+  robot could reach its group; each task at its fastest coalition), and the robots' capacity: sort the groups by
+  completion; the ``j``-th to finish waits for all the remaining work of the first ``j`` (each task at its least
+  robot-time, a part with successors engaging its robot until the next tick), done by ``m`` robots from now. The
+  least sum over orders is a dynamic program over subsets of groups;
+* **transpositions**: a state reached again, up to the robots' names, with no smaller sum of finished groups'
+  completions is not searched twice (two 64-bit hashes of the canonical state);
+* **a node budget**, so that the same budget gives the same answer on every machine. A search that ends within it
+  proves its best schedule optimal (to a relative ``1e-9``); one stopped by it still has a proven bound: the
+  least lower bound of the nodes it left unexplored.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numba import types as nbtypes
+from numba.typed import Dict
+
+from mrta.core.events import copy_state, next_tick, robot_times, step, transfer
+from mrta.core.state import (
+    DECISION_INTERVAL,
+    DONE,
+    EXECUTABLE,
+    NUM_FREE,
+    OK,
+    RUNNING,
+    TIME,
+    UNFINISHED,
+)
+from mrta.execution import ExecutionModel
+from mrta.instance import Instance
+
+TOLERANCE = 1e-9
+"""Relative: a node is cut when its bound is within this fraction of the best schedule's value, so the best
+found is optimal to this fraction (the float arithmetic of the bound stays far inside it)."""
+SUBSET_GROUPS = 12
+"""Up to this many unfinished groups the capacity bound takes the best order (a program over ``2^n`` subsets);
+beyond, the closed form's sorted bound."""
+
+
+class Tables(NamedTuple):
+    """What the bound reads of an instance and an episode, per task (global ids)."""
+
+    order: np.ndarray
+    """The tasks in a topological order."""
+    preds_ptr: np.ndarray
+    preds: np.ndarray
+    fastest: np.ndarray
+    """The least time of the task over coalition sizes (its slowest member's, under noise)."""
+    least_work: np.ndarray
+    """The least robot-time over sizes, each part engaging its robot to the next tick where the task has
+    successors (that tick comes before its group's completion)."""
+    least_time: np.ndarray
+    """The least robot-time over sizes, as worked (no rounding: a robot's travel may then be counted too)."""
+    has_successors: np.ndarray
+
+
+@njit(cache=True)
+def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = static.mean.shape[0]
+    interval = static.params[DECISION_INTERVAL]
+    fastest = np.full(n, np.inf)
+    least_work = np.full(n, np.inf)
+    least_time = np.full(n, np.inf)
+    times = np.empty(robots)
+    for t in range(n):
+        for k in range(1, robots + 1):
+            mean = static.mean[t, k - 1]
+            if not 0.0 < mean < math.inf:
+                continue
+            robot_times(static, t, k, mean, times)
+            longest, work, worked = 0.0, 0.0, 0.0
+            for slot in range(k):
+                longest = max(longest, times[slot])
+                worked += times[slot]
+                work += next_tick(times[slot], interval) if has_successors[t] and interval > 0.0 else times[slot]
+            fastest[t] = min(fastest[t], longest)
+            least_work[t] = min(least_work[t], work)
+            least_time[t] = min(least_time[t], worked)
+    return fastest, least_work, least_time
+
+
+def tables(instance: Instance, static) -> Tables:
+    n = instance.num_tasks
+    preds: list[list[int]] = [[] for _ in range(n)]
+    for t in range(n):
+        for i in range(static.successors_ptr[t], static.successors_ptr[t + 1]):
+            preds[int(static.successors[i])].append(t)
+    indegree = np.array([len(p) for p in preds])
+    order, ready = [], [t for t in range(n) if indegree[t] == 0]
+    while ready:
+        t = ready.pop()
+        order.append(t)
+        for i in range(static.successors_ptr[t], static.successors_ptr[t + 1]):
+            s = int(static.successors[i])
+            indegree[s] -= 1
+            if indegree[s] == 0:
+                ready.append(s)
+    has_successors = np.diff(static.successors_ptr) > 0
+    fastest, least_work, least_time = _task_tables(static, has_successors, instance.num_robots)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(p) for p in preds])
+    flat = np.array([p for ps in preds for p in ps], dtype=np.int64)
+    return Tables(np.array(order, dtype=np.int64), ptr, flat, fastest, least_work, least_time, has_successors)
+
+
+@njit(cache=True)
+def _tick(t: float, interval: float) -> float:
+    return next_tick(t, interval) if interval > 0.0 else t
+
+
+@njit(cache=True)
+def lower_bound(s, static, tb) -> float:
+    """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
+    now = s.clock[TIME]
+    interval = static.params[DECISION_INTERVAL]
+    groups = s.group_completion.size
+    robots = s.location.size
+    # Each robot's time until it can work in each group: until its part ends (engaged to the next tick) and its
+    # trip there (0 from the group itself).
+    busy = np.zeros(robots)
+    for r in range(robots):
+        if not s.free[r]:
+            u = s.robot_task[r]
+            end = s.event_end[r]
+            if end == math.inf:  # done with its part, held by its coalition: free when the task is
+                end = now
+                for other in range(robots):
+                    if s.robot_task[other] == u and s.event_end[other] < math.inf:
+                        end = max(end, s.event_end[other])
+            busy[r] = _tick(end, interval) - now
+    to_work = np.empty((robots, groups))
+    reach = np.full(groups, np.inf)
+    for r in range(robots):
+        for g in range(groups):
+            to_work[r, g] = busy[r] + transfer(static, s.location[r], g)
+            reach[g] = min(reach[g], to_work[r, g])
+    critical = np.zeros(groups)
+    work = np.zeros((2, groups))  # rounded to ticks, and as worked
+    finish = np.empty(s.task_state.size)
+    for u in tb.order:
+        state = s.task_state[u]
+        if state == DONE:
+            continue
+        g = static.task_group[u]
+        if state == RUNNING:
+            end = now
+            for r in range(robots):
+                if s.robot_task[r] == u and s.event_end[r] < math.inf:
+                    end = max(end, s.event_end[r])
+            finish[u] = end
+        else:
+            ready = now
+            for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
+                p = tb.preds[i]
+                if s.task_state[p] != DONE:
+                    ready = max(ready, _tick(finish[p], interval))
+            finish[u] = max(ready, now + reach[g]) + tb.fastest[u]
+            work[0, g] += tb.least_work[u]
+            work[1, g] += tb.least_time[u]
+        critical[g] = max(critical[g], finish[u])
+    total = 0.0
+    open_groups = np.empty(groups, dtype=np.int64)
+    n_open = 0
+    for g in range(groups):
+        if s.group_completion[g] == s.group_completion[g]:  # finished (not nan)
+            total += s.group_completion[g]
+        else:
+            open_groups[n_open] = g
+            n_open += 1
+    if n_open == 0:
+        return total
+    if n_open <= SUBSET_GROUPS:
+        return total + _best_order(open_groups[:n_open], critical, work, busy, to_work, now)
+    # the closed form's sorted bound: the j-th smallest critical path and the j smallest works
+    cp = np.sort(critical[open_groups[:n_open]])
+    w = np.sort(work[0, open_groups[:n_open]])
+    acc = 0.0
+    for j in range(n_open):
+        acc += w[j]
+        total += max(cp[j], now + acc / robots)
+    return total
+
+
+@njit(cache=True)
+def _best_order(open_groups, critical, work, busy, to_work, now: float) -> float:
+    """``min`` over orders of the open groups of ``sum_j C_j``, where the last of a set ``S`` of groups to finish
+    ends after every critical path of ``S`` and after the robots have done the work of ``S`` from now: each robot
+    gives ``S`` none of the time before it is free (its part engaged to the next tick) or, counting the work
+    unrounded, before it can reach a group of ``S`` (either time capped at the critical paths': a robot gives no
+    more than the time there is)."""
+    n = open_groups.size
+    robots = to_work.shape[0]
+    size = 1 << n
+    best = np.full(size, np.inf)
+    best[0] = 0.0
+    rounded = np.zeros(size)
+    worked = np.zeros(size)
+    latest = np.zeros(size)
+    before = np.full((size, robots), np.inf)
+    for subset in range(1, size):
+        low = subset & -subset
+        i = 0
+        while (1 << i) != low:
+            i += 1
+        g = open_groups[i]
+        rest = subset ^ low
+        rounded[subset] = rounded[rest] + work[0, g]
+        worked[subset] = worked[rest] + work[1, g]
+        latest[subset] = max(latest[rest], critical[g])
+        span = latest[subset] - now
+        engaged, away = 0.0, 0.0
+        for r in range(robots):
+            before[subset, r] = min(before[rest, r], to_work[r, g])
+            engaged += min(busy[r], span)
+            away += min(before[subset, r], span)
+        end = max(latest[subset], now + (rounded[subset] + engaged) / robots, now + (worked[subset] + away) / robots)
+        for j in range(n):
+            if subset & (1 << j):
+                value = best[subset ^ (1 << j)] + end
+                if value < best[subset]:
+                    best[subset] = value
+    return best[size - 1]
+
+
+@njit(cache=True, inline="always")
+def _mix(h: np.uint64, x: np.uint64) -> np.uint64:
+    h ^= x + np.uint64(0x9E3779B97F4A7C15) + (h << np.uint64(6)) + (h >> np.uint64(2))
+    h ^= h >> np.uint64(31)
+    h *= np.uint64(0xBF58476D1CE4E5B9)
+    h ^= h >> np.uint64(29)
+    return h
+
+
+@njit(cache=True)
+def state_key(s, seed: np.uint64) -> np.int64:
+    """A hash of ``s`` up to the robots' names (and the finished groups' completion times, kept apart)."""
+    now = np.empty(1)
+    now[0] = s.clock[TIME]
+    h = _mix(seed, now.view(np.uint64)[0])
+    for u in range(s.task_state.size):
+        h = _mix(h, np.uint64(s.task_state[u]))
+    robots = s.location.size
+    per_robot = np.empty(robots, dtype=np.uint64)
+    ends = s.event_end.view(np.uint64)
+    for r in range(robots):
+        x = _mix(seed, np.uint64(s.location[r] + 2))
+        x = _mix(x, np.uint64(s.robot_task[r] + 2))
+        x = _mix(x, ends[r])
+        x = _mix(x, np.uint64(1 if s.free[r] else 0))
+        per_robot[r] = x
+    per_robot.sort()
+    for r in range(robots):
+        h = _mix(h, per_robot[r])
+    return np.int64(h)
+
+
+@njit(cache=True)
+def _finished_sum(s) -> float:
+    total = 0.0
+    for g in range(s.group_completion.size):
+        if s.group_completion[g] == s.group_completion[g]:
+            total += s.group_completion[g]
+    return total
+
+
+@njit(cache=True)
+def _search(s, static, tb, depth, path, best, best_path, ctx, seen) -> float:
+    """Search below ``s``; returns the least bound of the nodes left unexplored (``inf`` when none: the subtree
+    was searched to the end). ``best[0]``: the best sum found; ``ctx``: nodes, node budget, stopped."""
+    ctx[0] += 1
+    if ctx[0] > ctx[1]:
+        ctx[2] = 1
+        return lower_bound(s, static, tb)
+    free = s.count[NUM_FREE]
+    n_children = 0
+    for u in range(s.task_state.size):
+        if s.task_state[u] == EXECUTABLE:
+            n_children += free
+    tasks = np.empty(n_children, dtype=np.int64)
+    sizes = np.empty(n_children, dtype=np.int64)
+    bounds = np.empty(n_children)
+    children = []
+    i = 0
+    for u in range(s.task_state.size):
+        if s.task_state[u] != EXECUTABLE:
+            continue
+        for k in range(1, free + 1):
+            child = copy_state(s, False)
+            if step(child, static, u, k) != OK:
+                continue
+            if child.count[UNFINISHED] == 0:
+                value = _finished_sum(child)
+                if value < best[0] * (1.0 - TOLERANCE):
+                    best[0] = value
+                    best_path[:depth] = path[:depth]
+                    best_path[depth, 0], best_path[depth, 1] = u, k
+                    ctx[3] = depth + 1
+                continue
+            bound = lower_bound(child, static, tb)
+            if bound >= best[0] * (1.0 - TOLERANCE):
+                continue
+            key = state_key(child, np.uint64(1))
+            check = state_key(child, np.uint64(2))
+            finished = _finished_sum(child)
+            if key in seen:
+                stored, stored_check = seen[key]
+                if stored_check == check and stored <= finished:
+                    continue
+            seen[key] = (finished, check)
+            tasks[i], sizes[i], bounds[i] = u, k, bound
+            children.append(child)
+            i += 1
+    order = np.argsort(bounds[:i], kind="mergesort")
+    for j in range(i):
+        c = order[j]
+        if bounds[c] >= best[0] * (1.0 - TOLERANCE):
+            break  # sorted: the rest are cut too
+        path[depth, 0], path[depth, 1] = tasks[c], sizes[c]
+        left = _search(children[c], static, tb, depth + 1, path, best, best_path, ctx, seen)
+        if ctx[2]:
+            for rest in range(j + 1, i):
+                left = min(left, bounds[order[rest]])
+            return left
+    return math.inf
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """One branch-and-bound search of an episode."""
+
+    objective: float
+    """The best schedule's average group completion time."""
+    bound: float
+    """A proven lower bound on the average group completion time (the objective itself when ``proven``)."""
+    proven: bool
+    """Whether the search ended within its budget: the objective is then the optimum."""
+    actions: tuple[tuple[int, int], ...]
+    """The best schedule as ``(task, robots)`` actions in order, which ``MRTAEnv`` replays."""
+    nodes: int
+    seconds: float
+
+
+def branch_and_bound(
+    instance: Instance,
+    model: ExecutionModel,
+    seed: int = 0,
+    upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
+    nodes: int = 1_000_000,
+) -> SearchResult:
+    """Search episode ``seed`` of ``instance`` under ``model`` (its noise draws known: noise-free, the problem
+    itself). ``upper``: a schedule's average completion and its actions, the search's first incumbent (none:
+    the search finds its own). ``nodes``: the budget of searched nodes."""
+    from mrta.sim import MRTAEnv
+
+    started = time.perf_counter()
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=seed)
+    static, root = env._static, env._state
+    tb = tables(instance, static)
+    n_groups = instance.num_groups
+    best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
+    path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
+    best_path = np.zeros_like(path)
+    ctx = np.array([0, nodes, 0, 0], dtype=np.int64)
+    seen = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.Tuple((nbtypes.float64, nbtypes.int64)))
+    root_bound = lower_bound(root, static, tb)
+    left = _search(root, static, tb, 0, path, best, best_path, ctx, seen)
+    found = int(ctx[3]) > 0
+    if found:
+        actions = tuple((int(t), int(k)) for t, k in best_path[: int(ctx[3])])
+        objective = float(best[0]) / n_groups
+    elif upper is not None:
+        actions, objective = tuple(upper[1]), upper[0]
+    else:
+        raise RuntimeError("the search found no schedule within its budget and was given none")
+    proven = not ctx[2]
+    bound = objective if proven else min(objective, max(left, root_bound) / n_groups)
+    return SearchResult(objective, bound, proven, actions, int(min(ctx[0], nodes)), time.perf_counter() - started)
