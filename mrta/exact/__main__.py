@@ -1,31 +1,46 @@
-"""``python -m mrta.exact solve SCALE [SCALE ...]``: the exact-schedule benchmark (:mod:`mrta.exact.protocol`)."""
+"""``python -m mrta.exact solve|hindsight SCALE [SCALE ...]``: the exact-schedule and hindsight benchmarks
+(:mod:`mrta.exact.protocol`)."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from mrta.cli import run
 from mrta.cli.options import Parser, UsageError, integer
 from mrta.exact.solve import SolverSettings
 
 
-def solve(args: argparse.Namespace) -> int:
-    from mrta.exact.protocol import solve_set
+def _each_scale(args: argparse.Namespace, solve_one) -> int:
+    """``solve_one(scale, settings) -> path`` for every scale, each checked first (one line if one is wrong)."""
     from mrta.generate import parse_scale
 
     for scale in args.scales:
         try:
             parse_scale(scale)
         except ValueError as exc:
-            raise UsageError(f"solve: {exc}") from None
-    settings = SolverSettings(nodes=args.nodes)
+            raise UsageError(str(exc)) from None
     for scale in args.scales:
         try:
-            path = solve_set(scale, args.out, settings, count=args.count)
+            path: Path = solve_one(scale, SolverSettings(nodes=args.nodes))
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         print(f"wrote {path}")
     return 0
+
+
+def solve(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import solve_set
+
+    return _each_scale(args, lambda scale, settings: solve_set(scale, args.out, settings, count=args.count))
+
+
+def hindsight(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import hindsight_set
+
+    return _each_scale(
+        args, lambda scale, settings: hindsight_set(scale, args.out, settings, count=args.count, seeds=args.seeds)
+    )
 
 
 def kept(args: argparse.Namespace) -> str:
@@ -35,13 +50,24 @@ def kept(args: argparse.Namespace) -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="python -m mrta.exact", description="Exact schedules of the noise-free problem.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    p = sub.add_parser("solve", help="solve a scale's test instances under the protocol, resuming its file")
-    p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
-    p.add_argument("--out", default="results/exact", help="folder of the SCALE.json files (default %(default)s)")
-    p.add_argument("--nodes", type=integer(1), default=SolverSettings().nodes,
-                   help="the search's node budget per instance (default %(default)s)")  # fmt: skip
-    p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
-    p.set_defaults(func=solve, kept=kept)
+    commands = {
+        "solve": (solve, "solve a scale's noise-free test instances under the protocol, resuming SCALE.json"),
+        "hindsight": (
+            hindsight,
+            "search a scale's noisy episodes with their draws known, resuming hindsight_SCALE.json",
+        ),
+    }
+    for name, (func, what) in commands.items():
+        p = sub.add_parser(name, help=what)
+        p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
+        p.add_argument("--out", default="results/exact", help="folder of the benchmark files (default %(default)s)")
+        p.add_argument("--nodes", type=integer(1), default=SolverSettings().nodes,
+                       help="the search's node budget per instance or episode (default %(default)s)")  # fmt: skip
+        p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
+        if name == "hindsight":
+            p.add_argument("--seeds", type=integer(1), default=None,
+                           help="episodes per instance (default: the benchmark's)")  # fmt: skip
+        p.set_defaults(func=func, kept=kept)
     return parser
 
 

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from mrta.exact.solve import ExactResult, SolverSettings, solve
+from mrta.exact.solve import ExactResult, SolverSettings, hindsight, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
 from mrta.generate import instance_set, parse_scale
@@ -32,6 +32,9 @@ from mrta.generate import instance_set, parse_scale
 FORMAT, VERSION = "mrta-exact", 2
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
+HINDSIGHT_FORMAT = "mrta-hindsight"
+HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
+"""Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
 
 
 def record(index: int, tasks: int, result: ExactResult) -> dict:
@@ -46,19 +49,31 @@ def result_of(data: dict) -> ExactResult:
     return ExactResult(**fields)
 
 
-def header(scale: str, settings: SolverSettings, model: ExecutionModel) -> dict:
-    return {"format": FORMAT, "version": VERSION, "scale": scale,
+def header(scale: str, settings: SolverSettings, model: ExecutionModel, kind: str = FORMAT) -> dict:
+    return {"format": kind, "version": VERSION, "scale": scale,
             "settings": {**settings.to_dict(), "model": model_to_dict(model)}}  # fmt: skip
 
 
-def load(path: str | Path) -> dict:
-    """A benchmark file, checked (one line naming the file and the problem otherwise)."""
+def _resume(path: Path, head: dict, kind: str) -> dict:
+    """The file at ``path`` if it was written under ``head``'s settings (refused otherwise), else a new one."""
+    if not path.exists():
+        return {**head, "instances": []}
+    data = load(path, kind)
+    if {k: data.get(k) for k in head} != head:
+        raise ValueError(f"{path}: written under other settings ({data.get('settings')}); move it away to "
+                         "solve again")  # fmt: skip
+    return data
+
+
+def load(path: str | Path, kind: str = FORMAT) -> dict:
+    """A benchmark file of ``kind`` (:data:`FORMAT` or :data:`HINDSIGHT_FORMAT`), checked (one line naming the
+    file and the problem otherwise)."""
     try:
         data = json.loads(read_bounded(path, 64 * 2**20))
     except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a readable exact-schedule file ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("version") != VERSION:
-        raise ValueError(f"{path}: not an {FORMAT} file of version {VERSION}")
+        raise ValueError(f"{path}: not a readable {kind} file ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != kind or data.get("version") != VERSION:
+        raise ValueError(f"{path}: not an {kind} file of version {VERSION}")
     if not isinstance(data.get("instances"), list):
         raise ValueError(f"{path}: no list of instances")
     return data
@@ -77,13 +92,7 @@ def solve_set(
     model = (model if model is not None else ExecutionModel()).nominal()
     count = SETS.get(scale, 10) if count is None else count
     path = Path(out_dir) / f"{scale}.json"
-    head = header(scale, settings, model)
-    data = {**head, "instances": []}
-    if path.exists():
-        data = load(path)
-        if {k: data.get(k) for k in head} != head:
-            raise ValueError(f"{path}: written under other settings ({data.get('settings')}); move it away to "
-                             "solve again")  # fmt: skip
+    data = _resume(path, header(scale, settings, model), FORMAT)
     done = {int(r["instance"]) for r in data["instances"]}
     for index, instance in enumerate(instance_set("test", robots, groups, count)):
         if index in done:
@@ -95,4 +104,38 @@ def solve_set(
         progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
                  f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.nodes} nodes, "
                  f"{result.seconds:.0f} s")  # fmt: skip
+    return path
+
+
+def hindsight_set(
+    scale: str,
+    out_dir: str | Path,
+    settings: SolverSettings = SolverSettings(),
+    model: ExecutionModel | None = None,
+    count: int | None = None,
+    seeds: int | None = None,
+    progress: Callable[[str], None] = print,
+) -> Path:
+    """Search the episodes ``0..seeds-1`` of the first ``count`` test instances of ``scale`` under ``model``'s noise
+    (default the calibrated model) in hindsight (:func:`mrta.exact.solve.hindsight`), resuming
+    ``out_dir/hindsight_SCALE.json``: per episode ``instance``, ``seed``, ``value`` (the best schedule knowing the
+    draws), ``bound`` (below every scheduler's value in that episode), ``proven``, ``nodes`` and ``seconds``."""
+    robots, groups = parse_scale(scale)
+    model = model if model is not None else ExecutionModel()
+    default_count, default_seeds = HINDSIGHT_SETS.get(scale, (10, 3))
+    count, seeds = count or default_count, seeds or default_seeds
+    path = Path(out_dir) / f"hindsight_{scale}.json"
+    data = _resume(path, header(scale, settings, model, HINDSIGHT_FORMAT), HINDSIGHT_FORMAT)
+    done = {(int(r["instance"]), int(r["seed"])) for r in data["instances"]}
+    for index, instance in enumerate(instance_set("test", robots, groups, count)):
+        for seed in range(seeds):
+            if (index, seed) in done:
+                continue
+            found = hindsight(instance, model, seed, settings)
+            data["instances"].append({"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
+            data["instances"].sort(key=lambda r: (r["instance"], r["seed"]))
+            atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+            status = "proven" if found.proven else "not proven"
+            progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
+                     f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip
     return path

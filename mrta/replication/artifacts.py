@@ -18,7 +18,7 @@ from pathlib import Path
 from mrta.files import atomic_write_text
 
 FIGURE = ("png", "svg")
-VERDICT_NOTEBOOK = "10_verdict"
+VERDICT_NOTEBOOK = "11_verdict"
 """The notebook that judges the claims and renders the results pages, last."""
 
 
@@ -111,16 +111,28 @@ ARTIFACTS: tuple[Artifact, ...] = (
             OURS + "the rollout search by samples and candidates under noise", "search_samples.png"),
     *_table("dagger_regret", "09_dagger", "how closely the learned policies follow the search",
             OURS + "how closely the learned policies follow the search"),
-    Artifact("README.md", "10_verdict", "the verdict per claim and every table"),
+    Artifact("exact/{scale}.json", "make", "the exact benchmark: best schedules and proven bounds, noise-free"),
+    Artifact("exact/hindsight_{scale}.json", "make", "the hindsight benchmark: episodes searched knowing their draws"),
+    Artifact("optimality_episodes.csv", "10_optimality", "every method's episodes on the exact benchmark"),
+    *_table("optimality", "10_optimality", "every method's gap to the best known schedule without noise",
+            OURS + "how far from optimal without noise", "optimality.png"),
+    Artifact("hindsight_episodes.csv", "10_optimality", "every method's episodes on the hindsight benchmark"),
+    *_table("hindsight", "10_optimality", "every method against the hindsight bound under noise",
+            OURS + "the hindsight bound under noise"),
+    Artifact("README.md", "11_verdict", "the verdict per claim and every table"),
 )  # fmt: skip
 """Every result file, in the order of the results page."""
 
-BY_TARGETS = {"search_samples_episodes.csv": "make search-samples"}
+BY_TARGETS = {
+    "search_samples_episodes.csv": "make search-samples",
+    "exact/{scale}.json": "make exact",
+    "exact/hindsight_{scale}.json": "make exact",
+}
 """The files no notebook writes, with the target that does (``make reproduce`` reads them)."""
 
 VERDICT_READS = ("calibration.json", "table1.csv", "table2.csv", "figure4.csv", "strength.csv", "figure4_strength.csv",
                  "gaps.csv", "dagger.csv", "seeds_{scale}.csv", "table1_episodes.csv", "strong_episodes.csv",
-                 "dagger_episodes_{setting}.csv")  # fmt: skip
+                 "dagger_episodes_{setting}.csv", "optimality.csv")  # fmt: skip
 """The files the verdict's claims and summaries read (:mod:`.claims`, :mod:`.report`)."""
 READS: dict[str, tuple[str, ...]] = {
     "05_baselines": ("table1_episodes.csv", "figure4_episodes.csv", "calibration.json"),
@@ -128,7 +140,8 @@ READS: dict[str, tuple[str, ...]] = {
     "08_generalization": ("calibration.json",),
     "09_dagger": ("noise_free_episodes.csv", "strong_episodes.csv", "figure4_strong_episodes.csv",
                   "search_samples_episodes.csv"),
-    "10_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
+    "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json"),
+    "11_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
                    *(a.figure for a in ARTIFACTS if a.figure)),
 }  # fmt: skip
 """The files each notebook reads, beside the checkpoints (a notebook not listed reads none)."""
@@ -145,7 +158,7 @@ CHECKPOINTS_READ: dict[str, tuple[str, ...]] = {
     "06_ablation": ("paper", "extended", "ablation", "seeds", "paper-budget", "dagger"),
     "08_generalization": ("paper", "extended", "dagger"),
     "09_dagger": ("extended", "dagger"),
-    "10_verdict": ("paper", "paper-budget", "extended", "dagger"),
+    "11_verdict": ("paper", "paper-budget", "extended", "dagger"),
 }
 """The groups whose checkpoints each notebook reads: it comes after the notebook that trains them (:data:`TRAINS`)."""
 

@@ -294,6 +294,36 @@ def claim_o6(dagger_rows: list[dict]) -> Claim:
     return Claim("O6", statement, ok, "; ".join(lines))
 
 
+PROVEN_SHARE = 0.90
+"""O7: the share of the 3x3 benchmark's instances the exact search must prove optimal."""
+BOUND_GAP = 0.05
+"""O7: the most the best known schedules may lie above the best bound on average at 5x5."""
+
+
+def claim_o7(optimality: list[dict]) -> Claim:
+    """Ours: the exact benchmark (``optimality.csv``, :mod:`mrta.exact`) proves at least :data:`PROVEN_SHARE` of
+    the 3x3 instances optimal, and at 5x5 its best schedules are within :data:`BOUND_GAP` of its best bounds on
+    average. The evidence gives every scale's share proven and gap, and the learned policies' distance to the best
+    known schedule."""
+    statement = (
+        f"Without noise, the exact benchmark (ours) proves at least {100 * PROVEN_SHARE:.0f}% of the 3x3 instances "
+        f"optimal, and at 5x5 the best schedules known are on average within {100 * BOUND_GAP:.0f}% of the best "
+        "bound (criterion: the share proven, and the mean of `(best - bound) / best`)."
+    )
+    rows = {r["scale"]: r for r in optimality}
+    if "3x3" not in rows or "5x5" not in rows:
+        return Claim("O7", statement, False, f"the benchmark has {', '.join(rows) or 'no scale'} only")
+    ok = float(rows["3x3"]["optimal_share"]) >= PROVEN_SHARE and float(rows["5x5"]["bound_gap"]) <= BOUND_GAP
+    lines = []
+    for scale, r in rows.items():
+        learned = ", ".join(f"{NAMES[m]} {100 * float(r[f'{m}_gap']):+.1f}%" for m in NAMES if r.get(f"{m}_gap"))
+        search = f"rollout search {100 * float(r['rollout_gap']):+.1f}%" if r.get("rollout_gap") else ""
+        distances = ", ".join(filter(None, [search, learned]))
+        lines.append(f"{scale}: {r['optimal']} of {r['instances']} proven, gap to the bound "
+                     f"{100 * float(r['bound_gap']):.1f}%; to the best known: {distances}")  # fmt: skip
+    return Claim("O7", statement, ok, "; ".join(lines))
+
+
 def seed_summary(rows: list[dict]) -> str:
     """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
     its seeds beat the strongest classical scheduler."""
@@ -343,6 +373,8 @@ def our_claims(results: Path) -> list[Claim]:
     if _read(results, "dagger.csv").exists():
         dagger_rows = read_table(_read(results, "dagger.csv"))
         found += [claim_o4(dagger_rows), claim_o5(dagger_rows), claim_o6(dagger_rows)]
+    if _read(results, "optimality.csv").exists():
+        found.append(claim_o7(read_table(_read(results, "optimality.csv"))))
     return [replace(c, ours=True) for c in found]
 
 

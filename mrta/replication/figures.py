@@ -161,9 +161,16 @@ def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, s
     return ax
 
 
-def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
-    """Each method's noise-free average completion relative to the lower bound, per scale (mean, 95% CI), on a
-    log axis: Random's 44x and the strong schedulers' 1.4x both stay readable."""
+def gap_figure(
+    table: Sequence[dict],
+    methods: Sequence[str],
+    labels: dict[str, str],
+    ax: Axes | None = None,
+    reference: str = "lower bound",
+) -> Axes:
+    """Each method's noise-free average completion relative to ``reference`` (the lower bound, or the best known
+    schedule), per scale (mean, 95% CI), on a log axis: Random's 44x and the strong schedulers' 1.4x both stay
+    readable."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     scales = [row["scale"] for row in table]
@@ -176,10 +183,10 @@ def gap_figure(table: Sequence[dict], methods: Sequence[str], labels: dict[str, 
         ax.bar(x, ratio - 1, bottom=1, width=width, yerr=half, color=method_colour(method),
                label=labels.get(method, method))  # fmt: skip
     ax.set_yscale("log")
-    ax.axhline(1.0, color="k", lw=1, label="lower bound")
+    ax.axhline(1.0, color="k", lw=1, label=reference)
     ax.set_xticks(range(len(scales)))
     ax.set_xticklabels(scales)
-    ax.set_ylabel("noise-free average completion / lower bound (log)")
+    ax.set_ylabel(f"noise-free average completion / {reference} (log)")
     ax.legend(fontsize="small", ncol=2)
     return ax
 

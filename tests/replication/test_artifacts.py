@@ -47,6 +47,8 @@ def test_a_notebook_names_its_files_through_the_manifest(notebook):
             name = name.replace(field, value)
         assert artifacts.artifact(name).notebook == notebook.stem, name
     for name in read:
+        for field, value in fields.items():
+            name = name.replace(field, value)
         assert artifacts.read_path("results", notebook.stem, name)
     # no result file named outside the manifest's helpers
     assert not re.search(r'out(_dir)? / "', code)

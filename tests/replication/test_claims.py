@@ -131,3 +131,18 @@ def test_o6_needs_the_deep_search_four_percent_better_than_srpt_at_5x5_and_10x10
     assert not claims.claim_o6([row("5x5", -0.039), met[1]]).reproduced  # short of the margin
     assert not claims.claim_o6([row("5x5", -0.045, 0.05), met[1]]).reproduced  # its CI reaches zero
     assert claims.claim_o6([met[0], *others]).evidence == "the deep search ran at 5x5 only"
+
+
+def test_o7_needs_nine_in_ten_3x3_instances_proven_and_the_5x5_bound_within_five_percent():
+    def row(scale, share, gap, **gaps):
+        return {"scale": scale, "optimal": str(round(50 * share)), "instances": "50", "optimal_share": str(share),
+                "bound_gap": str(gap), **{f"{m}_gap": str(v) for m, v in gaps.items()}}  # fmt: skip
+
+    met = [row("3x3", 0.9, 0.01, rollout=0.05, dagger=0.1), row("5x5", 0.2, 0.049, rollout=0.04)]
+    judged = claims.claim_o7(met)
+    assert judged.reproduced
+    assert judged.evidence.startswith("3x3: 45 of 50 proven, gap to the bound 1.0%; to the best known: rollout "
+                                      "search +5.0%, DAgger policy +10.0%")  # fmt: skip
+    assert not claims.claim_o7([row("3x3", 0.88, 0.01), met[1]]).reproduced  # too few proven
+    assert not claims.claim_o7([met[0], row("5x5", 0.2, 0.06)]).reproduced  # the bound too far
+    assert claims.claim_o7([met[0]]).evidence == "the benchmark has 3x3 only"

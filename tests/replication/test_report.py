@@ -61,8 +61,8 @@ def test_notebook_times_read_papermills_durations_and_leave_out_the_verdict(tmp_
     from mrta.replication.report import notebook_times
 
     assert notebook_times(tmp_path) == "*No executed notebook here.*"
-    for name, seconds in (("00_calibration", 120.4), ("05_baselines", 600.0), ("10_verdict", 9.0)):
+    for name, seconds in (("00_calibration", 120.4), ("05_baselines", 600.0), ("11_verdict", 9.0)):
         (tmp_path / f"{name}.ipynb").write_text(json.dumps({"metadata": {"papermill": {"duration": seconds}}}))
     (tmp_path / "01_training.ipynb").write_text(json.dumps({"metadata": {}}))  # run by hand: no duration
     text = notebook_times(tmp_path)
-    assert text.startswith("00_calibration 120 s, 05_baselines 600 s; 12 min in all, 10_verdict not counted"), text
+    assert text.startswith("00_calibration 120 s, 05_baselines 600 s; 12 min in all, 11_verdict not counted"), text

@@ -1,0 +1,220 @@
+"""How far from optimal (ours, not in the paper): every method against the exact benchmark's best schedules and
+proven bounds (:mod:`mrta.exact`), without noise and, in hindsight, under the calibrated noise.
+
+The benchmark files (``results/exact/SCALE.json`` and ``hindsight_SCALE.json``, written by ``make exact``, read by
+:func:`mrta.exact.protocol.load`) hold per instance (or episode) the best schedule known and a proven lower bound;
+these functions run the methods on the same instances and episodes and read the files, never solving again. Where
+a learned policy has no checkpoint of its own scale (3x3, 4x4), the smallest scale it was trained at stands in: its
+network takes any size.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mrta.evaluate import EpisodeRecord, evaluate
+from mrta.execution import model_from_dict
+from mrta.generate import instance_set, parse_scale
+from mrta.replication import paper
+from mrta.replication.methods import CLAIRVOYANT, DAGGER, EXTENDED, LABELS, LEARNED, POLICY, SEARCH, scale_name
+from mrta.stats import markdown, mean_ci
+
+CLASSICAL: tuple[str, ...] = (*paper.BASELINES, "srpt", "cpath", SEARCH)
+METHODS: tuple[str, ...] = (*CLASSICAL, POLICY, EXTENDED, DAGGER)
+"""Every method of the gaps' table, in its order."""
+HINDSIGHT_METHODS: tuple[str, ...] = (*METHODS, CLAIRVOYANT)
+"""Under noise, the legal schedulers and the clairvoyant rollout (an oracle that knows the draws)."""
+
+
+def limited(data: dict, instances: int) -> dict:
+    """A benchmark file's records of its first ``instances`` instances only (a quick run's share)."""
+    return {**data, "instances": [r for r in data["instances"] if int(r["instance"]) < instances]}
+
+
+def checkpoint_scale(scale: str, trained: Sequence[str] = tuple(scale_name(s) for s in paper.SCALES)) -> str:
+    """The scale whose checkpoint a learned policy uses at ``scale``: its own if trained there, else the smallest
+    trained scale."""
+    return scale if scale in trained else min(trained, key=parse_scale)
+
+
+def methods_at(scale: str, checkpoints: Mapping[str, Mapping[tuple[int, int], Path]], methods: Sequence[str]) -> dict:
+    """``methods`` as :func:`mrta.evaluate.evaluate` takes them at ``scale``: each learned one from its checkpoint
+    (``checkpoints[method][scale]``, by :func:`checkpoint_scale`), the clairvoyant rollout as the oracle it is."""
+    from mrta.replication.experiments.headroom import ClairvoyantRollout
+    from mrta.training.checkpoint import PolicySchedulerFactory
+
+    out: dict = {}
+    for method in methods:
+        if method == CLAIRVOYANT:
+            out[method] = ClairvoyantRollout
+        elif method in LEARNED:
+            path = checkpoints[method][parse_scale(checkpoint_scale(scale))]
+            out[method] = PolicySchedulerFactory(path, name=method)
+        else:
+            out[method] = method
+    return out
+
+
+def _solved(data: dict) -> tuple[list, list[int]]:
+    robots, groups = parse_scale(data["scale"])
+    indices = sorted({int(r["instance"]) for r in data["instances"]})
+    return instance_set("test", robots, groups, max(indices) + 1), indices
+
+
+def benchmark_episodes(
+    benchmarks: Mapping[str, dict],
+    checkpoints: Mapping[str, Mapping[tuple[int, int], Path]],
+    methods: Sequence[str] = METHODS,
+    workers: int | None = None,
+) -> list[EpisodeRecord]:
+    """Every method on each benchmark file's instances under the file's own model, in the file's episodes
+    (noise-free: episode 0; hindsight: each instance's seeds)."""
+    rows: list[EpisodeRecord] = []
+    for scale, data in benchmarks.items():
+        instances, indices = _solved(data)
+        seeds = sorted({int(r.get("seed", 0)) for r in data["instances"]})
+        model = model_from_dict(data["settings"]["model"])
+        episodes = {(int(r["instance"]), int(r.get("seed", 0))) for r in data["instances"]}
+        found = evaluate(methods_at(scale, checkpoints, methods), instances, model, seeds=seeds, workers=workers)
+        rows += [r for r in found if r.instance in indices and (r.instance, r.seed) in episodes]
+    return rows
+
+
+def _by_episode(rows: Sequence[EpisodeRecord], robots: int, groups: int) -> dict[str, dict[tuple[int, int], float]]:
+    out: dict[str, dict[tuple[int, int], float]] = {}
+    for r in rows:
+        if (r.robots, r.groups) == (robots, groups):
+            out.setdefault(r.method, {})[(r.instance, r.seed)] = r.average_completion
+    return out
+
+
+def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:
+    """Per scale of the noise-free benchmark: its instances, how many are proven optimal, the mean remaining gap
+    ``(best - bound) / best``, how much the best known improves on the best incumbent, and each method's mean gap
+    ``method / best known - 1`` (95% CI over the instances)."""
+    out = []
+    for scale, data in benchmarks.items():
+        robots, groups = parse_scale(scale)
+        records = data["instances"]
+        values = _by_episode(rows, robots, groups)
+        best = {(int(r["instance"]), 0): float(r["objective"]) for r in records}
+        row: dict = {
+            "scale": scale,
+            "instances": len(records),
+            "tasks_mean": float(np.mean([r["tasks"] for r in records])),
+        }
+        row["optimal"] = sum(r["status"] == "optimal" for r in records)
+        row["optimal_share"] = row["optimal"] / len(records)
+        row["bound_gap"], row["bound_gap_ci95"] = mean_ci(
+            [(r["objective"] - r["bound"]) / r["objective"] for r in records]
+        )
+        row["best_vs_incumbent"], row["best_vs_incumbent_ci95"] = mean_ci(
+            [r["objective"] / r["incumbent"] - 1 for r in records]
+        )
+        row["seconds_mean"] = float(np.mean([r["seconds"] for r in records]))
+        row["seconds_max"] = float(np.max([r["seconds"] for r in records]))
+        row["nodes"] = int(data["settings"]["nodes"])
+        for method in METHODS:
+            got = values.get(method, {})
+            if got and set(best) <= set(got):
+                row[f"{method}_gap"], row[f"{method}_gap_ci95"] = mean_ci([got[k] / best[k] - 1 for k in best])
+        out.append(row)
+    return out  # fmt: skip
+
+
+def hindsight_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:
+    """Per scale of the hindsight benchmark: its episodes, how many are solved exactly in hindsight, and each
+    method's mean ``method / hindsight bound - 1`` (95% CI over the episodes): an upper limit on how far it is from
+    the best any scheduler could do in those episodes, knowing the draws."""
+    out = []
+    for scale, data in benchmarks.items():
+        robots, groups = parse_scale(scale)
+        records = data["instances"]
+        values = _by_episode(rows, robots, groups)
+        bound = {(int(r["instance"]), int(r["seed"])): float(r["bound"]) for r in records}
+        row: dict = {"scale": scale, "episodes": len(records), "instances": len({r["instance"] for r in records})}
+        row["proven"] = sum(r["proven"] for r in records)
+        row["bound_gap"], row["bound_gap_ci95"] = mean_ci([(r["value"] - r["bound"]) / r["value"] for r in records])
+        row["seconds_mean"] = float(np.mean([r["seconds"] for r in records]))
+        for method in HINDSIGHT_METHODS:
+            got = values.get(method, {})
+            if got and set(bound) <= set(got):
+                row[f"{method}_gap"], row[f"{method}_gap_ci95"] = mean_ci([got[k] / bound[k] - 1 for k in bound])
+        out.append(row)
+    return out
+
+
+def _cell(row: dict, key: str) -> str:
+    if f"{key}_gap" not in row:
+        return "-"
+    return f"{100 * row[f'{key}_gap']:+.1f}% ± {100 * row[f'{key}_gap_ci95']:.1f}"
+
+
+def optimality_markdown(table: Sequence[dict], command: str) -> str:
+    methods = [m for m in METHODS if any(f"{m}_gap" in r for r in table)]
+    cells = [
+        [r["scale"], r["instances"], f"{r['tasks_mean']:.0f}", f"{r['optimal']} ({100 * r['optimal_share']:.0f}%)",
+         f"{100 * r['bound_gap']:.2f}% ± {100 * r['bound_gap_ci95']:.2f}",
+         f"{100 * r['best_vs_incumbent']:+.1f}%", *(_cell(r, m) for m in methods)]
+        for r in table
+    ]  # fmt: skip
+    nodes = sorted({r["nodes"] for r in table})
+    seconds = ", ".join(f"{r['scale']} {r['seconds_mean']:.0f} s (at most {r['seconds_max']:.0f})" for r in table)
+    note = (
+        "How far from optimal without noise (ours, not in the paper). Per scale, the exact benchmark's test "
+        "instances (`make exact`: a branch and bound over the simulator's own actions, "
+        f"{' / '.join(f'{n:,}' for n in nodes)} nodes per instance, started from the best of the rules and the "
+        "rollout search): how many it proved optimal, the mean remaining gap `(best known - bound) / best known`, "
+        "and the best known against the best incumbent. Each method's column is `method / best known - 1`, mean ± "
+        "95% CI over the instances, noise-free: where the instance is proven, its distance to the optimum. Learned "
+        "policies at 3x3 and 4x4 use their 5x5 checkpoints. Mean wall time per instance: "
+        f"{seconds}."
+    )
+    header = ["scale", "instances", "tasks (mean)", "proven optimal", "gap to the bound", "best known vs incumbent",
+              *(LABELS[m] for m in methods)]  # fmt: skip
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def hindsight_markdown(table: Sequence[dict], command: str) -> str:
+    methods = [m for m in HINDSIGHT_METHODS if any(f"{m}_gap" in r for r in table)]
+    cells = [
+        [r["scale"], f"{r['episodes']} ({r['instances']} instances)", f"{r['proven']} of {r['episodes']}",
+         f"{100 * r['bound_gap']:.1f}% ± {100 * r['bound_gap_ci95']:.1f}", *(_cell(r, m) for m in methods)]
+        for r in table
+    ]  # fmt: skip
+    note = (
+        "The hindsight bound under the calibrated noise (ours, not in the paper). Each episode (an instance and a "
+        "noise seed) is searched with all its draws known in advance, which no scheduler can know: its bound is "
+        "below every scheduler's value in that episode, the clairvoyant rollout's included; where the search ended "
+        "(proven) it is the clairvoyant optimum. `gap in hindsight` is the search's own `(best - bound) / best`. "
+        "Each method's column is `method / hindsight bound - 1` in the same episodes, mean ± 95% CI: an upper "
+        "limit on the room left to it under noise."
+    )
+    header = ["scale", "episodes", "solved in hindsight", "gap in hindsight", *(LABELS[m] for m in methods)]
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
+def proven_share(table: Sequence[dict], scale: str) -> float:
+    """The share of ``scale``'s instances proven optimal (``nan`` if the scale is not in the table)."""
+    row = next((r for r in table if r["scale"] == scale), None)
+    return math.nan if row is None else row["optimal_share"]
+
+
+__all__ = [
+    "CLASSICAL",
+    "HINDSIGHT_METHODS",
+    "METHODS",
+    "benchmark_episodes",
+    "checkpoint_scale",
+    "hindsight_markdown",
+    "hindsight_table",
+    "methods_at",
+    "optimality_markdown",
+    "optimality_table",
+    "proven_share",
+    "limited",
+]
