@@ -1,5 +1,6 @@
-"""Compile every entry point of the compiled core (:mod:`mrta.core`) once (``python -m mrta.warmup``): what a
-fresh machine pays before its first episode, and then never again, since the compiled code is cached on disk."""
+"""Compile every entry point of the compiled core (:mod:`mrta.core`) and the exact search once (``python -m
+mrta.warmup``): what a fresh machine pays before its first episode, and then never again, since the compiled code is
+cached on disk."""
 
 from __future__ import annotations
 
@@ -36,6 +37,19 @@ def compile_all() -> float:
     return time.perf_counter() - started
 
 
+def compile_search() -> float:
+    """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first; return the seconds."""
+    from mrta.exact.search import branch_and_bound
+    from mrta.execution import ExecutionModel
+    from mrta.instance import Instance, TaskGroup
+
+    started = time.perf_counter()
+    instance = Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
+    for depth_first in (1.0, 0.0):
+        branch_and_bound(instance, ExecutionModel().nominal(), depth_first=depth_first)
+    return time.perf_counter() - started
+
+
 _LOADED = False
 
 
@@ -49,4 +63,4 @@ def load() -> None:
 
 
 if __name__ == "__main__":
-    print(f"compiled in {compile_all():.1f} s")
+    print(f"compiled in {compile_all() + compile_search():.1f} s")

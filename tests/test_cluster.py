@@ -165,7 +165,9 @@ def test_an_interrupted_ray_command_leaves_no_process(tmp_path, signum):
     assert proc.poll() is None, proc.stderr.read()
     time.sleep(2.0)
     proc.send_signal(signum)
-    proc.wait(60)
+    # A signal during ray.init leaves Ray half started, and stopping it then can take Ray's own timeouts on a
+    # loaded machine (CI once took over 60 s): the command must still end, in one line, with nothing left behind.
+    proc.wait(180)
     err = proc.stderr.read()
     assert proc.returncode == 130 and err.strip().splitlines()[-1].startswith("mrta evaluate: interrupted"), err
     wait_for(lambda: not _ray_processes(proc.pid), seconds=30)

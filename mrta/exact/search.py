@@ -17,13 +17,16 @@ Depth first, children in the order of their lower bounds, with
   least sum over orders is a dynamic program over subsets of groups;
 * **transpositions**: a state reached again, up to the robots' names, with no smaller sum of finished groups'
   completions is not searched twice (two 64-bit hashes of the canonical state);
-* **a node budget**, so that the same budget gives the same answer on every machine. A search that ends within it
-  proves its best schedule optimal (to a relative ``1e-9``); one stopped by it still has a proven bound: the
-  least lower bound of the nodes it left unexplored.
+* **a node budget**, so that the same budget gives the same answer on every machine. Half of it goes depth first
+  (good schedules early, little memory); a search not ended by then starts again from the root best first, the
+  open node of least bound first, which raises the proven bound (the least bound of the open nodes) as fast as
+  the bound allows. A search that ends within the budget proves its best schedule optimal (to a relative
+  ``1e-9``); one stopped by it keeps that proven bound.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 from dataclasses import dataclass
@@ -51,6 +54,9 @@ from mrta.instance import Instance
 TOLERANCE = 1e-9
 """Relative: a node is cut when its bound is within this fraction of the best schedule's value, so the best
 found is optimal to this fraction (the float arithmetic of the bound stays far inside it)."""
+DEPTH_FIRST_SHARE = 0.5
+"""The share of the node budget searched depth first (for good schedules early); the rest, if the search has not
+ended, best first from the root (for the bound: the least bound of the open nodes only rises)."""
 SUBSET_GROUPS = 12
 """Up to this many unfinished groups the capacity bound takes the best order (a program over ``2^n`` subsets);
 beyond, the closed form's sorted bound."""
@@ -343,6 +349,84 @@ def _search(s, static, tb, depth, path, best, best_path, ctx, seen) -> float:
     return math.inf
 
 
+@njit(cache=True)
+def _record(best, best_path, ctx, value, parent, actions, row, task, k) -> None:
+    """A schedule better than the best: ``row``'s path from the root, then ``(task, k)``."""
+    best[0] = value
+    length = 0
+    r = row
+    while r > 0:
+        length += 1
+        r = parent[r]
+    r = row
+    for i in range(length - 1, -1, -1):
+        best_path[i, 0], best_path[i, 1] = actions[r, 0], actions[r, 1]
+        r = parent[r]
+    best_path[length, 0], best_path[length, 1] = task, k
+    ctx[3] = length + 1
+
+
+@njit(cache=True)
+def _best_first(root, static, tb, best, best_path, ctx, seen) -> float:
+    """Best first from the root: always expand the open node of least bound, so that the least bound of the open
+    nodes, a bound on the optimum, only rises. Returns it when the budget (``ctx[1]``) runs out, ``inf`` when no
+    open node is left below the best schedule (then the best is optimal). Only expanded states are kept; an open
+    node is its parent's row and its action, stepped again when it is expanded."""
+    capacity = ctx[1] - ctx[0] + 1
+    parent = np.full(capacity, -1, dtype=np.int64)
+    actions = np.zeros((capacity, 2), dtype=np.int64)
+    expanded = [root]
+    heap = [(lower_bound(root, static, tb), np.int64(0), np.int64(-1), np.int64(-1), np.int64(0))]
+    pushed = np.int64(1)
+    while heap:
+        bound, _, row, task, k = heapq.heappop(heap)
+        if bound >= best[0] * (1.0 - TOLERANCE):
+            return math.inf
+        if ctx[0] >= ctx[1]:
+            ctx[2] = 1
+            return bound
+        ctx[0] += 1
+        if row < 0:
+            here, s = 0, root
+        else:
+            s = copy_state(expanded[row], False)
+            step(s, static, task, k)
+            here = len(expanded)
+            expanded.append(s)
+            parent[here], actions[here, 0], actions[here, 1] = row, task, k
+        free = s.count[NUM_FREE]
+        for u in range(s.task_state.size):
+            if s.task_state[u] != EXECUTABLE:
+                continue
+            for size in range(1, free + 1):
+                child = copy_state(s, False)
+                if step(child, static, u, size) != OK:
+                    continue
+                if child.count[UNFINISHED] == 0:
+                    value = _finished_sum(child)
+                    if value < best[0] * (1.0 - TOLERANCE):
+                        _record(best, best_path, ctx, value, parent, actions, here, u, size)
+                    continue
+                child_bound = lower_bound(child, static, tb)
+                if child_bound >= best[0] * (1.0 - TOLERANCE):
+                    continue
+                key = state_key(child, np.uint64(1))
+                check = state_key(child, np.uint64(2))
+                finished = _finished_sum(child)
+                if key in seen:
+                    stored, stored_check = seen[key]
+                    if stored_check == check and stored <= finished:
+                        continue
+                seen[key] = (finished, check)
+                heapq.heappush(heap, (child_bound, pushed, np.int64(here), np.int64(u), np.int64(size)))
+                pushed += 1
+    return math.inf
+
+
+def _table():
+    return Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.Tuple((nbtypes.float64, nbtypes.int64)))
+
+
 @dataclass(frozen=True)
 class SearchResult:
     """One branch-and-bound search of an episode."""
@@ -365,10 +449,12 @@ def branch_and_bound(
     seed: int = 0,
     upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
     nodes: int = 1_000_000,
+    depth_first: float = DEPTH_FIRST_SHARE,
 ) -> SearchResult:
     """Search episode ``seed`` of ``instance`` under ``model`` (its noise draws known: noise-free, the problem
     itself). ``upper``: a schedule's average completion and its actions, the search's first incumbent (none:
-    the search finds its own). ``nodes``: the budget of searched nodes."""
+    the search finds its own). ``nodes``: the budget of searched nodes, the share ``depth_first`` of it depth
+    first."""
     from mrta.sim import MRTAEnv
 
     started = time.perf_counter()
@@ -380,10 +466,12 @@ def branch_and_bound(
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     best_path = np.zeros_like(path)
-    ctx = np.array([0, nodes, 0, 0], dtype=np.int64)
-    seen = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.Tuple((nbtypes.float64, nbtypes.int64)))
+    ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)
     root_bound = lower_bound(root, static, tb)
-    left = _search(root, static, tb, 0, path, best, best_path, ctx, seen)
+    left = _search(root, static, tb, 0, path, best, best_path, ctx, _table())
+    if ctx[2]:  # stopped: the rest of the budget best first, for the bound (a new table: the first left nodes open)
+        ctx[1], ctx[2] = nodes, 0
+        left = _best_first(root, static, tb, best, best_path, ctx, _table())
     found = int(ctx[3]) > 0
     if found:
         actions = tuple((int(t), int(k)) for t, k in best_path[: int(ctx[3])])

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mrta.bounds import closed_form_bound
-from mrta.exact.search import SearchResult, branch_and_bound
+from mrta.exact.search import DEPTH_FIRST_SHARE, SearchResult, branch_and_bound
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.observation import Assign, EpisodeResult
@@ -43,7 +43,8 @@ class SolverSettings:
     """Whether the rollout search's schedule is an incumbent (the compiled rules' always are)."""
 
     def to_dict(self) -> dict:
-        return {"nodes": self.nodes, "rollout": self.rollout}
+        # the search's own constant is recorded too: a file written by another search is refused, not mixed with
+        return {"nodes": self.nodes, "rollout": self.rollout, "depth_first_share": DEPTH_FIRST_SHARE}
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from mrta.evaluate import run_episode
 from mrta.exact import branch_and_bound, hindsight, play, solve
 from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
 from mrta.exact.model import ticks_until
-from mrta.exact.protocol import load, result_of, solve_set
+from mrta.exact.protocol import HINDSIGHT_FORMAT, load, result_of, solve_set
 from mrta.exact.replay import assignments_of, replay
 from mrta.exact.search import lower_bound, tables
 from mrta.exact.solve import SolverSettings, actions_of
@@ -97,9 +97,12 @@ def test_on_random_tiny_episodes_the_bound_holds_at_every_state_and_the_search_i
     instance = generate_instance(robots, groups, (11, seed), GeneratorConfig(min_tasks=1, max_tasks=5 - groups))
     model = ExecutionModel(release=release, decision_interval=interval)
     model = model.nominal() if noise_free else model
-    result = branch_and_bound(instance, model, episode)
-    assert result.proven
-    assert result.objective == pytest.approx(brute_force(instance, model, episode, check_bound=True), rel=1e-9)
+    optimum = brute_force(instance, model, episode, check_bound=True)
+    for depth_first in (1.0, 0.0):  # depth first alone; best first alone (no incumbent: it finds its own)
+        result = branch_and_bound(instance, model, episode, depth_first=depth_first)
+        assert result.proven and result.objective == pytest.approx(optimum, rel=1e-9)
+        played = play(instance, model, result.actions, episode).average_completion
+        assert played == pytest.approx(result.objective, rel=1e-12)
 
 
 @pytest.mark.parametrize("release", ["robot", "coalition"])
@@ -111,6 +114,15 @@ def test_in_hindsight_the_search_finds_the_episodes_clairvoyant_optimum(release)
         assert found.proven and found.value == pytest.approx(brute_force(instance, model, seed, check_bound=True))
         for name in METHODS:
             assert found.bound <= run_episode(instance, make_scheduler(name), model, seed=seed)[0].average_completion
+
+
+def test_a_search_stopped_depth_first_proves_the_optimum_best_first():
+    instance = generate_instance(3, 3, (9, 1), GeneratorConfig(min_tasks=3, max_tasks=6))
+    full = branch_and_bound(instance, NOMINAL, nodes=10**7, depth_first=1.0)
+    hybrid = branch_and_bound(instance, NOMINAL, nodes=2 * full.nodes, depth_first=10 / (2 * full.nodes))
+    assert full.proven and hybrid.proven and hybrid.objective == pytest.approx(full.objective, rel=1e-9)
+    stopped = branch_and_bound(instance, NOMINAL, nodes=full.nodes // 4, depth_first=0.1)
+    assert not stopped.proven and stopped.bound <= full.objective * (1 + 1e-12) <= stopped.objective * (1 + 1e-12)
 
 
 def test_a_stopped_search_keeps_a_valid_bound_and_the_incumbent():
@@ -171,7 +183,13 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
         load(tmp_path / "bad.json")
 
 
-@pytest.mark.parametrize("path", sorted(RESULTS.glob("*.json")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(RESULTS.glob("hindsight_*.json")), ids=lambda p: p.name)
+def test_every_shipped_hindsight_bound_is_below_its_schedule(path):
+    for row in load(path, HINDSIGHT_FORMAT)["instances"]:
+        assert row["bound"] <= row["value"] and (row["bound"] == row["value"] or not row["proven"])
+
+
+@pytest.mark.parametrize("path", sorted(RESULTS.glob("[0-9]*x*.json")), ids=lambda p: p.name)
 def test_every_shipped_schedule_plays_to_its_objective_and_beats_no_bound(path):
     from mrta.execution import model_from_dict
     from mrta.generate import instance_set, parse_scale
