@@ -18,10 +18,10 @@ Depth first, children in the order of their lower bounds, with
 * **transpositions**: a state reached again, up to the robots' names, with no smaller sum of finished groups'
   completions is not searched twice (two 64-bit hashes of the canonical state);
 * **a node budget**, so that the same budget gives the same answer on every machine. Half of it goes depth first
-  (good schedules early, little memory); a search not ended by then starts again from the root best first, the
-  open node of least bound first, which raises the proven bound (the least bound of the open nodes) as fast as
-  the bound allows. A search that ends within the budget proves its best schedule optimal (to a relative
-  ``1e-9``); one stopped by it keeps that proven bound.
+  (good schedules early, little memory); a search not ended by then goes on best first from every node it left
+  unexplored, the open node of least bound first, which raises the proven bound (the least bound of the open
+  nodes) as fast as the bound allows. A search that ends within the budget proves its best schedule optimal (to
+  a relative ``1e-9``); one stopped by it keeps that proven bound.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ TOLERANCE = 1e-9
 found is optimal to this fraction (the float arithmetic of the bound stays far inside it)."""
 DEPTH_FIRST_SHARE = 0.5
 """The share of the node budget searched depth first (for good schedules early); the rest, if the search has not
-ended, best first from the root (for the bound: the least bound of the open nodes only rises)."""
+ended, best first from the nodes it left (for the bound: the least bound of the open nodes only rises)."""
 SUBSET_GROUPS = 12
 """Up to this many unfinished groups the capacity bound takes the best order (a program over ``2^n`` subsets);
 beyond, the closed form's sorted bound."""
@@ -289,23 +289,21 @@ def _finished_sum(s) -> float:
 
 
 @njit(cache=True)
-def _search(s, static, tb, depth, path, best, best_path, ctx, seen) -> float:
-    """Search below ``s``; returns the least bound of the nodes left unexplored (``inf`` when none: the subtree
-    was searched to the end). ``best[0]``: the best sum found; ``ctx``: nodes, node budget, stopped."""
-    ctx[0] += 1
-    if ctx[0] > ctx[1]:
-        ctx[2] = 1
-        return lower_bound(s, static, tb)
+def _expand(s, static, tb, best, seen):
+    """The children of ``s`` worth searching: each action's successor state whose bound is below the best sum and
+    that is no transposition of one seen with a sum of finished groups as low. A finished episode better than the
+    best becomes the best (``best[0]``); the last such action is returned, ``-1`` if none."""
     free = s.count[NUM_FREE]
-    n_children = 0
+    n = 0
     for u in range(s.task_state.size):
         if s.task_state[u] == EXECUTABLE:
-            n_children += free
-    tasks = np.empty(n_children, dtype=np.int64)
-    sizes = np.empty(n_children, dtype=np.int64)
-    bounds = np.empty(n_children)
-    children = []
-    i = 0
+            n += free
+    tasks = np.empty(n, dtype=np.int64)
+    sizes = np.empty(n, dtype=np.int64)
+    bounds = np.empty(n)
+    children = [s]
+    children.pop()  # typed, empty
+    leaf_task, leaf_size, i = -1, 0, 0
     for u in range(s.task_state.size):
         if s.task_state[u] != EXECUTABLE:
             continue
@@ -316,10 +314,7 @@ def _search(s, static, tb, depth, path, best, best_path, ctx, seen) -> float:
             if child.count[UNFINISHED] == 0:
                 value = _finished_sum(child)
                 if value < best[0] * (1.0 - TOLERANCE):
-                    best[0] = value
-                    best_path[:depth] = path[:depth]
-                    best_path[depth, 0], best_path[depth, 1] = u, k
-                    ctx[3] = depth + 1
+                    best[0], leaf_task, leaf_size = value, u, k
                 continue
             bound = lower_bound(child, static, tb)
             if bound >= best[0] * (1.0 - TOLERANCE):
@@ -335,49 +330,61 @@ def _search(s, static, tb, depth, path, best, best_path, ctx, seen) -> float:
             tasks[i], sizes[i], bounds[i] = u, k, bound
             children.append(child)
             i += 1
-    order = np.argsort(bounds[:i], kind="mergesort")
-    for j in range(i):
+    return tasks[:i], sizes[:i], bounds[:i], children, leaf_task, leaf_size
+
+
+@njit(cache=True)
+def _depth_first(s, static, tb, depth, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths
+                 ) -> int:  # fmt: skip
+    """Search below ``s`` depth first, children in the order of their bounds, until the budget (``ctx[1]``) runs
+    out; then every node left unexplored goes to the frontier, with its bound and its path."""
+    ctx[0] += 1
+    if ctx[0] > ctx[1]:
+        ctx[2] = 1
+        frontier.append(s)
+        frontier_bounds.append(lower_bound(s, static, tb))
+        frontier_paths.append(path[:depth].copy())
+        return 0
+    tasks, sizes, bounds, children, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
+    if leaf_task >= 0:
+        best_path[:depth] = path[:depth]
+        best_path[depth, 0], best_path[depth, 1] = leaf_task, leaf_size
+        ctx[3] = depth + 1
+    order = np.argsort(bounds, kind="mergesort")
+    for j in range(order.size):
         c = order[j]
         if bounds[c] >= best[0] * (1.0 - TOLERANCE):
             break  # sorted: the rest are cut too
         path[depth, 0], path[depth, 1] = tasks[c], sizes[c]
-        left = _search(children[c], static, tb, depth + 1, path, best, best_path, ctx, seen)
+        _depth_first(children[c], static, tb, depth + 1, path, best, best_path, ctx, seen, frontier,
+                     frontier_bounds, frontier_paths)  # fmt: skip
         if ctx[2]:
-            for rest in range(j + 1, i):
-                left = min(left, bounds[order[rest]])
-            return left
-    return math.inf
+            for rest in order[j + 1 :]:
+                if bounds[rest] < best[0] * (1.0 - TOLERANCE):
+                    path[depth, 0], path[depth, 1] = tasks[rest], sizes[rest]
+                    frontier.append(children[rest])
+                    frontier_bounds.append(bounds[rest])
+                    frontier_paths.append(path[: depth + 1].copy())
+            return 0
+    return 0
 
 
 @njit(cache=True)
-def _record(best, best_path, ctx, value, parent, actions, row, task, k) -> None:
-    """A schedule better than the best: ``row``'s path from the root, then ``(task, k)``."""
-    best[0] = value
-    length = 0
-    r = row
-    while r > 0:
-        length += 1
-        r = parent[r]
-    r = row
-    for i in range(length - 1, -1, -1):
-        best_path[i, 0], best_path[i, 1] = actions[r, 0], actions[r, 1]
-        r = parent[r]
-    best_path[length, 0], best_path[length, 1] = task, k
-    ctx[3] = length + 1
-
-
-@njit(cache=True)
-def _best_first(root, static, tb, best, best_path, ctx, seen) -> float:
-    """Best first from the root: always expand the open node of least bound, so that the least bound of the open
-    nodes, a bound on the optimum, only rises. Returns it when the budget (``ctx[1]``) runs out, ``inf`` when no
-    open node is left below the best schedule (then the best is optimal). Only expanded states are kept; an open
-    node is its parent's row and its action, stepped again when it is expanded."""
-    capacity = ctx[1] - ctx[0] + 1
+def _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths) -> float:
+    """Best first from the frontier the depth-first search left (every node it did not explore): always expand
+    the open node of least bound, so that the least bound of the open nodes, a bound on the optimum, only rises.
+    Returns it when the budget (``ctx[1]``) runs out, ``inf`` when no open node is left below the best schedule
+    (the best is then optimal). Only expanded states are kept; an open node is its parent's row and its action,
+    stepped again when expanded."""
+    capacity = ctx[1] - ctx[0] + len(frontier) + 1
     parent = np.full(capacity, -1, dtype=np.int64)
+    origin = np.zeros(capacity, dtype=np.int64)
     actions = np.zeros((capacity, 2), dtype=np.int64)
-    expanded = [root]
-    heap = [(lower_bound(root, static, tb), np.int64(0), np.int64(-1), np.int64(-1), np.int64(0))]
-    pushed = np.int64(1)
+    expanded = [frontier[0]]
+    expanded.pop()  # typed, empty
+    heap = [(frontier_bounds[i], np.int64(i), np.int64(-1 - i), np.int64(0), np.int64(0)) for i in range(len(frontier))]
+    heapq.heapify(heap)
+    pushed = np.int64(len(frontier))
     while heap:
         bound, _, row, task, k = heapq.heappop(heap)
         if bound >= best[0] * (1.0 - TOLERANCE):
@@ -386,41 +393,65 @@ def _best_first(root, static, tb, best, best_path, ctx, seen) -> float:
             ctx[2] = 1
             return bound
         ctx[0] += 1
-        if row < 0:
-            here, s = 0, root
+        here = len(expanded)
+        if row < 0:  # a node of the frontier
+            s = frontier[-1 - row]
+            origin[here] = -1 - row
         else:
             s = copy_state(expanded[row], False)
             step(s, static, task, k)
-            here = len(expanded)
-            expanded.append(s)
             parent[here], actions[here, 0], actions[here, 1] = row, task, k
-        free = s.count[NUM_FREE]
-        for u in range(s.task_state.size):
-            if s.task_state[u] != EXECUTABLE:
-                continue
-            for size in range(1, free + 1):
-                child = copy_state(s, False)
-                if step(child, static, u, size) != OK:
-                    continue
-                if child.count[UNFINISHED] == 0:
-                    value = _finished_sum(child)
-                    if value < best[0] * (1.0 - TOLERANCE):
-                        _record(best, best_path, ctx, value, parent, actions, here, u, size)
-                    continue
-                child_bound = lower_bound(child, static, tb)
-                if child_bound >= best[0] * (1.0 - TOLERANCE):
-                    continue
-                key = state_key(child, np.uint64(1))
-                check = state_key(child, np.uint64(2))
-                finished = _finished_sum(child)
-                if key in seen:
-                    stored, stored_check = seen[key]
-                    if stored_check == check and stored <= finished:
-                        continue
-                seen[key] = (finished, check)
-                heapq.heappush(heap, (child_bound, pushed, np.int64(here), np.int64(u), np.int64(size)))
-                pushed += 1
+        expanded.append(s)
+        tasks, sizes, bounds, _, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
+        if leaf_task >= 0:
+            _record(best_path, ctx, parent, origin, actions, frontier_paths, here, leaf_task, leaf_size)
+        for i in range(tasks.size):
+            heapq.heappush(heap, (bounds[i], pushed, np.int64(here), tasks[i], sizes[i]))
+            pushed += 1
     return math.inf
+
+
+@njit(cache=True)
+def _record(best_path, ctx, parent, origin, actions, frontier_paths, row, task, k) -> None:
+    """The best schedule: the path to row ``row``'s frontier node, then the actions down to ``row``, then
+    ``(task, k)``."""
+    down = 0
+    r = row
+    while parent[r] >= 0:
+        down += 1
+        r = parent[r]
+    prefix = frontier_paths[origin[r]]
+    length = prefix.shape[0]
+    best_path[:length] = prefix
+    r = row
+    for i in range(length + down - 1, length - 1, -1):
+        best_path[i, 0], best_path[i, 1] = actions[r, 0], actions[r, 1]
+        r = parent[r]
+    best_path[length + down, 0], best_path[length + down, 1] = task, k
+    ctx[3] = length + down + 1
+
+
+@njit(cache=True)
+def _search(root, static, tb, best, best_path, ctx, seen, nodes: int) -> float:
+    """Depth first for ``ctx[1]`` nodes, then best first from what it left, up to ``nodes`` in all; the least
+    bound left open (``inf`` when the search ended)."""
+    path = np.zeros_like(best_path)
+    frontier = [root]
+    frontier.pop()
+    frontier_bounds = [0.0]
+    frontier_bounds.pop()
+    frontier_paths = [path[:0].copy()]
+    frontier_paths.pop()
+    if ctx[1] > 0:
+        _depth_first(root, static, tb, 0, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
+        if not ctx[2]:
+            return math.inf
+    else:
+        frontier.append(root)
+        frontier_bounds.append(lower_bound(root, static, tb))
+        frontier_paths.append(path[:0].copy())
+    ctx[1], ctx[2] = nodes, 0
+    return _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
 
 
 def _table():
@@ -464,14 +495,10 @@ def branch_and_bound(
     tb = tables(instance, static)
     n_groups = instance.num_groups
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
-    path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
-    best_path = np.zeros_like(path)
+    best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)
     root_bound = lower_bound(root, static, tb)
-    left = _search(root, static, tb, 0, path, best, best_path, ctx, _table())
-    if ctx[2]:  # stopped: the rest of the budget best first, for the bound (a new table: the first left nodes open)
-        ctx[1], ctx[2] = nodes, 0
-        left = _best_first(root, static, tb, best, best_path, ctx, _table())
+    left = _search(root, static, tb, best, best_path, ctx, _table(), nodes)
     found = int(ctx[3]) > 0
     if found:
         actions = tuple((int(t), int(k)) for t, k in best_path[: int(ctx[3])])
