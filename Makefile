@@ -89,8 +89,11 @@ endif
 ifeq ($(RETRAIN),1)
 PARAMS += -p retrain True
 endif
+# ONLY=1: only the notebook targets named (`make results/10_optimality.ipynb ONLY=1`), reading what the notebooks
+# before them left in $(OUT) instead of running them again.
+ONLY ?= 0
 # Every "Made by" line names the command that made it (a manual papermill run says so instead).
-MADE_BY := make reproduce$(if $(filter 1,$(QUICK)), QUICK=1)$(if $(filter 1,$(RETRAIN)), RETRAIN=1)$(if $(filter ray,$(BACKEND)), BACKEND=ray)
+MADE_BY := make $(if $(filter 1,$(ONLY)),$(MAKECMDGOALS) ONLY=1,reproduce)$(if $(filter 1,$(QUICK)), QUICK=1)$(if $(filter 1,$(RETRAIN)), RETRAIN=1)$(if $(filter ray,$(BACKEND)), BACKEND=ray)
 PARAMS += -p made_by '$(MADE_BY)'
 EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 
@@ -110,7 +113,9 @@ FORCE:
 
 # Each notebook after the notebooks whose files it reads (from the manifest, mrta/replication/artifacts.py), so any
 # notebook target builds what it reads first and `make -j2 reproduce` runs them in a correct order.
+ifneq ($(ONLY),1)
 include notebooks/dependencies.mk
+endif
 
 LAB_STAMP := $(VENV)/.lab-installed
 $(LAB_STAMP): $(STAMP)

@@ -7,7 +7,7 @@ tree holds all of them: the nearest-robot rule, the ticks, no idling and either 
 code, not constraints that could drift from it. The same search on an episode's realized durations (its noise
 draws known in advance) gives the clairvoyant optimum of that episode: a lower bound on every scheduler there.
 
-Depth first, children in the order of their lower bounds, with
+The search, with
 
 * **bounds** (:func:`lower_bound`): per unfinished group, a critical path from the state (running tasks end when
   their robots' parts end; a task starts at the first tick after its predecessors end, its work not before a
@@ -80,6 +80,12 @@ class Tables(NamedTuple):
 
 
 @njit(cache=True)
+def _tick(t: float, interval: float) -> float:
+    """The first decision tick at or after ``t`` (``t`` itself when decisions are event-driven)."""
+    return next_tick(t, interval) if interval > 0.0 else t
+
+
+@njit(cache=True)
 def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = static.mean.shape[0]
     interval = static.params[DECISION_INTERVAL]
@@ -97,7 +103,7 @@ def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.nd
             for slot in range(k):
                 longest = max(longest, times[slot])
                 worked += times[slot]
-                work += next_tick(times[slot], interval) if has_successors[t] and interval > 0.0 else times[slot]
+                work += _tick(times[slot], interval) if has_successors[t] else times[slot]
             fastest[t] = min(fastest[t], longest)
             least_work[t] = min(least_work[t], work)
             least_time[t] = min(least_time[t], worked)
@@ -105,32 +111,17 @@ def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.nd
 
 
 def tables(instance: Instance, static) -> Tables:
-    n = instance.num_tasks
-    preds: list[list[int]] = [[] for _ in range(n)]
-    for t in range(n):
-        for i in range(static.successors_ptr[t], static.successors_ptr[t + 1]):
-            preds[int(static.successors[i])].append(t)
-    indegree = np.array([len(p) for p in preds])
-    order, ready = [], [t for t in range(n) if indegree[t] == 0]
-    while ready:
-        t = ready.pop()
-        order.append(t)
-        for i in range(static.successors_ptr[t], static.successors_ptr[t + 1]):
-            s = int(static.successors[i])
-            indegree[s] -= 1
-            if indegree[s] == 0:
-                ready.append(s)
+    """The bound's tables of ``instance`` in the episode ``static`` describes."""
+    order, preds = [], []
+    for offset, group in zip(instance.group_offsets[:-1], instance.groups, strict=True):
+        order += [int(offset) + t for t in group.topological_order]
+        preds += [[int(offset) + p for p in ps] for ps in group.predecessors]
     has_successors = np.diff(static.successors_ptr) > 0
     fastest, least_work, least_time = _task_tables(static, has_successors, instance.num_robots)
-    ptr = np.zeros(n + 1, dtype=np.int64)
+    ptr = np.zeros(instance.num_tasks + 1, dtype=np.int64)
     ptr[1:] = np.cumsum([len(p) for p in preds])
     flat = np.array([p for ps in preds for p in ps], dtype=np.int64)
     return Tables(np.array(order, dtype=np.int64), ptr, flat, fastest, least_work, least_time, has_successors)
-
-
-@njit(cache=True)
-def _tick(t: float, interval: float) -> float:
-    return next_tick(t, interval) if interval > 0.0 else t
 
 
 @njit(cache=True)
