@@ -325,39 +325,51 @@ def _expand(s, static, tb, best, seen):
 
 
 @njit(cache=True)
-def _depth_first(s, static, tb, depth, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths
-                 ) -> int:  # fmt: skip
-    """Search below ``s`` depth first, children in the order of their bounds, until the budget (``ctx[1]``) runs
-    out; then every node left unexplored goes to the frontier, with its bound and its path."""
-    ctx[0] += 1
-    if ctx[0] > ctx[1]:
-        ctx[2] = 1
-        frontier.append(s)
-        frontier_bounds.append(lower_bound(s, static, tb))
-        frontier_paths.append(path[:depth].copy())
-        return 0
-    tasks, sizes, bounds, children, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
-    if leaf_task >= 0:
-        best_path[:depth] = path[:depth]
-        best_path[depth, 0], best_path[depth, 1] = leaf_task, leaf_size
-        ctx[3] = depth + 1
-    order = np.argsort(bounds, kind="mergesort")
-    for j in range(order.size):
-        c = order[j]
-        if bounds[c] >= best[0] * (1.0 - TOLERANCE):
-            break  # sorted: the rest are cut too
-        path[depth, 0], path[depth, 1] = tasks[c], sizes[c]
-        _depth_first(children[c], static, tb, depth + 1, path, best, best_path, ctx, seen, frontier,
-                     frontier_bounds, frontier_paths)  # fmt: skip
-        if ctx[2]:
-            for rest in order[j + 1 :]:
-                if bounds[rest] < best[0] * (1.0 - TOLERANCE):
-                    path[depth, 0], path[depth, 1] = tasks[rest], sizes[rest]
-                    frontier.append(children[rest])
-                    frontier_bounds.append(bounds[rest])
-                    frontier_paths.append(path[: depth + 1].copy())
-            return 0
-    return 0
+def _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths
+                 ) -> None:  # fmt: skip
+    """Depth first from ``root``, children in the order of their bounds, until the budget (``ctx[1]``) runs out;
+    then every node left unexplored goes to the frontier, with its bound and its path. A stack, not recursion (a
+    recursive compiled function does not load back from numba's cache)."""
+    stack = [root]
+    stack_bounds = [lower_bound(root, static, tb)]
+    stack_depths = [0]
+    stack_actions = [(-1, 0)]
+    while stack:
+        s = stack.pop()
+        bound = stack_bounds.pop()
+        depth = stack_depths.pop()
+        task, k = stack_actions.pop()
+        if depth > 0:  # the path to this node: its parent's (the path's first depth - 1 actions), then its own
+            path[depth - 1, 0], path[depth - 1, 1] = task, k
+        if bound >= best[0] * (1.0 - TOLERANCE):
+            continue
+        if ctx[0] >= ctx[1]:
+            ctx[2] = 1
+            frontier.append(s)
+            frontier_bounds.append(bound)
+            frontier_paths.append(path[:depth].copy())
+            for i in range(len(stack)):  # each a child of a node on this path
+                if stack_bounds[i] < best[0] * (1.0 - TOLERANCE):
+                    d = stack_depths[i]
+                    prefix = path[:d].copy()
+                    prefix[d - 1, 0], prefix[d - 1, 1] = stack_actions[i]
+                    frontier.append(stack[i])
+                    frontier_bounds.append(stack_bounds[i])
+                    frontier_paths.append(prefix)
+            return
+        ctx[0] += 1
+        tasks, sizes, bounds, children, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
+        if leaf_task >= 0:
+            best_path[:depth] = path[:depth]
+            best_path[depth, 0], best_path[depth, 1] = leaf_task, leaf_size
+            ctx[3] = depth + 1
+        order = np.argsort(bounds, kind="mergesort")
+        for j in range(order.size - 1, -1, -1):  # the least bound on top
+            c = order[j]
+            stack.append(children[c])
+            stack_bounds.append(bounds[c])
+            stack_depths.append(depth + 1)
+            stack_actions.append((tasks[c], sizes[c]))
 
 
 @njit(cache=True)
@@ -434,7 +446,7 @@ def _search(root, static, tb, best, best_path, ctx, seen, nodes: int) -> float:
     frontier_paths = [path[:0].copy()]
     frontier_paths.pop()
     if ctx[1] > 0:
-        _depth_first(root, static, tb, 0, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
+        _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
         if not ctx[2]:
             return math.inf
     else:
