@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 .PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples exact reproduce lab clean FORCE
 
 help: ## Show this help
-	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -68,9 +68,11 @@ search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates und
 	$(BIN)/python -m mrta.replication.experiments.search_samples
 
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
+HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 EXACT_NODES  ?= 2000000
-exact: $(STAMP) ## Exact schedules and bounds, noise-free, of the test sets at EXACT_SCALES into results/exact (branch and bound; hours; resumable)
+exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
 	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) --nodes $(EXACT_NODES)
+	$(BIN)/python -m mrta.exact hindsight $(HINDSIGHT_SCALES) --nodes $(EXACT_NODES)
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

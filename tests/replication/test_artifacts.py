@@ -33,6 +33,17 @@ def test_the_makefile_order_is_the_manifest_s():
     assert "include notebooks/dependencies.mk" in (ROOT / "Makefile").read_text()
 
 
+def test_make_help_names_every_documented_target():
+    import shutil
+    import subprocess
+
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    listed = subprocess.run(["make", "-s", "-C", str(ROOT), "help"], capture_output=True, text=True, check=True).stdout
+    documented = re.findall(r"^([a-z-]+):.*## ", (ROOT / "Makefile").read_text(), re.MULTILINE)
+    assert [line.split()[1] for line in listed.splitlines()] == documented
+
+
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: p.stem)
 def test_a_notebook_names_its_files_through_the_manifest(notebook):
     code = code_of(notebook)
