@@ -5,12 +5,11 @@ from __future__ import annotations
 import ast
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # 65 fresh interpreters
+pytestmark = pytest.mark.slow  # a fresh interpreter and a child per module
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mrta"
 LONGEST = 400
@@ -86,14 +85,34 @@ def test_nothing_outside_the_replication_imports_it():
     assert not upward, upward
 
 
-def test_every_module_imports_alone_in_a_fresh_interpreter():
-    def alone(name: str) -> tuple[str, str]:
-        proc = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True, text=True, timeout=300)
-        return name, proc.stderr.strip().splitlines()[-1] if proc.returncode else ""
+# One fresh interpreter loads the third-party libraries once (no module of the package), then forks a child per
+# module that imports it alone: each child starts with no module of the package loaded, as a fresh interpreter
+# would, without paying for torch's import a hundred times.
+_ALONE = """
+import importlib, os, sys
+import matplotlib, numba, numpy, pandas, scipy, torch, torch_geometric  # noqa: F401 (third-party only)
+assert not any(m == "mrta" or m.startswith("mrta.") for m in sys.modules)
+for name in sys.argv[1:]:
+    pid = os.fork()
+    if pid == 0:
+        try:
+            importlib.import_module(name)
+        except BaseException as exc:
+            print(f"{name}: {type(exc).__name__}: {exc}", flush=True)
+            os._exit(1)
+        os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    if status:
+        print(f"{name}: its import ended with status {status}", flush=True)
+"""
 
-    with ThreadPoolExecutor(2) as pool:
-        failures = [f"{name}: {err}" for name, err in pool.map(alone, modules()) if err]
-    assert not failures, failures
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def test_every_module_imports_alone():
+    names = sorted(modules())
+    proc = subprocess.run([sys.executable, "-c", _ALONE, *names], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not proc.stdout.strip(), proc.stdout
 
 
 @pytest.mark.parametrize("name", sorted(modules()))

@@ -2,8 +2,8 @@
 
 ``python -m mrta.exact solve 3x3 --out results/exact`` solves the test instances of a scale noise-free under the
 protocol of :mod:`mrta.exact.solve` (the branch and bound of :mod:`mrta.exact.search`) and writes
-``results/exact/3x3.json`` after every instance (atomically), so an
-interrupted run resumes where it stopped; a file written under other settings is refused, never mixed with.
+``results/exact/3x3.json`` after every instance (atomically), so an interrupted run resumes where it stopped; a file
+written under other settings is refused, never mixed with.
 
 The instance sets are the project's test sets (:func:`mrta.generate.instance_set`, seeds in
 :mod:`mrta.generate`): 50 instances at 3x3, 4x4 and 5x5, and the first 10 at 10x10.
@@ -14,7 +14,8 @@ The file (``"format": "mrta-exact"``, version 2): ``settings`` (:class:`SolverSe
 time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched), ``source`` (where the best
 schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form`` and ``actions`` (the best
 schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
-them).
+them). ``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``) the same
+way, one record per episode (:func:`hindsight_set`).
 """
 
 from __future__ import annotations

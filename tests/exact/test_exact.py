@@ -15,11 +15,11 @@ from hypothesis import strategies as st
 
 from mrta.evaluate import run_episode
 from mrta.exact import branch_and_bound, hindsight, play, solve
+from mrta.exact.bound import lower_bound, tables
 from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
 from mrta.exact.model import ticks_until
 from mrta.exact.protocol import HINDSIGHT_FORMAT, load, result_of, solve_set
 from mrta.exact.replay import assignments_of, replay
-from mrta.exact.search import lower_bound, tables
 from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance

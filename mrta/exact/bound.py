@@ -1,0 +1,203 @@
+"""The lower bound of the exact search (:mod:`mrta.exact.search`) at any state of the simulator.
+
+Per unfinished group, a critical path from the state: running tasks end when their robots' parts end; a task
+starts at the first tick after its predecessors end, and works no earlier than a robot can reach its group; each
+task at its fastest coalition. Then the robots' capacity: sort the groups by completion; the ``j``-th to finish
+waits for all the remaining work of the first ``j`` (each task at its least robot-time, a part with successors
+engaging its robot to the next tick), done by ``m`` robots from now, each giving none of its time before it is free
+(or, counting the work unrounded, before it can reach one of those groups). The least sum over orders is a program
+over subsets of groups. Every piece holds for noise-free and realized durations alike, and the tests check the
+bound at every state of small trees against each state's true optimum.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from mrta.core.events import next_tick, robot_times, transfer
+from mrta.core.state import DECISION_INTERVAL, DONE, RUNNING, TIME
+from mrta.instance import Instance
+
+SUBSET_GROUPS = 12
+"""Up to this many unfinished groups the capacity bound takes the best order (a program over ``2^n`` subsets);
+beyond, the closed form's sorted bound."""
+
+
+class Tables(NamedTuple):
+    """What the bound reads of an instance and an episode, per task (global ids)."""
+
+    order: np.ndarray
+    """The tasks in a topological order."""
+    preds_ptr: np.ndarray
+    preds: np.ndarray
+    fastest: np.ndarray
+    """The least time of the task over coalition sizes (its slowest member's, under noise)."""
+    least_work: np.ndarray
+    """The least robot-time over sizes, each part engaging its robot to the next tick where the task has
+    successors (that tick comes before its group's completion)."""
+    least_time: np.ndarray
+    """The least robot-time over sizes, as worked (no rounding: a robot's travel may then be counted too)."""
+    has_successors: np.ndarray
+
+
+@njit(cache=True)
+def _tick(t: float, interval: float) -> float:
+    """The first decision tick at or after ``t`` (``t`` itself when decisions are event-driven)."""
+    return next_tick(t, interval) if interval > 0.0 else t
+
+
+@njit(cache=True)
+def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = static.mean.shape[0]
+    interval = static.params[DECISION_INTERVAL]
+    fastest = np.full(n, np.inf)
+    least_work = np.full(n, np.inf)
+    least_time = np.full(n, np.inf)
+    times = np.empty(robots)
+    for t in range(n):
+        for k in range(1, robots + 1):
+            mean = static.mean[t, k - 1]
+            if not 0.0 < mean < math.inf:
+                continue
+            robot_times(static, t, k, mean, times)
+            longest, work, worked = 0.0, 0.0, 0.0
+            for slot in range(k):
+                longest = max(longest, times[slot])
+                worked += times[slot]
+                work += _tick(times[slot], interval) if has_successors[t] else times[slot]
+            fastest[t] = min(fastest[t], longest)
+            least_work[t] = min(least_work[t], work)
+            least_time[t] = min(least_time[t], worked)
+    return fastest, least_work, least_time
+
+
+def tables(instance: Instance, static) -> Tables:
+    """The bound's tables of ``instance`` in the episode ``static`` describes."""
+    order, preds = [], []
+    for offset, group in zip(instance.group_offsets[:-1], instance.groups, strict=True):
+        order += [int(offset) + t for t in group.topological_order]
+        preds += [[int(offset) + p for p in ps] for ps in group.predecessors]
+    has_successors = np.diff(static.successors_ptr) > 0
+    fastest, least_work, least_time = _task_tables(static, has_successors, instance.num_robots)
+    ptr = np.zeros(instance.num_tasks + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum([len(p) for p in preds])
+    flat = np.array([p for ps in preds for p in ps], dtype=np.int64)
+    return Tables(np.array(order, dtype=np.int64), ptr, flat, fastest, least_work, least_time, has_successors)
+
+
+@njit(cache=True)
+def lower_bound(s, static, tb) -> float:
+    """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
+    now = s.clock[TIME]
+    interval = static.params[DECISION_INTERVAL]
+    groups = s.group_completion.size
+    robots = s.location.size
+    # Each robot's time until it can work in each group: until its part ends (engaged to the next tick) and its
+    # trip there (0 from the group itself).
+    busy = np.zeros(robots)
+    for r in range(robots):
+        if not s.free[r]:
+            u = s.robot_task[r]
+            end = s.event_end[r]
+            if end == math.inf:  # done with its part, held by its coalition: free when the task is
+                end = now
+                for other in range(robots):
+                    if s.robot_task[other] == u and s.event_end[other] < math.inf:
+                        end = max(end, s.event_end[other])
+            busy[r] = _tick(end, interval) - now
+    to_work = np.empty((robots, groups))
+    reach = np.full(groups, np.inf)
+    for r in range(robots):
+        for g in range(groups):
+            to_work[r, g] = busy[r] + transfer(static, s.location[r], g)
+            reach[g] = min(reach[g], to_work[r, g])
+    critical = np.zeros(groups)
+    work = np.zeros((2, groups))  # rounded to ticks, and as worked
+    finish = np.empty(s.task_state.size)
+    for u in tb.order:
+        state = s.task_state[u]
+        if state == DONE:
+            continue
+        g = static.task_group[u]
+        if state == RUNNING:
+            end = now
+            for r in range(robots):
+                if s.robot_task[r] == u and s.event_end[r] < math.inf:
+                    end = max(end, s.event_end[r])
+            finish[u] = end
+        else:
+            ready = now
+            for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
+                p = tb.preds[i]
+                if s.task_state[p] != DONE:
+                    ready = max(ready, _tick(finish[p], interval))
+            finish[u] = max(ready, now + reach[g]) + tb.fastest[u]
+            work[0, g] += tb.least_work[u]
+            work[1, g] += tb.least_time[u]
+        critical[g] = max(critical[g], finish[u])
+    total = 0.0
+    open_groups = np.empty(groups, dtype=np.int64)
+    n_open = 0
+    for g in range(groups):
+        if s.group_completion[g] == s.group_completion[g]:  # finished (not nan)
+            total += s.group_completion[g]
+        else:
+            open_groups[n_open] = g
+            n_open += 1
+    if n_open == 0:
+        return total
+    if n_open <= SUBSET_GROUPS:
+        return total + _best_order(open_groups[:n_open], critical, work, busy, to_work, now)
+    # the closed form's sorted bound: the j-th smallest critical path and the j smallest works
+    cp = np.sort(critical[open_groups[:n_open]])
+    w = np.sort(work[0, open_groups[:n_open]])
+    acc = 0.0
+    for j in range(n_open):
+        acc += w[j]
+        total += max(cp[j], now + acc / robots)
+    return total
+
+
+@njit(cache=True)
+def _best_order(open_groups, critical, work, busy, to_work, now: float) -> float:
+    """``min`` over orders of the open groups of ``sum_j C_j``, where the last of a set ``S`` of groups to finish
+    ends after every critical path of ``S`` and after the robots have done the work of ``S`` from now: each robot
+    gives ``S`` none of the time before it is free (its part engaged to the next tick) or, counting the work
+    unrounded, before it can reach a group of ``S`` (either time capped at the critical paths': a robot gives no
+    more than the time there is)."""
+    n = open_groups.size
+    robots = to_work.shape[0]
+    size = 1 << n
+    best = np.full(size, np.inf)
+    best[0] = 0.0
+    rounded = np.zeros(size)
+    worked = np.zeros(size)
+    latest = np.zeros(size)
+    before = np.full((size, robots), np.inf)
+    for subset in range(1, size):
+        low = subset & -subset
+        i = 0
+        while (1 << i) != low:
+            i += 1
+        g = open_groups[i]
+        rest = subset ^ low
+        rounded[subset] = rounded[rest] + work[0, g]
+        worked[subset] = worked[rest] + work[1, g]
+        latest[subset] = max(latest[rest], critical[g])
+        span = latest[subset] - now
+        engaged, away = 0.0, 0.0
+        for r in range(robots):
+            before[subset, r] = min(before[rest, r], to_work[r, g])
+            engaged += min(busy[r], span)
+            away += min(before[subset, r], span)
+        end = max(latest[subset], now + (rounded[subset] + engaged) / robots, now + (worked[subset] + away) / robots)
+        for j in range(n):
+            if subset & (1 << j):
+                value = best[subset ^ (1 << j)] + end
+                if value < best[subset]:
+                    best[subset] = value
+    return best[size - 1]
