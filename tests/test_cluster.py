@@ -165,8 +165,8 @@ def test_an_interrupted_ray_command_leaves_no_process(tmp_path, signum):
     assert proc.poll() is None, proc.stderr.read()
     time.sleep(2.0)
     proc.send_signal(signum)
-    # A signal during ray.init leaves Ray half started, and stopping it then can take Ray's own timeouts on a
-    # loaded machine (CI once took over 60 s): the command must still end, in one line, with nothing left behind.
+    # On a loaded machine stopping Ray can take long (CI once took over 60 s here, likely a signal during ray.init):
+    # the command must still end, in one line, with nothing left behind.
     proc.wait(180)
     err = proc.stderr.read()
     assert proc.returncode == 130 and err.strip().splitlines()[-1].startswith("mrta evaluate: interrupted"), err
