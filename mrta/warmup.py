@@ -9,16 +9,21 @@ import time
 import numpy as np
 
 
+def _tiny_instance():
+    from mrta.instance import Instance, TaskGroup
+
+    return Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
+
+
 def compile_all() -> float:
     """Run each compiled path once on a tiny instance (an episode of each rule, stepped and whole, the copies
     and the searches); return the seconds it took."""
     from mrta.execution import ExecutionModel
-    from mrta.instance import Instance, TaskGroup
     from mrta.schedulers import SCHEDULERS, make_scheduler
     from mrta.sim import MRTAEnv
 
     started = time.perf_counter()
-    instance = Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
+    instance = _tiny_instance()
     for model in (ExecutionModel(), ExecutionModel().nominal()):
         for name in SCHEDULERS:
             scheduler = make_scheduler(name)
@@ -41,12 +46,10 @@ def compile_search() -> float:
     """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first; return the seconds."""
     from mrta.exact.search import branch_and_bound
     from mrta.execution import ExecutionModel
-    from mrta.instance import Instance, TaskGroup
 
     started = time.perf_counter()
-    instance = Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
     for depth_first in (1.0, 0.0):
-        branch_and_bound(instance, ExecutionModel().nominal(), depth_first=depth_first)
+        branch_and_bound(_tiny_instance(), ExecutionModel().nominal(), depth_first=depth_first)
     return time.perf_counter() - started
 
 

@@ -90,6 +90,16 @@ def tables(instance: Instance, static) -> Tables:
 
 
 @njit(cache=True)
+def _task_end(s, u: int, now: float) -> float:
+    """When running task ``u`` completes: its last pending part's end (``now`` if none is pending)."""
+    end = now
+    for r in range(s.robot_task.size):
+        if s.robot_task[r] == u and s.event_end[r] < math.inf:
+            end = max(end, s.event_end[r])
+    return end
+
+
+@njit(cache=True)
 def lower_bound(s, static, tb) -> float:
     """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
     now = s.clock[TIME]
@@ -101,13 +111,9 @@ def lower_bound(s, static, tb) -> float:
     busy = np.zeros(robots)
     for r in range(robots):
         if not s.free[r]:
-            u = s.robot_task[r]
             end = s.event_end[r]
             if end == math.inf:  # done with its part, held by its coalition: free when the task is
-                end = now
-                for other in range(robots):
-                    if s.robot_task[other] == u and s.event_end[other] < math.inf:
-                        end = max(end, s.event_end[other])
+                end = _task_end(s, s.robot_task[r], now)
             busy[r] = _tick(end, interval) - now
     to_work = np.empty((robots, groups))
     reach = np.full(groups, np.inf)
@@ -124,11 +130,7 @@ def lower_bound(s, static, tb) -> float:
             continue
         g = static.task_group[u]
         if state == RUNNING:
-            end = now
-            for r in range(robots):
-                if s.robot_task[r] == u and s.event_end[r] < math.inf:
-                    end = max(end, s.event_end[r])
-            finish[u] = end
+            finish[u] = _task_end(s, u, now)
         else:
             ready = now
             for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
@@ -195,9 +197,10 @@ def _best_order(open_groups, critical, work, busy, to_work, now: float) -> float
             engaged += min(busy[r], span)
             away += min(before[subset, r], span)
         end = max(latest[subset], now + (rounded[subset] + engaged) / robots, now + (worked[subset] + away) / robots)
+        # the set's last group ends at ``end`` whichever it is: the best order of the others before it
+        before_last = np.inf
         for j in range(n):
             if subset & (1 << j):
-                value = best[subset ^ (1 << j)] + end
-                if value < best[subset]:
-                    best[subset] = value
+                before_last = min(before_last, best[subset ^ (1 << j)])
+        best[subset] = before_last + end
     return best[size - 1]

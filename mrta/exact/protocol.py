@@ -66,6 +66,13 @@ def _resume(path: Path, head: dict, kind: str) -> dict:
     return data
 
 
+def _add(path: Path, data: dict, row: dict) -> None:
+    """``row`` into the file's records, in the order of instance (and episode), the file rewritten atomically."""
+    data["instances"].append(row)
+    data["instances"].sort(key=lambda r: (r["instance"], r.get("seed", 0)))
+    atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+
+
 def load(path: str | Path, kind: str = FORMAT) -> dict:
     """A benchmark file of ``kind`` (:data:`FORMAT` or :data:`HINDSIGHT_FORMAT`), checked (one line naming the
     file and the problem otherwise)."""
@@ -99,9 +106,7 @@ def solve_set(
         if index in done:
             continue
         result = solve(instance, model, settings)
-        data["instances"].append(record(index, instance.num_tasks, result))
-        data["instances"].sort(key=lambda r: r["instance"])
-        atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+        _add(path, data, record(index, instance.num_tasks, result))
         progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
                  f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.nodes} nodes, "
                  f"{result.seconds:.0f} s")  # fmt: skip
@@ -133,9 +138,7 @@ def hindsight_set(
             if (index, seed) in done:
                 continue
             found = hindsight(instance, model, seed, settings)
-            data["instances"].append({"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
-            data["instances"].sort(key=lambda r: (r["instance"], r["seed"]))
-            atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+            _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
             status = "proven" if found.proven else "not proven"
             progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
                      f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip

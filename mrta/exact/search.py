@@ -310,7 +310,8 @@ def branch_and_bound(
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)
     root_bound = lower_bound(root, static, tb)
     left = _search(root, static, tb, best, best_path, ctx, _table(), nodes)
-    found = int(ctx[3]) > 0
+    # The incumbent was raised by 2 TOLERANCE so that the search may reach it; what it finds no better stays it.
+    found = int(ctx[3]) > 0 and (upper is None or float(best[0]) / n_groups < upper[0])
     if found:
         actions = tuple((int(t), int(k)) for t, k in best_path[: int(ctx[3])])
         objective = float(best[0]) / n_groups

@@ -17,7 +17,7 @@ and :func:`mrta.bounds.closed_form_bound`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Literal
 
 from mrta.bounds import closed_form_bound
@@ -120,11 +120,7 @@ def _search_from_incumbents(
     name = min(found, key=lambda n: found[n].average_completion)
     upper = found[name].average_completion
     result = branch_and_bound(instance, model, seed, (upper, actions_of(found[name])), settings.nodes)
-    if result.objective < upper:
-        return result, "search", upper
-    # the search's own schedule may tie the incumbent within its tolerance: the incumbent stands
-    kept = replace(result, objective=upper, bound=min(result.bound, upper), actions=actions_of(found[name]))
-    return kept, name, upper
+    return result, "search" if result.objective < upper else name, upper
 
 
 def solve(instance: Instance, model: ExecutionModel | None = None, settings: SolverSettings = SolverSettings()

@@ -11,7 +11,7 @@ network takes any size.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,21 @@ HINDSIGHT_METHODS: tuple[str, ...] = (*METHODS, CLAIRVOYANT)
 def limited(data: dict, instances: int) -> dict:
     """A benchmark file's records of its first ``instances`` instances only (a quick run's share)."""
     return {**data, "instances": [r for r in data["instances"] if int(r["instance"]) < instances]}
+
+
+def shipped(read: Callable[[str], Path], scales: Sequence[str], kind: str, instances: int) -> dict[str, dict]:
+    """The benchmark files of ``kind`` at ``scales`` that ``make exact`` wrote (``read``: a notebook's manifest
+    reader), each cut to its first ``instances`` instances; a scale with no file is left out, and said so."""
+    from mrta.exact import protocol
+
+    out = {}
+    for scale in scales:
+        path = read(f"exact/{scale}.json" if kind == protocol.FORMAT else f"exact/hindsight_{scale}.json")
+        if path.exists():
+            out[scale] = limited(protocol.load(path, kind), instances)
+        else:
+            print(f"{path}: not there (make exact writes it); {scale} is left out")
+    return out
 
 
 def checkpoint_scale(scale: str, trained: Sequence[str] = tuple(scale_name(s) for s in paper.SCALES)) -> str:
@@ -216,5 +231,6 @@ __all__ = [
     "optimality_markdown",
     "optimality_table",
     "proven_share",
+    "shipped",
     "limited",
 ]

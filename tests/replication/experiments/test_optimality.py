@@ -45,3 +45,18 @@ def test_a_quick_run_takes_the_first_instances_and_policies_borrow_the_smallest_
     assert optimality.checkpoint_scale("3x3") == "5x5" and optimality.checkpoint_scale("10x10") == "10x10"
     made = optimality.methods_at("3x3", {}, ["srpt", "rollout_clairvoyant"])
     assert made["srpt"] == "srpt" and made["rollout_clairvoyant"].__name__ == "ClairvoyantRollout"
+
+
+def test_the_shipped_files_are_read_through_the_manifest_and_a_missing_scale_is_said(tmp_path, capsys):
+    import json
+
+    from mrta.exact import protocol
+    from mrta.replication import artifacts
+
+    (tmp_path / "exact").mkdir()
+    data = {"format": protocol.FORMAT, "version": protocol.VERSION, **benchmark()}
+    (tmp_path / "exact" / "3x3.json").write_text(json.dumps(data))
+    read = artifacts.NotebookFiles(tmp_path, "10_optimality").read
+    found = optimality.shipped(read, ["3x3", "4x4"], protocol.FORMAT, instances=1)
+    assert list(found) == ["3x3"] and [r["instance"] for r in found["3x3"]["instances"]] == [0]
+    assert "4x4.json: not there" in capsys.readouterr().out
