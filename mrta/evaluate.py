@@ -31,6 +31,17 @@ from mrta.sim import EpisodeResult, MRTAEnv
 SchedulerFactory = Callable[[], Scheduler]
 
 
+def episode_seed(seed: int, index: int) -> tuple[int, int]:
+    """The noise seed of episode ``seed`` of a set's ``index``-th instance, as ``MRTAEnv.reset`` takes it: every
+    method sees these draws, and so does a hindsight search of that episode (:mod:`mrta.exact.protocol`)."""
+    return (seed, index)
+
+
+def scheduler_seed(seed: int, index: int) -> tuple[int, int, int]:
+    """The seed of a scheduler's own randomness in that episode, apart from the noise."""
+    return (seed, index, 1)
+
+
 @dataclass(frozen=True)
 class EpisodeRecord:
     """One row of the tidy results table."""
@@ -108,7 +119,7 @@ def _run_jobs(
     for index, instance in indexed:
         for seed in seeds:
             result, times = run_episode(
-                instance, scheduler, model, (seed, index), (seed, index, 1), record_schedule=False
+                instance, scheduler, model, episode_seed(seed, index), scheduler_seed(seed, index), record_schedule=False
             )
             rows.append(
                 EpisodeRecord(

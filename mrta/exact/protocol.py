@@ -14,8 +14,10 @@ The file (``"format": "mrta-exact"``, version 2): ``settings`` (:class:`SolverSe
 time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched), ``source`` (where the best
 schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form`` and ``actions`` (the best
 schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
-them). ``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``) the same
-way, one record per episode (:func:`hindsight_set`).
+them). ``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version
+3) the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
+evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there. Version 2 of that
+format searched ``MRTAEnv.reset(seed)`` instead, other draws than the methods', and is refused.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
+from mrta.evaluate import episode_seed
 from mrta.exact.solve import ExactResult, SolverSettings, hindsight, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
@@ -34,6 +37,8 @@ FORMAT, VERSION = "mrta-exact", 2
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
 HINDSIGHT_FORMAT = "mrta-hindsight"
+VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 3}
+"""Each format's version: a file of another version is refused."""
 HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
 
@@ -51,7 +56,7 @@ def result_of(data: dict) -> ExactResult:
 
 
 def header(scale: str, settings: SolverSettings, model: ExecutionModel, kind: str = FORMAT) -> dict:
-    return {"format": kind, "version": VERSION, "scale": scale,
+    return {"format": kind, "version": VERSIONS[kind], "scale": scale,
             "settings": {**settings.to_dict(), "model": model_to_dict(model)}}  # fmt: skip
 
 
@@ -80,8 +85,8 @@ def load(path: str | Path, kind: str = FORMAT) -> dict:
         data = json.loads(read_bounded(path, 64 * 2**20))
     except (OSError, ValueError) as exc:
         raise ValueError(f"{path}: not a readable {kind} file ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != kind or data.get("version") != VERSION:
-        raise ValueError(f"{path}: not an {kind} file of version {VERSION}")
+    if not isinstance(data, dict) or data.get("format") != kind or data.get("version") != VERSIONS[kind]:
+        raise ValueError(f"{path}: not an {kind} file of version {VERSIONS[kind]}")
     if not isinstance(data.get("instances"), list):
         raise ValueError(f"{path}: no list of instances")
     return data
@@ -123,7 +128,7 @@ def hindsight_set(
     progress: Callable[[str], None] = print,
 ) -> Path:
     """Search the episodes ``0..seeds-1`` of the first ``count`` test instances of ``scale`` under ``model``'s noise
-    (default the calibrated model) in hindsight (:func:`mrta.exact.solve.hindsight`), resuming
+    (default the calibrated model; the harness's episodes, :func:`mrta.evaluate.episode_seed`) in hindsight (:func:`mrta.exact.solve.hindsight`), resuming
     ``out_dir/hindsight_SCALE.json``: per episode ``instance``, ``seed``, ``value`` (the best schedule knowing the
     draws), ``bound`` (below every scheduler's value in that episode), ``proven``, ``nodes`` and ``seconds``."""
     robots, groups = parse_scale(scale)
@@ -137,7 +142,7 @@ def hindsight_set(
         for seed in range(seeds):
             if (index, seed) in done:
                 continue
-            found = hindsight(instance, model, seed, settings)
+            found = hindsight(instance, model, episode_seed(seed, index), settings)
             _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
             status = "proven" if found.proven else "not proven"
             progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "

@@ -288,7 +288,7 @@ class SearchResult:
 def branch_and_bound(
     instance: Instance,
     model: ExecutionModel,
-    seed: int = 0,
+    seed: int | tuple[int, ...] = 0,
     upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
     nodes: int = 1_000_000,
     depth_first: float = DEPTH_FIRST_SHARE,

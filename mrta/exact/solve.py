@@ -31,6 +31,8 @@ INCUMBENT_RULES = ("srpt", "cpath", "mininterfere", "gch")
 """The compiled rules whose schedules are incumbents."""
 Action = tuple[int, int]
 """``(task, robots)``: an ``Assign`` of the simulator."""
+Seed = int | tuple[int, ...]
+"""An episode's noise seed, as ``MRTAEnv.reset`` takes it."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,7 @@ def actions_of(result: EpisodeResult) -> tuple[Action, ...]:
     return tuple((t, k) for t, k in out)
 
 
-def play(instance: Instance, model: ExecutionModel, actions, seed: int = 0) -> EpisodeResult:
+def play(instance: Instance, model: ExecutionModel, actions, seed: Seed = 0) -> EpisodeResult:
     """Episode ``seed`` under ``model`` with ``actions`` taken in order (a ``ValueError`` if one is refused)."""
     from mrta.sim import MRTAEnv
 
@@ -103,7 +105,7 @@ def play(instance: Instance, model: ExecutionModel, actions, seed: int = 0) -> E
 
 
 def incumbents(
-    instance: Instance, model: ExecutionModel, rollout: bool = True, seed: int = 0
+    instance: Instance, model: ExecutionModel, rollout: bool = True, seed: Seed = 0
 ) -> dict[str, EpisodeResult]:
     """The compiled rules' schedules (and the rollout search's) in episode ``seed`` under ``model``, by method."""
     from mrta.evaluate import run_episode
@@ -114,7 +116,7 @@ def incumbents(
 
 
 def _search_from_incumbents(
-    instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: int
+    instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: Seed
 ) -> tuple[SearchResult, str, float]:
     found = incumbents(instance, model, settings.rollout, seed)
     name = min(found, key=lambda n: found[n].average_completion)
@@ -150,10 +152,11 @@ class Hindsight:
 
 
 def hindsight(
-    instance: Instance, model: ExecutionModel | None = None, seed: int = 0, settings: SolverSettings = SolverSettings()
+    instance: Instance, model: ExecutionModel | None = None, seed: Seed = 0, settings: SolverSettings = SolverSettings()
 ) -> Hindsight:
-    """Episode ``seed`` under ``model``'s noise, searched with every draw known (as no scheduler knows them): its
-    bound holds for every scheduler in that episode, the clairvoyant ones included."""
+    """The episode ``MRTAEnv.reset(seed)`` draws under ``model``'s noise, searched with every draw known (as no
+    scheduler knows them): its bound holds for every scheduler in that episode, the clairvoyant ones included. The
+    evaluation harness's episode ``s`` of a set's ``i``-th instance is ``seed=mrta.evaluate.episode_seed(s, i)``."""
     started = time.perf_counter()
     model = model if model is not None else ExecutionModel()
     result, _, _ = _search_from_incumbents(instance, model, settings, seed)

@@ -18,7 +18,7 @@ from mrta.exact import branch_and_bound, hindsight, play, solve
 from mrta.exact.bound import lower_bound, tables
 from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
 from mrta.exact.model import ticks_until
-from mrta.exact.protocol import HINDSIGHT_FORMAT, load, result_of, solve_set
+from mrta.exact.protocol import HINDSIGHT_FORMAT, hindsight_set, load, result_of, solve_set
 from mrta.exact.replay import assignments_of, replay
 from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
@@ -181,6 +181,32 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     (tmp_path / "bad.json").write_text("[1]")
     with pytest.raises(ValueError, match="bad.json"):
         load(tmp_path / "bad.json")
+
+
+def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_path, monkeypatch):
+    from mrta.evaluate import evaluate
+    from mrta.generate import instance_set
+    from mrta.replication.experiments.optimality import hindsight_table
+
+    path = hindsight_set("2x2", tmp_path, SolverSettings(nodes=10**6, rollout=False), count=2, seeds=2,
+                         progress=lambda line: None)  # fmt: skip
+    data = load(path, HINDSIGHT_FORMAT)
+    assert all(r["proven"] for r in data["instances"])  # each bound is the episode's clairvoyant optimum
+    rows = evaluate(list(METHODS), instance_set("test", 2, 2, 2), ExecutionModel(), seeds=[0, 1], workers=1)
+    assert len(hindsight_table(rows, {"2x2": data})) == 1  # refuses a method below its episode's bound
+    for r in rows:
+        bound = next(x["bound"] for x in data["instances"] if (x["instance"], x["seed"]) == (r.instance, r.seed))
+        assert r.average_completion >= bound * (1 - 1e-12)
+    # and the very draws: the search resets its episode with the seed the harness resets the same episode with
+    seen: list = []
+    reset = MRTAEnv.reset
+    monkeypatch.setattr(MRTAEnv, "reset", lambda env, seed=None: (seen.append(seed), reset(env, seed))[1])
+    hindsight_set("2x2", tmp_path / "again", SolverSettings(nodes=10, rollout=False), count=2, seeds=2,
+                  progress=lambda line: None)  # fmt: skip
+    searched = set(map(tuple, seen))
+    seen.clear()
+    evaluate(["srpt"], instance_set("test", 2, 2, 2), ExecutionModel(), seeds=[0, 1], workers=1)
+    assert searched == set(map(tuple, seen)) and len(searched) == 4
 
 
 @pytest.mark.parametrize("path", sorted(RESULTS.glob("hindsight_*.json")), ids=lambda p: p.name)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrta.evaluate import Method, run_episode, scheduler_factory
+from mrta.evaluate import Method, episode_seed, run_episode, scheduler_factory, scheduler_seed
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.parallel import default_workers, parallel_map
@@ -89,7 +89,7 @@ def episode_regrets(
     """Every scored decision of ``scheduler``'s episode on ``instance`` (test index ``index``): the harness's
     episode of that index and noise seed 0 (:func:`mrta.evaluate.run_episode`)."""
     scored = ScoredScheduler(method, scheduler, teacher, index)
-    run_episode(instance, scored, model, (0, index), (0, index, 1), record_schedule=False)
+    run_episode(instance, scored, model, episode_seed(0, index), scheduler_seed(0, index), record_schedule=False)
     return scored.rows
 
 

@@ -107,6 +107,17 @@ def _by_episode(rows: Sequence[EpisodeRecord], robots: int, groups: int) -> dict
     return out
 
 
+def _below_bound(scale: str, values: Mapping[str, Mapping[tuple[int, int], float]],
+                 bound: Mapping[tuple[int, int], float]) -> None:  # fmt: skip
+    """A ``ValueError`` naming the first method and episode whose value is below that episode's proven bound: no
+    schedule may be (the check that every bound holds against every method's schedule)."""
+    for method, got in values.items():
+        for key, value in got.items():
+            if key in bound and value < bound[key] * (1 - 1e-9):
+                raise ValueError(f"{scale}: {method} scores {value:.6g} in episode (instance, seed) = {key}, below "
+                                 f"its bound {bound[key]:.6g}: that bound is wrong, or was found on other draws")
+
+
 def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:
     """Per scale of the noise-free benchmark: its instances, how many are proven optimal, the mean remaining gap
     ``(best - bound) / best``, how much the best known improves on the best incumbent, and each method's mean gap
@@ -117,6 +128,7 @@ def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dic
         records = data["instances"]
         values = _by_episode(rows, robots, groups)
         best = {(int(r["instance"]), 0): float(r["objective"]) for r in records}
+        _below_bound(scale, values, {(int(r["instance"]), 0): float(r["bound"]) for r in records})
         row: dict = {
             "scale": scale,
             "instances": len(records),
@@ -151,6 +163,7 @@ def hindsight_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict
         records = data["instances"]
         values = _by_episode(rows, robots, groups)
         bound = {(int(r["instance"]), int(r["seed"])): float(r["bound"]) for r in records}
+        _below_bound(scale, values, bound)
         row: dict = {"scale": scale, "episodes": len(records), "instances": len({r["instance"] for r in records})}
         row["proven"] = sum(r["proven"] for r in records)
         row["bound_gap"], row["bound_gap_ci95"] = mean_ci([(r["value"] - r["bound"]) / r["value"] for r in records])

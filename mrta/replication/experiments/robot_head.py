@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import torch
 
-from mrta.evaluate import run_episode
+from mrta.evaluate import episode_seed, run_episode, scheduler_seed
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.nn.encode import encode_single
@@ -52,7 +52,7 @@ def coalition_sizes(
             sizes: list[int] = []
             for index, instance in enumerate(test):
                 scheduler = make_scheduler(method) if isinstance(method, str) else method()
-                result, _ = run_episode(instance, scheduler, model, (0, index), (0, index, 1))
+                result, _ = run_episode(instance, scheduler, model, episode_seed(0, index), scheduler_seed(0, index))
                 sizes += np.bincount([part.task for part in result.schedule], minlength=instance.num_tasks).tolist()
             out.append({"scale": f"{robots}x{groups}", "method": label, **_size_shares(sizes)})
     return out
@@ -73,7 +73,7 @@ def probe(checkpoint: str | os.PathLike, scale: tuple[int, int], instances: int 
     try:
         for index, instance in enumerate(instance_set("test", *scale, size=instances)):
             env = MRTAEnv(instance, ExecutionModel(), record_schedule=False)
-            obs, _ = env.reset(seed=(0, index))
+            obs, _ = env.reset(seed=episode_seed(0, index))
             tables = NominalTables.of(instance, obs.model) if config.policy.decision_features else None
             done = False
             while not done:

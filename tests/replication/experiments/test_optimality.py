@@ -40,6 +40,17 @@ def test_the_hindsight_table_pairs_each_episode_with_its_own_bound():
     assert "1 of 2" in optimality.hindsight_markdown([row], "x")
 
 
+def test_a_method_below_a_proven_bound_is_refused_not_tabled():
+    import pytest
+
+    with pytest.raises(ValueError, match=r"srpt scores 99 in episode \(instance, seed\) = \(0, 0\), below its bound 100"):
+        optimality.optimality_table([record("srpt", 0, 99.0), record("srpt", 1, 220.0)], {"3x3": benchmark()})
+    data = {"scale": "3x3", "instances": [
+        {"instance": 0, "seed": 1, "value": 130.0, "bound": 120.0, "proven": False, "seconds": 9.0}]}  # fmt: skip
+    with pytest.raises(ValueError, match="below its bound 120"):
+        optimality.hindsight_table([record("srpt", 0, 119.0, 1)], {"3x3": data})
+
+
 def test_a_quick_run_takes_the_first_instances_and_policies_borrow_the_smallest_trained_scale():
     assert [r["instance"] for r in optimality.limited(benchmark(), 1)["instances"]] == [0]
     assert optimality.checkpoint_scale("3x3") == "5x5" and optimality.checkpoint_scale("10x10") == "10x10"
