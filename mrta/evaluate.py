@@ -119,7 +119,12 @@ def _run_jobs(
     for index, instance in indexed:
         for seed in seeds:
             result, times = run_episode(
-                instance, scheduler, model, episode_seed(seed, index), scheduler_seed(seed, index), record_schedule=False
+                instance,
+                scheduler,
+                model,
+                episode_seed(seed, index),
+                scheduler_seed(seed, index),
+                record_schedule=False,
             )
             rows.append(
                 EpisodeRecord(

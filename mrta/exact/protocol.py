@@ -128,9 +128,10 @@ def hindsight_set(
     progress: Callable[[str], None] = print,
 ) -> Path:
     """Search the episodes ``0..seeds-1`` of the first ``count`` test instances of ``scale`` under ``model``'s noise
-    (default the calibrated model; the harness's episodes, :func:`mrta.evaluate.episode_seed`) in hindsight (:func:`mrta.exact.solve.hindsight`), resuming
-    ``out_dir/hindsight_SCALE.json``: per episode ``instance``, ``seed``, ``value`` (the best schedule knowing the
-    draws), ``bound`` (below every scheduler's value in that episode), ``proven``, ``nodes`` and ``seconds``."""
+    (default the calibrated model; the harness's episodes, :func:`mrta.evaluate.episode_seed`) in hindsight
+    (:func:`mrta.exact.solve.hindsight`), resuming ``out_dir/hindsight_SCALE.json``: per episode ``instance``,
+    ``seed``, ``value`` (the best schedule knowing the draws), ``bound`` (below every scheduler's value in that
+    episode), ``proven``, ``nodes`` and ``seconds``."""
     robots, groups = parse_scale(scale)
     model = model if model is not None else ExecutionModel()
     default_count, default_seeds = HINDSIGHT_SETS.get(scale, (10, 3))

@@ -114,8 +114,10 @@ def _below_bound(scale: str, values: Mapping[str, Mapping[tuple[int, int], float
     for method, got in values.items():
         for key, value in got.items():
             if key in bound and value < bound[key] * (1 - 1e-9):
-                raise ValueError(f"{scale}: {method} scores {value:.6g} in episode (instance, seed) = {key}, below "
-                                 f"its bound {bound[key]:.6g}: that bound is wrong, or was found on other draws")
+                raise ValueError(
+                    f"{scale}: {method} scores {value:.6g} in episode (instance, seed) = {key}, below "
+                    f"its bound {bound[key]:.6g}: that bound is wrong, or was found on other draws"
+                )
 
 
 def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:

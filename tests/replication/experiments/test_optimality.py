@@ -43,7 +43,8 @@ def test_the_hindsight_table_pairs_each_episode_with_its_own_bound():
 def test_a_method_below_a_proven_bound_is_refused_not_tabled():
     import pytest
 
-    with pytest.raises(ValueError, match=r"srpt scores 99 in episode \(instance, seed\) = \(0, 0\), below its bound 100"):
+    refused = r"srpt scores 99 in episode \(instance, seed\) = \(0, 0\), below its bound 100"
+    with pytest.raises(ValueError, match=refused):
         optimality.optimality_table([record("srpt", 0, 99.0), record("srpt", 1, 220.0)], {"3x3": benchmark()})
     data = {"scale": "3x3", "instances": [
         {"instance": 0, "seed": 1, "value": 130.0, "bound": 120.0, "proven": False, "seconds": 9.0}]}  # fmt: skip
