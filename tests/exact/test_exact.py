@@ -210,9 +210,22 @@ def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_pa
 
 
 @pytest.mark.parametrize("path", sorted(RESULTS.glob("hindsight_*.json")), ids=lambda p: p.name)
-def test_every_shipped_hindsight_bound_is_below_its_schedule(path):
-    for row in load(path, HINDSIGHT_FORMAT)["instances"]:
+def test_every_shipped_hindsight_bound_is_below_its_schedule_and_the_rules_in_the_harness(path):
+    from mrta.evaluate import evaluate
+    from mrta.execution import model_from_dict
+    from mrta.generate import instance_set, parse_scale
+
+    data = load(path, HINDSIGHT_FORMAT)
+    bound = {}
+    for row in data["instances"]:
         assert row["bound"] <= row["value"] and (row["bound"] == row["value"] or not row["proven"])
+        bound[(row["instance"], row["seed"])] = row["bound"]
+    instances = instance_set("test", *parse_scale(data["scale"]), max(i for i, _ in bound) + 1)
+    seeds = sorted({s for _, s in bound})
+    rows = evaluate(["srpt", "mininterfere"], instances, model_from_dict(data["settings"]["model"]), seeds=seeds)
+    for r in rows:
+        if (r.instance, r.seed) in bound:
+            assert r.average_completion >= bound[(r.instance, r.seed)] * (1 - 1e-12)
 
 
 @pytest.mark.parametrize("path", sorted(RESULTS.glob("[0-9]*x*.json")), ids=lambda p: p.name)
