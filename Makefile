@@ -69,10 +69,10 @@ search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates und
 
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
-EXACT_NODES  ?= 2000000
+EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
-	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) --nodes $(EXACT_NODES)
-	$(BIN)/python -m mrta.exact hindsight $(HINDSIGHT_SCALES) --nodes $(EXACT_NODES)
+	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
+	$(BIN)/python -m mrta.exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from mrta.cli import run
 from mrta.cli.options import Parser, UsageError, integer
-from mrta.exact.solve import SolverSettings
 
 
 def _each_scale(args: argparse.Namespace, solve_one) -> int:
     """``solve_one(scale, settings) -> path`` for every scale, each checked first (one line if one is wrong)."""
+    from mrta.exact.protocol import settings_for
     from mrta.generate import parse_scale
 
     for scale in args.scales:
@@ -22,7 +22,7 @@ def _each_scale(args: argparse.Namespace, solve_one) -> int:
             raise UsageError(str(exc)) from None
     for scale in args.scales:
         try:
-            path: Path = solve_one(scale, SolverSettings(nodes=args.nodes))
+            path: Path = solve_one(scale, settings_for(scale, args.nodes))
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         print(f"wrote {path}")
@@ -61,8 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=what)
         p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
         p.add_argument("--out", default="results/exact", help="folder of the benchmark files (default %(default)s)")
-        p.add_argument("--nodes", type=integer(1), default=SolverSettings().nodes,
-                       help="the search's node budget per instance or episode (default %(default)s)")  # fmt: skip
+        p.add_argument("--nodes", type=integer(1), default=None,
+                       help="the search's node budget per instance or episode (default: the scale's, "
+                            "2,000,000 and 200,000 at 10x10)")  # fmt: skip
         p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
         if name == "hindsight":
             p.add_argument("--seeds", type=integer(1), default=None,

@@ -36,11 +36,21 @@ from mrta.generate import instance_set, parse_scale
 FORMAT, VERSION = "mrta-exact", 2
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
+NODES: dict[str, int] = {"10x10": 200_000}
+"""A scale's node budget where it is not :class:`SolverSettings`'s: a node at 10x10 costs many times one at 5x5
+(the bound's program runs over ``2^10`` subsets of groups), and the budget is cut to keep each instance to
+minutes (the wall times are in each file)."""
+
 HINDSIGHT_FORMAT = "mrta-hindsight"
 VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 3}
 """Each format's version: a file of another version is refused."""
 HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
+
+
+def settings_for(scale: str, nodes: int | None = None) -> SolverSettings:
+    """The protocol's settings at ``scale``: ``nodes`` if given, else the scale's budget (:data:`NODES`)."""
+    return SolverSettings(nodes=nodes if nodes is not None else NODES.get(scale, SolverSettings().nodes))
 
 
 def record(index: int, tasks: int, result: ExactResult) -> dict:

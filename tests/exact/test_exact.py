@@ -18,7 +18,7 @@ from mrta.exact import branch_and_bound, hindsight, play, solve
 from mrta.exact.bound import lower_bound, tables
 from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
 from mrta.exact.model import ticks_until
-from mrta.exact.protocol import HINDSIGHT_FORMAT, hindsight_set, load, result_of, solve_set
+from mrta.exact.protocol import HINDSIGHT_FORMAT, hindsight_set, load, result_of, settings_for, solve_set
 from mrta.exact.replay import assignments_of, replay
 from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
@@ -181,6 +181,9 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     (tmp_path / "bad.json").write_text("[1]")
     with pytest.raises(ValueError, match="bad.json"):
         load(tmp_path / "bad.json")
+    # each scale its own stated budget, unless one is given
+    assert settings_for("5x5") == SolverSettings() and settings_for("10x10").nodes == 200_000
+    assert settings_for("10x10", 1000).nodes == 1000
 
 
 def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_path, monkeypatch):

@@ -187,25 +187,25 @@ def _cell(row: dict, key: str) -> str:
 def optimality_markdown(table: Sequence[dict], command: str) -> str:
     methods = [m for m in METHODS if any(f"{m}_gap" in r for r in table)]
     cells = [
-        [r["scale"], r["instances"], f"{r['tasks_mean']:.0f}", f"{r['optimal']} ({100 * r['optimal_share']:.0f}%)",
+        [r["scale"], r["instances"], f"{r['tasks_mean']:.0f}", f"{r['nodes']:,}",
+         f"{r['optimal']} ({100 * r['optimal_share']:.0f}%)",
          f"{100 * r['bound_gap']:.2f}% ± {100 * r['bound_gap_ci95']:.2f}",
          f"{100 * r['best_vs_incumbent']:+.1f}%", *(_cell(r, m) for m in methods)]
         for r in table
     ]  # fmt: skip
-    nodes = sorted({r["nodes"] for r in table})
     seconds = ", ".join(f"{r['scale']} {r['seconds_mean']:.0f} s (at most {r['seconds_max']:.0f})" for r in table)
     note = (
         "How far from optimal without noise (ours, not in the paper). Per scale, the exact benchmark's test "
-        "instances (`make exact`: a branch and bound over the simulator's own actions, "
-        f"{' / '.join(f'{n:,}' for n in nodes)} nodes per instance, started from the best of the rules and the "
-        "rollout search): how many it proved optimal, the mean remaining gap `(best known - bound) / best known`, "
-        "and the best known against the best incumbent. Each method's column is `method / best known - 1`, mean ± "
-        "95% CI over the instances, noise-free: where the instance is proven, its distance to the optimum. Learned "
-        "policies at 3x3 and 4x4 use their 5x5 checkpoints. Mean wall time per instance: "
+        "instances (`make exact`: a branch and bound over the simulator's own actions with a budget of nodes per "
+        "instance, started from the best of the rules and the rollout search): how many it proved optimal, the "
+        "mean remaining gap `(best known - bound) / best known`, and the best known against the best incumbent. "
+        "Each method's column is `method / best known - 1`, mean ± 95% CI over the instances, noise-free: where "
+        "the instance is proven, its distance to the optimum. Learned policies at 3x3 and 4x4 use their 5x5 "
+        "checkpoints. Mean wall time per instance: "
         f"{seconds}."
     )
-    header = ["scale", "instances", "tasks (mean)", "proven optimal", "gap to the bound", "best known vs incumbent",
-              *(LABELS[m] for m in methods)]  # fmt: skip
+    header = ["scale", "instances", "tasks (mean)", "nodes per instance", "proven optimal", "gap to the bound",
+              "best known vs incumbent", *(LABELS[m] for m in methods)]  # fmt: skip
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 

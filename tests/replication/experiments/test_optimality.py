@@ -26,7 +26,7 @@ def test_each_method_is_measured_against_the_best_known_and_the_benchmark_summar
     assert abs(row["srpt_gap"] - 0.1) < 1e-12 and abs(row["srpt_gap_ci95"]) < 1e-12
     assert "rollout_gap" not in row  # not run on every instance: no column rather than a biased one
     text = optimality.optimality_markdown([row], "make reproduce")
-    assert "1 (50%)" in text and "+10.0% ± 0.0" in text and "1,000 nodes" in text
+    assert "1 (50%)" in text and "+10.0% ± 0.0" in text and "nodes per instance" in text and "| 1,000 " in text
 
 
 def test_the_hindsight_table_pairs_each_episode_with_its_own_bound():
