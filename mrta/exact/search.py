@@ -41,6 +41,8 @@ from mrta.instance import Instance
 TOLERANCE = 1e-9
 """Relative: a node is cut when its bound is within this fraction of the best schedule's value, so the best
 found is optimal to this fraction (the float arithmetic of the bound stays far inside it)."""
+Seed = int | tuple[int, ...]
+"""An episode's noise seed, as ``MRTAEnv.reset`` takes it."""
 DEPTH_FIRST_SHARE = 0.5
 """The share of the node budget searched depth first (for good schedules early); the rest, if the search has not
 ended, best first from the nodes it left (for the bound: the least bound of the open nodes only rises)."""
@@ -288,7 +290,7 @@ class SearchResult:
 def branch_and_bound(
     instance: Instance,
     model: ExecutionModel,
-    seed: int | tuple[int, ...] = 0,
+    seed: Seed = 0,
     upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
     nodes: int = 1_000_000,
     depth_first: float = DEPTH_FIRST_SHARE,

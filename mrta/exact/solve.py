@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mrta.bounds import closed_form_bound
-from mrta.exact.search import DEPTH_FIRST_SHARE, SearchResult, branch_and_bound
+from mrta.exact.search import DEPTH_FIRST_SHARE, SearchResult, Seed, branch_and_bound
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.observation import Assign, EpisodeResult
@@ -31,8 +31,6 @@ INCUMBENT_RULES = ("srpt", "cpath", "mininterfere", "gch")
 """The compiled rules whose schedules are incumbents."""
 Action = tuple[int, int]
 """``(task, robots)``: an ``Assign`` of the simulator."""
-Seed = int | tuple[int, ...]
-"""An episode's noise seed, as ``MRTAEnv.reset`` takes it."""
 
 
 @dataclass(frozen=True)
