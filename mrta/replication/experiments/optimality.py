@@ -122,15 +122,22 @@ def _below_bound(scale: str, values: Mapping[str, Mapping[tuple[int, int], float
 
 def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:
     """Per scale of the noise-free benchmark: its instances, how many are proven optimal, the mean remaining gap
-    ``(best - bound) / best``, how much the best known improves on the best incumbent, and each method's mean gap
-    ``method / best known - 1`` (95% CI over the instances)."""
+    ``(best known - bound) / best known``, how much the best known improves on the search's best incumbent, and
+    each method's mean gap ``method / best known - 1`` (95% CI over the instances).
+
+    The best known of an instance is the best of the search's schedule and every method's in ``rows``: where the
+    search's budget ends far from the optimum (10x10), a method can find a better schedule than it, and the
+    search's own value would then be no yardstick. ``best_from_methods`` counts the instances where one did."""
     out = []
     for scale, data in benchmarks.items():
         robots, groups = parse_scale(scale)
         records = data["instances"]
         values = _by_episode(rows, robots, groups)
-        best = {(int(r["instance"]), 0): float(r["objective"]) for r in records}
-        _below_bound(scale, values, {(int(r["instance"]), 0): float(r["bound"]) for r in records})
+        searched = {(int(r["instance"]), 0): float(r["objective"]) for r in records}
+        bound = {(int(r["instance"]), 0): float(r["bound"]) for r in records}
+        _below_bound(scale, values, bound)
+        best = {k: min([v, *(got[k] for got in values.values() if k in got)]) for k, v in searched.items()}
+        incumbent = {(int(r["instance"]), 0): float(r["incumbent"]) for r in records}
         row: dict = {
             "scale": scale,
             "instances": len(records),
@@ -138,12 +145,9 @@ def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dic
         }
         row["optimal"] = sum(r["status"] == "optimal" for r in records)
         row["optimal_share"] = row["optimal"] / len(records)
-        row["bound_gap"], row["bound_gap_ci95"] = mean_ci(
-            [(r["objective"] - r["bound"]) / r["objective"] for r in records]
-        )
-        row["best_vs_incumbent"], row["best_vs_incumbent_ci95"] = mean_ci(
-            [r["objective"] / r["incumbent"] - 1 for r in records]
-        )
+        row["best_from_methods"] = sum(best[k] < searched[k] for k in best)
+        row["bound_gap"], row["bound_gap_ci95"] = mean_ci([(best[k] - bound[k]) / best[k] for k in best])
+        row["best_vs_incumbent"], row["best_vs_incumbent_ci95"] = mean_ci([best[k] / incumbent[k] - 1 for k in best])
         row["seconds_mean"] = float(np.mean([r["seconds"] for r in records]))
         row["seconds_max"] = float(np.max([r["seconds"] for r in records]))
         row["nodes"] = int(data["settings"]["nodes"])
@@ -188,7 +192,7 @@ def optimality_markdown(table: Sequence[dict], command: str) -> str:
     methods = [m for m in METHODS if any(f"{m}_gap" in r for r in table)]
     cells = [
         [r["scale"], r["instances"], f"{r['tasks_mean']:.0f}", f"{r['nodes']:,}",
-         f"{r['optimal']} ({100 * r['optimal_share']:.0f}%)",
+         f"{r['optimal']} ({100 * r['optimal_share']:.0f}%)", r["best_from_methods"],
          f"{100 * r['bound_gap']:.2f}% ± {100 * r['bound_gap_ci95']:.2f}",
          f"{100 * r['best_vs_incumbent']:+.1f}%", *(_cell(r, m) for m in methods)]
         for r in table
@@ -199,13 +203,16 @@ def optimality_markdown(table: Sequence[dict], command: str) -> str:
         "instances (`make exact`: a branch and bound over the simulator's own actions with a budget of nodes per "
         "instance, started from the best of the rules and the rollout search): how many it proved optimal, the "
         "mean remaining gap `(best known - bound) / best known`, and the best known against the best incumbent. "
+        "The best known is the best of the search's schedule and every method's below; `best known from a method` "
+        "counts the instances where a method's schedule beat the search's. "
         "Each method's column is `method / best known - 1`, mean ± 95% CI over the instances, noise-free: where "
         "the instance is proven, its distance to the optimum. Learned policies at 3x3 and 4x4 use their 5x5 "
         "checkpoints. Mean wall time per instance: "
         f"{seconds}."
     )
-    header = ["scale", "instances", "tasks (mean)", "nodes per instance", "proven optimal", "gap to the bound",
-              "best known vs incumbent", *(LABELS[m] for m in methods)]  # fmt: skip
+    header = ["scale", "instances", "tasks (mean)", "nodes per instance", "proven optimal",
+              "best known from a method", "gap to the bound", "best known vs incumbent",
+              *(LABELS[m] for m in methods)]  # fmt: skip
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 

@@ -29,6 +29,15 @@ def test_each_method_is_measured_against_the_best_known_and_the_benchmark_summar
     assert "1 (50%)" in text and "+10.0% ± 0.0" in text and "nodes per instance" in text and "| 1,000 " in text
 
 
+def test_a_method_better_than_the_search_becomes_the_best_known():
+    episodes = [record("srpt", 0, 110.0), record("srpt", 1, 190.0)]  # instance 1: srpt beats the search's 200
+    (row,) = optimality.optimality_table(episodes, {"3x3": benchmark()})
+    assert row["best_from_methods"] == 1
+    assert abs(row["srpt_gap"] - 0.05) < 1e-12  # (0.1 + 0) / 2
+    assert abs(row["bound_gap"] - 10 / 190 / 2) < 1e-12
+    assert abs(row["best_vs_incumbent"] - (100 / 110 - 1 + 190 / 200 - 1) / 2) < 1e-12
+
+
 def test_the_hindsight_table_pairs_each_episode_with_its_own_bound():
     data = {"scale": "3x3", "instances": [
         {"instance": 0, "seed": 0, "value": 100.0, "bound": 100.0, "proven": True, "seconds": 1.0},
