@@ -31,7 +31,7 @@ SHORT_NAMES = {"embed_channels": "embed", "hidden_channels": "hidden"}
 
 
 def _policy_fields():
-    from mrta.nn.policy import PolicyConfig
+    from mrta.nn.config import PolicyConfig
 
     return fields(PolicyConfig)
 

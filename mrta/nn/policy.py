@@ -17,13 +17,16 @@ embedding and, per ``p``, the coalition size it gives and its nominal time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
 from mrta.instance import Instance
+
+# The configurations live in mrta.nn.config (no torch); they are named here too, where the network is.
+from mrta.nn.config import DAGGER_POLICY, EXTENDED_POLICY, MAX_CHANNELS, PolicyConfig  # noqa: F401
 from mrta.nn.encode import (
     ADVICE_START,
     DECISION_FEATURES,
@@ -35,69 +38,6 @@ from mrta.nn.encode import (
 from mrta.nn.layers import AttentionPooling, TaskAttentionConv, mlp, reset_linear_layers
 
 NUM_FEATURES = 3
-
-
-MAX_CHANNELS = 1024
-"""The widest embedding or hidden layer a :class:`PolicyConfig` accepts (the shipped networks use 32)."""
-
-
-@dataclass(frozen=True)
-class PolicyConfig:
-    """Sizes and options of the policy network."""
-
-    embed_channels: int = field(default=32, metadata={"help": "size of the task, group and global embeddings"})
-    hidden_channels: int = field(default=32, metadata={"help": "width of every MLP's three hidden layers"})
-    message_norm: bool = field(
-        default=True,
-        metadata={
-            "help": "layer-normalize successors' embeddings before the task level's message MLP (an addition to "
-            "the paper that keeps embeddings bounded however deep the DAG; see TaskAttentionConv)"
-        },
-    )
-    free_robot_input: bool = field(
-        default=True,
-        metadata={
-            "help": "the state's free robots (Section IV-B: 'the list of available robots') enter both heads and "
-            "the chosen group's busy robots the robot head; off: the first checkpoints' network, which saw free "
-            "robots only through the masks"
-        },
-    )
-    decision_features: bool = field(
-        default=False,
-        metadata={
-            "help": "the extended policy (ours): the heads also read the decision features (mrta.nn.encode), the "
-            "chosen task's embedding and, per p, the coalition it gives and its nominal time"
-        },
-    )
-    rule_advice: bool = field(
-        default=False,
-        metadata={
-            "help": "with decision features: also srpt's advice (its first task, priority rank and coalition size), "
-            "so that the network learns where to depart from the strongest classical rule (residual learning)"
-        },
-    )
-
-    def __post_init__(self) -> None:
-        for name in ("embed_channels", "hidden_channels"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-            if value > MAX_CHANNELS:
-                raise ValueError(
-                    f"{name}: at most {MAX_CHANNELS} (the network's size grows with its square), got {value}"
-                )
-        for name in ("message_norm", "free_robot_input", "decision_features", "rule_advice"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
-        if self.rule_advice and not self.decision_features:
-            raise ValueError("rule_advice: needs decision_features")
-
-
-EXTENDED_POLICY = PolicyConfig(decision_features=True, rule_advice=True)
-"""The extended policy's network (ours): the paper's with the decision features and srpt's advice."""
-DAGGER_POLICY = replace(EXTENDED_POLICY, embed_channels=96, hidden_channels=96)
-"""The DAgger policy's network (ours): the extended one, three times as wide (fine-tuned by DAgger, the 32-wide
-extended policy hardly changed its greedy decisions without noise; see notebook 09)."""
 
 
 @dataclass

@@ -16,7 +16,7 @@ from typing import Any
 from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
 from mrta.generate import check_scale
 from mrta.instance import MAX_ROBOTS, MAX_TASKS
-from mrta.nn.policy import PolicyConfig
+from mrta.nn.config import PolicyConfig
 from mrta.seeding import MAX_SEED
 
 

@@ -147,3 +147,11 @@ def test_evaluate_reports_methods_in_the_order_given_with_a_paired_versus_column
     assert lines[3].endswith("(reference)") and "% ±" in lines[1] and "negative: better" in lines[4]
     assert main([*argv, "--instances", "2", "--versus", "cpath"]) == 2
     assert "--versus cpath: not among the evaluated methods (srpt, gch, mininterfere)" in capsys.readouterr().err
+
+
+def test_the_parser_loads_no_torch():
+    # `mrta --help`, `mrta generate` and `mrta methods` need no network, so they start without loading torch
+    code = "import sys; from mrta.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "False"
