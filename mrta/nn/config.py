@@ -7,7 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 MAX_CHANNELS = 1024
-"""The widest embedding or hidden layer a :class:`PolicyConfig` accepts (the shipped networks use 32)."""
+"""The widest embedding or hidden layer a :class:`PolicyConfig` accepts (the paper's and the extended networks use
+32, the DAgger one 96)."""
 
 
 @dataclass(frozen=True)
