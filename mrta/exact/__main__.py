@@ -62,8 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
         p.add_argument("--out", default="results/exact", help="folder of the benchmark files (default %(default)s)")
         p.add_argument("--nodes", type=integer(1), default=None,
-                       help="the search's node budget per instance or episode (default: the scale's, "
-                            "2,000,000 and 200,000 at 10x10)")  # fmt: skip
+                       help="the search's node budget per instance or episode (default: the protocol's budget "
+                            "at the scale, mrta.exact.protocol.settings_for)")  # fmt: skip
         p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
         if name == "hindsight":
             p.add_argument("--seeds", type=integer(1), default=None,

@@ -133,11 +133,11 @@ def optimality_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dic
         robots, groups = parse_scale(scale)
         records = data["instances"]
         values = _by_episode(rows, robots, groups)
-        searched = {(int(r["instance"]), 0): float(r["objective"]) for r in records}
-        bound = {(int(r["instance"]), 0): float(r["bound"]) for r in records}
+        keyed = {(int(r["instance"]), 0): r for r in records}  # the episode key of _by_episode's values
+        searched, bound, incumbent = ({k: float(r[name]) for k, r in keyed.items()}
+                                      for name in ("objective", "bound", "incumbent"))  # fmt: skip
         _below_bound(scale, values, bound)
         best = {k: min([v, *(got[k] for got in values.values() if k in got)]) for k, v in searched.items()}
-        incumbent = {(int(r["instance"]), 0): float(r["incumbent"]) for r in records}
         row: dict = {
             "scale": scale,
             "instances": len(records),
