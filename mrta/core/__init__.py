@@ -3,11 +3,13 @@ rollouts, each written once. :class:`mrta.sim.MRTAEnv` is its Python interface; 
 observations' Python objects or schedulers' classes.
 
 Compiled functions are cached on disk, so only the first process on a machine compiles (``python -m
-mrta.warmup``). The cache lives in a folder named by a hash of this package's sources, in the user's cache folder
-(``$XDG_CACHE_HOME`` or ``~/.cache``, ``mrta-numba/HASH``), not beside the sources: numba checks a cached
-function against its own file only, so a function cached beside the sources would keep the old code of a
-function it calls from another file after that file changes; and a read-only install works as it is.
-``NUMBA_CACHE_DIR`` chooses another folder (for example one shared by a cluster's nodes).
+mrta.warmup``). The cache lives in a folder named by a hash of the sources of every module of the package that
+uses numba (here and in :mod:`mrta.exact`): numba checks a cached function against its own file only, so a cached
+function would keep the old code of a function it calls from another file after that file changes. The folder is
+``mrta-numba/HASH`` in the user's cache folder (``$XDG_CACHE_HOME`` or ``~/.cache``), or under ``NUMBA_CACHE_DIR``
+where that is set (for example a folder a cluster's nodes share), never beside the sources, so a read-only install
+works as it is. Every module with cached code imports this package first, so the folder is set before numba
+decorates any of them.
 """
 
 from __future__ import annotations
@@ -17,21 +19,29 @@ import os
 from pathlib import Path
 
 
-def _cache_folder() -> Path:
+def compiled_sources() -> list[Path]:
+    """The package's modules that use numba: the sources the cache folder is keyed on."""
+    package = Path(__file__).resolve().parents[1]
+    return sorted(p for p in package.rglob("*.py") if b"numba" in p.read_bytes())
+
+
+def cache_folder() -> Path:
+    """Where the compiled code of these sources is cached (module docstring)."""
+    package = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for source in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(source.name.encode() + b"\0" + source.read_bytes())
-    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return root / "mrta-numba" / digest.hexdigest()[:16]
+    for source in compiled_sources():
+        digest.update(source.relative_to(package).as_posix().encode() + b"\0" + source.read_bytes())
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mrta-numba"
+    return base / digest.hexdigest()[:16]
 
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    try:
-        folder = _cache_folder()
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:  # no writable cache folder: numba's own choice (beside the sources, or none)
-        pass
-    else:
-        from numba.core import config
+try:
+    _folder = cache_folder()
+    _folder.mkdir(parents=True, exist_ok=True)
+except OSError:  # no writable cache folder: numba's own choice (beside the sources, or none)
+    pass
+else:
+    from numba.core import config
 
-        config.CACHE_DIR = str(folder)
+    config.CACHE_DIR = str(_folder)

@@ -1,5 +1,6 @@
 """``python -m mrta.exact solve|hindsight SCALE [SCALE ...]``: the exact-schedule and hindsight benchmarks
-(:mod:`mrta.exact.protocol`)."""
+(:mod:`mrta.exact.protocol`); ``python -m mrta.exact sweep``: the search checked against brute force
+(:mod:`mrta.exact.brute`)."""
 
 from __future__ import annotations
 
@@ -43,6 +44,14 @@ def hindsight(args: argparse.Namespace) -> int:
     )
 
 
+def sweep(args: argparse.Namespace) -> int:
+    from mrta.exact.brute import sweep as run_sweep
+
+    data = run_sweep(args.count, args.file)
+    print(f"wrote {args.file}: {data['summary']}")
+    return 0
+
+
 def kept(args: argparse.Namespace) -> str:
     return f"every instance solved so far is kept in {args.out}; run the same command again to resume"
 
@@ -69,6 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--seeds", type=integer(1), default=None,
                            help="episodes per instance (default: the benchmark's)")  # fmt: skip
         p.set_defaults(func=func, kept=kept)
+    p = sub.add_parser("sweep", help="check the search and its bounds against brute force on tiny cases, resuming FILE")
+    p.add_argument("--count", type=integer(1), default=1000, help="cases (default %(default)s)")
+    p.add_argument("--file", default="results/exact/sweep.json", help="the sweep's file (default %(default)s)")
+    p.set_defaults(func=sweep, kept=lambda args: f"every case checked so far is kept in {args.file}")
     return parser
 
 

@@ -8,16 +8,18 @@ written under other settings is refused, never mixed with.
 The instance sets are the project's test sets (:func:`mrta.generate.instance_set`, seeds in
 :mod:`mrta.generate`): 50 instances at 3x3, 4x4 and 5x5, and the first 10 at 10x10.
 
-The file (``"format": "mrta-exact"``, version 2): ``settings`` (:class:`SolverSettings` and the execution model),
+The file (``"format": "mrta-exact"``, version 3): ``settings`` (:class:`SolverSettings` and the execution model),
 ``scale`` and ``instances``, one record per instance: ``instance`` (its index in the test set), ``tasks``,
 ``status`` (``optimal``, ``feasible``, ``unknown``), ``objective`` (the best schedule's average group completion
 time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched), ``source`` (where the best
 schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form`` and ``actions`` (the best
 schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
 them). ``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version
-3) the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
-evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there. Version 2 of that
-format searched ``MRTAEnv.reset(seed)`` instead, other draws than the methods', and is refused.
+4) the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
+evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there. Older versions are
+refused: ``mrta-exact`` 2 and ``mrta-hindsight`` 3 were written by a search whose transpositions merged states
+that differ only by which robot stands where (unsound: the simulator breaks ties by robot id, see
+:func:`mrta.exact.search.state_key`), and ``mrta-hindsight`` 2 searched other draws than the methods meet.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
 from mrta.generate import instance_set, parse_scale
 
-FORMAT, VERSION = "mrta-exact", 2
+FORMAT, VERSION = "mrta-exact", 3
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
 NODES: dict[str, int] = {"10x10": 200_000}
@@ -42,7 +44,7 @@ NODES: dict[str, int] = {"10x10": 200_000}
 minutes (the wall times are in each file)."""
 
 HINDSIGHT_FORMAT = "mrta-hindsight"
-VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 3}
+VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 4}
 """Each format's version: a file of another version is refused."""
 HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""

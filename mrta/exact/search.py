@@ -11,8 +11,9 @@ The search, with
 
 * **bounds** at every node (:func:`mrta.exact.bound.lower_bound`: critical paths from the state and the robots'
   capacity over the best order of the groups);
-* **transpositions**: a state reached again, up to the robots' names, with no smaller sum of finished groups'
-  completions is not searched twice (two 64-bit hashes of the canonical state);
+* **transpositions**: a state reached again with no smaller sum of finished groups' completions is not searched
+  twice (two 64-bit hashes of what decides its futures, the robots in id order: :func:`state_key` says why that
+  is sound);
 * **a node budget**, so that the same budget gives the same answer on every machine. Half of it goes depth first
   (good schedules early, little memory); a search not ended by then goes on best first from every node it left
   unexplored, the open node of least bound first, which raises the proven bound (the least bound of the open
@@ -59,24 +60,35 @@ def _mix(h: np.uint64, x: np.uint64) -> np.uint64:
 
 @njit(cache=True)
 def state_key(s, seed: np.uint64) -> np.int64:
-    """A hash of ``s`` up to the robots' names (and the finished groups' completion times, kept apart)."""
+    """A hash of what decides the futures of ``s``: the clock, every task's state and every robot's location,
+    task, pending end and freedom, the robots in id order (the finished groups' completions are kept apart).
+
+    Why it is sound: two states with equal keys have the same successor under every action, so the same set of
+    futures, and the search may keep the one whose finished groups sum lower. A step (:func:`mrta.core.events.step`)
+    reads of the state only ``clock[TIME]``, ``task_state``, the robots' ``location``, ``robot_task``,
+    ``event_end`` and ``free``, and counts derived from them: ``pending_preds``, ``group_tasks_left``,
+    ``NUM_EXECUTABLE`` and ``UNFINISHED`` from the tasks' states; ``NUM_FREE``, ``robots_on_task``,
+    ``parts_left`` and ``group_busy`` from the robots' (a task's parts left are its robots still pending, and under
+    the coalition rule also those done and held). The noise draws are indexed by task and coalition slot, never by
+    robot. The fields it writes and never reads (``task_start``, ``task_expected_end``, ``robot_work_start``,
+    ``robot_end``, the cost integral, the counters) change no future. ``event_seq`` orders the parts that end at
+    one instant; all of them are applied before the next decision and their effects commute (counters, flags and
+    the same clock), so its order changes no future either. The robots are *not* interchangeable:
+    :func:`mrta.core.events.take_nearest_free` breaks ties by the lowest id, so a state and its copy with two
+    robots' places swapped have different futures; hence id order, not a sorted multiset. Equal keys of unequal
+    states need two 64-bit hashes to collide at once (``check`` beside ``key``), a chance below ``n^2 / 2^128``
+    for ``n`` stored states."""
     now = np.empty(1)
     now[0] = s.clock[TIME]
     h = _mix(seed, now.view(np.uint64)[0])
     for u in range(s.task_state.size):
         h = _mix(h, np.uint64(s.task_state[u]))
-    robots = s.location.size
-    per_robot = np.empty(robots, dtype=np.uint64)
     ends = s.event_end.view(np.uint64)
-    for r in range(robots):
-        x = _mix(seed, np.uint64(s.location[r] + 2))
-        x = _mix(x, np.uint64(s.robot_task[r] + 2))
-        x = _mix(x, ends[r])
-        x = _mix(x, np.uint64(1 if s.free[r] else 0))
-        per_robot[r] = x
-    per_robot.sort()
-    for r in range(robots):
-        h = _mix(h, per_robot[r])
+    for r in range(s.location.size):  # in id order: robot ids break the simulator's ties
+        h = _mix(h, np.uint64(s.location[r] + 2))
+        h = _mix(h, np.uint64(s.robot_task[r] + 2))
+        h = _mix(h, ends[r])
+        h = _mix(h, np.uint64(1 if s.free[r] else 0))
     return np.int64(h)
 
 

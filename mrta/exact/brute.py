@@ -1,0 +1,247 @@
+"""A brute force over every action sequence the simulator accepts, memoized on the exact state: the reference the
+exact search and every bound are checked against.
+
+It shares no code with :mod:`mrta.exact` and a finer notion of "the same state" than its search: two states share
+a memo entry only when every field a step of :mod:`mrta.core.events` reads is bit for bit the same, the counts
+derived from others included, the robots in id order, and the order of the robots' pending parts as their rank
+(what :func:`mrta.core.events.advance_to_decision` reads of ``event_seq``). Left out are only the fields no step
+reads (start and expected end times, the cost integral, the counters, the log, the finished groups' completions):
+the memo holds the best sum of the groups still open. Entries are found by hash and then compared in full, so a
+hash collision costs a comparison, never a wrong value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+from numba import types as nbtypes
+from numba.typed import Dict, List
+
+from mrta.core.events import copy_state, step
+from mrta.core.state import EXECUTABLE, NUM_EXECUTABLE, NUM_FREE, OK, TIME, UNFINISHED
+from mrta.execution import ExecutionModel
+from mrta.files import atomic_write_text
+from mrta.generate import GeneratorConfig, generate_instance
+from mrta.instance import Instance
+from mrta.sim import MRTAEnv
+
+
+@njit(cache=False)
+def _put(out: np.ndarray, i: int, a: np.ndarray) -> int:
+    """``a``'s entries as raw bits into ``out[i:]``; the next free index."""
+    for j in range(a.size):
+        x = np.empty(1)
+        x[0] = a[j]
+        out[i + j] = x.view(np.uint64)[0]
+    return i + a.size
+
+
+@njit(cache=False)
+def _exact_state(s) -> np.ndarray:
+    """Every field a step could read, as raw bits, the pending parts' order as ranks."""
+    robots, tasks, groups = s.free.size, s.task_state.size, s.group_busy.size
+    out = np.empty(4 + 4 * tasks + 2 * groups + 5 * robots, dtype=np.uint64)
+    i = _put(out, 0, s.clock[TIME : TIME + 1])
+    i = _put(out, i, s.count[UNFINISHED : UNFINISHED + 1])
+    i = _put(out, i, s.count[NUM_FREE : NUM_FREE + 1])
+    i = _put(out, i, s.count[NUM_EXECUTABLE : NUM_EXECUTABLE + 1])
+    i = _put(out, i, s.task_state)
+    i = _put(out, i, s.pending_preds)
+    i = _put(out, i, s.robots_on_task)
+    i = _put(out, i, s.parts_left)
+    i = _put(out, i, s.group_busy)
+    i = _put(out, i, s.group_tasks_left)
+    i = _put(out, i, s.event_end)
+    i = _put(out, i, s.location)
+    i = _put(out, i, s.robot_task)
+    for r in range(robots):
+        out[i] = 1 if s.free[r] else 0
+        rank = 0
+        if s.event_end[r] < math.inf:
+            for q in range(robots):
+                if s.event_end[q] < math.inf and s.event_seq[q] < s.event_seq[r]:
+                    rank += 1
+        out[i + 1] = rank
+        i += 2
+    return out[:i]
+
+
+@njit(cache=False)
+def _hash(v: np.ndarray) -> np.int64:
+    h = np.uint64(1469598103934665603)
+    for x in v:
+        h = (h ^ x) * np.uint64(1099511628211)
+        h ^= h >> np.uint64(29)
+    return np.int64(h)
+
+
+@njit(cache=False)
+def _finished_after(s, before) -> float:
+    """The sum of completions of the groups finished in ``s`` but not in ``before``."""
+    total = 0.0
+    for g in range(s.group_completion.size):
+        done, was_done = (
+            s.group_completion[g] == s.group_completion[g],
+            before.group_completion[g] == before.group_completion[g],
+        )
+        if done and not was_done:
+            total += s.group_completion[g]
+    return total
+
+
+@njit(cache=False)
+def _best(s, static, heads, states, values, chain) -> float:
+    """The least sum of the completions of the groups unfinished in ``s`` over every continuation of ``s``."""
+    exact = _exact_state(s)
+    h = _hash(exact)
+    first = heads[h] if h in heads else np.int64(-1)
+    i = first
+    while i >= 0:
+        if np.array_equal(states[i], exact):
+            return values[i]
+        i = chain[i]
+    best = math.inf
+    free = s.count[NUM_FREE]
+    for u in range(s.task_state.size):
+        if s.task_state[u] != EXECUTABLE:
+            continue
+        for k in range(1, free + 1):
+            child = copy_state(s, False)
+            if step(child, static, u, k) != OK:
+                continue
+            after = _finished_after(child, s)
+            if child.count[UNFINISHED] > 0:
+                after += _best(child, static, heads, states, values, chain)
+            best = min(best, after)
+    chain.append(first)
+    heads[h] = len(states)
+    states.append(exact)
+    values.append(best)
+    return best
+
+
+def brute_force(instance, model, seed=0) -> tuple[float, int]:
+    """The least average group completion of episode ``seed`` of ``instance`` under ``model`` over every action
+    sequence, and the number of distinct states it took."""
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=seed)
+    heads = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.int64)
+    states = List.empty_list(nbtypes.uint64[::1])
+    values = List.empty_list(nbtypes.float64)
+    chain = List.empty_list(nbtypes.int64)
+    state = env._state
+    total = float(np.nansum(state.group_completion))
+    if state.count[UNFINISHED] > 0:
+        total += _best(state, env._static, heads, states, values, chain)
+    return total / instance.num_groups, len(states)
+
+
+SWEEP_SEED = 40
+"""The sweep's seed: case ``i`` draws its shape, model, instance and episode from ``(SWEEP_SEED, i)``."""
+SWEEP_SHAPES = ((2, 4), (3, 4), (2, 5), (3, 3))
+"""``(robots, groups)`` of the sweep's cases, in turn; each group has 1 to 3 tasks."""
+SWEEP_RELEASES = ("robot", "coalition")
+SWEEP_INTERVALS = (972.0, 0.0, 400.0, 3000.0)
+"""The decision intervals the protocol (972, the calibrated model's) and the tests use (0 is event-driven)."""
+
+
+def sweep_case(index: int) -> tuple[Instance, ExecutionModel, int, dict]:
+    """Case ``index`` of the sweep: its instance, model, episode seed and a description."""
+    rng = np.random.default_rng((SWEEP_SEED, index))
+    robots, groups = SWEEP_SHAPES[index % len(SWEEP_SHAPES)]
+    release = SWEEP_RELEASES[int(rng.integers(len(SWEEP_RELEASES)))]
+    interval = SWEEP_INTERVALS[int(rng.integers(len(SWEEP_INTERVALS)))]
+    noisy = bool(rng.integers(2))
+    episode = int(rng.integers(1000))
+    instance = generate_instance(robots, groups, rng, GeneratorConfig(min_tasks=1, max_tasks=3))
+    model = ExecutionModel(release=release, decision_interval=interval)
+    model = model if noisy else model.nominal()
+    about = {"case": index, "robots": robots, "groups": groups, "tasks": instance.num_tasks, "release": release,
+             "interval": interval, "noisy": noisy, "episode": episode}  # fmt: skip
+    return instance, model, episode, about
+
+
+def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
+    """Case ``index`` solved by brute force and by the search, each of the search's claims checked against it:
+
+    * ``wrong_optimal``: a search that ended within its budget gives another value than the optimum, or a
+      schedule that does not replay to its value;
+    * ``bound_above``: a bound above the optimum: the search's own stopped at a quarter of the nodes the
+      whole search took, from the worst rule's schedule (so that its open nodes' bound is what it reports), its
+      bound at the root, the protocol's (:func:`mrta.exact.solve.solve` noise-free,
+      :func:`mrta.exact.solve.hindsight` under noise), and each of ``bounds`` (``name: f(instance, model,
+      episode) -> bound``).
+    """
+    from mrta.exact.bound import lower_bound, tables
+    from mrta.exact.search import branch_and_bound
+    from mrta.exact.solve import SolverSettings, actions_of, hindsight, incumbents, play, solve
+
+    instance, model, episode, row = sweep_case(index)
+    optimum, states = brute_force(instance, model, episode)
+    full = branch_and_bound(instance, model, episode, nodes=10**8)
+    replayed = play(instance, model, full.actions, episode).average_completion
+    rules = incumbents(instance, model, rollout=False, seed=episode)
+    worst = max(rules.values(), key=lambda r: r.average_completion)  # the longest way down
+    stopped = branch_and_bound(instance, model, episode, (worst.average_completion, actions_of(worst)),
+                               nodes=max(1, full.nodes // 4))  # fmt: skip
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=episode)
+    root = lower_bound(env._state, env._static, tables(instance, env._static)) / instance.num_groups
+    quick = SolverSettings(nodes=max(1, full.nodes // 4), rollout=False)
+    if model.noise_std > 0:
+        protocol = hindsight(instance, model, episode, quick)
+        protocol_bound, protocol_optimal, protocol_value = protocol.bound, protocol.proven, protocol.value
+    else:
+        solved = solve(instance, model, quick)
+        protocol_bound, protocol_optimal, protocol_value = solved.bound, solved.status == "optimal", solved.objective
+    found = {"search_stopped": stopped.bound, "root": root, "protocol": protocol_bound}
+    for name, bound in (bounds or {}).items():
+        found[name] = float(bound(instance, model, episode))
+    above = sorted(name for name, value in found.items() if value > optimum * (1 + 1e-9))
+    exact = math.isclose(full.objective, optimum, rel_tol=1e-9)
+    replays = math.isclose(replayed, full.objective, rel_tol=1e-12)
+    wrong = (full.proven and not (exact and replays)) or (
+        protocol_optimal and not math.isclose(protocol_value, optimum, rel_tol=1e-9)
+    )
+    return {**row, "optimum": optimum, "states": states, "nodes": full.nodes, "proven": full.proven,
+            "wrong_optimal": bool(wrong), "bounds": found, "bound_above": above}  # fmt: skip
+
+
+def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = None,
+          progress: Callable[[str], None] = print) -> dict:  # fmt: skip
+    """Cases ``0..count-1`` checked (:func:`check_case`) into the JSON file ``path``, rewritten atomically every
+    few cases and resumed where it stopped; its ``summary`` counts the cases, the wrong verdicts and the bounds
+    above the optimum."""
+    target = Path(path)
+    data = json.loads(target.read_text()) if target.exists() else {"format": "mrta-sweep", "cases": []}
+    done = {row["case"] for row in data["cases"]}
+    started = time.perf_counter()
+    for index in range(count):
+        if index in done:
+            continue
+        data["cases"].append(check_case(index, bounds))
+        if len(data["cases"]) % 20 == 0 or index == count - 1:
+            data["cases"].sort(key=lambda r: r["case"])
+            data["summary"] = summary(data["cases"])
+            atomic_write_text(target, json.dumps(data, indent=1) + "\n")
+            progress(f"sweep: {len(data['cases'])} cases, {data['summary']}, {time.perf_counter() - started:.0f} s")
+    data["summary"] = summary(data["cases"])
+    atomic_write_text(target, json.dumps(data, indent=1) + "\n")
+    return data
+
+
+def summary(cases: list[dict]) -> dict:
+    """The counts of a sweep's cases."""
+    return {
+        "cases": len(cases),
+        "noisy": sum(r["noisy"] for r in cases),
+        "proven": sum(r["proven"] for r in cases),
+        "wrong_optimal": sum(r["wrong_optimal"] for r in cases),
+        "bound_above": sum(bool(r["bound_above"]) for r in cases),
+    }
