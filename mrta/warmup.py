@@ -43,13 +43,16 @@ def compile_all() -> float:
 
 
 def compile_search() -> float:
-    """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first; return the seconds."""
+    """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first, and the
+    column-generation bound (:mod:`mrta.exact.colgen`); return the seconds."""
+    from mrta.exact.colgen import column_generation_bound
     from mrta.exact.search import branch_and_bound
     from mrta.execution import ExecutionModel
 
     started = time.perf_counter()
     for depth_first in (1.0, 0.0):
         branch_and_bound(_tiny_instance(), ExecutionModel().nominal(), depth_first=depth_first)
+    column_generation_bound(_tiny_instance(), ExecutionModel().nominal())
     return time.perf_counter() - started
 
 

@@ -22,7 +22,7 @@ __all__ = ["UsageError", "build_parser", "main", "run"]
 
 def build_parser() -> argparse.ArgumentParser:
     from mrta import __version__
-    from mrta.cli import commands, evaluation, training
+    from mrta.cli import commands, evaluation, exact, training
 
     parser = Parser(prog="mrta", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"mrta {__version__}")
@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     training.add_train(sub)
     commands.add_methods(sub)
     commands.add_bound(sub)
+    exact.add_solve(sub)
     commands.add_bench(sub)
     return parser
 

@@ -72,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--method and --checkpoint exclude each other (a checkpoint schedules with its policy)")
     if args.sample and not args.checkpoint:
         raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
+    if args.replay and (args.method or args.checkpoint):
+        raise UsageError("--replay excludes --method and --checkpoint (the file's actions are the schedule)")
     gantt_out = output(args, "--gantt", [args.instance, args.checkpoint])
     schedule_out = output(args, "--schedule-out", [args.instance, args.checkpoint, args.gantt])
     if schedule_out is not None and schedule_out.path.suffix.lower() not in (".csv", ".json"):
@@ -85,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
             f"(at most {GANTT_MAX_ROBOTS})"
         )
     model = model_from_args(args)
+    if args.replay:
+        return _replay(args, instance, model, schedule_out, gantt_out)
     if args.checkpoint:
         from mrta.training.checkpoint import PolicySchedulerFactory
 
@@ -101,17 +105,44 @@ def run(args: argparse.Namespace) -> int:
     if schedule_out is not None:
         _write_schedule(result.schedule, schedule_out, replace=args.force)
         print(schedule_out.wrote())
-    if args.gantt:
-        import matplotlib
-
-        matplotlib.use("Agg")  # a file is written; no screen is assumed
-        from mrta.plots import gantt, save_figure
-
-        title = f"{scheduler.name}: average completion {result.average_completion:.0f}"
-        chart = gantt(result.schedule, instance.num_robots, title=title)
-        save_figure(chart, gantt_out.target, close=True, replace=args.force)
-        print(gantt_out.wrote())
+    if gantt_out is not None:
+        write_gantt(result, instance, f"{scheduler.name}: average completion {result.average_completion:.0f}",
+                     gantt_out, args.force)  # fmt: skip
     return 0
+
+
+def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) -> int:
+    """``mrta run --replay FILE``: the actions ``mrta solve --schedule-out`` wrote, played in episode ``--seed``."""
+    from mrta.cli.exact import read_actions
+    from mrta.exact.solve import play
+
+    actions = read_actions(args.replay)
+    try:
+        result = play(instance, model, actions, args.seed)
+    except ValueError as exc:
+        raise UsageError(f"--replay {args.replay}: {exc} (another instance or model?)") from None
+    print(f"method              replay of {args.replay}")
+    print(f"average completion  {result.average_completion:.1f}")
+    print(f"makespan            {result.makespan:.1f}")
+    print(f"decisions           {result.decisions}")
+    if schedule_out is not None:
+        _write_schedule(result.schedule, schedule_out, replace=args.force)
+        print(schedule_out.wrote())
+    if gantt_out is not None:
+        write_gantt(result, instance, f"replay: average completion {result.average_completion:.0f}", gantt_out,
+                     args.force)  # fmt: skip
+    return 0
+
+
+def write_gantt(result, instance, title: str, out, replace: bool) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # a file is written; no screen is assumed
+    from mrta.plots import gantt, save_figure
+
+    chart = gantt(result.schedule, instance.num_robots, title=title)
+    save_figure(chart, out.target, close=True, replace=replace)
+    print(out.wrote())
 
 
 def _write_schedule(schedule, out, replace: bool) -> None:
@@ -137,6 +168,7 @@ def add_run(sub) -> None:
     p.add_argument("--method", choices=sorted(SCHEDULERS), help="a registered scheduler (default: mininterfere)")
     p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of a --method")
     p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
+    p.add_argument("--replay", metavar="FILE", help="play the actions of this file (mrta solve --schedule-out)")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise (default %(default)s)")
     p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")
     p.add_argument(

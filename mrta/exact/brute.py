@@ -213,26 +213,54 @@ def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
             "wrong_optimal": bool(wrong), "bounds": found, "bound_above": above}  # fmt: skip
 
 
+def colgen_bound(instance: Instance, model: ExecutionModel, episode: int) -> float:
+    """The column-generation bound of the case (:mod:`mrta.exact.colgen`); ``-inf`` where it does not apply."""
+    from mrta.exact.colgen import column_generation_bound
+
+    found = column_generation_bound(instance, model, episode)
+    return -math.inf if found is None else found.bound
+
+
+SWEEP_BOUNDS: dict[str, Callable] = {"colgen": colgen_bound}
+"""The bounds besides the search's that the sweep checks."""
+
+
 def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = None,
           progress: Callable[[str], None] = print) -> dict:  # fmt: skip
-    """Cases ``0..count-1`` checked (:func:`check_case`) into the JSON file ``path``, rewritten atomically every
-    few cases and resumed where it stopped; its ``summary`` counts the cases, the wrong verdicts and the bounds
-    above the optimum."""
+    """Cases ``0..count-1`` checked (:func:`check_case`, with ``bounds``, default :data:`SWEEP_BOUNDS`) into the
+    JSON file ``path``, rewritten atomically every few cases and resumed where it stopped; a case checked before
+    a bound was added gets that bound against its stored optimum. Its ``summary`` counts the cases, the wrong
+    verdicts and the bounds above the optimum."""
+    bounds = SWEEP_BOUNDS if bounds is None else bounds
     target = Path(path)
     data = json.loads(target.read_text()) if target.exists() else {"format": "mrta-sweep", "cases": []}
     done = {row["case"] for row in data["cases"]}
     started = time.perf_counter()
+
+    def save(force: bool = False) -> None:
+        if force or len(data["cases"]) % 20 == 0:
+            data["cases"].sort(key=lambda r: r["case"])
+            data["summary"] = summary(data["cases"])
+            atomic_write_text(target, json.dumps(data, indent=1) + "\n")
+
+    for n, row in enumerate(data["cases"]):
+        missing = [name for name in bounds if name not in row["bounds"]]
+        if missing:
+            instance, model, episode, _ = sweep_case(row["case"])
+            for name in missing:
+                row["bounds"][name] = float(bounds[name](instance, model, episode))
+            row["bound_above"] = sorted(k for k, v in row["bounds"].items() if v > row["optimum"] * (1 + 1e-9))
+            if n % 100 == 99:
+                save(force=True)
+                progress(f"sweep: {n + 1} cases given {missing}, {time.perf_counter() - started:.0f} s")
     for index in range(count):
         if index in done:
             continue
         data["cases"].append(check_case(index, bounds))
-        if len(data["cases"]) % 20 == 0 or index == count - 1:
-            data["cases"].sort(key=lambda r: r["case"])
-            data["summary"] = summary(data["cases"])
-            atomic_write_text(target, json.dumps(data, indent=1) + "\n")
+        save()
+        if len(data["cases"]) % 20 == 0:
             progress(f"sweep: {len(data['cases'])} cases, {data['summary']}, {time.perf_counter() - started:.0f} s")
-    data["summary"] = summary(data["cases"])
-    atomic_write_text(target, json.dumps(data, indent=1) + "\n")
+    save(force=True)
     return data
 
 

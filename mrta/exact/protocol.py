@@ -12,25 +12,31 @@ The file (``"format": "mrta-exact"``, version 3): ``settings`` (:class:`SolverSe
 ``scale`` and ``instances``, one record per instance: ``instance`` (its index in the test set), ``tasks``,
 ``status`` (``optimal``, ``feasible``, ``unknown``), ``objective`` (the best schedule's average group completion
 time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched), ``source`` (where the best
-schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form`` and ``actions`` (the best
+schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form``, ``actions`` (the best
 schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
-them). ``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version
-4) the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
-evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there. Older versions are
-refused: ``mrta-exact`` 2 and ``mrta-hindsight`` 3 were written by a search whose transpositions merged states
-that differ only by which robot stands where (unsound: the simulator breaks ties by robot id, see
-:func:`mrta.exact.search.state_key`), and ``mrta-hindsight`` 2 searched other draws than the methods meet.
+them) and ``colgen`` (the column-generation bound at the root: ``bound``, ``master``, ``rounds``, ``converged``,
+``seconds``; :mod:`mrta.exact.colgen`).
+
+``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version 4)
+the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
+evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there.
+
+Older versions are refused: ``mrta-exact`` 2 and ``mrta-hindsight`` 3 were written by a search whose
+transpositions merged states that differ only by which robot stands where (unsound: the simulator breaks ties by
+robot id, see :func:`mrta.exact.search.state_key`), and ``mrta-hindsight`` 2 searched other draws than the
+methods meet.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
 from mrta.evaluate import episode_seed
-from mrta.exact.solve import ExactResult, SolverSettings, hindsight, solve
+from mrta.exact.solve import ExactResult, RootBound, SolverSettings, hindsight, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
 from mrta.generate import instance_set, parse_scale
@@ -64,6 +70,7 @@ def record(index: int, tasks: int, result: ExactResult) -> dict:
 def result_of(data: dict) -> ExactResult:
     fields = {k: v for k, v in data.items() if k not in ("instance", "tasks")}
     fields["actions"] = tuple((int(t), int(k)) for t, k in data["actions"])
+    fields["colgen"] = RootBound(**data["colgen"]) if data.get("colgen") else None
     return ExactResult(**fields)
 
 
@@ -125,7 +132,8 @@ def solve_set(
         result = solve(instance, model, settings)
         _add(path, data, record(index, instance.num_tasks, result))
         progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
-                 f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap), {result.nodes} nodes, "
+                 f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap; column generation "
+                 f"{result.colgen.bound if result.colgen else math.nan:.1f}), {result.nodes} nodes, "
                  f"{result.seconds:.0f} s")  # fmt: skip
     return path
 

@@ -4,14 +4,15 @@ The protocol of PyJobShop's benchmark, with a node budget instead of a time limi
 best objective, the best lower bound, the nodes searched and the wall time. A budget of nodes gives the same
 answer on every machine (the wall time is measured and written beside it). A status is
 
-* ``optimal``: the search ended within its budget, so its best schedule is optimal (to a relative
-  :data:`mrta.exact.search.TOLERANCE`);
+* ``optimal``: the search ended within its budget, or a bound reached its best schedule, so that schedule is
+  optimal (to a relative :data:`mrta.exact.search.TOLERANCE`);
 * ``feasible``: the budget ran out, with a bound above the closed form;
 * ``unknown``: the budget ran out with no bound above the closed form.
 
 The search starts from the best of the incumbents (the compiled rules' noise-free schedules and, unless turned
-off, the rollout search's), so its schedule is never worse than theirs; the bound is the larger of the search's
-and :func:`mrta.bounds.closed_form_bound`.
+off, the rollout search's), so its schedule is never worse than theirs; the bound is the largest of the search's,
+the column-generation bound's at the root (:mod:`mrta.exact.colgen`, with a budget of pricing rounds, not
+seconds, so that it is the same on every machine) and :func:`mrta.bounds.closed_form_bound`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mrta.bounds import closed_form_bound
-from mrta.exact.search import DEPTH_FIRST_SHARE, SearchResult, Seed, branch_and_bound
+from mrta.exact.search import DEPTH_FIRST_SHARE, TOLERANCE, SearchResult, Seed, branch_and_bound
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.observation import Assign, EpisodeResult
@@ -41,10 +42,13 @@ class SolverSettings:
     """The branch and bound's budget of searched nodes: the same search on every machine, whatever its speed."""
     rollout: bool = True
     """Whether the rollout search's schedule is an incumbent (the compiled rules' always are)."""
+    colgen_rounds: int = 300
+    """The column-generation bound's budget of pricing rounds (0: not computed)."""
 
     def to_dict(self) -> dict:
         # the search's own constant is recorded too: a file written by another search is refused, not mixed with
-        return {"nodes": self.nodes, "rollout": self.rollout, "depth_first_share": DEPTH_FIRST_SHARE}
+        return {"nodes": self.nodes, "rollout": self.rollout, "depth_first_share": DEPTH_FIRST_SHARE,
+                "colgen_rounds": self.colgen_rounds}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,8 @@ class ExactResult:
     """:func:`mrta.bounds.closed_form_bound`'s."""
     actions: tuple[Action, ...] = field(repr=False)
     """The best schedule, as the actions ``MRTAEnv`` takes in order."""
+    colgen: RootBound | None = None
+    """The column-generation bound at the root (``None``: not computed, or decisions event-driven)."""
 
     @property
     def gap(self) -> float:
@@ -113,14 +119,42 @@ def incumbents(
     return {name: run_episode(instance, make_scheduler(name), model, seed=seed)[0] for name in names}
 
 
+@dataclass(frozen=True)
+class RootBound:
+    """The column-generation bound of an instance or episode (:func:`mrta.exact.colgen.column_generation_bound`)."""
+
+    bound: float
+    master: float
+    rounds: int
+    converged: bool
+    seconds: float
+
+
 def _search_from_incumbents(
     instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: Seed
-) -> tuple[SearchResult, str, float]:
+) -> tuple[SearchResult, str, float, RootBound | None]:
+    from mrta.exact.colgen import column_generation_bound
+
     found = incumbents(instance, model, settings.rollout, seed)
     name = min(found, key=lambda n: found[n].average_completion)
     upper = found[name].average_completion
+    root = None
+    if settings.colgen_rounds > 0:
+        cg = column_generation_bound(instance, model, seed, upper, rounds=settings.colgen_rounds)
+        if cg is not None:
+            root = RootBound(cg.bound, cg.master, cg.rounds, cg.converged, cg.seconds)
     result = branch_and_bound(instance, model, seed, (upper, actions_of(found[name])), settings.nodes)
-    return result, "search" if result.objective < upper else name, upper
+    return result, "search" if result.objective < upper else name, upper, root
+
+
+def _status_and_bound(result: SearchResult, others: list[float], closed: float) -> tuple[Status, float, bool]:
+    """The status, the best bound (capped at the objective) and whether the objective is proven optimal: by the
+    search's end, or by a bound that reaches it."""
+    bound = max([result.bound, *others])
+    proven = result.proven or bound >= result.objective * (1 - TOLERANCE)
+    bound = result.objective if proven else min(bound, result.objective)
+    status: Status = "optimal" if proven else ("feasible" if bound > closed * (1 + 1e-12) else "unknown")
+    return status, bound, proven
 
 
 def solve(instance: Instance, model: ExecutionModel | None = None, settings: SolverSettings = SolverSettings()
@@ -128,12 +162,11 @@ def solve(instance: Instance, model: ExecutionModel | None = None, settings: Sol
     """Solve ``instance`` noise-free (``model`` made nominal) under the protocol (module docstring)."""
     started = time.perf_counter()
     model = (model if model is not None else ExecutionModel()).nominal()
-    result, source, upper = _search_from_incumbents(instance, model, settings, 0)
+    result, source, upper, root = _search_from_incumbents(instance, model, settings, 0)
     closed = closed_form_bound(instance, model).value
-    bound = result.bound if result.proven else min(max(result.bound, closed), result.objective)
-    status: Status = "optimal" if result.proven else ("feasible" if bound > closed * (1 + 1e-12) else "unknown")
+    status, bound, _ = _status_and_bound(result, [closed] + ([root.bound] if root else []), closed)
     return ExactResult(status, result.objective, bound, time.perf_counter() - started, result.nodes, source, upper,
-                       closed, result.actions)  # fmt: skip
+                       closed, result.actions, root)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -147,6 +180,10 @@ class Hindsight:
     proven: bool
     nodes: int
     seconds: float
+    colgen: RootBound | None = None
+    """The column-generation bound of the episode's realized times (``None``: not computed)."""
+    actions: tuple[Action, ...] = field(default=(), repr=False)
+    """The best schedule found knowing the draws (it is this episode's only)."""
 
 
 def hindsight(
@@ -157,9 +194,11 @@ def hindsight(
     evaluation harness's episode ``s`` of a set's ``i``-th instance is ``seed=mrta.evaluate.episode_seed(s, i)``."""
     started = time.perf_counter()
     model = model if model is not None else ExecutionModel()
-    result, _, _ = _search_from_incumbents(instance, model, settings, seed)
-    return Hindsight(result.objective, result.bound, result.proven, result.nodes, time.perf_counter() - started)
+    result, _, _, root = _search_from_incumbents(instance, model, settings, seed)
+    _, bound, proven = _status_and_bound(result, [root.bound] if root else [], 0.0)
+    return Hindsight(result.objective, bound, proven, result.nodes, time.perf_counter() - started, root,
+                     result.actions)  # fmt: skip
 
 
-__all__ = ["ExactResult", "Hindsight", "INCUMBENT_RULES", "SolverSettings", "actions_of", "hindsight",
+__all__ = ["ExactResult", "Hindsight", "INCUMBENT_RULES", "RootBound", "SolverSettings", "actions_of", "hindsight",
            "incumbents", "play", "solve"]  # fmt: skip

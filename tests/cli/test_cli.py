@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import assert_refused, cli
 
 from mrta.cli import main
 from mrta.instance import load_instance
@@ -155,3 +156,27 @@ def test_the_parser_loads_no_torch():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "False"
+
+
+@pytest.mark.slow  # an exact search
+def test_solve_writes_a_schedule_that_run_replays_to_its_objective(tmp_path, capsys):
+    instance, actions = str(tmp_path / "i.json"), str(tmp_path / "best.json")
+    main(["generate", "--robots", "2", "--groups", "2", "--seed", "3", "--out", instance])
+    capsys.readouterr()
+    assert main(["solve", "--instance", instance, "--schedule-out", actions, "--nodes", "100000"]) == 0
+    out = capsys.readouterr().out
+    lines = dict(line.split(None, 1) for line in out.splitlines() if line and not line.startswith("wrote"))
+    assert lines["status"] == "optimal" and lines["gap"] == "0.00%"
+    objective = lines["objective"].split()[0]
+    assert main(["run", "--instance", instance, "--replay", actions, "--noise-std", "0"]) == 0
+    assert f"average completion  {objective}" in capsys.readouterr().out
+
+
+def test_solve_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys):
+    instance = tmp_path / "i.json"
+    assert cli(capsys, "generate", "--robots", 2, "--groups", 13, "--seed", 3, "--out", instance)[0] == 0
+    assert_refused(capsys, tmp_path, ["solve", "--instance", instance], "at most 12 groups")
+    assert_refused(capsys, tmp_path, ["solve", "--instance", instance, "--seed", 2], "--seed needs --hindsight")
+    (tmp_path / "bad.json").write_text('{"format": "mrta-actions", "actions": [[1]]}')
+    assert_refused(capsys, tmp_path, ["run", "--instance", instance, "--replay", tmp_path / "bad.json"],
+                   "--replay", "bad.json")  # fmt: skip

@@ -1,0 +1,133 @@
+"""``mrta solve``: the exact search and its bounds on a user's own instance (:mod:`mrta.exact`).
+
+Noise-free by default (the problem itself); with ``--hindsight --seed S``, episode ``S`` of the execution model
+with its draws known in advance (a bound on every scheduler in that episode). The best schedule can be written
+as an actions file that ``mrta run --replay`` plays back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from mrta.cli.options import (
+    SEED,
+    UsageError,
+    add_force,
+    add_model_options,
+    integer,
+    kept_nothing,
+    model_from_args,
+    output,
+)
+
+SOLVE_MAX_GROUPS = 12
+"""The most groups the search takes: its bound's program runs over every subset of the open groups."""
+SOLVE_MAX_TASKS = 200
+"""The most tasks the search takes (its trees grow as the tasks' orders; beyond, it proves nothing)."""
+ACTIONS_FORMAT = "mrta-actions"
+
+
+def _write_actions(out, actions, about: dict, replace: bool) -> None:
+    from mrta.files import atomic_write_text
+
+    data = {"format": ACTIONS_FORMAT, **about, "actions": [list(a) for a in actions]}
+    atomic_write_text(out.target, json.dumps(data, indent=1) + "\n", replace)
+
+
+def read_actions(path: str) -> list[tuple[int, int]]:
+    """The ``(task, robots)`` actions of an actions file (one line naming the file and the problem otherwise)."""
+    from mrta.files import read_bounded
+
+    try:
+        data = json.loads(read_bounded(path, 64 * 2**20))
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--replay {path}: not a readable actions file ({exc})") from None
+    actions = data.get("actions") if isinstance(data, dict) and data.get("format") == ACTIONS_FORMAT else None
+    if not isinstance(actions, list) or not all(
+        isinstance(a, list) and len(a) == 2 and all(type(x) is int for x in a) for a in actions
+    ):
+        raise UsageError(f"--replay {path}: not an {ACTIONS_FORMAT} file (a list of [task, robots] actions)")
+    return [(a[0], a[1]) for a in actions]
+
+
+def solve(args: argparse.Namespace) -> int:
+    from mrta.exact.solve import SolverSettings, hindsight, play
+    from mrta.exact.solve import solve as solve_instance
+    from mrta.instance import load_instance
+
+    if args.seed is not None and not args.hindsight:
+        raise UsageError("--seed needs --hindsight (noise-free, there is one episode)")
+    gantt_out = output(args, "--gantt", [args.instance])
+    actions_out = output(args, "--schedule-out", [args.instance, args.gantt])
+    if gantt_out is not None:
+        from mrta.cli.options import check_image_path
+
+        check_image_path("--gantt", args.gantt)
+    instance = load_instance(args.instance)
+    if instance.num_groups > SOLVE_MAX_GROUPS or instance.num_tasks > SOLVE_MAX_TASKS:
+        raise UsageError(
+            f"--instance {args.instance}: {instance.num_groups} groups and {instance.num_tasks} tasks; the exact "
+            f"search takes at most {SOLVE_MAX_GROUPS} groups and {SOLVE_MAX_TASKS} tasks (mrta bound gives bounds "
+            "at any size)"
+        )
+    model = model_from_args(args)
+    settings = SolverSettings(nodes=args.nodes, rollout=not args.no_rollout, colgen_rounds=args.colgen_rounds)
+    seed = args.seed if args.seed is not None else 0
+    if args.hindsight:
+        found = hindsight(instance, model, seed, settings)
+        objective, bound, nodes, seconds, root = found.value, found.bound, found.nodes, found.seconds, found.colgen
+        status = "optimal" if found.proven else "feasible"
+        actions = found.actions
+    else:
+        model = model.nominal()
+        result = solve_instance(instance, model, settings)
+        objective, bound, nodes, seconds, root = (
+            result.objective,
+            result.bound,
+            result.nodes,
+            result.seconds,
+            result.colgen,
+        )
+        status, actions = result.status, result.actions
+    what = f"episode {seed} in hindsight (its draws known)" if args.hindsight else "noise-free"
+    print(f"instance            {args.instance} ({instance.num_robots} robots, {instance.num_groups} groups, "
+          f"{instance.num_tasks} tasks), {what}")  # fmt: skip
+    print(f"status              {status}")
+    print(f"objective           {objective:.1f}  (the best schedule's average group completion)")
+    print(f"bound               {bound:.1f}  (a proven lower bound)")
+    print(f"gap                 {100 * (objective - bound) / objective:.2f}%")
+    cg = "not computed" if root is None else f"{root.bound:.1f} ({root.rounds} rounds, {root.seconds:.1f} s)"
+    print(f"column generation   {cg}")
+    print(f"nodes               {nodes:,}")
+    print(f"seconds             {seconds:.1f}")
+    if actions_out is not None:
+        about = {"instance": args.instance, "objective": objective, "hindsight": bool(args.hindsight), "seed": seed}
+        _write_actions(actions_out, actions, about, replace=args.force)
+        print(f"{actions_out.wrote()} (mrta run --instance {args.instance} --replay {args.schedule_out}"
+              f"{' --seed ' + str(seed) if args.hindsight else ' --noise-std 0'})")  # fmt: skip
+    if gantt_out is not None:
+        from mrta.cli.commands import write_gantt
+
+        played = play(instance, model, actions, seed)
+        write_gantt(played, instance, f"{status}: average completion {objective:.0f}", gantt_out, args.force)
+    return 0
+
+
+def add_solve(sub) -> None:
+    p = sub.add_parser("solve", help="the exact search and its bounds on one instance (noise-free, or in hindsight)")
+    p.add_argument("--instance", required=True, help="instance file (JSON)")
+    p.add_argument("--nodes", type=integer(1), default=200_000,
+                   help="the search's budget of nodes (default %(default)s; the benchmark's: 2,000,000)")  # fmt: skip
+    p.add_argument("--colgen-rounds", type=integer(0), default=300,
+                   help="pricing rounds of the column-generation bound (0: none; default %(default)s)")  # fmt: skip
+    p.add_argument("--no-rollout", action="store_true", help="leave the rollout search out of the incumbents")
+    p.add_argument("--hindsight", action="store_true", help="solve one noisy episode with its draws known")
+    p.add_argument("--seed", type=SEED, default=None, help="the episode's noise seed, with --hindsight (default 0)")
+    p.add_argument("--gantt", help="write the best schedule's Gantt chart to this image file")
+    p.add_argument(
+        "--schedule-out", metavar="FILE", help="write the best schedule's actions (JSON) for mrta run --replay"
+    )
+    add_force(p)
+    add_model_options(p)
+    p.set_defaults(func=solve, kept=kept_nothing)
