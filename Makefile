@@ -71,6 +71,8 @@ EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
+	$(BIN)/python -m mrta.exact sweep
+	$(BIN)/python -m mrta.exact colgen $(EXACT_SCALES)
 	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 	$(BIN)/python -m mrta.exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 

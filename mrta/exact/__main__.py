@@ -1,6 +1,6 @@
-"""``python -m mrta.exact solve|hindsight SCALE [SCALE ...]``: the exact-schedule and hindsight benchmarks
-(:mod:`mrta.exact.protocol`); ``python -m mrta.exact sweep``: the search checked against brute force
-(:mod:`mrta.exact.brute`)."""
+"""``python -m mrta.exact solve|hindsight|colgen SCALE [SCALE ...]``: the exact-schedule, hindsight and
+column-generation benchmarks (:mod:`mrta.exact.protocol`); ``python -m mrta.exact sweep``: the search checked
+against brute force (:mod:`mrta.exact.brute`)."""
 
 from __future__ import annotations
 
@@ -33,15 +33,26 @@ def _each_scale(args: argparse.Namespace, solve_one) -> int:
 def solve(args: argparse.Namespace) -> int:
     from mrta.exact.protocol import solve_set
 
-    return _each_scale(args, lambda scale, settings: solve_set(scale, args.out, settings, count=args.count))
+    return _each_scale(
+        args, lambda scale, settings: solve_set(scale, args.out, settings, count=args.count, workers=args.workers)
+    )
 
 
 def hindsight(args: argparse.Namespace) -> int:
     from mrta.exact.protocol import hindsight_set
 
     return _each_scale(
-        args, lambda scale, settings: hindsight_set(scale, args.out, settings, count=args.count, seeds=args.seeds)
+        args,
+        lambda scale, settings: hindsight_set(
+            scale, args.out, settings, count=args.count, seeds=args.seeds, workers=args.workers
+        ),
     )
+
+
+def colgen(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import colgen_set
+
+    return _each_scale(args, lambda scale, settings: colgen_set(scale, args.out, settings, count=args.count))
 
 
 def sweep(args: argparse.Namespace) -> int:
@@ -65,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
             hindsight,
             "search a scale's noisy episodes with their draws known, resuming hindsight_SCALE.json",
         ),
+        "colgen": (colgen, "the column-generation bound alone of a scale's test instances, resuming colgen_SCALE.json"),
     }
     for name, (func, what) in commands.items():
         p = sub.add_parser(name, help=what)
@@ -74,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the search's node budget per instance or episode (default: the protocol's budget "
                             "at the scale, mrta.exact.protocol.settings_for)")  # fmt: skip
         p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
+        p.add_argument("--workers", type=integer(1), default=None,
+                       help="instances solved at once (default: 1; MRTA_BACKEND=ray: the cluster's CPUs)")  # fmt: skip
         if name == "hindsight":
             p.add_argument("--seeds", type=integer(1), default=None,
                            help="episodes per instance (default: the benchmark's)")  # fmt: skip

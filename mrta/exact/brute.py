@@ -96,8 +96,11 @@ def _finished_after(s, before) -> float:
 
 
 @njit(cache=False)
-def _best(s, static, heads, states, values, chain) -> float:
-    """The least sum of the completions of the groups unfinished in ``s`` over every continuation of ``s``."""
+def _best(s, static, heads, states, values, chain, limit) -> float:
+    """The least sum of the completions of the groups unfinished in ``s`` over every continuation of ``s``
+    (``nan`` once more than ``limit`` states are stored)."""
+    if len(states) > limit:
+        return math.nan
     exact = _exact_state(s)
     h = _hash(exact)
     first = heads[h] if h in heads else np.int64(-1)
@@ -117,7 +120,9 @@ def _best(s, static, heads, states, values, chain) -> float:
                 continue
             after = _finished_after(child, s)
             if child.count[UNFINISHED] > 0:
-                after += _best(child, static, heads, states, values, chain)
+                after += _best(child, static, heads, states, values, chain, limit)
+            if after != after:
+                return math.nan
             best = min(best, after)
     chain.append(first)
     heads[h] = len(states)
@@ -126,9 +131,13 @@ def _best(s, static, heads, states, values, chain) -> float:
     return best
 
 
-def brute_force(instance, model, seed=0) -> tuple[float, int]:
+BRUTE_FORCE_STATES = 2_000_000
+"""The most states the brute force stores (about a gigabyte); a case that needs more is skipped, and counted."""
+
+
+def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES) -> tuple[float, int]:
     """The least average group completion of episode ``seed`` of ``instance`` under ``model`` over every action
-    sequence, and the number of distinct states it took."""
+    sequence, and the number of distinct states it took (``nan`` when it would store more than ``limit``)."""
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
     heads = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.int64)
@@ -138,7 +147,7 @@ def brute_force(instance, model, seed=0) -> tuple[float, int]:
     state = env._state
     total = float(np.nansum(state.group_completion))
     if state.count[UNFINISHED] > 0:
-        total += _best(state, env._static, heads, states, values, chain)
+        total += _best(state, env._static, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 
 
@@ -184,6 +193,8 @@ def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
 
     instance, model, episode, row = sweep_case(index)
     optimum, states = brute_force(instance, model, episode)
+    if optimum != optimum:  # too many states for the brute force: no reference, no verdict
+        return {**row, "skipped": True, "states": states, "wrong_optimal": False, "bounds": {}, "bound_above": []}
     full = branch_and_bound(instance, model, episode, nodes=10**8)
     replayed = play(instance, model, full.actions, episode).average_completion
     rules = incumbents(instance, model, rollout=False, seed=episode)
@@ -227,8 +238,9 @@ SWEEP_BOUNDS: dict[str, Callable] = {"colgen": colgen_bound}
 
 def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = None,
           progress: Callable[[str], None] = print) -> dict:  # fmt: skip
-    """Cases ``0..count-1`` checked (:func:`check_case`, with ``bounds``, default :data:`SWEEP_BOUNDS`) into the
-    JSON file ``path``, rewritten atomically every few cases and resumed where it stopped; a case checked before
+    """Cases ``0, 1, ...`` checked (:func:`check_case`, with ``bounds``, default :data:`SWEEP_BOUNDS`) until
+    ``count`` have a verdict (a case too large for the brute force is skipped, and counted), into the JSON file
+    ``path``, rewritten atomically every few cases and resumed where it stopped; a case checked before
     a bound was added gets that bound against its stored optimum. Its ``summary`` counts the cases, the wrong
     verdicts and the bounds above the optimum."""
     bounds = SWEEP_BOUNDS if bounds is None else bounds
@@ -244,7 +256,7 @@ def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = Non
             atomic_write_text(target, json.dumps(data, indent=1) + "\n")
 
     for n, row in enumerate(data["cases"]):
-        missing = [name for name in bounds if name not in row["bounds"]]
+        missing = [] if row.get("skipped") else [name for name in bounds if name not in row["bounds"]]
         if missing:
             instance, model, episode, _ = sweep_case(row["case"])
             for name in missing:
@@ -253,7 +265,9 @@ def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = Non
             if n % 100 == 99:
                 save(force=True)
                 progress(f"sweep: {n + 1} cases given {missing}, {time.perf_counter() - started:.0f} s")
-    for index in range(count):
+    index = -1
+    while sum(not r.get("skipped") for r in data["cases"]) < count:  # until ``count`` cases have a verdict
+        index += 1
         if index in done:
             continue
         data["cases"].append(check_case(index, bounds))
@@ -265,11 +279,13 @@ def sweep(count: int, path: str | Path, bounds: dict[str, Callable] | None = Non
 
 
 def summary(cases: list[dict]) -> dict:
-    """The counts of a sweep's cases."""
+    """The counts of a sweep's cases: those checked (the skipped ones, too large for the brute force, apart)."""
+    checked = [r for r in cases if not r.get("skipped")]
     return {
-        "cases": len(cases),
-        "noisy": sum(r["noisy"] for r in cases),
-        "proven": sum(r["proven"] for r in cases),
+        "cases": len(checked),
+        "skipped": len(cases) - len(checked),
+        "noisy": sum(r["noisy"] for r in checked),
+        "proven": sum(r["proven"] for r in checked),
         "wrong_optimal": sum(r["wrong_optimal"] for r in cases),
         "bound_above": sum(bool(r["bound_above"]) for r in cases),
     }

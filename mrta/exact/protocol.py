@@ -50,7 +50,8 @@ NODES: dict[str, int] = {"10x10": 200_000}
 minutes (the wall times are in each file)."""
 
 HINDSIGHT_FORMAT = "mrta-hindsight"
-VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 4}
+COLGEN_FORMAT = "mrta-colgen"
+VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 4, COLGEN_FORMAT: 1}
 """Each format's version: a file of another version is refused."""
 HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
@@ -97,6 +98,30 @@ def _add(path: Path, data: dict, row: dict) -> None:
     atomic_write_text(path, json.dumps(data, indent=1) + "\n")
 
 
+def _in_chunks(jobs: list, function: Callable, record: Callable, workers: int | None) -> None:
+    """``function`` over ``jobs``, ``workers`` at a time (default: one locally; with ``MRTA_BACKEND=ray``, as
+    ``make exact BACKEND=ray`` sets it, the Ray cluster's CPUs), each chunk's results recorded (``record(job,
+    result)``) before the next starts, so that an interrupted run keeps every finished chunk. Each result is its
+    job's alone (a node budget, not seconds), so the files are the same however the jobs were spread."""
+    from mrta.parallel import backend_name, default_workers, parallel_map
+
+    workers = workers or (default_workers() if backend_name() == "ray" else 1)
+    for start in range(0, len(jobs), workers):
+        chunk = jobs[start : start + workers]
+        for job, result in zip(chunk, parallel_map(function, chunk, workers), strict=True):
+            record(job, result)
+
+
+def _solve_job(job: tuple) -> ExactResult:
+    _, instance, model, settings = job
+    return solve(instance, model, settings)
+
+
+def _hindsight_job(job: tuple):
+    index, seed, instance, model, settings = job
+    return hindsight(instance, model, episode_seed(seed, index), settings)
+
+
 def load(path: str | Path, kind: str = FORMAT) -> dict:
     """A benchmark file of ``kind`` (:data:`FORMAT` or :data:`HINDSIGHT_FORMAT`), checked (one line naming the
     file and the problem otherwise)."""
@@ -118,6 +143,7 @@ def solve_set(
     model: ExecutionModel | None = None,
     count: int | None = None,
     progress: Callable[[str], None] = print,
+    workers: int | None = None,
 ) -> Path:
     """Solve the first ``count`` (default :data:`SETS`) test instances of ``scale``, resuming ``out_dir/SCALE.json``."""
     robots, groups = parse_scale(scale)
@@ -126,15 +152,17 @@ def solve_set(
     path = Path(out_dir) / f"{scale}.json"
     data = _resume(path, header(scale, settings, model), FORMAT)
     done = {int(r["instance"]) for r in data["instances"]}
-    for index, instance in enumerate(instance_set("test", robots, groups, count)):
-        if index in done:
-            continue
-        result = solve(instance, model, settings)
+    jobs = [(i, x, model, settings) for i, x in enumerate(instance_set("test", robots, groups, count)) if i not in done]
+
+    def write(job: tuple, result: ExactResult) -> None:
+        index, instance = job[0], job[1]
         _add(path, data, record(index, instance.num_tasks, result))
         progress(f"{scale} #{index}: {instance.num_tasks} tasks, {result.status}, objective {result.objective:.1f}, "
                  f"bound {result.bound:.1f} ({100 * result.gap:.1f}% gap; column generation "
                  f"{result.colgen.bound if result.colgen else math.nan:.1f}), {result.nodes} nodes, "
                  f"{result.seconds:.0f} s")  # fmt: skip
+
+    _in_chunks(jobs, _solve_job, write, workers)
     return path
 
 
@@ -146,6 +174,7 @@ def hindsight_set(
     count: int | None = None,
     seeds: int | None = None,
     progress: Callable[[str], None] = print,
+    workers: int | None = None,
 ) -> Path:
     """Search the episodes ``0..seeds-1`` of the first ``count`` test instances of ``scale`` under ``model``'s noise
     (default the calibrated model; the harness's episodes, :func:`mrta.evaluate.episode_seed`) in hindsight
@@ -159,13 +188,60 @@ def hindsight_set(
     path = Path(out_dir) / f"hindsight_{scale}.json"
     data = _resume(path, header(scale, settings, model, HINDSIGHT_FORMAT), HINDSIGHT_FORMAT)
     done = {(int(r["instance"]), int(r["seed"])) for r in data["instances"]}
+    jobs = [(index, seed, instance, model, settings)
+            for index, instance in enumerate(instance_set("test", robots, groups, count))
+            for seed in range(seeds) if (index, seed) not in done]  # fmt: skip
+
+    def write(job: tuple, found) -> None:
+        index, seed, instance = job[0], job[1], job[2]
+        _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
+        status = "proven" if found.proven else "not proven"
+        progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
+                 f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip
+
+    _in_chunks(jobs, _hindsight_job, write, workers)
+    return path
+
+
+COLGEN_SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
+"""Each scale of the column-generation benchmark and how many of its test instances it bounds."""
+
+
+def colgen_set(
+    scale: str,
+    out_dir: str | Path,
+    settings: SolverSettings = SolverSettings(),
+    model: ExecutionModel | None = None,
+    count: int | None = None,
+    progress: Callable[[str], None] = print,
+) -> Path:
+    """The column-generation bound alone (no search) of the first ``count`` test instances of ``scale``,
+    noise-free, resuming ``out_dir/colgen_SCALE.json``: per instance ``upper`` (the best incumbent's average
+    completion, a schedule's) and its ``source``, and the bound's ``bound``, ``master``, ``rounds``,
+    ``converged`` and ``seconds``. Cheap beside the search, so it reaches scales the search cannot finish."""
+    from mrta.exact.colgen import column_generation_bound
+    from mrta.exact.solve import incumbents
+
+    robots, groups = parse_scale(scale)
+    model = (model if model is not None else ExecutionModel()).nominal()
+    count = COLGEN_SETS.get(scale, 10) if count is None else count
+    path = Path(out_dir) / f"colgen_{scale}.json"
+    options = {"rounds": settings.colgen_rounds, "rollout": settings.rollout, "model": model_to_dict(model)}
+    head = {"format": COLGEN_FORMAT, "version": VERSIONS[COLGEN_FORMAT], "scale": scale, "settings": options}
+    data = _resume(path, head, COLGEN_FORMAT)
+    done = {int(r["instance"]) for r in data["instances"]}
     for index, instance in enumerate(instance_set("test", robots, groups, count)):
-        for seed in range(seeds):
-            if (index, seed) in done:
-                continue
-            found = hindsight(instance, model, episode_seed(seed, index), settings)
-            _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
-            status = "proven" if found.proven else "not proven"
-            progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
-                     f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip
+        if index in done:
+            continue
+        found = incumbents(instance, model, settings.rollout)
+        source = min(found, key=lambda n: found[n].average_completion)
+        upper = found[source].average_completion
+        cg = column_generation_bound(instance, model, 0, upper, rounds=settings.colgen_rounds)
+        if cg is None:
+            raise ValueError(f"{scale}: the column-generation bound needs periodic decisions and a bounded horizon")
+        row = {"instance": index, "tasks": instance.num_tasks, "upper": upper, "source": source, "bound": cg.bound,
+               "master": cg.master, "rounds": cg.rounds, "converged": cg.converged, "seconds": cg.seconds}  # fmt: skip
+        _add(path, data, row)
+        progress(f"colgen {scale} #{index}: upper {upper:.1f} ({source}), bound {cg.bound:.1f} "
+                 f"({100 * (upper - cg.bound) / upper:.1f}% gap), {cg.rounds} rounds, {cg.seconds:.0f} s")  # fmt: skip
     return path

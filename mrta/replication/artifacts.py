@@ -113,12 +113,16 @@ ARTIFACTS: tuple[Artifact, ...] = (
             OURS + "how closely the learned policies follow the search"),
     Artifact("exact/{scale}.json", "make", "the exact benchmark: best schedules and proven bounds, noise-free"),
     Artifact("exact/hindsight_{scale}.json", "make", "the hindsight benchmark: episodes searched knowing their draws"),
+    Artifact("exact/colgen_{scale}.json", "make", "the column-generation bound of the test instances, noise-free"),
+    Artifact("exact/sweep.json", "make", "the exact search and its bounds checked against brute force"),
     Artifact("optimality_episodes.csv", "10_optimality", "every method's episodes on the exact benchmark"),
     *_table("optimality", "10_optimality", "every method's gap to the best known schedule without noise",
             OURS + "how far from optimal without noise", "optimality.png"),
     Artifact("hindsight_episodes.csv", "10_optimality", "every method's episodes on the hindsight benchmark"),
     *_table("hindsight", "10_optimality", "every method against the hindsight bound under noise",
             OURS + "the hindsight bound under noise"),
+    *_table("colgen", "10_optimality", "the column-generation bound against the best schedules known",
+            OURS + "the column-generation bound"),
     Artifact("README.md", "11_verdict", "the verdict per claim and every table"),
 )  # fmt: skip
 """Every result file, in the order of the results page."""
@@ -127,6 +131,8 @@ BY_TARGETS = {
     "search_samples_episodes.csv": "make search-samples",
     "exact/{scale}.json": "make exact",
     "exact/hindsight_{scale}.json": "make exact",
+    "exact/colgen_{scale}.json": "make exact",
+    "exact/sweep.json": "make exact",
 }
 """The files no notebook writes, with the target that does (``make reproduce`` reads them)."""
 
@@ -140,7 +146,8 @@ READS: dict[str, tuple[str, ...]] = {
     "08_generalization": ("calibration.json",),
     "09_dagger": ("noise_free_episodes.csv", "strong_episodes.csv", "figure4_strong_episodes.csv",
                   "search_samples_episodes.csv"),
-    "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json"),
+    "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json", "exact/colgen_{scale}.json",
+                      "exact/sweep.json"),
     "11_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
                    *(a.figure for a in ARTIFACTS if a.figure)),
 }  # fmt: skip

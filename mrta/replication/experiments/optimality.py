@@ -40,9 +40,10 @@ def shipped(read: Callable[[str], Path], scales: Sequence[str], kind: str, insta
     reader), each cut to its first ``instances`` instances; a scale with no file is left out, and said so."""
     from mrta.exact import protocol
 
+    prefix = {protocol.FORMAT: "", protocol.HINDSIGHT_FORMAT: "hindsight_", protocol.COLGEN_FORMAT: "colgen_"}[kind]
     out = {}
     for scale in scales:
-        path = read(f"exact/{scale}.json" if kind == protocol.FORMAT else f"exact/hindsight_{scale}.json")
+        path = read(f"exact/{prefix}{scale}.json")
         if path.exists():
             out[scale] = limited(protocol.load(path, kind), instances)
         else:
@@ -182,6 +183,64 @@ def hindsight_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict
     return out
 
 
+def colgen_table(bounds: Mapping[str, dict], benchmarks: Mapping[str, dict]) -> list[dict]:
+    """Per scale of the column-generation files: the mean gap ``(upper - bound) / upper`` of the best incumbent
+    (a rule's or the rollout search's schedule) to the column-generation bound (95% CI over the instances), and
+    where the exact benchmark has the scale, of its best schedule to the column-generation bound and to the
+    search's own bound; the pricing rounds, the share converged and the seconds."""
+    out = []
+    for scale, data in bounds.items():
+        records = data["instances"]
+        row: dict = {"scale": scale, "instances": len(records), "rounds": int(data["settings"]["rounds"])}
+        row["gap"], row["gap_ci95"] = mean_ci([(r["upper"] - r["bound"]) / r["upper"] for r in records])
+        row["converged"] = sum(r["converged"] for r in records)
+        row["rounds_mean"] = float(np.mean([r["rounds"] for r in records]))
+        row["seconds_mean"] = float(np.mean([r["seconds"] for r in records]))
+        row["seconds_max"] = float(np.max([r["seconds"] for r in records]))
+        solved = {int(r["instance"]): r for r in benchmarks.get(scale, {}).get("instances", [])}
+        both = [(solved[int(r["instance"])], r) for r in records if int(r["instance"]) in solved]
+        if both:
+            row["solved"] = len(both)
+            row["best_gap"], row["best_gap_ci95"] = mean_ci([(e["objective"] - c["bound"]) / e["objective"]
+                                                             for e, c in both])  # fmt: skip
+            row["search_gap"], row["search_gap_ci95"] = mean_ci([(e["objective"] - e["bound"]) / e["objective"]
+                                                                 for e, c in both])  # fmt: skip
+        out.append(row)
+    return out
+
+
+def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> str:
+    def pct(row: dict, key: str) -> str:
+        return f"{100 * row[key]:.1f}% ± {100 * row[key + '_ci95']:.1f}" if key in row else "-"
+
+    cells = [
+        [r["scale"], r["instances"], pct(r, "gap"), f"{r.get('solved', 0)}", pct(r, "best_gap"),
+         pct(r, "search_gap"), f"{r['converged']} of {r['instances']}",
+         f"{r['rounds_mean']:.0f} (at most {r['rounds']})",
+         f"{r['seconds_mean']:.0f} s (at most {r['seconds_max']:.0f})"]
+        for r in table
+    ]  # fmt: skip
+    note = (
+        "The column-generation bound without noise (ours, not in the paper; `mrta.exact.colgen`, `python -m "
+        "mrta.exact colgen SCALE`): one schedule per task group, at most `m` robots engaged at each decision tick, "
+        "the least sum of completions, its LP solved by HiGHS and its columns priced exactly over a relaxation of "
+        "each DAG; the Lagrangian bound of every round is proven. `incumbent to bound` is the best incumbent's (a "
+        "rule's or the rollout search's schedule) mean `(upper - bound) / upper`; where the exact benchmark has "
+        "solved the instance, `best known to bound` is its best schedule's gap to this bound and `to the search's "
+        "bound` to the benchmark's own bound (the search's, the closed form's and this one's, whichever is larger)."
+    )
+    if sweep is not None:
+        s = sweep["summary"]
+        note += (
+            f" Checked against brute force (`python -m mrta.exact sweep`, `results/exact/sweep.json`): on "
+            f"{s['cases']} tiny cases ({s['noisy']} of them noisy episodes in hindsight), {s['wrong_optimal']} "
+            f"wrong optimality verdicts and {s['bound_above']} cases with a bound above the optimum."
+        )
+    header = ["scale", "instances", "incumbent to bound", "solved by the search", "best known to bound",
+              "to the search's bound", "converged", "pricing rounds", "seconds"]  # fmt: skip
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
 def _cell(row: dict, key: str) -> str:
     if f"{key}_gap" not in row:
         return "-"
@@ -247,6 +306,8 @@ __all__ = [
     "METHODS",
     "benchmark_episodes",
     "checkpoint_scale",
+    "colgen_markdown",
+    "colgen_table",
     "hindsight_markdown",
     "hindsight_table",
     "methods_at",
