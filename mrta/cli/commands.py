@@ -26,6 +26,7 @@ from mrta.cli.options import (
     refuse_repeated_files,
     scale_size,
     use_backend,
+    write_gantt,
 )
 
 GANTT_MAX_ROBOTS = 500
@@ -132,17 +133,6 @@ def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) 
         write_gantt(result, instance, f"replay: average completion {result.average_completion:.0f}", gantt_out,
                      args.force)  # fmt: skip
     return 0
-
-
-def write_gantt(result, instance, title: str, out, replace: bool) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")  # a file is written; no screen is assumed
-    from mrta.plots import gantt, save_figure
-
-    chart = gantt(result.schedule, instance.num_robots, title=title)
-    save_figure(chart, out.target, close=True, replace=replace)
-    print(out.wrote())
 
 
 def _write_schedule(schedule, out, replace: bool) -> None:

@@ -19,6 +19,7 @@ from mrta.cli.options import (
     kept_nothing,
     model_from_args,
     output,
+    write_gantt,
 )
 
 SOLVE_MAX_GROUPS = 12
@@ -107,8 +108,6 @@ def solve(args: argparse.Namespace) -> int:
         print(f"{actions_out.wrote()} (mrta run --instance {args.instance} --replay {args.schedule_out}"
               f"{' --seed ' + str(seed) if args.hindsight else ' --noise-std 0'})")  # fmt: skip
     if gantt_out is not None:
-        from mrta.cli.commands import write_gantt
-
         played = play(instance, model, actions, seed)
         write_gantt(played, instance, f"{status}: average completion {objective:.0f}", gantt_out, args.force)
     return 0

@@ -212,3 +212,15 @@ def scale_size():
     from mrta.instance import MAX_ROBOTS
 
     return integer(1, MAX_ROBOTS)
+
+
+def write_gantt(result, instance, title: str, out, replace: bool) -> None:
+    """``result``'s Gantt chart into the checked output ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # a file is written; no screen is assumed
+    from mrta.plots import gantt, save_figure
+
+    chart = gantt(result.schedule, instance.num_robots, title=title)
+    save_figure(chart, out.target, close=True, replace=replace)
+    print(out.wrote())

@@ -223,6 +223,19 @@ def _column(tasks, rpreds_ptr, rpreds, sinks, times, slowest, robots, first, tra
     return completion, use
 
 
+def _srpt_value(instance: Instance, model: ExecutionModel, seed) -> float:
+    """``srpt``'s average completion in the episode: a schedule's, which bounds the ticks."""
+    from mrta.schedulers import make_scheduler
+    from mrta.sim import MRTAEnv
+
+    env, scheduler = MRTAEnv(instance, model, record_schedule=False), make_scheduler("srpt")
+    obs, _ = env.reset(seed=seed)
+    scheduler.reset(instance, seed)
+    while not env.done:
+        obs, *_ = env.step(scheduler.act(obs))
+    return env.result().average_completion
+
+
 class _Group:
     """One group's relaxed DAG in a topological order: each task's predecessors that kept it as their successor."""
 
@@ -271,10 +284,7 @@ def column_generation_bound(
     if interval <= 0.0:
         return None
     if upper is None:
-        from mrta.evaluate import run_episode
-        from mrta.schedulers import make_scheduler
-
-        upper = run_episode(instance, make_scheduler("srpt"), model, seed=seed)[0].average_completion
+        upper = _srpt_value(instance, model, seed)
     m, n_groups = instance.num_robots, instance.num_groups
     coalition = bool(static.params[COALITION_RELEASE] != 0.0)
     depot, transfer = float(static.params[DEPOT_TRANSFER_TIME]), float(static.params[TRANSFER_TIME])
