@@ -104,12 +104,15 @@ EXECUTED := $(patsubst notebooks/%.ipynb,$(OUT)/%.ipynb,$(NOTEBOOKS))
 reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong baselines and bounds, verdict (QUICK=1: tiny; RETRAIN=1: train first; BACKEND=ray)
 	@echo "done: $(OUT)/"
 
+# The quick path runs each notebook from notebooks/, as Jupyter does (make lab, nbconvert --execute), so that
+# make test sees every notebook find the repository's files wherever it starts; the full run from the root.
+NOTEBOOK_CWD := $(if $(filter 1,$(QUICK)),notebooks,.)
 # Each notebook prints its elapsed time; papermill's cell progress goes to the terminal, its log to $(OUT)/.NAME.log.
 $(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
 	@mkdir -p $(OUT)
 	@echo "==> $< -> $@"
 	@start=$$(date +%s); \
-	$(BIN)/papermill --cwd . --log-level WARNING $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log \
+	$(BIN)/papermill --cwd $(NOTEBOOK_CWD) --log-level WARNING $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log \
 		|| { tail -40 $(OUT)/.$*.log; exit 1; }; \
 	echo "    $@: $$(( $$(date +%s) - start )) s"
 
@@ -132,5 +135,5 @@ lab: $(LAB_STAMP) ## Open the notebooks in JupyterLab with the project's environ
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS) notebooks/
 
 clean: ## Remove the environment and caches
-	rm -rf $(VENV) .quick .pytest_cache .ruff_cache .hypothesis build *.egg-info
+	rm -rf $(VENV) .quick notebooks/.quick .pytest_cache .ruff_cache .hypothesis build *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -22,6 +22,25 @@ VERDICT_NOTEBOOK = "11_verdict"
 """The notebook that judges the claims and renders the results pages, last."""
 
 
+def repository_root(start: str | os.PathLike | None = None) -> Path:
+    """The checkout the notebooks belong to: the first folder at or above ``start`` (default: the working
+    directory) that holds ``pyproject.toml`` and ``notebooks/``, else the one above the imported package."""
+    here = Path(start if start is not None else os.getcwd()).resolve()
+    for folder in (here, *here.parents, Path(__file__).resolve().parents[2]):
+        if (folder / "pyproject.toml").is_file() and (folder / "notebooks").is_dir():
+            return folder
+    raise FileNotFoundError(f"{here}: no mrta checkout here or above (a folder with pyproject.toml and notebooks/)")
+
+
+def use_repository_root() -> Path:
+    """Work from the repository's root, so that a notebook's relative paths (``results``, ``.quick``, the
+    checkpoints) name the repository's files whichever folder Jupyter started it in (``notebooks/``, as ``make
+    lab`` and ``jupyter nbconvert --execute`` do, or the root, as ``make reproduce`` does)."""
+    root = repository_root()
+    os.chdir(root)
+    return root
+
+
 def _matches(pattern: str, name: str) -> bool:
     """Whether file ``name`` is one of ``pattern``'s (its ``{scale}`` and ``{setting}`` fields filled in)."""
     regex = re.escape(pattern).replace(r"\{scale\}", r"\d+x\d+").replace(r"\{setting\}", r"[a-z_]+")

@@ -95,3 +95,13 @@ def test_any_notebook_target_comes_after_the_notebooks_it_reads_or_that_train_it
     assert trained <= set(runs.GROUPS) and {g for gs in artifacts.CHECKPOINTS_READ.values() for g in gs} <= set(
         runs.GROUPS
     )
+
+
+def test_the_repository_root_is_found_from_the_notebooks_folder_and_elsewhere(tmp_path, monkeypatch):
+    from mrta.replication.artifacts import repository_root, use_repository_root
+
+    root = Path(__file__).resolve().parents[2]
+    assert repository_root(root / "notebooks") == root == repository_root(root)
+    assert repository_root(tmp_path) == root  # outside any checkout: the one the package was imported from
+    monkeypatch.chdir(root / "notebooks")
+    assert use_repository_root() == root and Path.cwd() == root
