@@ -131,8 +131,10 @@ $(LAB_STAMP): $(STAMP)
 
 # LAB_ARGS: more options for JupyterLab (--port=8889, --no-browser, ...); as root it needs --allow-root, added here.
 LAB_ARGS ?=
-lab: $(LAB_STAMP) ## Open the notebooks in JupyterLab with the project's environment (LAB_ARGS=...)
-	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS) notebooks/
+# Served from the root, so that both notebooks/ and the executed notebooks in results/ (with their figures) open.
+lab: $(LAB_STAMP) ## Open the notebooks (notebooks/) and the executed ones (results/) in JupyterLab (LAB_ARGS=...)
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=. \
+		--LabApp.default_url=/lab/tree/notebooks $(LAB_ARGS)
 
 clean: ## Remove the environment and caches
 	rm -rf $(VENV) .quick notebooks/.quick .pytest_cache .ruff_cache .hypothesis build *.egg-info

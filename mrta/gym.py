@@ -78,6 +78,10 @@ __all__ = ["PADDING", "GymAgent", "MRTAGymEnv"]
 RENDER_MODES = ("ansi", "rgb_array")
 
 
+DEFAULT_SCALE = (5, 5)
+"""``(robots, groups)`` of an env made with neither an instance nor a scale (the smallest of the paper's)."""
+
+
 class MRTAGymEnv(gymnasium.Env):
     """Multi-robot task allocation with priority constraints and uncertainty, as a ``gymnasium.Env``."""
 
@@ -98,8 +102,11 @@ class MRTAGymEnv(gymnasium.Env):
         render_mode: str | None = None,
     ):
         if instance is None:
+            if robots is None and groups is None:  # gymnasium.make("mrta/MRTA-v0") with no argument
+                robots, groups = DEFAULT_SCALE
             if robots is None or groups is None:
-                raise ValueError("give either an instance, or robots and groups for the generator")
+                raise ValueError("give either an instance, or robots and groups for the generator (or neither: "
+                                 f"{DEFAULT_SCALE[0]}x{DEFAULT_SCALE[1]})")  # fmt: skip
             check_scale(robots, groups, generator)  # the generator's largest instance must fit the limits
         else:
             if not isinstance(instance, Instance):

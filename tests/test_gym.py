@@ -217,3 +217,13 @@ def test_the_gym_limit_mask_names_a_task_out_of_range():
         env.limit_mask(10**6)
     with pytest.raises(TypeError, match="limit_mask: task must be an integer"):
         env.limit_mask(1.5)
+
+
+def test_the_registered_env_makes_with_no_argument_at_the_default_scale():
+    import gymnasium
+
+    from mrta.gym import DEFAULT_SCALE
+
+    env = gymnasium.make("mrta/MRTA-v0")
+    assert (env.unwrapped.num_robots, env.unwrapped.num_groups) == DEFAULT_SCALE
+    env.reset(seed=0)
