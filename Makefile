@@ -107,12 +107,13 @@ reproduce: $(EXECUTED) ## Regenerate calibration, Tables I-II, Figure 4, strong 
 # The quick path runs each notebook from notebooks/, as Jupyter does (make lab, nbconvert --execute), so that
 # make test sees every notebook find the repository's files wherever it starts; the full run from the root.
 NOTEBOOK_CWD := $(if $(filter 1,$(QUICK)),notebooks,.)
-# Each notebook prints its elapsed time; papermill's cell progress goes to the terminal, its log to $(OUT)/.NAME.log.
+# Each notebook prints its elapsed time; its log goes to $(OUT)/.NAME.log. It runs through papermill with only the
+# parameters it declares (python -m mrta.replication execute), so its injected cell says what it ran with.
 $(OUT)/%.ipynb: notebooks/%.ipynb $(STAMP) FORCE
 	@mkdir -p $(OUT)
 	@echo "==> $< -> $@"
 	@start=$$(date +%s); \
-	$(BIN)/papermill --cwd $(NOTEBOOK_CWD) --log-level WARNING $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log \
+	$(BIN)/python -m mrta.replication execute --cwd $(NOTEBOOK_CWD) $(PARAMS) -p out_dir $(OUT) $< $@ > $(OUT)/.$*.log 2>&1 \
 		|| { tail -40 $(OUT)/.$*.log; exit 1; }; \
 	echo "    $@: $$(( $$(date +%s) - start )) s"
 

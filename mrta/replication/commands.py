@@ -3,6 +3,8 @@
 * ``train GROUP|RUN ...``: the registry's runs (:mod:`.runs`) into their checkpoints, each after the run it
   continues, resuming where each stopped (the Makefile's train targets);
 * ``calibrate``: the fit of the simulator's unstated parameters to Table I's baselines (:mod:`.calibrate`);
+* ``execute NOTEBOOK OUT``: one notebook through papermill with only the parameters it declares (the Makefile's
+  notebook targets);
 * ``check-notebooks DIR``: the executed notebooks in ``DIR`` show their figures and no stray warning
   (:mod:`.notebook_check`; ``make test`` runs it on the quick path).
 
@@ -41,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_train(sub)
     add_calibrate(sub)
     add_check_notebooks(sub)
+    add_execute(sub)
     add_dependencies(sub)
     return parser
 
@@ -140,6 +143,66 @@ def add_check_notebooks(sub) -> None:
     p = sub.add_parser("check-notebooks", help="the executed notebooks show their figures and no stray warning")
     p.add_argument("executed", metavar="DIR", help="the folder of executed notebooks (.quick or results)")
     p.set_defaults(func=check_notebooks, kept=kept_nothing)
+
+
+def notebook_parameters(notebook: str | Path, given: dict) -> dict:
+    """The ones of ``given`` that ``notebook`` declares in its ``parameters`` cell: a notebook is passed only what
+    it reads, so that its injected cell says what it ran with."""
+    import papermill
+
+    declared = papermill.inspect_notebook(str(notebook))
+    return {name: value for name, value in given.items() if name in declared}
+
+
+def _papermill_value(text: str):
+    """A ``-p`` value read as papermill's command reads one: none, a boolean, an integer, a float, else the text."""
+    named = {"None": None, "none": None, "null": None, "True": True, "true": True, "False": False, "false": False}
+    if text in named:
+        return named[text]
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def execute(args: argparse.Namespace) -> int:
+    import papermill
+    import yaml
+
+    notebook = Path(args.notebook)
+    if not notebook.is_file():
+        raise UsageError(f"execute {notebook}: no such notebook")
+    given: dict = {}
+    for text in args.yaml or []:
+        try:
+            found = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"-y {text[:40]!r}: not YAML ({exc.__class__.__name__})") from None
+        if not isinstance(found, dict):
+            raise UsageError(f"-y {text[:40]!r}: not a mapping of parameters")
+        given.update(found)
+    for name, value in args.parameter or []:
+        given[name] = _papermill_value(value)
+    parameters = notebook_parameters(notebook, given)
+    try:
+        papermill.execute_notebook(str(notebook), args.out, parameters=parameters, cwd=args.cwd, progress_bar=False)
+    except papermill.PapermillExecutionError as exc:
+        print(exc)
+        return 1
+    return 0
+
+
+def add_execute(sub) -> None:
+    p = sub.add_parser("execute", help="run one notebook with only the parameters it declares (papermill)")
+    p.add_argument("notebook", metavar="NOTEBOOK", help="the notebook (notebooks/X.ipynb)")
+    p.add_argument("out", metavar="OUT", help="the executed notebook to write")
+    p.add_argument("-p", dest="parameter", nargs=2, action="append", metavar=("NAME", "VALUE"),
+                   help="a parameter, as papermill's -p")  # fmt: skip
+    p.add_argument("-y", dest="yaml", action="append", metavar="YAML", help="parameters as YAML, as papermill's -y")
+    p.add_argument("--cwd", default=".", help="the folder the notebook runs in (default %(default)s)")
+    p.set_defaults(func=execute, kept=kept_nothing)
 
 
 def dependencies(args: argparse.Namespace) -> int:
