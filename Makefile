@@ -24,7 +24,7 @@ test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everythi
 	$(MAKE) --no-print-directory lint
 	@# Compile the core once (cached on disk), not once in each of pytest's workers.
 	$(BIN)/python -m mrta.warmup
-	$(BIN)/pytest -q -n 2
+	$(BIN)/pytest -q -n 2 --durations=10
 	$(MAKE) --no-print-directory reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
 

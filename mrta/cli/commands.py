@@ -221,6 +221,8 @@ def bound(args: argparse.Namespace) -> int:
         for b in bounds:
             relaxation = "-" if b.relaxation_schedule is None else f"{b.relaxation_schedule:.1f}"
             print(f"{b.method:<13}{b.value:>13.1f}{b.status:>12}{relaxation:>12}{b.seconds:>9.2f}  {path}")
+        best = max(bounds, key=lambda b: b.value)  # every line is a proven bound: the largest holds
+        print(f"{'best':<13}{best.value:>13.1f}{best.method:>12}{'-':>12}{'':>9}  {path}")
     print(
         "Lower bounds on the average group completion time without noise (mrta run --noise-std 0 to compare). "
         "'relaxation': the relaxation's best schedule, an upper bound on the relaxation only, not on the problem."

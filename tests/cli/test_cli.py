@@ -103,8 +103,9 @@ def test_bound_prints_both_bounds_below_a_noise_free_run(tmp_path, capsys):
     capsys.readouterr()
     assert main(["bound", "--instance", str(inst), "--time-limit", "0.2"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.endswith(str(inst))]
-    assert [r[0] for r in rows] == ["closed-form", "cp-sat"]
+    assert [r[0] for r in rows] == ["closed-form", "cp-sat", "best"]
     assert rows[1][2] in ("optimal", "feasible", "bound")
+    assert float(rows[2][1]) == max(float(rows[0][1]), float(rows[1][1]))  # the larger proven bound, named
     assert main(["run", "--instance", str(inst), "--method", "srpt", "--noise-std", "0"]) == 0
     run = float(next(line for line in capsys.readouterr().out.splitlines() if "average" in line).split()[-1])
     assert all(float(r[1]) <= run for r in rows)

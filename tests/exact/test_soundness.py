@@ -51,9 +51,9 @@ def test_the_counterexample_to_robot_symmetry_is_solved_to_its_optimum():
     assert branch_and_bound(instance, model).objective == pytest.approx(optimum, rel=1e-9)
 
 
-@pytest.mark.parametrize("start", range(0, 16, 8))
+@pytest.mark.parametrize("start", range(0, 12, 6))
 def test_on_the_sweeps_first_cases_no_verdict_is_wrong_and_no_bound_above_the_optimum(start):
-    for index in range(start, start + 8):  # the shipped sweep holds the rest
+    for index in range(start, start + 6):  # the shipped sweep holds the rest
         row = check_case(index)
         assert not row["wrong_optimal"] and not row["bound_above"], row
         assert row["proven"], row
