@@ -189,7 +189,13 @@ def add_force(p: argparse.ArgumentParser, *aliases: str, help: str = "replace an
 
 def kept_nothing(args: argparse.Namespace) -> str:
     out = getattr(args, "out", None)
-    return f"nothing was written ({out} is as it was)" if out else "nothing was written"
+    if not out:
+        return "nothing was written"
+    return (
+        f"nothing was written ({out} is as it was)"
+        if Path(out).exists()
+        else f"nothing was written ({out} was not made)"
+    )
 
 
 def add_backend(p: argparse.ArgumentParser, what: str = "the jobs") -> None:

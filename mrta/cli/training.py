@@ -226,7 +226,8 @@ def kept_training(args: argparse.Namespace) -> str:
     try:
         data, _ = read_checkpoint(args.out)
     except (OSError, ValueError):
-        return f"no iteration was completed; nothing was written ({args.out} is as it was)"
+        state = "is as it was" if Path(args.out).exists() else "was not made"
+        return f"no iteration was completed; nothing was written ({args.out} {state})"
     done = data["iteration"]
     return (
         f"{args.out} holds {done} completed iteration{'s' * (done != 1)} (written atomically after each one); "

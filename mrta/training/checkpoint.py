@@ -158,6 +158,13 @@ def read_checkpoint(path: str | Path) -> tuple[dict, TrainConfig]:
     if path.is_dir():
         raise CheckpointError(f"{path}: is a directory, not a checkpoint")
     try:
+        with path.open("rb") as handle:
+            head = handle.read(4)
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if head[:2] != b"PK" and head[:1] != b"\x80":  # torch.save writes a zip archive (old ones: a raw pickle)
+        raise CheckpointError(f"{path}: not a PyTorch checkpoint (torch.save writes a zip archive; this is not one)")
+    try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except OSError as exc:
         raise CheckpointError(f"{path}: cannot read ({exc.strerror or exc})") from None

@@ -250,7 +250,7 @@ def test_evaluate_workers_end_with_their_parent(tmp_path, signum):
     if signum != signal.SIGKILL:
         err = proc.stderr.read()
         assert proc.returncode == 130 and err.count("\n") == 1, err
-        assert "interrupted; nothing was written (rows.csv is as it was)" in err
+        assert "interrupted; nothing was written (rows.csv was not made)" in err
     assert not (tmp_path / "rows.csv").exists()
 
 
@@ -280,7 +280,7 @@ def test_interrupted_calibration_writes_nothing(tmp_path):
     wait_for(lambda: not any(alive(w) for w in workers), seconds=10)
     err = proc.stderr.read()
     assert proc.returncode == 130 and err.count("\n") == 1, err
-    assert "python -m mrta.replication calibrate: interrupted; nothing was written (fit.json is as it was)" in err
+    assert "python -m mrta.replication calibrate: interrupted; nothing was written (fit.json was not made)" in err
     assert not (tmp_path / "fit.json").exists()
 
 
