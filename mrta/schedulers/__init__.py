@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 
 from mrta.schedulers.base import Scheduler
@@ -37,10 +38,12 @@ def origin(name: str) -> str:
 
 
 def describe(name: str) -> str:
-    """A scheduler's one-line description: the first line of its class docstring."""
+    """A scheduler's one-line description: the first sentence of its class docstring (its first paragraph's,
+    joined across the docstring's line breaks)."""
     factory = SCHEDULERS[name]
-    doc = (factory.__doc__ or "").strip()
-    return doc.splitlines()[0] if doc else ""
+    paragraph = " ".join((factory.__doc__ or "").strip().split("\n\n")[0].split())
+    end = re.search(r"(?<!\bal)(?<!\be\.g)(?<!\bi\.e)\.\s", paragraph)  # not after "et al.", "e.g.", "i.e."
+    return paragraph if end is None else paragraph[: end.start() + 1]
 
 
 def make_scheduler(name: str) -> Scheduler:

@@ -185,3 +185,11 @@ def test_the_strong_rules_beat_mininterfere_on_average():
         for m in ("mininterfere", "srpt", "cpath")
     }
     assert mean["srpt"] < 0.9 * mean["mininterfere"] and mean["cpath"] < 0.9 * mean["mininterfere"]
+
+
+def test_every_description_is_a_whole_sentence():
+    from mrta.schedulers import SCHEDULERS, describe
+
+    for name in SCHEDULERS:
+        text = describe(name)
+        assert text.endswith(".") and "  " not in text, (name, text)
