@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrta.evaluate import run_episode
+from mrta.evaluate import episode_seed, run_episode
 from mrta.exact import branch_and_bound, hindsight, play, solve
 from mrta.exact.bound import lower_bound, tables
 from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
@@ -225,7 +225,12 @@ def test_every_shipped_hindsight_bound_is_below_its_schedule_and_the_rules_in_th
         bound[(row["instance"], row["seed"])] = row["bound"]
     instances = instance_set("test", *parse_scale(data["scale"]), max(i for i, _ in bound) + 1)
     seeds = sorted({s for _, s in bound})
-    rows = evaluate(["srpt", "mininterfere"], instances, model_from_dict(data["settings"]["model"]), seeds=seeds)
+    model = model_from_dict(data["settings"]["model"])
+    for row in data["instances"]:  # each best schedule, known draws and all, replays to its value in its episode
+        seed = episode_seed(row["seed"], row["instance"])
+        played = play(instances[row["instance"]], model, row["actions"], seed).average_completion
+        assert played == pytest.approx(row["value"], rel=1e-12), (row["instance"], row["seed"])
+    rows = evaluate(["srpt", "mininterfere"], instances, model, seeds=seeds)
     for r in rows:
         if (r.instance, r.seed) in bound:
             assert r.average_completion >= bound[(r.instance, r.seed)] * (1 - 1e-12)
