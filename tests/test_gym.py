@@ -78,7 +78,7 @@ def test_seeding_follows_gymnasium():
     other, _ = a.reset(seed=8)
     assert not np.array_equal(first["workload"], other["workload"])
     with pytest.raises(ValueError, match="robots and groups"):
-        MRTAGymEnv()
+        MRTAGymEnv(robots=2)  # one of the two (neither: the default scale)
     with pytest.raises(RuntimeError, match="reset"):
         MRTAGymEnv(robots=2, groups=2).step(np.array([0, 0]))
 

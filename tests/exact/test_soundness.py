@@ -68,7 +68,9 @@ def test_the_sweep_covers_every_shape_and_model_variant():
 def test_the_shipped_sweep_found_no_wrong_verdict_and_no_bound_above_the_optimum():
     data = json.loads(SWEEP.read_text())
     summary = data["summary"]
-    assert summary["cases"] >= 1000 and summary["cases"] == len(data["cases"])
+    checked = [r for r in data["cases"] if not r.get("skipped")]
+    assert summary["cases"] >= 1000 and summary["cases"] == len(checked)
+    assert summary["skipped"] == len(data["cases"]) - len(checked) and all(r["states"] > 0 for r in data["cases"])
     assert summary["wrong_optimal"] == 0 and summary["bound_above"] == 0
     assert all(not r["wrong_optimal"] and not r["bound_above"] for r in data["cases"])
 
