@@ -98,18 +98,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         scheduler = make_scheduler(args.method or "mininterfere")
     result, times = run_episode(instance, scheduler, model, seed=args.seed)
-    print(f"method              {scheduler.name}")
-    print(f"average completion  {result.average_completion:.1f}")
-    print(f"makespan            {result.makespan:.1f}")
-    print(f"decisions           {result.decisions}")
-    print(f"mean decision time  {times.mean() * 1e3:.3f} ms")
-    if schedule_out is not None:
-        _write_schedule(result.schedule, schedule_out, replace=args.force)
-        print(schedule_out.wrote())
-    if gantt_out is not None:
-        write_gantt(result, instance, f"{scheduler.name}: average completion {result.average_completion:.0f}",
-                     gantt_out, args.force)  # fmt: skip
-    return 0
+    return _report(args, instance, result, scheduler.name, schedule_out, gantt_out, times.mean())
 
 
 def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) -> int:
@@ -122,16 +111,24 @@ def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) 
         result = play(instance, model, actions, args.seed)
     except ValueError as exc:
         raise UsageError(f"--replay {args.replay}: {exc} (another instance or model?)") from None
-    print(f"method              replay of {args.replay}")
+    return _report(args, instance, result, f"replay of {args.replay}", schedule_out, gantt_out)
+
+
+def _report(args, instance, result, method: str, schedule_out, gantt_out, decision_seconds: float | None = None
+            ) -> int:  # fmt: skip
+    """What ``mrta run`` prints of an episode, and its schedule and chart where asked."""
+    print(f"method              {method}")
     print(f"average completion  {result.average_completion:.1f}")
     print(f"makespan            {result.makespan:.1f}")
     print(f"decisions           {result.decisions}")
+    if decision_seconds is not None:
+        print(f"mean decision time  {decision_seconds * 1e3:.3f} ms")
     if schedule_out is not None:
         _write_schedule(result.schedule, schedule_out, replace=args.force)
         print(schedule_out.wrote())
     if gantt_out is not None:
-        write_gantt(result, instance, f"replay: average completion {result.average_completion:.0f}", gantt_out,
-                     args.force)  # fmt: skip
+        write_gantt(result, instance, f"{method}: average completion {result.average_completion:.0f}", gantt_out,
+                    args.force)  # fmt: skip
     return 0
 
 

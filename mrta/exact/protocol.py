@@ -203,10 +203,6 @@ def hindsight_set(
     return path
 
 
-COLGEN_SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
-"""Each scale of the column-generation benchmark and how many of its test instances it bounds."""
-
-
 def colgen_set(
     scale: str,
     out_dir: str | Path,
@@ -224,7 +220,7 @@ def colgen_set(
 
     robots, groups = parse_scale(scale)
     model = (model if model is not None else ExecutionModel()).nominal()
-    count = COLGEN_SETS.get(scale, 10) if count is None else count
+    count = SETS.get(scale, 10) if count is None else count  # the exact benchmark's instances
     path = Path(out_dir) / f"colgen_{scale}.json"
     options = {"rounds": settings.colgen_rounds, "rollout": settings.rollout, "model": model_to_dict(model)}
     head = {"format": COLGEN_FORMAT, "version": VERSIONS[COLGEN_FORMAT], "scale": scale, "settings": options}
