@@ -250,12 +250,15 @@ class SchedulingPolicy(nn.Module):
     def decide(
         self,
         batch: GraphBatch,
-        greedy: bool = False,
+        greedy: bool | Tensor = False,
         generator: torch.Generator | None = None,
         task_choice: Tensor | None = None,
         limit_choice: Tensor | None = None,
     ) -> Decision:
-        """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state."""
+        """Choose (or, given ``task_choice`` as dense indices and ``limit_choice``, re-score) one action per state.
+
+        ``greedy``: every row's most likely action, or sampled ones; a boolean tensor of one entry per state picks
+        the greedy rows, the others sampled."""
         h, y, z = self.embed(batch)
         task_logits = per_graph(self.task_scores(batch, h, y, z), batch)
         task_choice, task_log_prob, task_entropy = _choose(task_logits, task_choice, greedy, generator)
@@ -284,14 +287,18 @@ def per_graph(values: Tensor, batch: GraphBatch) -> Tensor:
 
 
 def _choose(
-    logits: Tensor, choice: Tensor | None, greedy: bool, generator: torch.Generator | None
+    logits: Tensor, choice: Tensor | None, greedy: bool | Tensor, generator: torch.Generator | None
 ) -> tuple[Tensor, Tensor, Tensor]:
     """Per row of masked ``logits``: the choice (given, greedy or sampled), its log-probability and the entropy,
     as ``torch.distributions.Categorical`` gives them, without its generic machinery."""
     log_p = logits.log_softmax(-1)
     p = log_p.exp()
     if choice is None:
-        choice = logits.argmax(-1) if greedy else torch.multinomial(p, 1, generator=generator).squeeze(-1)
+        if isinstance(greedy, Tensor):
+            sampled = torch.multinomial(p, 1, generator=generator).squeeze(-1)
+            choice = torch.where(greedy, logits.argmax(-1), sampled)
+        else:
+            choice = logits.argmax(-1) if greedy else torch.multinomial(p, 1, generator=generator).squeeze(-1)
     log_prob = log_p.gather(-1, choice.unsqueeze(-1)).squeeze(-1)
     entropy = -(p * log_p.clamp(min=torch.finfo(log_p.dtype).min)).sum(-1)  # 0 log 0 = 0 where masked
     return choice, log_prob, entropy

@@ -35,7 +35,7 @@ def setting(default: Any, help: str, low: float | None = None, high: float | Non
     return field(default=default, metadata={"help": help, "low": low, "high": high, **extra})
 
 
-IMITATION_STATES = ("expert", "learner")
+IMITATION_STATES = ("expert", "learner", "self")
 """The values of :attr:`TrainConfig.imitation_states`."""
 
 
@@ -68,8 +68,10 @@ class TrainConfig:
     imitation_expert: str = setting("mininterfere", "the scheduler cloned during the warm start", choices=_schedulers)
     imitation_states: str = setting(
         "expert",
-        "whose episodes the warm start learns from: 'expert' (behaviour cloning on the expert's own episodes) or "
-        "'learner' (DAgger: the policy's own sampled episodes, every state labelled with the expert's action)",
+        "whose episodes the warm start learns from: 'expert' (behaviour cloning on the expert's own episodes), "
+        "'learner' (DAgger: the policy's own sampled episodes, every state labelled with the expert's action) or "
+        "'self' (self-labeling: the best of --rollouts episodes of the policy, the greedy one and sampled ones, and "
+        "the expert's, on the model without noise, its decisions cloned)",
         choices=lambda: IMITATION_STATES,
     )
     imitation_labels: int = setting(

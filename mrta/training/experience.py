@@ -39,6 +39,8 @@ class Rollouts:
     average_completion: np.ndarray
     old_log_prob: torch.Tensor | None = None
     """Log-probability of each choice under the policy that made it (``None`` for an expert's)."""
+    played: int | None = None
+    """Decisions played to collect it, where more than its states (self-labeling keeps one episode of many)."""
 
 
 def training_instance(config: TrainConfig, iteration: int) -> Instance:
@@ -60,6 +62,7 @@ def collect_rollouts(
     expert: str | None = None,
     labelled: Sequence[Collection[int]] | None = None,
     temperature: float = 0.0,
+    greedy_first: bool = False,
 ) -> Rollouts:
     """Run ``count`` sampled episodes of ``instance`` in lockstep, one batched forward per step.
 
@@ -72,7 +75,8 @@ def collect_rollouts(
     candidates (:meth:`~mrta.schedulers.rollout.Rollout.scores`), each state is labelled with every candidate,
     weighted by ``softmax(-regret / temperature)`` (regret: the candidate's cost over the best one's, minus 1;
     weights below :data:`MIN_LABEL_WEIGHT` dropped), one row per candidate: near-ties share the label instead of
-    the search's arbitrary pick among them."""
+    the search's arbitrary pick among them. With ``greedy_first``, episode 0 takes the policy's most likely actions
+    (the greedy policy's episode), the others are sampled."""
     tables = nominal_tables(policy, instance, model)
     envs = [MRTAEnv(instance, model, record_schedule=False) for _ in range(count)]
     obs = [env.reset(seed=noise_seed)[0] for env in envs]
@@ -89,8 +93,9 @@ def collect_rollouts(
     while active:
         encoded = [state_fields(obs[i], tables) for i in active]
         batch = collate(encoded)
+        greedy = torch.tensor([greedy_first and i == 0 for i in active])
         with torch.no_grad():
-            decision = policy.decide(unstarted.view(batch), generator=generator)
+            decision = policy.decide(unstarted.view(batch), greedy=greedy, generator=generator)
         dense = (decision.task_node - batch.ptr[:-1]).tolist()
         chosen_log_prob = decision.log_prob.tolist()
         for slot, i in enumerate(active):
@@ -205,6 +210,48 @@ def expert_demonstrations(
     )
 
 
+def self_labels(
+    policy: SchedulingPolicy,
+    instance: Instance,
+    model: ExecutionModel,
+    count: int,
+    noise_seed: int,
+    generator: torch.Generator,
+    teacher: str | None = None,
+) -> Rollouts:
+    """Self-labeling (SLIM, Corsini et al. 2024): the best of the policy's episodes, as demonstrations.
+
+    ``count`` episodes of the policy on the nominal copy of ``model`` (no noise, so that "best" is the schedule's
+    own merit and not the luck of one noisy episode): the greedy one and ``count - 1`` sampled, in lockstep, one
+    batched forward per step. The teacher's episode (a registered scheduler's name) is a candidate too. The one
+    with the lowest average completion (ties: the greedy, then the earliest sampled, then the teacher) is
+    returned, its decisions as labels (advantages ones), so that the loss is its cross-entropy; its
+    ``average_completion`` is every candidate's, the teacher's last."""
+    nominal = model.nominal()
+    sampled = collect_rollouts(policy, instance, nominal, count, noise_seed, generator, greedy_first=True)
+    steps = len(sampled.states) // count  # every episode decides once per task
+    best = int(np.argmin(sampled.average_completion))
+    rows = slice(best * steps, (best + 1) * steps)
+    label = Rollouts(
+        states=sampled.states[rows],
+        task_choice=sampled.task_choice[rows],
+        limit_choice=sampled.limit_choice[rows],
+        advantage=torch.ones(steps),
+        episode_return=sampled.episode_return,
+        average_completion=sampled.average_completion,
+        played=count * steps,
+    )
+    if teacher is None:
+        return label
+    shown = expert_demonstrations(teacher, instance, nominal, 1, noise_seed, nominal_tables(policy, instance, model))
+    completion = np.append(sampled.average_completion, shown.average_completion)
+    if shown.average_completion[0] < sampled.average_completion[best]:
+        label = shown
+    label.episode_return = np.append(sampled.episode_return, shown.episode_return)
+    label.average_completion, label.played = completion, (count + 1) * steps
+    return label
+
+
 def iteration_instance(config: TrainConfig, iteration: int, index: int) -> Instance:
     """Training instance ``index`` of ``iteration`` (index 0 is :func:`training_instance`, the shipped stream)."""
     if index == 0:
@@ -221,6 +268,10 @@ def experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int,
     tail = () if index == 0 else (index,)
     noise_seed = derive_seed((config.seed, iteration, 2, *tail))
     imitating = iteration < config.imitation_iterations
+    if imitating and config.imitation_states == "self":
+        generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1, *tail)))
+        return self_labels(policy, instance, config.model, config.rollouts, noise_seed, generator,
+                           config.imitation_expert)  # fmt: skip
     if imitating and config.imitation_states == "expert":
         tables = nominal_tables(policy, instance, config.model)
         return expert_demonstrations(
@@ -275,11 +326,12 @@ class Summary:
     mean_return: float
     average_completion: float
     decisions: int
+    """Decisions played (for self-labeling, every candidate episode's, not only the kept one's)."""
 
 
 def summary(experience: list) -> Summary:
     """The iteration's episodes, over every instance: mean return, mean average completion, decisions made."""
     returns = np.concatenate([r.episode_return for _, r in experience])
     completions = np.concatenate([r.average_completion for _, r in experience])
-    decisions = sum(len(r.states) for _, r in experience)
+    decisions = sum(len(r.states) if r.played is None else r.played for _, r in experience)
     return Summary(float(returns.mean()), float(completions.mean()), decisions)

@@ -100,6 +100,10 @@ def update_loss(
     return -surrogate.mean() - weight * entropy, entropy, weight
 
 
+def _phase(config: TrainConfig) -> str:
+    return "self_labeling" if config.imitation_states == "self" else "imitation"
+
+
 def entropy_weight(config: TrainConfig, iteration: int) -> float:
     frac = min(1.0, iteration / max(1, config.entropy_decay_iterations))
     return config.entropy_start + frac * (config.entropy_end - config.entropy_start)
@@ -227,7 +231,7 @@ def _train(config: TrainConfig, out: Path, resume: bool, progress: bool, stop_af
         state.log.append(
             {
                 "iteration": state.iteration,
-                "train/phase": "imitation" if imitating else "ppo" if config.update_epochs > 1 else "reinforce",
+                "train/phase": _phase(config) if imitating else "ppo" if config.update_epochs > 1 else "reinforce",
                 "train/mean_return": done.mean_return,
                 "train/average_completion": done.average_completion,
                 "train/entropy": float(entropy.detach()),

@@ -17,6 +17,7 @@ from mrta.execution import ExecutionModel
 from mrta.generate import generate_instance
 from mrta.nn.encode import collate
 from mrta.nn.policy import PolicyConfig, SchedulingPolicy
+from mrta.nn.scheduler import PolicyScheduler
 from mrta.replication import runs
 from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv, SetParallelism
@@ -28,6 +29,7 @@ from mrta.training.experience import (
     experience_of,
     expert_demonstrations,
     expert_labels,
+    self_labels,
     training_instance,
 )
 from mrta.training.loop import entropy_weight, train, update_loss
@@ -246,8 +248,49 @@ def test_dagger_raises_the_likelihood_of_the_expert_on_the_policys_states(tmp_pa
     state = train(config, tmp_path / "dagger.pt", progress=False)
     assert likelihood(state.policy) > before
     assert {row["train/phase"] for row in state.log} == {"imitation"}
-    with pytest.raises(ConfigError, match="imitation_states: unknown choice 'teacher' \\(choices: expert, learner\\)"):
+    unknown = "imitation_states: unknown choice 'teacher' \\(choices: expert, learner, self\\)"
+    with pytest.raises(ConfigError, match=unknown):
         TrainConfig(imitation_states="teacher")
+
+
+def test_greedy_first_plays_the_greedy_policys_episode_beside_sampled_ones():
+    instance = generate_instance(4, 3, 5)
+    model = ExecutionModel().nominal()
+    policy = SchedulingPolicy(PolicyConfig(embed_channels=8, hidden_channels=8))
+    plain, first = (
+        collect_rollouts(policy, instance, model, 3, 7, torch.Generator().manual_seed(3), greedy_first=flag)
+        for flag in (False, True)
+    )
+    greedy, _ = run_episode(instance, PolicyScheduler(policy), model, seed=7)
+    assert first.average_completion[0] == pytest.approx(greedy.average_completion)
+    assert greedy.average_completion not in plain.average_completion  # sampling from random weights is not greedy
+    assert len(set(first.average_completion.tolist())) > 1
+
+
+def test_self_labels_are_the_best_candidates_decisions_on_the_nominal_model(tmp_path):
+    """The label is the episode of the lowest average completion among the greedy, the sampled and the teacher's,
+    all without noise; its decisions replay to that value."""
+    instance = generate_instance(4, 3, 5)
+    noisy = ExecutionModel()
+    policy = SchedulingPolicy(PolicyConfig(embed_channels=8, hidden_channels=8))
+    alone = self_labels(policy, instance, noisy, 4, 7, torch.Generator().manual_seed(3))
+    taught = self_labels(policy, instance, noisy, 4, 7, torch.Generator().manual_seed(3), teacher="srpt")
+    n = instance.num_tasks
+    assert len(alone.states) == len(taught.states) == n and alone.played == 4 * n and taught.played == 5 * n
+    assert taught.average_completion[:4].tolist() == alone.average_completion.tolist()
+    srpt, _ = run_episode(instance, make_scheduler("srpt"), noisy.nominal(), seed=7)
+    assert taught.average_completion[4] == pytest.approx(srpt.average_completion)
+    for label in (alone, taught):
+        env = MRTAEnv(instance, noisy.nominal())
+        env.reset(seed=0)
+        for state, task, p in zip(label.states, label.task_choice, label.limit_choice, strict=True):
+            env.step(SetParallelism(int(state["task_id"][task]), int(p)))
+        assert env.result().average_completion == pytest.approx(label.average_completion.min())
+    config = TrainConfig(iterations=2, imitation_iterations=2, imitation_states="self", imitation_expert="srpt",
+                         **TINY)  # fmt: skip
+    state = train(config, tmp_path / "slim.pt", progress=False)
+    assert {row["train/phase"] for row in state.log} == {"self_labeling"}
+    assert state.log[0]["time/env_steps_per_second"] > 0
 
 
 def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):
