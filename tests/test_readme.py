@@ -25,7 +25,8 @@ MRTA = str(Path(sys.executable).with_name("mrta"))
 
 @pytest.fixture
 def scratch(tmp_path):
-    (tmp_path / "results").symlink_to(ROOT / "results")
+    for shipped in ("results", "tests"):  # the pages run from the repository's root: its files are there
+        (tmp_path / shipped).symlink_to(ROOT / shipped)
     return tmp_path
 
 

@@ -1,4 +1,4 @@
-"""The ``mrta`` command line: generate, run, evaluate, train, methods, bound, bench.
+"""The ``mrta`` command line: generate, import, run, evaluate, train, methods, bound, bench.
 
 Every option is checked before anything runs or is written; a bad option, file or
 combination is one line on stderr naming it (exit status 2, no traceback). Ctrl-C
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mrta {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     commands.add_generate(sub)
+    commands.add_import(sub)
     commands.add_run(sub)
     evaluation.add_evaluate(sub)
     training.add_train(sub)

@@ -46,6 +46,39 @@ def generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def import_file(args: argparse.Namespace) -> int:
+    from mrta.formats import read_project_file
+    from mrta.instance import InstanceError, save_instance
+
+    out = output(args, "--out", [args.file])
+    try:
+        instance = read_project_file(args.file, args.robots, args.format, args.workload_per_period)
+    except InstanceError as exc:
+        raise UsageError(str(exc)) from None
+    save_instance(instance, out.target, replace=args.force)
+    sizes = sorted(g.num_tasks for g in instance.groups)
+    groups = f"{instance.num_groups} group{'s' * (instance.num_groups > 1)}"
+    print(f"{out.wrote()}: {instance.num_robots} robots, {groups} of {sizes[0]} to {sizes[-1]} tasks; the resources, "
+          "other modes and release dates are dropped (docs/library.md)")  # fmt: skip
+    return 0
+
+
+def add_import(sub) -> None:
+    from mrta.formats import FORMATS, WORKLOAD_PER_PERIOD
+
+    p = sub.add_parser("import", help="write the instance of a PSPLIB, Patterson or MPLIB file (one group per project)")
+    p.add_argument("file", help="the project-scheduling file")
+    p.add_argument("--robots", type=scale_size(), required=True, help="robots of the instance (the files have none)")
+    p.add_argument("--format", choices=tuple(FORMATS), default=None,
+                   help="the file's format (default: the one its ending names, .sm .mm: psplib, .rcp: patterson, "
+                        ".rcmp: mplib)")  # fmt: skip
+    p.add_argument("--workload-per-period", type=number(0.0, strict=True), default=WORKLOAD_PER_PERIOD,
+                   help="a task's workload per period of its activity's duration (default %(default)g)")  # fmt: skip
+    p.add_argument("--out", required=True, help="instance file to write (JSON)")
+    add_force(p)
+    p.set_defaults(func=import_file, kept=kept_nothing)
+
+
 def add_generate(sub) -> None:
     from mrta.generate import GeneratorConfig
 
