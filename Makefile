@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-client search-samples exact reproduce lab clean FORCE
+.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-slim train-client search-samples exact reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -61,6 +61,9 @@ train-paper-budget: $(STAMP) ## Continue the paper policy at 5x5 and 10x10 to th
 train-dagger: $(STAMP) ## Train (or continue) the DAgger runs: the extended policy taught by the rollout search, then PPO
 	$(BIN)/python -m mrta.replication train dagger
 
+train-slim: $(STAMP) ## Train (or continue) the self-labeling runs: the DAgger policy taught by its own best episodes
+	$(BIN)/python -m mrta.replication train slim
+
 train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contrib's MaskablePPO at 5x5 (minutes)
 	$(BIN)/python -m mrta.replication.experiments.client
 
@@ -88,7 +91,8 @@ OUT    := results
 # CP-SAT: 0.5 deterministic seconds per instance (a few wall seconds here); the lookahead only where it is cheap.
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
 	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, \
-	ablation_scales: [10x10, 20x20]}'
+	ablation_scales: [10x10, 20x20], noisy_instances: 50, noise_free_scales: [3x3, 4x4, 5x5, 10x10], searched_scales: [3x3], \
+	searched: [dagger_best_of_16, slim_own_best_of_16, slim_search_best_of_16], noisy_scales: [5x5, 10x10, 20x20]}'
 endif
 ifeq ($(RETRAIN),1)
 PARAMS += -p retrain True

@@ -46,6 +46,8 @@ class PolicySearch(PolicyScheduler):
                 raise ValueError(f"{what} must be an integer of at least {least}, got {value!r}")
         super().__init__(policy, greedy=True, name=name, dtype=dtype)
         self.width, self.samples = width, samples
+        self.simulated = 0
+        """Decisions taken in the continuations so far (what the search's throughput counts)."""
         self._plan: tuple[np.ndarray, list[SetParallelism]] | None = None
         """Without noise: the best continuation so far, each group's completion time and its actions still ahead."""
 
@@ -94,6 +96,7 @@ class PolicySearch(PolicyScheduler):
         states = [None] * len(envs)
         for i, action in enumerate(first):
             states[i] = envs[i].step(action)[0]
+        self.simulated += len(first)
         for i in range(len(first), len(envs)):
             states[i] = obs
         active = [i for i, env in enumerate(envs) if not env.done]
@@ -106,5 +109,6 @@ class PolicySearch(PolicyScheduler):
                 action = SetParallelism(int(batch.task_id[decision.task_node[slot]]), int(decision.limit[slot]))
                 plans[i].append(action)
                 states[i] = envs[i].step(action)[0]
+            self.simulated += len(active)
             active = [i for i in active if not envs[i].done]
         return np.stack([env.group_completion for env in envs]), plans

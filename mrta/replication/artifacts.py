@@ -142,6 +142,14 @@ ARTIFACTS: tuple[Artifact, ...] = (
             OURS + "the hindsight bound under noise"),
     *_table("colgen", "10_optimality", "the column-generation bound against the best schedules known",
             OURS + "the column-generation bound"),
+    Artifact("self_improvement_episodes.csv", "12_self_improvement", "the self-improved policies' noise-free episodes"),
+    *_table("self_improvement", "12_self_improvement", "the learned policies and the searches over them, noise-free",
+            OURS + "a learned scheduler near the optimum, without noise", "self_improvement.png"),
+    Artifact("self_improvement_noisy_episodes.csv", "12_self_improvement", "the self-improved policies under noise"),
+    *_table("self_improvement_noisy", "12_self_improvement", "the self-improved policies against srpt under noise",
+            OURS + "a learned scheduler near the optimum, under noise"),
+    *_table("self_improvement_training", "12_self_improvement", "the self-improvement runs' cost",
+            OURS + "what self-improvement cost"),
     Artifact("README.md", "11_verdict", "the verdict per claim and every table"),
 )  # fmt: skip
 """Every result file, in the order of the results page."""
@@ -167,6 +175,7 @@ READS: dict[str, tuple[str, ...]] = {
                   "search_samples_episodes.csv"),
     "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json", "exact/colgen_{scale}.json",
                       "exact/sweep.json"),
+    "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json"),
     "11_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
                    *(a.figure for a in ARTIFACTS if a.figure)),
 }  # fmt: skip
@@ -185,6 +194,7 @@ CHECKPOINTS_READ: dict[str, tuple[str, ...]] = {
     "08_generalization": ("paper", "extended", "dagger"),
     "09_dagger": ("extended", "dagger"),
     "11_verdict": ("paper", "paper-budget", "extended", "dagger"),
+    "12_self_improvement": ("dagger", "slim"),
 }
 """The groups whose checkpoints each notebook reads: it comes after the notebook that trains them (:data:`TRAINS`)."""
 

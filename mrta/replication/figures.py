@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from mrta.replication.methods import DAGGER, POLICY
+from mrta.replication.methods import COLOURS, DAGGER, POLICY
 from mrta.replication.methods import colour as method_colour
 from mrta.stats import paired_difference
 
@@ -242,3 +242,28 @@ def ablation_figure(rows: Sequence[dict], ax: Axes | None = None) -> Axes:
     best = present[0]["best_classical"] if present else "best classical"
     ax.set_xlabel(f"% difference to {best} (paired, 95% CI); below 0 is better")
     return ax
+
+
+def gap_bars(table: Sequence[dict], labels: dict[str, str], value: str, axis_label: str, columns: int = 2
+             ) -> list[Axes]:  # fmt: skip
+    """One panel per scale of a long table (rows of ``scale``, ``method``, ``value`` and ``value_ci95``, fractions):
+    each method a horizontal bar in %, its 95% CI as the error bar, the methods in the table's order from the top,
+    labelled in full (``labels``) so that no legend is needed."""
+    scales = list(dict.fromkeys(r["scale"] for r in table))
+    axes = panels(len(scales), min(columns, len(scales)), 7, 0.45 * max(4, max(
+        sum(r["scale"] == s for r in table) for s in scales)))  # fmt: skip
+    for ax, scale in zip(axes, scales, strict=True):
+        rows = [r for r in table if r["scale"] == scale][::-1]
+        y = np.arange(len(rows))
+        colours = [method_colour(r["method"]) if r["method"] in COLOURS else f"C{len(rows) - i}"
+                   for i, r in enumerate(rows)]  # fmt: skip
+        ax.barh(y, [100 * r[value] for r in rows], xerr=[100 * r[f"{value}_ci95"] for r in rows], color=colours,
+                alpha=0.85)  # fmt: skip
+        ax.set_yticks(y)
+        ax.set_yticklabels([labels.get(r["method"], r["method"]) for r in rows], fontsize="x-small")
+        ax.axvline(0.0, color="k", lw=1)
+        ax.set_title(scale)
+        ax.set_xlabel(axis_label)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].figure.tight_layout()
+    return axes

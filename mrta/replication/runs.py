@@ -16,6 +16,9 @@ Groups:
 * ``paper-budget`` (ours): the paper policy's 5x5 and 10x10 runs continued to the paper's 12000 iterations.
 * ``dagger`` (ours): the extended network, three times as wide, taught by the noise-free search on its own states
   (DAgger), then the extended recipe's PPO on the calibrated model (``-ppo``), with the runs it was chosen from.
+* ``slim`` (ours): the DAgger policy taught by itself: self-labeling (SLIM), the best of its own greedy and sampled
+  episodes (and the search's), without noise, cloned (:func:`mrta.training.experience.self_labels`), then expert
+  iteration, the search over the policy as its teacher (:func:`mrta.training.experience.search_labels`).
 
 A run's status is ``shipped`` when a table in ``results/`` reads its weights, ``probe`` when none does: a probe's
 log and config stay in git, its weights do not (``python -m mrta.replication train RUN`` makes them again).
@@ -154,6 +157,26 @@ def _relabelled(scale: str, start: str, **changes) -> TrainConfig:
 def _refined(scale: str, start: str, **changes) -> TrainConfig:
     """Run ``start``'s DAgger continued at a third of the learning rate."""
     return _dagger(scale, **(_FINE_TUNING | dict(init_from=_from(start)) | changes))
+
+
+def _self_labelled(scale: str, start: str, **changes) -> TrainConfig:
+    """Self-labeling from run ``start``'s policy: per iteration one instance, the best of 32 episodes of the policy
+    (its greedy one and 31 sampled) and the noise-free search's, without noise, its decisions cloned at a tenth of
+    the learning rate; validated without noise on 50 instances."""
+    recipe = dict(imitation_states="self", imitation_expert="rollout_nominal", imitation_temperature=0.0,
+                  rollouts=32, instances_per_iteration=1, iterations=400, imitation_iterations=400,
+                  learning_rate=1e-4, validate_every=10, validation_instances=50, init_from=_from(start))  # fmt: skip
+    return _dagger(scale, **(recipe | changes))
+
+
+def _expert_iteration(scale: str, start: str, **changes) -> TrainConfig:
+    """Expert iteration from run ``start``'s policy: per iteration two episodes of the search over the policy itself
+    (its greedy episode and 16 sampled ones at every decision), without noise, each state labelled with the search's
+    action, at a tenth of the learning rate; validated without noise on 50 instances."""
+    recipe = dict(imitation_states="search", search_width=1, search_samples=16, rollouts=2,
+                  instances_per_iteration=1, iterations=100, imitation_iterations=100, learning_rate=1e-4,
+                  validate_every=5, validation_instances=50, init_from=_from(start))  # fmt: skip
+    return _dagger(scale, **(recipe | changes))
 
 
 _FINE_TUNED = dict(init_from=_from("extended/5x5"), policy=EXTENDED.policy)
@@ -302,6 +325,13 @@ _RUNS: list[Run] = [
         _dagger_ppo("20x20", "dagger/20x20-ppo", entropy_start=0.005, entropy_end=0.005, validation_instances=50),
         status="probe", note="80 more PPO iterations at 20x20, for its validation still improved at its end "
                              "(stopped early)"),
+    Run("slim/5x5", "slim", _self_labelled("5x5", "dagger/5x5-ppo"), status="probe",
+        note="self-labeling from the DAgger policy at 5x5, the search's episode a candidate (stopped early: its "
+             "validation was best at its 20th iteration and worse at each of the next six)"),
+    Run("slim/5x5-own", "slim", _self_labelled("5x5", "dagger/5x5-ppo", self_label_teacher=0),
+        note="the same with the policy's own episodes alone"),
+    Run("slim/5x5-search", "slim", _expert_iteration("5x5", "slim/5x5-own"),
+        note="expert iteration after it: the policy learns the search over itself"),
     # The DAgger policy's training seeds are those of its last PPO stage, from the same 5x5 policy.
     *(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", _dagger_ppo(SEED_SCALE, "dagger/5x5-ppo", seed=seed),
           note=f"the DAgger policy's last stage at {SEED_SCALE}, seed {seed}") for seed in TRAINING_SEEDS),

@@ -336,19 +336,26 @@ def read_log(checkpoint: str | os.PathLike):
 
 
 class PolicySchedulerFactory:
-    """A picklable factory of a checkpoint's best policy, greedy or sampled: the one way to make a scheduler from
-    a checkpoint file. The file is read and checked once, here (a bad file is an error before any episode); the
-    weights travel with the factory to the processes that run it."""
+    """A picklable factory of a checkpoint's best policy, greedy or sampled, or a search over it (``width`` or
+    ``samples``: :class:`~mrta.nn.search.PolicySearch`): the one way to make a scheduler from a checkpoint file.
+    The file is read and checked once, here (a bad file is an error before any episode); the weights travel with
+    the factory to the processes that run it."""
 
-    def __init__(self, path: str | os.PathLike, name: str | None = None, greedy: bool = True, threads: int = 1):
+    def __init__(self, path: str | os.PathLike, name: str | None = None, greedy: bool = True, threads: int = 1,
+                 width: int = 0, samples: int = 0):  # fmt: skip
         self.path = os.fspath(path)
         self.name = name or os.path.basename(self.path)
         self.greedy = greedy
         self.threads = threads
+        self.width, self.samples = width, samples
         data, self.config = read_checkpoint(self.path)
         self.weights = data["best_policy"]
 
     def __call__(self) -> Scheduler:
         torch.set_num_threads(self.threads)  # tiny graphs: more threads only contend (see mrta run --threads)
         policy = _policy_from(self.config, self.weights, self.path).eval()
+        if self.width or self.samples:
+            from mrta.nn.search import PolicySearch
+
+            return PolicySearch(policy, width=max(1, self.width), samples=self.samples, name=self.name)
         return PolicyScheduler(policy, greedy=self.greedy, name=self.name)

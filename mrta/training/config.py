@@ -35,7 +35,7 @@ def setting(default: Any, help: str, low: float | None = None, high: float | Non
     return field(default=default, metadata={"help": help, "low": low, "high": high, **extra})
 
 
-IMITATION_STATES = ("expert", "learner", "self")
+IMITATION_STATES = ("expert", "learner", "self", "search")
 """The values of :attr:`TrainConfig.imitation_states`."""
 
 
@@ -71,7 +71,8 @@ class TrainConfig:
         "whose episodes the warm start learns from: 'expert' (behaviour cloning on the expert's own episodes), "
         "'learner' (DAgger: the policy's own sampled episodes, every state labelled with the expert's action) or "
         "'self' (self-labeling: the best of --rollouts episodes of the policy, the greedy one and sampled ones, and "
-        "the expert's, on the model without noise, its decisions cloned)",
+        "the expert's, on the model without noise, its decisions cloned) or 'search' (expert iteration: episodes "
+        "of the search over the policy itself, without noise, each state labelled with the search's action)",
         choices=lambda: IMITATION_STATES,
     )
     imitation_labels: int = setting(
@@ -87,6 +88,19 @@ class TrainConfig:
         "softmax(-regret / T), regret its cost over the best one's minus 1; 0: the expert's choice alone",
         0.0,
         1.0,
+    )
+    self_label_teacher: int = setting(
+        1,
+        "with --imitation-states self: 1 makes --imitation-expert's episode a candidate too, 0 leaves the policy's "
+        "own alone",
+        0,
+        1,
+    )
+    search_width: int = setting(
+        1, "with --imitation-states search: the search's candidates per decision, each continued greedily", 1, 64
+    )
+    search_samples: int = setting(
+        16, "with --imitation-states search: the search's episodes sampled from the policy per decision", 0, 1024
     )
     update_epochs: int = setting(
         1,

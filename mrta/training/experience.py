@@ -252,6 +252,49 @@ def self_labels(
     return label
 
 
+def search_labels(
+    policy: SchedulingPolicy,
+    instance: Instance,
+    model: ExecutionModel,
+    count: int,
+    noise_seed: int,
+    width: int,
+    samples: int,
+) -> Rollouts:
+    """Expert iteration: ``count`` episodes played by the search over the policy itself
+    (:class:`~mrta.nn.search.PolicySearch` with ``width`` and ``samples``) on the nominal copy of ``model``, each
+    state labelled with the search's action, so that the policy learns what a search over it finds."""
+    from mrta.nn.search import PolicySearch
+
+    nominal = model.nominal()
+    tables = nominal_tables(policy, instance, model)
+    states, tasks, limits, completion = [], [], [], []
+    played = 0
+    for episode in range(count):
+        search = PolicySearch(policy, width=width, samples=samples, dtype=torch.float32)
+        search.reset(instance, (noise_seed, episode))
+        env = MRTAEnv(instance, nominal, record_schedule=False)
+        obs, _ = env.reset(seed=noise_seed)
+        while not env.done:
+            action = search.act(obs)
+            state = state_fields(obs, tables)
+            states.append(state)
+            tasks.append(int(np.searchsorted(state["task_id"].numpy(), action.task)))
+            limits.append(action.limit)
+            obs, _, _, _, _ = env.step(action)
+        completion.append(env.result().average_completion)
+        played += env.decisions + search.simulated
+    return Rollouts(
+        states=states,
+        task_choice=torch.tensor(tasks),
+        limit_choice=torch.tensor(limits),
+        advantage=torch.ones(len(states)),
+        episode_return=-np.array(completion) * instance.num_groups,
+        average_completion=np.array(completion),
+        played=played,
+    )
+
+
 def iteration_instance(config: TrainConfig, iteration: int, index: int) -> Instance:
     """Training instance ``index`` of ``iteration`` (index 0 is :func:`training_instance`, the shipped stream)."""
     if index == 0:
@@ -270,8 +313,11 @@ def experience_of(policy: SchedulingPolicy, config: TrainConfig, iteration: int,
     imitating = iteration < config.imitation_iterations
     if imitating and config.imitation_states == "self":
         generator = torch.Generator().manual_seed(derive_seed((config.seed, iteration, 1, *tail)))
-        return self_labels(policy, instance, config.model, config.rollouts, noise_seed, generator,
-                           config.imitation_expert)  # fmt: skip
+        teacher = config.imitation_expert if config.self_label_teacher else None
+        return self_labels(policy, instance, config.model, config.rollouts, noise_seed, generator, teacher)
+    if imitating and config.imitation_states == "search":
+        return search_labels(policy, instance, config.model, config.rollouts, noise_seed, config.search_width,
+                             config.search_samples)  # fmt: skip
     if imitating and config.imitation_states == "expert":
         tables = nominal_tables(policy, instance, config.model)
         return expert_demonstrations(

@@ -101,7 +101,7 @@ def update_loss(
 
 
 def _phase(config: TrainConfig) -> str:
-    return "self_labeling" if config.imitation_states == "self" else "imitation"
+    return {"self": "self_labeling", "search": "expert_iteration"}.get(config.imitation_states, "imitation")
 
 
 def entropy_weight(config: TrainConfig, iteration: int) -> float:

@@ -29,6 +29,7 @@ from mrta.training.experience import (
     experience_of,
     expert_demonstrations,
     expert_labels,
+    search_labels,
     self_labels,
     training_instance,
 )
@@ -248,7 +249,7 @@ def test_dagger_raises_the_likelihood_of_the_expert_on_the_policys_states(tmp_pa
     state = train(config, tmp_path / "dagger.pt", progress=False)
     assert likelihood(state.policy) > before
     assert {row["train/phase"] for row in state.log} == {"imitation"}
-    unknown = "imitation_states: unknown choice 'teacher' \\(choices: expert, learner, self\\)"
+    unknown = "imitation_states: unknown choice 'teacher' \\(choices: expert, learner, self, search\\)"
     with pytest.raises(ConfigError, match=unknown):
         TrainConfig(imitation_states="teacher")
 
@@ -291,6 +292,26 @@ def test_self_labels_are_the_best_candidates_decisions_on_the_nominal_model(tmp_
     state = train(config, tmp_path / "slim.pt", progress=False)
     assert {row["train/phase"] for row in state.log} == {"self_labeling"}
     assert state.log[0]["time/env_steps_per_second"] > 0
+
+
+def test_search_labels_are_the_searchs_own_episodes_and_actions(tmp_path):
+    instance = generate_instance(3, 3, 4)
+    model = ExecutionModel()
+    policy = SchedulingPolicy(PolicyConfig(embed_channels=8, hidden_channels=8))
+    labels = search_labels(policy, instance, model, 2, 7, width=2, samples=2)
+    n = instance.num_tasks
+    assert len(labels.states) == 2 * n and labels.played > 2 * n * 2
+    for episode in range(2):
+        env = MRTAEnv(instance, model.nominal())
+        env.reset(seed=0)
+        rows = range(episode * n, (episode + 1) * n)
+        for row in rows:
+            state = labels.states[row]
+            env.step(SetParallelism(int(state["task_id"][labels.task_choice[row]]), int(labels.limit_choice[row])))
+        assert env.result().average_completion == pytest.approx(labels.average_completion[episode])
+    config = TrainConfig(iterations=1, imitation_iterations=1, imitation_states="search", search_samples=1, **TINY)
+    state = train(config, tmp_path / "search.pt", progress=False)
+    assert {row["train/phase"] for row in state.log} == {"expert_iteration"}
 
 
 def test_warm_start_raises_the_likelihood_of_the_expert(tmp_path):

@@ -1,0 +1,44 @@
+from __future__ import annotations
+
+import pytest
+
+from mrta.evaluate import EpisodeRecord
+from mrta.replication.experiments import self_improvement as si
+
+
+def record(method: str, instance: int, value: float, seed: int = 0, scale: tuple[int, int] = (3, 3)) -> EpisodeRecord:
+    return EpisodeRecord(method, *scale, instance, seed, value, value, 9, 1.0)
+
+
+def test_a_variant_is_a_policy_and_a_search_and_reads_the_smallest_trained_scale_elsewhere():
+    best = si.variant("slim_own_best_of_16")
+    assert (best.run, best.width, best.samples) == ("slim/{scale}-own", 1, 16)
+    assert best.run_at("3x3") == "slim/5x5-own" and si.variant("dagger").run_at("10x10") == "dagger/10x10-ppo"
+    with pytest.raises(KeyError, match="not a policy"):
+        si.variant("dagger_best_of_3")
+
+
+def test_the_gap_is_to_the_best_of_the_file_and_every_method():
+    benchmark = {"3x3": {"instances": [{"instance": 0, "objective": 100.0, "status": "optimal"},
+                                       {"instance": 1, "objective": 200.0, "status": "feasible"}]}}  # fmt: skip
+    rows = [record("srpt", 0, 110.0), record("srpt", 1, 220.0), record("policy", 0, 100.0), record("policy", 1, 190.0)]
+    table = {r["method"]: r for r in si.noise_free_table(rows, benchmark)}
+    assert table["policy"]["gap"] == pytest.approx(0.0)  # instance 1's best is the policy's own 190
+    assert table["srpt"]["gap"] == pytest.approx((0.1 + 220 / 190 - 1) / 2)
+    assert table["srpt"]["proven_optimal"] == 1
+    upper = {"3x3": {"instances": [{"instance": 0, "upper": 120.0}]}}  # a column-generation file
+    assert si.noise_free_table([record("srpt", 0, 110.0)], upper)[0]["gap"] == 0.0
+
+
+def test_versus_srpt_is_paired_over_the_episodes():
+    rows = [record("srpt", i, v) for i, v in enumerate((100.0, 200.0))]
+    rows += [record("policy", i, v) for i, v in enumerate((90.0, 190.0))]
+    table = {r["method"]: r for r in si.versus_srpt_table(rows)}
+    assert table["srpt"]["vs_srpt"] == 0.0 and table["policy"]["vs_srpt"] == pytest.approx(-10 / 150)
+    assert table["policy"]["vs_srpt_ci95"] == pytest.approx(0.0)  # the same difference in both episodes
+
+
+def test_the_training_table_reads_each_runs_log():
+    rows = si.training_table(names=("slim/5x5-own",))
+    assert rows[0]["after"] == "dagger/5x5-ppo" and rows[0]["iterations"] == 400 and rows[0]["decisions"] > 0
+    assert rows[0]["best_validation"] <= rows[0]["first_validation"]
