@@ -4,8 +4,6 @@ An :class:`Instance` is ``num_robots`` homogeneous robots and a tuple of
 :class:`TaskGroup`. A group is a list of task workloads and precedence edges
 ``(u, v)``: task ``u`` must complete before task ``v`` may start. Both classes
 are immutable and validated on construction; nothing is silently repaired.
-The module is a little longer than 400 lines because the file format's checks (each
-naming the file, the key and the limit) belong beside the classes they build.
 
 The JSON file format (version 1)::
 

@@ -13,6 +13,10 @@ pytestmark = pytest.mark.slow  # a fresh interpreter and a child per module
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mrta"
 LONGEST = 400
+LONG_MODULES: dict[str, str] = {
+    "mrta.instance": "the file format's checks, each naming the file, the key and the limit, beside the classes",
+}
+"""The modules allowed past :data:`LONGEST` lines, each with the reason."""
 """Lines a module may have unless its docstring says why it is longer."""
 
 
@@ -116,8 +120,13 @@ def test_every_module_imports_alone():
 
 
 @pytest.mark.parametrize("name", sorted(modules()))
-def test_a_module_is_short_or_says_why(name):
+def test_a_module_is_short_or_allowed_with_its_reason(name):
     path = modules()[name]
     lines = len(path.read_text().splitlines())
-    docstring = ast.get_docstring(ast.parse(path.read_text())) or ""
-    assert lines <= LONGEST or "longer than" in docstring, f"{path}: {lines} lines and no word on why"
+    assert lines <= LONGEST or name in LONG_MODULES, f"{path}: {lines} lines; split it, or allow it in LONG_MODULES"
+
+
+def test_every_allowed_long_module_is_still_long():
+    for name in LONG_MODULES:
+        lines = len(modules()[name].read_text().splitlines())
+        assert lines > LONGEST, f"{name} is short now: drop it from LONG_MODULES"

@@ -269,7 +269,7 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
 
 
 DEEP_MARGIN = 0.04
-"""O6: the margin over ``srpt`` without noise that the search given the compiled core's budget aims at (issue 31)."""
+"""O6: the margin over ``srpt`` without noise that the search given the compiled core's budget aims at."""
 DEEP_SCALES = ("5x5", "10x10")
 
 

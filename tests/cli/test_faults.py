@@ -1,4 +1,4 @@
-"""The second hostile-input and fault audit (issue 16), one section per class of problem.
+"""The second hostile-input and fault audit, one section per class of problem.
 
 Each CLI case asserts exit status 2 (130 for an interrupt), one line on stderr naming the
 option or file and the problem, no traceback, and nothing created or changed in its folder."""

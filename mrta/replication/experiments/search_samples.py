@@ -8,7 +8,7 @@ noisy estimates is luck; with many, the estimates converge to each candidate's e
 and what is left between the search and the clairvoyant rollout (:mod:`.headroom`, which knows
 the episode's own draws) is the value of knowing the future, which no legal scheduler can take.
 
-The grid runs for hours on two cores, so it has its own command, resumable: ``python -m
+The grid runs for hours, so it has its own command, resumable: ``python -m
 mrta.replication.experiments.search_samples`` (``make search-samples``) appends each finished (scale, configuration) to
 ``results/search_samples_episodes.csv`` and skips those already there; notebook 09 reads the file.
 """

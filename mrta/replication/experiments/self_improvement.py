@@ -280,7 +280,7 @@ def training_markdown(table: Sequence[dict], start_validation: Mapping[str, floa
                       f"{r['decisions']:,}", f"{r['decisions_per_second']:,.0f}", f"{r['best_validation']:.0f}",
                       gain])  # fmt: skip
     note = (
-        "Each run's training log: one core each (several ran at once on two), the decisions its sampler played "
+        "Each run's training log: its wall-clock hours on one core, the decisions its sampler played "
         "(every candidate episode's, the search's continuations included) and their rate over the iterations' wall "
         "time, validation without noise on the run's 50 validation instances (its best, whose weights the "
         "checkpoint keeps), and that best over its start's score on the same set."
