@@ -16,20 +16,25 @@ $(STAMP): pyproject.toml
 	# torch first, pinned: the local CPU build, never the multi-GB CUDA one.
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[dev,ray,sb3]'
+	@# Compile the core and the exact search once, into the disk cache: no later command waits for numba.
+	$(BIN)/python -m mrta.warmup
+	$(BIN)/python -m mrta.exact.warmup
 	touch $(STAMP)
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
 
 test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everything up from nothing; CI runs it)
 	$(MAKE) --no-print-directory lint
-	@# Compile the core once (cached on disk), not once in each of pytest's workers.
+	@# Compile once (cached on disk; again only where a source changed), not once in each of pytest's workers.
 	$(BIN)/python -m mrta.warmup
+	$(BIN)/python -m mrta.exact.warmup
 	$(BIN)/pytest -q -n 2 --durations=10
 	$(MAKE) --no-print-directory reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
 
 test-fast: $(STAMP) ## The tests not marked slow (no subprocesses, Ray, README commands or package checks)
 	$(BIN)/python -m mrta.warmup
+	$(BIN)/python -m mrta.exact.warmup
 	$(BIN)/pytest -q -n 2 -m "not slow"
 
 lint: $(STAMP) ## Check the code with ruff
@@ -74,10 +79,10 @@ EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
-	$(BIN)/python -m mrta.exact sweep
-	$(BIN)/python -m mrta.exact colgen $(EXACT_SCALES)
-	$(BIN)/python -m mrta.exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
-	$(BIN)/python -m mrta.exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
+	$(BIN)/mrta exact sweep
+	$(BIN)/mrta exact colgen $(EXACT_SCALES)
+	$(BIN)/mrta exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
+	$(BIN)/mrta exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

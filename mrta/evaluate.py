@@ -180,12 +180,14 @@ def evaluate(
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer or None (one per core), got {workers!r}")
     workers = workers or default_workers(backend)
-    if workers > 1:
-        warmup.load()  # the pool's forked workers inherit the compiled core instead of each loading it
+    # Before any clock starts: no decision time counts compilation, and the pool's forked workers inherit the
+    # compiled core instead of each loading it.
+    warmup.load(announce=progress)
     indexed = list(enumerate(instances))
     chunks = len(indexed) if progress else max(1, min(len(indexed), 4 * workers // max(1, len(named))))
+    # Chunk by chunk, every method in each: the jobs' costs then come evenly in time, and so does a bar's ETA.
     jobs = [
-        (name, method, indexed[c::chunks], tuple(seeds), model) for name, method in named.items() for c in range(chunks)
+        (name, method, indexed[c::chunks], tuple(seeds), model) for c in range(chunks) for name, method in named.items()
     ]
     batches = parallel_map(_run_jobs, jobs, workers, backend=backend, progress="evaluate" if progress else None)
     order = {name: i for i, name in enumerate(named)}

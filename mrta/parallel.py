@@ -104,7 +104,8 @@ def parallel_map(
     if progress is not None:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(jobs), desc=progress, mininterval=5.0)
+        # Shown at once; its ETA from the mean rate since the start (jobs differ in cost), not the latest jobs'.
+        bar = tqdm(total=len(jobs), desc=progress, mininterval=1.0, smoothing=0.0)
     try:
         if _in_this_process(name, workers, len(jobs)):
             return [_counted(bar, [function(job)])[0] for job in jobs]

@@ -1,15 +1,17 @@
-"""Compile every entry point of the compiled core (:mod:`mrta.core`) and the exact search once (``python -m
-mrta.warmup``): what a fresh machine pays before its first episode, and then never again, since the compiled code is
-cached on disk."""
+"""Compile every entry point of the compiled core (:mod:`mrta.core`) once (``python -m mrta.warmup``): what a fresh
+machine pays before its first episode, and then never again, since the compiled code is cached on disk. The exact
+search, above the core, has its own (:mod:`mrta.exact.warmup`): this module imports nothing above the simulator and
+the schedulers, since the harness (:mod:`mrta.evaluate`) loads it."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
 
 
-def _tiny_instance():
+def tiny_instance():
     from mrta.instance import Instance, TaskGroup
 
     return Instance(2, (TaskGroup((1.0, 2.0, 3.0), ((0, 1), (0, 2))), TaskGroup((2.0,))))
@@ -23,7 +25,7 @@ def compile_all() -> float:
     from mrta.sim import MRTAEnv
 
     started = time.perf_counter()
-    instance = _tiny_instance()
+    instance = tiny_instance()
     for model in (ExecutionModel(), ExecutionModel().nominal()):
         for name in SCHEDULERS:
             scheduler = make_scheduler(name)
@@ -42,31 +44,37 @@ def compile_all() -> float:
     return time.perf_counter() - started
 
 
-def compile_search() -> float:
-    """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first, and the
-    column-generation bound (:mod:`mrta.exact.colgen`); return the seconds."""
-    from mrta.exact.colgen import column_generation_bound
-    from mrta.exact.search import branch_and_bound
-    from mrta.execution import ExecutionModel
-
-    started = time.perf_counter()
-    for depth_first in (1.0, 0.0):
-        branch_and_bound(_tiny_instance(), ExecutionModel().nominal(), depth_first=depth_first)
-    column_generation_bound(_tiny_instance(), ExecutionModel().nominal())
-    return time.perf_counter() - started
-
-
 _LOADED = False
+_WARM = "warm"
+"""The file in the cache folder that says every path of the core compiled there."""
 
 
-def load() -> None:
+def load(announce: bool = False) -> None:
     """Load every compiled path into this process once (from the disk cache; compiled first on a cold one), so
-    that the workers a pool forks from it inherit the code instead of each loading it again."""
+    that no decision time counts compilation and the workers a pool forks from this process inherit the code.
+    ``announce``: on a cold cache, say on stderr that it compiles, and how long it took."""
     global _LOADED
-    if not _LOADED:
-        compile_all()
-        _LOADED = True
+    if _LOADED:
+        return
+    import sys
+
+    from mrta.core import cache_folder
+
+    marker = cache_folder() / _WARM
+    cold = not marker.exists()
+    if cold and announce:
+        print("mrta: compiling the simulation core once (cached for every later command; a minute or two)",
+              file=sys.stderr, flush=True)  # fmt: skip
+    seconds = compile_all()
+    _LOADED = True
+    if cold:
+        if announce:
+            print(f"mrta: compiled in {seconds:.0f} s", file=sys.stderr, flush=True)
+        with contextlib.suppress(OSError):  # a read-only cache: the next command only announces again
+            marker.touch()
 
 
 if __name__ == "__main__":
-    print(f"compiled in {compile_all() + compile_search():.1f} s")
+    started = time.perf_counter()
+    load()
+    print(f"compiled the core in {time.perf_counter() - started:.1f} s")

@@ -32,7 +32,9 @@ def modules() -> dict[str, Path]:
 
 def imported(name: str, path: Path, known: set[str]) -> set[str]:
     """The package's modules that ``name`` imports anywhere in its code (functions included: a lazy import is an
-    import too)."""
+    import too), with every package above each of them: importing ``mrta.exact.search`` runs
+    ``mrta/exact/__init__.py`` first. Only the packages above ``name`` itself are left out, since Python has
+    imported them before ``name`` runs."""
     out = set()
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     for node in ast.walk(ast.parse(path.read_text())):
@@ -48,8 +50,9 @@ def imported(name: str, path: Path, known: set[str]) -> set[str]:
         for target in targets:
             while target and target not in known:
                 target = target.rpartition(".")[0]
-            if target and target != name:
+            while target and target != name and not name.startswith(f"{target}."):
                 out.add(target)
+                target = target.rpartition(".")[0]
     return out
 
 
@@ -87,6 +90,18 @@ def test_nothing_outside_the_replication_imports_it():
     }
     upward = {name: targets for name, targets in upward.items() if targets}
     assert not upward, upward
+
+
+@pytest.mark.parametrize(
+    ("lower", "upper"),
+    [("mrta.exact", "mrta.cli"), ("mrta.warmup", "mrta.exact"), ("mrta.core", "mrta.sim")],
+)
+def test_a_lower_layer_never_imports_an_upper_one(lower, upper):
+    found = modules()
+    below = {name: path for name, path in found.items() if name == lower or name.startswith(f"{lower}.")}
+    upward = {name: sorted(t for t in imported(name, path, set(found)) if t == upper or t.startswith(f"{upper}."))
+              for name, path in below.items()}  # fmt: skip
+    assert not {name: targets for name, targets in upward.items() if targets}
 
 
 # One fresh interpreter loads the third-party libraries once (no module of the package), then forks a child per

@@ -1,4 +1,4 @@
-"""The ``mrta`` command line: generate, import, run, evaluate, train, methods, bound, bench.
+"""The ``mrta`` command line: generate, import, run, evaluate, train, methods, bound, solve, exact, bench.
 
 Every option is checked before anything runs or is written; a bad option, file or
 combination is one line on stderr naming it (exit status 2, no traceback). Ctrl-C
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands.add_methods(sub)
     commands.add_bound(sub)
     exact.add_solve(sub)
+    exact.add_exact(sub)
     commands.add_bench(sub)
     return parser
 

@@ -130,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
         scheduler = PolicySchedulerFactory(args.checkpoint, name, greedy=not args.sample, threads=args.threads)()
     else:
         scheduler = make_scheduler(args.method or "mininterfere")
+    from mrta import warmup
+
+    warmup.load(announce=True)  # before the clock starts: the decision times never count compilation
     result, times = run_episode(instance, scheduler, model, seed=args.seed)
     return _report(args, instance, result, scheduler.name, schedule_out, gantt_out, times.mean())
 

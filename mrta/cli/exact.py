@@ -1,4 +1,7 @@
-"""``mrta solve``: the exact search and its bounds on a user's own instance (:mod:`mrta.exact`).
+"""``mrta solve``: the exact search and its bounds on a user's own instance (:mod:`mrta.exact`); ``mrta exact
+solve|hindsight|colgen SCALE [SCALE ...]``: the benchmark files of the exact schedules, the hindsight bounds and the
+column-generation bound (:mod:`mrta.exact.protocol`); ``mrta exact sweep``: the search checked against brute force
+(:mod:`mrta.exact.brute`).
 
 Noise-free by default (the problem itself); with ``--hindsight --seed S``, episode ``S`` of the execution model
 with its draws known in advance (a bound on every scheduler in that episode). The best schedule can be written
@@ -130,3 +133,91 @@ def add_solve(sub) -> None:
     add_force(p)
     add_model_options(p)
     p.set_defaults(func=solve, kept=kept_nothing)
+
+
+def _each_scale(args: argparse.Namespace, solve_one) -> int:
+    """``solve_one(scale, settings) -> path`` for every scale, each checked first (one line if one is wrong)."""
+    from mrta.exact.protocol import settings_for
+    from mrta.generate import parse_scale
+
+    for scale in args.scales:
+        try:
+            parse_scale(scale)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    for scale in args.scales:
+        try:
+            path = solve_one(scale, settings_for(scale, args.nodes))
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        print(f"wrote {path}")
+    return 0
+
+
+def solve_benchmark(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import solve_set
+
+    return _each_scale(
+        args, lambda scale, settings: solve_set(scale, args.out, settings, count=args.count, workers=args.workers)
+    )
+
+
+def hindsight_benchmark(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import hindsight_set
+
+    return _each_scale(
+        args,
+        lambda scale, settings: hindsight_set(
+            scale, args.out, settings, count=args.count, seeds=args.seeds, workers=args.workers
+        ),
+    )
+
+
+def colgen_benchmark(args: argparse.Namespace) -> int:
+    from mrta.exact.protocol import colgen_set
+
+    return _each_scale(args, lambda scale, settings: colgen_set(scale, args.out, settings, count=args.count))
+
+
+def sweep(args: argparse.Namespace) -> int:
+    from mrta.exact.brute import sweep as run_sweep
+
+    data = run_sweep(args.count, args.file)
+    print(f"wrote {args.file}: {data['summary']}")
+    return 0
+
+
+def add_exact(sub) -> None:
+    exact = sub.add_parser("exact", help="the exact benchmark's files: solve, hindsight, colgen SCALE...; sweep")
+    commands = exact.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
+    benchmarks = {
+        "solve": (solve_benchmark, "solve a scale's noise-free test instances under the protocol, resuming SCALE.json"),
+        "hindsight": (
+            hindsight_benchmark,
+            "search a scale's noisy episodes with their draws known, resuming hindsight_SCALE.json",
+        ),
+        "colgen": (
+            colgen_benchmark,
+            "the column-generation bound alone of a scale's test instances, resuming colgen_SCALE.json",
+        ),
+    }
+    for name, (func, what) in benchmarks.items():
+        p = commands.add_parser(name, help=what)
+        p.add_argument("scales", nargs="+", metavar="SCALE", help="scales, e.g. 3x3 4x4 (ROBOTSxGROUPS)")
+        p.add_argument("--out", default="results/exact", help="folder of the benchmark files (default %(default)s)")
+        p.add_argument("--nodes", type=integer(1), default=None,
+                       help="the search's node budget per instance or episode (default: the protocol's budget "
+                            "at the scale, mrta.exact.protocol.settings_for)")  # fmt: skip
+        p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
+        p.add_argument("--workers", type=integer(1), default=None,
+                       help="instances solved at once (default: 1; MRTA_BACKEND=ray: the cluster's CPUs)")  # fmt: skip
+        if name == "hindsight":
+            p.add_argument("--seeds", type=integer(1), default=None,
+                           help="episodes per instance (default: the benchmark's)")  # fmt: skip
+        p.set_defaults(
+            func=func, kept=lambda args: f"every instance solved so far is kept in {args.out}; run it again to resume"
+        )
+    p = commands.add_parser("sweep", help="check the search and its bounds against brute force, resuming FILE")
+    p.add_argument("--count", type=integer(1), default=1000, help="cases (default %(default)s)")
+    p.add_argument("--file", default="results/exact/sweep.json", help="the sweep's file (default %(default)s)")
+    p.set_defaults(func=sweep, kept=lambda args: f"every case checked so far is kept in {args.file}")

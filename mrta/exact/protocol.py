@@ -1,6 +1,6 @@
 """The exact-schedule benchmark: fixed instance sets, one settings record, one resumable file per scale.
 
-``python -m mrta.exact solve 3x3 --out results/exact`` solves the test instances of a scale noise-free under the
+``mrta exact solve 3x3 --out results/exact`` solves the test instances of a scale noise-free under the
 protocol of :mod:`mrta.exact.solve` (the branch and bound of :mod:`mrta.exact.search`) and writes
 ``results/exact/3x3.json`` after every instance (atomically), so an interrupted run resumes where it stopped; a file
 written under other settings is refused, never mixed with.
@@ -17,7 +17,7 @@ schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:
 them) and ``colgen`` (the column-generation bound at the root: ``bound``, ``master``, ``rounds``, ``converged``,
 ``seconds``; :mod:`mrta.exact.colgen`).
 
-``python -m mrta.exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version 4)
+``mrta exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version 4)
 the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
 evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there.
 

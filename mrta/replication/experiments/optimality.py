@@ -232,7 +232,7 @@ def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> 
     if sweep is not None:
         s = sweep["summary"]
         note += (
-            f" Checked against brute force (`python -m mrta.exact sweep`, `results/exact/sweep.json`): on "
+            f" Checked against brute force (`mrta exact sweep`, `results/exact/sweep.json`): on "
             f"{s['cases']} tiny cases ({s['noisy']} of them noisy episodes in hindsight), {s['wrong_optimal']} "
             f"wrong optimality verdicts and {s['bound_above']} cases with a bound above the optimum."
         )

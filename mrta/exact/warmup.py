@@ -1,0 +1,24 @@
+"""Compile the exact search (:mod:`mrta.exact.search`), depth first and best first, and the column-generation
+bound (:mod:`mrta.exact.colgen`) once (``python -m mrta.exact.warmup``), into the disk cache beside the core's."""
+
+from __future__ import annotations
+
+import time
+
+
+def compile_search() -> float:
+    """Run the searches and the bound once on a tiny instance; return the seconds it took."""
+    from mrta.exact.colgen import column_generation_bound
+    from mrta.exact.search import branch_and_bound
+    from mrta.execution import ExecutionModel
+    from mrta.warmup import tiny_instance
+
+    started = time.perf_counter()
+    for depth_first in (1.0, 0.0):
+        branch_and_bound(tiny_instance(), ExecutionModel().nominal(), depth_first=depth_first)
+    column_generation_bound(tiny_instance(), ExecutionModel().nominal())
+    return time.perf_counter() - started
+
+
+if __name__ == "__main__":
+    print(f"compiled the exact search in {compile_search():.1f} s")
