@@ -183,14 +183,20 @@ def test_a_gym_agent_is_scored_by_the_harness_like_the_scheduler_it_imitates():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("imports", ["import mrta, gymnasium", "import gymnasium, mrta", "import mrta.cli, gymnasium"])
-def test_the_environments_are_registered_whichever_is_imported_first(imports):
-
-    made = "print(gymnasium.make('mrta/MRTAFlat-v0', robots=3, groups=2).spec.id)"
+@pytest.mark.parametrize(
+    "imports, env_id",
+    [
+        ("import mrta.gym, gymnasium", "mrta/MRTAFlat-v0"),
+        ("import gymnasium, mrta.gym", "mrta/MRTAFlat-v0"),
+        ("import gymnasium", "mrta.gym:mrta/MRTAFlat-v0"),  # Gymnasium imports the package itself
+    ],
+)
+def test_the_environments_are_registered_by_the_package(imports, env_id):
+    made = f"print(gymnasium.make({env_id!r}, robots=3, groups=2).spec.id)"
     out = subprocess.run([sys.executable, "-c", f"{imports}; {made}"], capture_output=True, text=True)
     assert out.stdout.strip() == "mrta/MRTAFlat-v0", out.stderr
-    # ... and import mrta alone does not load Gymnasium (the CLI's start does not wait for it)
-    alone = "import sys, mrta; print('gymnasium' in sys.modules)"
+    # ... and import mrta alone, or its command line, does not load Gymnasium (the CLI's start does not wait)
+    alone = "import sys, mrta, mrta.cli; print('gymnasium' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", alone], capture_output=True, text=True).stdout.strip() == "False"
 
 

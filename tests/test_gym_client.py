@@ -9,7 +9,7 @@ import torch  # noqa: E402
 
 from mrta.evaluate import evaluate  # noqa: E402
 from mrta.generate import instance_set  # noqa: E402
-from mrta.gym_client import AgentFactory, ClientConfig, load_agent, read_config, train, training_hours  # noqa: E402
+from mrta.gym.client import AgentFactory, ClientConfig, load_agent, read_config, train, training_hours  # noqa: E402
 
 
 def test_maskable_ppo_trains_reproducibly_and_is_scored_on_the_test_set(tmp_path):

@@ -4,7 +4,9 @@ torch."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
+
+from mrta.settings import setting
 
 MAX_CHANNELS = 1024
 """The widest embedding or hidden layer a :class:`PolicyConfig` accepts (the paper's and the extended networks use
@@ -15,36 +17,28 @@ MAX_CHANNELS = 1024
 class PolicyConfig:
     """Sizes and options of the policy network."""
 
-    embed_channels: int = field(default=32, metadata={"help": "size of the task, group and global embeddings"})
-    hidden_channels: int = field(default=32, metadata={"help": "width of every MLP's three hidden layers"})
-    message_norm: bool = field(
-        default=True,
-        metadata={
-            "help": "layer-normalize successors' embeddings before the task level's message MLP (an addition to "
-            "the paper that keeps embeddings bounded however deep the DAG; see TaskAttentionConv)"
-        },
+    embed_channels: int = setting(32, "size of the task, group and global embeddings", 1, MAX_CHANNELS)
+    hidden_channels: int = setting(32, "width of every MLP's three hidden layers", 1, MAX_CHANNELS)
+    message_norm: bool = setting(
+        True,
+        "layer-normalize successors' embeddings before the task level's message MLP (an addition to "
+        "the paper that keeps embeddings bounded however deep the DAG; see TaskAttentionConv)",
     )
-    free_robot_input: bool = field(
-        default=True,
-        metadata={
-            "help": "the state's free robots (Section IV-B: 'the list of available robots') enter both heads and "
-            "the chosen group's busy robots the robot head; off: the first checkpoints' network, which saw free "
-            "robots only through the masks"
-        },
+    free_robot_input: bool = setting(
+        True,
+        "the state's free robots (Section IV-B: 'the list of available robots') enter both heads and "
+        "the chosen group's busy robots the robot head; off: the first checkpoints' network, which saw free "
+        "robots only through the masks",
     )
-    decision_features: bool = field(
-        default=False,
-        metadata={
-            "help": "the extended policy (ours): the heads also read the decision features (mrta.nn.encode), the "
-            "chosen task's embedding and, per p, the coalition it gives and its nominal time"
-        },
+    decision_features: bool = setting(
+        False,
+        "the extended policy (ours): the heads also read the decision features (mrta.nn.encode), the "
+        "chosen task's embedding and, per p, the coalition it gives and its nominal time",
     )
-    rule_advice: bool = field(
-        default=False,
-        metadata={
-            "help": "with decision features: also srpt's advice (its first task, priority rank and coalition size), "
-            "so that the network learns where to depart from the strongest classical rule (residual learning)"
-        },
+    rule_advice: bool = setting(
+        False,
+        "with decision features: also srpt's advice (its first task, priority rank and coalition size), "
+        "so that the network learns where to depart from the strongest classical rule (residual learning)",
     )
 
     def __post_init__(self) -> None:

@@ -29,7 +29,7 @@ DEEP = "rollout_deep"
 CLAIRVOYANT = "rollout_clairvoyant"
 """The clairvoyant rollout: an oracle that knows an episode's future draws, not a scheduler."""
 CLIENT = "maskable_ppo"
-"""The Gymnasium env's reference client, sb3-contrib's MaskablePPO (:data:`mrta.gym_client.LABEL`)."""
+"""The Gymnasium env's reference client, sb3-contrib's MaskablePPO (:data:`mrta.gym.client.LABEL`)."""
 
 STRONG_CLASSICAL: tuple[str, ...] = ("srpt", "cpath", "lookahead", SEARCH)
 """Our strong classical schedulers and the searches over them (not the paper's)."""

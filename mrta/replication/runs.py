@@ -38,7 +38,7 @@ CHECKPOINTS = Path("results/checkpoints")
 """Where the shipped checkpoints lie, relative to the repository root."""
 CLIENT = "client/maskable_ppo_5x5"
 """The one shipped run that is not a :class:`TrainConfig` run: the Gymnasium env's reference client, sb3-contrib's
-MaskablePPO (:mod:`mrta.gym_client`, trained by ``make train-client``)."""
+MaskablePPO (:mod:`mrta.gym.client`, trained by ``make train-client``)."""
 SCALES = ("5x5", "10x10", "15x15", "20x20")
 ABLATION_SCALES = ("10x10", "20x20")
 SEED_SCALE = "20x20"

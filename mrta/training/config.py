@@ -1,6 +1,6 @@
 """What a training run depends on: :class:`TrainConfig`, validated once, here.
 
-Each field carries its help and its accepted range as metadata (:func:`setting`), so the
+Each field carries its help and its accepted range as metadata (:func:`mrta.settings.setting`), so the
 CLI's training options are generated from it (``mrta train --help``): a new setting is one
 edit, here. A config holds its :class:`~mrta.execution.ExecutionModel` itself; in a
 checkpoint it is written as the plain data of :func:`~mrta.execution.model_to_dict`.
@@ -18,6 +18,7 @@ from mrta.generate import check_scale
 from mrta.instance import MAX_ROBOTS, MAX_TASKS
 from mrta.nn.config import PolicyConfig
 from mrta.seeding import MAX_SEED
+from mrta.settings import setting
 
 
 class ConfigError(ValueError):
@@ -27,12 +28,6 @@ class ConfigError(ValueError):
         super().__init__(f"{field}: {problem}")
         self.field = field
         self.problem = problem
-
-
-def setting(default: Any, help: str, low: float | None = None, high: float | None = None, **extra: Any):
-    """A config field with its ``help`` and accepted range ``[low, high]`` as metadata (``positive``: ``low``
-    excluded; ``choices``: the accepted values, named at validation)."""
-    return field(default=default, metadata={"help": help, "low": low, "high": high, **extra})
 
 
 IMITATION_STATES = ("expert", "learner", "self", "search")

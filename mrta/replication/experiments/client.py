@@ -1,5 +1,5 @@
 """The Gymnasium env's reference client beside the project's schedulers (ours): sb3-contrib's MaskablePPO, trained on
-``mrta/MRTAFlat-v0`` (:mod:`mrta.gym_client`), on the 5x5 test set with the same instances and noise as Table I.
+``mrta/MRTAFlat-v0`` (:mod:`mrta.gym.client`), on the 5x5 test set with the same instances and noise as Table I.
 
 The other methods' episodes are read from notebooks 02 and 05's per-episode files, so nothing is run twice and
 every difference is paired (common random numbers).
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.generate import instance_set
-from mrta.gym_client import LABEL, AgentFactory, read_config, training_hours
+from mrta.gym.client import LABEL, AgentFactory, read_config, training_hours
 from mrta.replication import runs
 from mrta.replication.checkpoints import in_repository
 from mrta.replication.methods import EXTENDED, LABELS, POLICY
@@ -92,7 +92,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
         f"Mean average task-group completion time over the {rows[0]['episodes']} 5x5 test episodes (the calibrated "
         "model, the same instances and noise as Table I), ± its 95% CI; the paired difference to SRPT in % of its "
         "mean (negative: better). The last row is sb3-contrib's MaskablePPO (`MultiInputPolicy`, the library's "
-        "defaults but for those in `mrta/gym_client.py`) trained on `mrta/MRTAFlat-v0` with the exact mask, greedy, "
+        "defaults but for those in `mrta/gym/client.py`) trained on `mrta/MRTAFlat-v0` with the exact mask, greedy, "
         "scored by the project's harness; the training hours are its own run's (`make train-client`)."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
@@ -101,7 +101,7 @@ def markdown(rows: Sequence[dict], command: str) -> str:
 def main() -> int:
     """``python -m mrta.replication.experiments.client``: train the shipped client run into :data:`CHECKPOINT`
     if it is missing."""
-    from mrta.gym_client import ClientConfig, train
+    from mrta.gym.client import ClientConfig, train
 
     weights = in_repository(CHECKPOINT)
     if weights.exists():

@@ -1,7 +1,7 @@
 """The problem as registered Gymnasium environments, for any RL library.
 
 :class:`~mrta.sim.MRTAEnv` stays the fast core; :class:`MRTAGymEnv` wraps it with
-Gymnasium's spaces, seeding and checks (the spaces are :mod:`mrta.gym_spaces`)::
+Gymnasium's spaces, seeding and checks (the spaces are :mod:`mrta.gym.spaces`)::
 
     import gymnasium
     import mrta.gym  # registers mrta/MRTA-v0 and mrta/MRTAFlat-v0
@@ -35,7 +35,7 @@ padding has state :data:`PADDING` and group ``groups``. We chose padded arrays o
 * ``executable``: 1 for the executable tasks;
 * ``free_robots``; ``group_busy``: robots engaged per group; ``time``.
 
-``observation="normalized"`` puts every amount and count in ``[0, 1]`` (see :mod:`mrta.gym_spaces`);
+``observation="normalized"`` puts every amount and count in ``[0, 1]`` (see :mod:`mrta.gym.spaces`);
 ``"raw"`` (the default) keeps time and workload units.
 
 **Action**: the paper's ``(task, p)``: start the task with ``min(free, p - busy)`` robots of its
@@ -52,7 +52,7 @@ unfinished groups between decisions, so the undiscounted return is minus the sum
 completion times (times the scale). Episodes terminate after one decision per task and are never
 truncated.
 
-**Scoring an agent with the project's harness**: :class:`GymAgent` turns any
+**Scoring an agent with the project's harness**: :class:`~mrta.gym.agent.GymAgent` turns any
 ``predict(observation, action_masks=mask, deterministic=True)`` (SB3's signature) into a
 :class:`~mrta.schedulers.Scheduler`, so :func:`mrta.evaluate.evaluate` runs it on the same
 instances and noise as every other method.
@@ -60,21 +60,18 @@ instances and noise as every other method.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium
 import numpy as np
 
-from mrta import register_gymnasium_env
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, check_scale, generate_instance
-from mrta.gym_spaces import PADDING, ActionKind, Encoding, ObservationKind
+from mrta.gym.spaces import PADDING, ActionKind, Encoding, ObservationKind
 from mrta.instance import Instance
-from mrta.schedulers.base import Scheduler
 from mrta.sim import MRTAEnv, Observation, SetParallelism
 
-__all__ = ["PADDING", "GymAgent", "MRTAGymEnv"]
+__all__ = ["DEFAULT_SCALE", "PADDING", "RENDER_MODES", "MRTAGymEnv"]
 RENDER_MODES = ("ansi", "rgb_array")
 
 
@@ -222,43 +219,6 @@ class MRTAGymEnv(gymnasium.Env):
         return self.encoding.encode(self._require_obs())
 
 
-Predict = Callable[..., tuple[Any, Any]]
-"""``predict(observation, action_masks=mask, deterministic=True) -> (action, state)``, as SB3's models."""
-
-
-class GymAgent(Scheduler):
-    """A Gym-trained agent as a project :class:`~mrta.schedulers.Scheduler`.
-
-    ``predict`` is any callable with SB3's signature (``model.predict`` of a MaskablePPO, or a function);
-    ``env`` is the env it was trained on (its spaces, or any env of the same scale and options), so every
-    decision sees the arrays of training. Each decision encodes the harness's observation, passes the mask,
-    and takes the action; :attr:`repaired` counts actions that had to be repaired (never, for an unmasked
-    flat action).
-    """
-
-    def __init__(self, predict: Predict, env: MRTAGymEnv | gymnasium.Env, name: str = "agent", deterministic=True):
-        if not callable(predict):
-            raise TypeError(f"predict must be callable, got {type(predict).__name__}")
-        base = getattr(env, "unwrapped", env)
-        if not isinstance(base, MRTAGymEnv):
-            raise TypeError(f"env must be an MRTAGymEnv (or wrap one), got {type(base).__name__}")
-        self.predict, self.encoding, self.name = predict, base.encoding, name
-        self.deterministic = bool(deterministic)
-        self.repaired = 0
-        self.decisions = 0
-
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self.encoding.check_fits(instance, f"{self.name}")
-
-    def act(self, obs: Observation) -> SetParallelism:
-        mask = self.encoding.mask(obs)
-        action, _ = self.predict(self.encoding.encode(obs), action_masks=mask, deterministic=self.deterministic)
-        task, limit, repaired = self.encoding.decode(np.asarray(action).astype(np.int64), obs)
-        self.repaired += repaired
-        self.decisions += 1
-        return SetParallelism(task, limit)
-
-
 def _gantt_image(schedule, num_robots: int, now: float) -> np.ndarray:
     import matplotlib
 
@@ -274,6 +234,3 @@ def _gantt_image(schedule, num_robots: int, now: float) -> np.ndarray:
     image = np.asarray(figure.canvas.buffer_rgba())[..., :3].copy()
     plt.close(figure)
     return image
-
-
-register_gymnasium_env()  # gymnasium.make("mrta/MRTA-v0", ...) works after ``import mrta.gym``

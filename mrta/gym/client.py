@@ -5,7 +5,7 @@ The optional extra ``sb3`` (``pip install 'mrta[sb3]'``; ``make install`` instal
 (:func:`train`) writes three files, as ``mrta train`` does: ``NAME.pt``, the policy's weights only (a
 ``state_dict``, read back with ``torch.load(weights_only=True)``: SB3's own ``.zip`` unpickles code, so it is
 never shipped), ``NAME.config.json`` (the :class:`ClientConfig`) and ``NAME.csv`` (one row per PPO rollout).
-:func:`load_agent` rebuilds the model from the config and the weights, as a :class:`~mrta.gym.GymAgent`.
+:func:`load_agent` rebuilds the model from the config and the weights, as a :class:`~mrta.gym.agent.GymAgent`.
 
 Choices (the library's defaults otherwise): the flat action with its exact mask, normalised observations
 (SB3's ``MultiInputPolicy`` does not normalise its inputs), no discount (``gamma = 1``: the undiscounted
@@ -26,10 +26,11 @@ import numpy as np
 
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_bytes, atomic_write_text
-from mrta.gym import GymAgent, MRTAGymEnv
+from mrta.gym.agent import GymAgent
+from mrta.gym.env import MRTAGymEnv
 from mrta.seeding import check_seed
+from mrta.settings import setting
 from mrta.stats import read_table, table_csv
-from mrta.training.config import setting
 
 LABEL = "maskable_ppo"
 """The method name of the client's rows in the episode tables."""
@@ -201,11 +202,11 @@ class AgentFactory:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mrta.gym_client --out F.pt [--steps N] ...``: train the reference client."""
+    """``python -m mrta.gym.client --out F.pt [--steps N] ...``: train the reference client."""
     import argparse
 
     parser = argparse.ArgumentParser(
-        prog="python -m mrta.gym_client",
+        prog="python -m mrta.gym.client",
         description="Train the env's reference client, sb3-contrib's MaskablePPO, on mrta/MRTAFlat-v0.",
     )
     defaults = ClientConfig()

@@ -1,7 +1,7 @@
 """The Gymnasium env's spaces: how an :class:`~mrta.sim.Observation` becomes fixed-size arrays, and an action
 becomes a :class:`~mrta.sim.SetParallelism`.
 
-One :class:`Encoding` serves the env and :class:`~mrta.gym.GymAgent` (a Gym-trained agent scored by the
+One :class:`Encoding` serves the env and :class:`~mrta.gym.agent.GymAgent` (a Gym-trained agent scored by the
 project's harness), so an agent sees the same arrays in training and in evaluation. It is fixed by the scale
 (robots, groups), the padding, and two choices:
 
