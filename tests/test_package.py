@@ -104,6 +104,33 @@ def test_a_lower_layer_never_imports_an_upper_one(lower, upper):
     assert not {name: targets for name, targets in upward.items() if targets}
 
 
+REFERENCE_MAY_IMPORT = {"mrta.instance", "mrta.execution", "mrta.observation", "mrta.schedulers.base"}
+"""What the reference simulator and rules (mrta/reference/) may import: the problem and the interface, never the
+live schedulers or the core they are checked against (a bug shared by both sides would pass every equality test)."""
+
+
+def test_the_reference_checks_and_does_not_share():
+    found = modules()
+    reference = {name: path for name, path in found.items() if name.startswith("mrta.reference")}
+    outside = {
+        name: sorted(t for t in imported(name, path, set(found)) if not t.startswith("mrta.reference"))
+        for name, path in reference.items()
+    }
+    extra = {
+        name: sorted(set(targets) - REFERENCE_MAY_IMPORT - {"mrta.schedulers"}) for name, targets in outside.items()
+    }
+    assert not {name: targets for name, targets in extra.items() if targets}, extra
+
+
+def test_the_references_constants_are_the_cores():
+    from mrta.core import events, state
+    from mrta.reference import sim
+
+    assert (sim.WAITING, sim.EXECUTABLE, sim.RUNNING, sim.DONE) == (state.WAITING, state.EXECUTABLE, state.RUNNING,
+                                                                    state.DONE)  # fmt: skip
+    assert sim.CLOCK_RESOLUTION == events.CLOCK_RESOLUTION
+
+
 # One fresh interpreter loads the third-party libraries once (no module of the package), then forks a child per
 # module that imports it alone: each child starts with no module of the package loaded, as a fresh interpreter
 # would, without paying for torch's import a hundred times.

@@ -1,7 +1,11 @@
 """The classical rules and the rollout search as they were before the compiled core: numpy per decision, over
-:class:`~mrta.reference.sim.ReferenceEnv` for the rollouts. Kept, unchanged, for the tests that check the
-compiled rules against them and for ``make bench``'s speed-ups; the schedulers of :mod:`mrta.schedulers` document
-each rule. Nothing in the library uses this module.
+:class:`~mrta.reference.sim.ReferenceEnv` for the rollouts. Kept for the tests that check the compiled rules
+against them and for ``make bench``'s speed-ups; the schedulers of :mod:`mrta.schedulers` document each rule.
+
+A reference checks, it does not share: this module and :mod:`mrta.reference.sim` import only the instance, the
+execution model, the observation and the scheduler interface (:mod:`mrta.schedulers.base`), never the live
+schedulers or the core, so that a bug there cannot pass on both sides of an equality test
+(``tests/test_package.py`` says so). Nothing in the library uses this package.
 """
 
 from __future__ import annotations
@@ -11,13 +15,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrta import schedulers
-from mrta.core.tables import longest_paths
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
-from mrta.reference.sim import ReferenceEnv
+from mrta.observation import Assign, Observation
+from mrta.reference.sim import DONE, RUNNING, ReferenceEnv
 from mrta.schedulers.base import Scheduler
-from mrta.sim import DONE, RUNNING, Assign, Observation
+
+
+def longest_paths(instance: Instance, durations: np.ndarray) -> np.ndarray:
+    """For every task, the longest sum of ``durations`` along a path from it to a sink (itself included)."""
+    out = np.array(durations, dtype=np.float64)
+    for offset, group in zip(instance.group_offsets[:-1], instance.groups, strict=True):
+        for t in reversed(group.topological_order):
+            if group.successors[t]:
+                out[offset + t] += max(out[offset + s] for s in group.successors[t])
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,12 +102,19 @@ def coalition_sizes(ordered: np.ndarray, free: int, tables: NominalTables, min_m
     return k
 
 
-class PriorityListScheduler(schedulers.PriorityListScheduler):
-    """:class:`mrta.schedulers.PriorityListScheduler`'s arguments; its order and coalitions computed here, in numpy,
-    from this module's tables."""
+class PriorityListScheduler(Scheduler):
+    """List scheduling by :meth:`group_key` (smaller first), then longest tail, then lower id; the spare robots
+    shared by :func:`coalition_sizes`."""
+
+    name = "priority"
 
     def __init__(self, min_marginal_speedup: float = 0.5, locality_weight: float = 5.0):
-        super().__init__(min_marginal_speedup, locality_weight)
+        if not 0.0 < min_marginal_speedup <= 1.0:
+            raise ValueError("min_marginal_speedup must lie in (0, 1]")
+        if locality_weight < 0:
+            raise ValueError("locality_weight must be non-negative")
+        self.min_marginal_speedup = min_marginal_speedup
+        self.locality_weight = locality_weight
         self._tables: NominalTables | None = None
         self._for: tuple | None = None
 
@@ -109,6 +128,12 @@ class PriorityListScheduler(schedulers.PriorityListScheduler):
             self._tables, self._for = NominalTables.of(obs.instance, obs.model), key
         return self._tables
 
+    def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
+        raise NotImplementedError
+
+    def priority_order(self, obs: Observation) -> np.ndarray:
+        return self.ordered_with_tables(obs, self.tables(obs))
+
     def ordered_with_tables(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         tasks = obs.executable
         groups = obs.instance.task_group[tasks]
@@ -118,19 +143,24 @@ class PriorityListScheduler(schedulers.PriorityListScheduler):
         score = self.group_key(obs, tables)[groups] + self.locality_weight * obs.model.transfer_time * away
         return tasks[np.lexsort((tasks, -tables.tail[tasks], score))]
 
+    def act(self, obs: Observation) -> Assign:
+        ordered = self.priority_order(obs)
+        return Assign(int(ordered[0]), int(self.sizes(obs, ordered)[0]))
+
     def sizes(self, obs: Observation, ordered: np.ndarray) -> np.ndarray:
         return coalition_sizes(ordered, obs.num_free, self.tables(obs), self.min_marginal_speedup)
 
-    def compiled_rule(self) -> None:
-        return None
 
+class ShortestRemainingWork(PriorityListScheduler):
+    name = "srpt"
 
-class ShortestRemainingWork(PriorityListScheduler, schedulers.ShortestRemainingWork):
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         return group_remaining_work(obs, tables)
 
 
-class ShortestCriticalPath(PriorityListScheduler, schedulers.ShortestCriticalPath):
+class ShortestCriticalPath(PriorityListScheduler):
+    name = "cpath"
+
     def group_key(self, obs: Observation, tables: NominalTables) -> np.ndarray:
         return group_critical_path(obs, tables)
 
@@ -166,22 +196,87 @@ class MinInterfere(Scheduler):
         return Assign(task, -(-obs.num_free // len(tasks)))
 
 
-class RandomScheduler(schedulers.RandomScheduler):
+class RandomScheduler(Scheduler):
+    """Random: all free robots to a uniformly random executable task."""
+
+    name = "random"
+
+    def __init__(self) -> None:
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, instance: Instance, seed: int | None = None) -> None:
+        self._rng = np.random.default_rng(seed)
+
     def act(self, obs: Observation) -> Assign:
         executable = obs.executable
         return Assign(int(executable[self._rng.integers(len(executable))]), obs.num_free)
 
 
-class _ReferenceRollouts:
-    """A search of :mod:`mrta.schedulers` over this module's rule, its rollouts on
-    :class:`~mrta.reference.sim.ReferenceEnv`, one Python step at a time."""
+class Rollout(Scheduler):
+    """The rollout search: srpt's first ``tasks`` tasks, each at srpt's size then up to ``sizes`` robots fewer or
+    more (breadth first), within ``budget`` rollouts; each scored by srpt rolled out on a copy of the state (one
+    nominal copy without noise, else ``samples`` sampled copies with common seeds), the lowest taken."""
 
-    rule_class = ShortestRemainingWork
-    env_class = ReferenceEnv
+    name = "rollout"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, samples: int | None = None, budget: int = 64):
+        self.tasks, self.sizes, self.samples, self.budget = tasks, sizes, samples, budget
+        self.rule = ShortestRemainingWork()
+        self.pilot = ShortestRemainingWork()
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, instance: Instance, seed: int | None = None) -> None:
+        self.rule.reset(instance, seed)
+        self.pilot.reset(instance, seed)
+        self._rng = np.random.default_rng(seed)
+
+    def _samples(self, obs: Observation) -> int:
+        if self.samples is not None:
+            return self.samples
+        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 16
+
+    def candidates(self, obs: Observation) -> list[Assign]:
+        ordered = self.rule.priority_order(obs)
+        k = self.rule.sizes(obs, ordered)
+        first = list(zip(ordered[: self.tasks].tolist(), k.tolist(), strict=False))
+        options = [
+            Assign(task, size + d)
+            for distance in range(self.sizes + 1)
+            for task, size in first
+            for d in ((0,) if distance == 0 else (-distance, distance))
+            if 1 <= size + d <= obs.num_free
+        ]
+        return options[: max(1, self.budget // max(1, self._samples(obs)))]
+
+    def act(self, obs: Observation) -> Assign:
+        options, costs = self.scores(obs)
+        return options[int(np.argmin(costs))]  # the first of equal costs: srpt's own
+
+    def scores(self, obs: Observation) -> tuple[list[Assign], np.ndarray]:
+        """The candidates and each one's estimated sum of the unfinished groups' completions (one candidate: 0)."""
+        options = self.candidates(obs)
+        if len(options) == 1:
+            return options, np.zeros(1)
+        unfinished = ~obs.group_done
+        samples = self._samples(obs)
+        if samples == 0:
+            costs = self.trials(self.exact_copy(obs), options, unfinished)
+        else:
+            seeds = self._rng.integers(2**63 - 1, size=samples)  # one set per decision: common random numbers
+            sampled = [
+                self.trials(ReferenceEnv.from_observation(obs, rng=np.random.default_rng(s)), options, unfinished)
+                for s in seeds
+            ]
+            costs = [np.mean([per_sample[i] for per_sample in sampled]) for i in range(len(options))]
+        return options, np.asarray(costs, dtype=float)
+
+    def exact_copy(self, obs: Observation) -> ReferenceEnv:
+        """The copy one rollout per candidate runs on: the nominal copy, exact without noise."""
+        return ReferenceEnv.from_observation(obs, obs.model.nominal())
 
     def trials(self, env: ReferenceEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
         """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in a copy
-        of ``env`` and the rule decides every later step."""
+        of ``env`` and srpt decides every later step."""
         costs = []
         for action in actions:
             trial = copy.deepcopy(env)  # a fresh copy of the state, its random draws included
@@ -192,13 +287,28 @@ class _ReferenceRollouts:
         return costs
 
 
-class Rollout(_ReferenceRollouts, schedulers.Rollout):
-    pass
+class NominalRollout(Rollout):
+    name = "rollout_nominal"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64):
+        super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
 
 
-class NominalRollout(_ReferenceRollouts, schedulers.NominalRollout):
-    pass
+class Lookahead(Rollout):
+    """srpt's first ``candidates`` tasks at srpt's sizes, each tried by rolling srpt out on the nominal copy; with
+    as many free robots as executable tasks, srpt's own choice."""
 
+    name = "lookahead"
 
-class Lookahead(_ReferenceRollouts, schedulers.Lookahead):
-    pass
+    def __init__(self, candidates: int = 3):
+        super().__init__(samples=0)
+        self.candidates_count = candidates
+
+    def act(self, obs: Observation) -> Assign:
+        ordered = self.rule.priority_order(obs)
+        k = self.rule.sizes(obs, ordered)
+        if obs.num_free >= len(ordered) or self.candidates_count == 1:
+            return Assign(int(ordered[0]), int(k[0]))
+        options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates_count], k, strict=False)]
+        costs = self.trials(self.exact_copy(obs), options, ~obs.group_done)
+        return options[int(np.argmin(costs))]

@@ -25,7 +25,11 @@ from mrta.observation import (
     checked_model,
     resolve_action,
 )
-from mrta.sim import CLOCK_RESOLUTION, DONE, EXECUTABLE, RUNNING, WAITING
+
+WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
+"""The task states, written here as the reference had them (a test checks them against the core's)."""
+CLOCK_RESOLUTION = 1e-12
+"""Relative resolution of the clock: two times closer than this fraction of the clock are one (checked likewise)."""
 
 
 class ReferenceEnv:

@@ -19,56 +19,30 @@ A decision costs up to ``candidates`` simulated episode remainders, in compiled 
 
 from __future__ import annotations
 
-import numpy as np
-
-from mrta.instance import Instance
-from mrta.schedulers.base import Scheduler
-from mrta.schedulers.priority import ShortestRemainingWork
-from mrta.sim import Assign, MRTAEnv, Observation
+from mrta.schedulers.rollout import Rollout
+from mrta.sim import Assign, Observation
 
 
-class Lookahead(Scheduler):
-    """Pilot method: the SRPT rule's best few actions, each tried by rolling the rule out on the nominal model."""
+class Lookahead(Rollout):
+    """Pilot method: the SRPT rule's best few actions, each tried by rolling the rule out on the nominal model.
+
+    A :class:`~mrta.schedulers.rollout.Rollout` on the nominal copy (``samples=0``) whose candidates are the
+    rule's first ``candidates`` tasks at the rule's own coalition sizes, and the rule's choice alone when every
+    executable task starts in this epoch whatever the order."""
 
     name = "lookahead"
-    rule_class = ShortestRemainingWork
-    """The base rule: it proposes the candidates, on the real observation, and completes each trial, on the
-    nominal copies."""
-    env_class = MRTAEnv
-    """What a copy of the state is (:meth:`~mrta.sim.MRTAEnv.from_observation`)."""
 
     def __init__(self, candidates: int = 3):
-        if candidates < 1:
+        if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 1:
             raise ValueError("candidates must be at least 1")
-        self.candidates = candidates
-        self.rule = self.rule_class()
-        self.pilot = self.rule_class()
-        self._nominal = None
+        super().__init__(samples=0)
+        self.width = candidates
 
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        self.rule.reset(instance, seed)
-        self.pilot.reset(instance, seed)
-        self._nominal = None
-
-    def _nominal_model(self, obs: Observation):
-        if self._nominal is None or self._nominal[0] is not obs.model:
-            self._nominal = (obs.model, obs.model.nominal())
-        return self._nominal[1]
-
-    def act(self, obs: Observation) -> Assign:
+    def candidates(self, obs: Observation) -> list[Assign]:
         ordered = self.rule.priority_order(obs)
         k = self.rule.sizes(obs, ordered)
-        if obs.num_free >= len(ordered) or self.candidates == 1:
+        if obs.num_free >= len(ordered) or self.width == 1:
             # Every executable task starts in this epoch whatever the order: nothing to choose between.
-            return Assign(int(ordered[0]), int(k[0]))
+            return [Assign(int(ordered[0]), int(k[0]))]
         # Fewer robots than tasks: which tasks start is the choice; each candidate keeps the rule's coalition.
-        options = [Assign(int(t), int(n)) for t, n in zip(ordered[: self.candidates], k, strict=False)]
-        env = self.env_class.from_observation(obs, self._nominal_model(obs))
-        costs = self.trials(env, options, ~obs.group_done)
-        return options[int(np.argmin(costs))]  # argmin keeps the first of equal costs: the rule's own
-
-    def trials(self, env: MRTAEnv, actions: list[Assign], unfinished: np.ndarray) -> list[float]:
-        """For each action, the sum of the completion times of the ``unfinished`` groups when it is taken in
-        ``env`` (a nominal copy of the state) and the rule decides every later step, in compiled code."""
-        pilot = self.pilot.compiled_rule()
-        return [float(row[unfinished].sum()) for row in env.rollouts(actions, pilot.rule, pilot.params)]
+        return [Assign(int(t), int(n)) for t, n in zip(ordered[: self.width], k, strict=False)]
