@@ -42,23 +42,34 @@ class Variant:
     """The search's sampled episodes per decision."""
 
     def run_at(self, scale: str) -> str:
-        """The run this variant reads at ``scale``: its own there, else the smallest scale's that the registry
-        has."""
+        """The run this variant reads at ``scale``: its own there, else the largest smaller scale's that the
+        registry has (the nearest in size below), else the smallest scale's."""
         own = self.run.format(scale=scale)
         if own in runs.RUNS:
             return own
-        trained = [s for s in runs.SCALES if self.run.format(scale=s) in runs.RUNS]
+        scales = {r.scale for r in runs.RUNS.values()}
+        trained = sorted((s for s in scales if self.run.format(scale=s) in runs.RUNS), key=parse_scale)
         if not trained:
             raise KeyError(f"{self.run!r}: no such run at any scale")
-        return self.run.format(scale=min(trained, key=parse_scale))
+        below = [s for s in trained if parse_scale(s) <= parse_scale(scale)]
+        return self.run.format(scale=below[-1] if below else trained[0])
 
 
 POLICIES: dict[str, tuple[str, str]] = {
     "dagger": ("dagger/{scale}-ppo", "the DAgger policy"),
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
+    **{
+        f"slim_own_seed{seed}": (
+            f"slim/{{scale}}-own-seed{seed}",
+            f"the DAgger policy after self-labeling, seed {seed}",
+        )
+        for seed in runs.TRAINING_SEEDS
+    },
 }
 """The learned policies of the comparison: each one's run and name."""
+SEED_POLICIES: tuple[str, ...] = ("slim_own", *(f"slim_own_seed{seed}" for seed in runs.TRAINING_SEEDS))
+"""One recipe's training seeds: 0 (the shipped run), then the registry's others."""
 SEARCHES: dict[str, tuple[int, int, str]] = {
     "": (0, 0, "greedy"),
     "_width_4": (4, 0, "searched: its 4 likeliest actions, each continued greedily"),
@@ -83,7 +94,7 @@ REFERENCES: tuple[str, ...] = ("srpt", SEARCH)
 """The classical methods beside the variants."""
 
 
-SLIM_RUNS: tuple[str, ...] = ("slim/5x5", "slim/5x5-own", "slim/5x5-search")
+SLIM_RUNS: tuple[str, ...] = tuple(name for name in runs.RUNS if name.startswith("slim/"))
 """The self-improvement runs whose training the comparison reports (probes included: their logs are shipped)."""
 
 
@@ -251,20 +262,50 @@ def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[s
 
 
 def start_validation(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = SLIM_RUNS) -> dict[str, float]:
-    """Each starting run's best weights scored as the runs of ``names`` validate (their config's validation set and
-    model): the score each run starts from."""
+    """Per run of ``names``, its start's best weights scored as the run validates (its config's validation set and
+    model): the score the run starts from."""
     from mrta.training.checkpoint import load_policy
     from mrta.training.loop import validate
 
     out: dict[str, float] = {}
+    scored: dict[tuple, float] = {}
     for name in names:
-        run = runs.run(name)
-        if run.after in out:
-            continue
-        config = run.config
-        validation = instance_set("validation", config.robots, config.groups, config.validation_instances)
-        out[run.after] = validate(load_policy(checkpoint_path(run.after, root))[0], config, validation)
+        config = runs.run(name).config
+        key = (runs.run(name).after, config.robots, config.groups, config.validation_instances)
+        if key not in scored:
+            validation = instance_set("validation", config.robots, config.groups, config.validation_instances)
+            scored[key] = validate(load_policy(checkpoint_path(key[0], root))[0], config, validation)
+        out[name] = scored[key]
     return out
+
+
+def seed_spread(table: Sequence[dict], column: str, policies: Sequence[str] = SEED_POLICIES) -> list[dict]:
+    """Per scale of a comparison ``table`` (:func:`noise_free_table` with ``column="gap"``, :func:`versus_srpt_table`
+    with ``"vs_srpt"``): the training seeds' ``column`` values of one recipe, their mean, its 95% CI over the seeds,
+    and the lowest and highest."""
+    out = []
+    for scale in dict.fromkeys(r["scale"] for r in table):
+        values = [r[column] for policy in policies for r in table if r["scale"] == scale and r["method"] == policy]
+        if len(values) == len(policies):
+            mean, half = mean_ci(values)
+            out.append({"scale": scale, "seeds": len(values), "mean": mean, "ci95": half, "lowest": min(values),
+                        "highest": max(values)})  # fmt: skip
+    return out
+
+
+def seed_spread_markdown(spreads: Mapping[str, Sequence[dict]], command: str) -> str:
+    """The :func:`seed_spread` of each measure (its name: its rows) as one table."""
+    header = ["measure", "scale", "seeds", "mean", "lowest", "highest"]
+    cells = [[what, r["scale"], r["seeds"], f"{100 * r['mean']:+.2f}% ± {100 * r['ci95']:.2f}",
+              f"{100 * r['lowest']:+.2f}%", f"{100 * r['highest']:+.2f}%"]
+             for what, spread in spreads.items() for r in spread]  # fmt: skip
+    note = (
+        f"The self-labeling recipe (`slim/5x5-own`) trained with three seeds ({', '.join(SEED_POLICIES)}), each "
+        "greedy: without noise its distance above the best known schedule, under the calibrated noise its paired "
+        "difference to srpt; the mean over the seeds ± its 95% CI (Student's t over three values), the lowest and "
+        "the highest."
+    )
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
 def training_markdown(table: Sequence[dict], start_validation: Mapping[str, float], command: str) -> str:
@@ -274,7 +315,7 @@ def training_markdown(table: Sequence[dict], start_validation: Mapping[str, floa
               "best validation", "vs its start"]  # fmt: skip
     cells = []
     for r in table:
-        start = start_validation.get(r["after"])
+        start = start_validation.get(r["run"])
         gain = "" if start is None else f"{100 * (r['best_validation'] / start - 1):+.2f}%"
         cells.append([r["run"], r["after"], r["phase"].replace("_", " "), r["iterations"], f"{r['hours']:.2f}",
                       f"{r['decisions']:,}", f"{r['decisions_per_second']:,.0f}", f"{r['best_validation']:.0f}",

@@ -10,10 +10,13 @@ def record(method: str, instance: int, value: float, seed: int = 0, scale: tuple
     return EpisodeRecord(method, *scale, instance, seed, value, value, 9, 1.0)
 
 
-def test_a_variant_is_a_policy_and_a_search_and_reads_the_smallest_trained_scale_elsewhere():
+def test_a_variant_is_a_policy_and_a_search_and_reads_the_nearest_smaller_trained_scale_elsewhere():
     best = si.variant("slim_own_best_of_16")
     assert (best.run, best.width, best.samples) == ("slim/{scale}-own", 1, 16)
-    assert best.run_at("3x3") == "slim/5x5-own" and si.variant("dagger").run_at("10x10") == "dagger/10x10-ppo"
+    assert best.run_at("3x3") == "slim/3x3-own" and si.variant("dagger").run_at("10x10") == "dagger/10x10-ppo"
+    assert best.run_at("4x4") == "slim/3x3-own" and best.run_at("20x20") == "slim/10x10-own"
+    assert si.variant("dagger").run_at("3x3") == "dagger/5x5-ppo"  # none smaller: the smallest
+    assert si.variant("slim_own_seed1").run_at("10x10") == "slim/5x5-own-seed1"
     with pytest.raises(KeyError, match="not a policy"):
         si.variant("dagger_best_of_3")
 
@@ -42,3 +45,22 @@ def test_the_training_table_reads_each_runs_log():
     rows = si.training_table(names=("slim/5x5-own",))
     assert rows[0]["after"] == "dagger/5x5-ppo" and rows[0]["iterations"] == 400 and rows[0]["decisions"] > 0
     assert rows[0]["best_validation"] <= rows[0]["first_validation"]
+
+
+def test_the_seeds_spread_is_over_the_recipes_seeds_at_each_scale():
+    table = [{"scale": "5x5", "method": m, "gap": g} for m, g in zip(si.SEED_POLICIES, (0.01, 0.02, 0.03), strict=True)]
+    table.append({"scale": "5x5", "method": "srpt", "gap": 0.5})
+    table.append({"scale": "3x3", "method": "slim_own", "gap": 0.1})  # one seed only there: no spread
+    (row,) = si.seed_spread(table, "gap")
+    assert (row["scale"], row["seeds"], row["lowest"], row["highest"]) == ("5x5", 3, 0.01, 0.03)
+    assert row["mean"] == pytest.approx(0.02) and row["ci95"] > 0
+
+
+def test_each_run_starts_from_its_starts_score_at_its_own_scale(monkeypatch):
+    scored = []
+    monkeypatch.setattr("mrta.training.checkpoint.load_policy", lambda path: (path, None))
+    monkeypatch.setattr("mrta.training.loop.validate", lambda policy, config, validation: scored.append(
+        (policy.name, config.robots)) or 10.0 * config.robots)  # fmt: skip
+    starts = si.start_validation(names=("slim/3x3-own", "slim/5x5-search", "slim/5x5-own", "slim/5x5-own-seed1"))
+    assert starts == {"slim/3x3-own": 30.0, "slim/5x5-search": 50.0, "slim/5x5-own": 50.0, "slim/5x5-own-seed1": 50.0}
+    assert scored == [("5x5-own.pt", 3), ("5x5-own.pt", 5), ("5x5-ppo.pt", 5)]  # one score per start and scale
