@@ -36,12 +36,10 @@ from dataclasses import dataclass, replace
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.special import ndtr, ndtri
 
 Release = Literal["robot", "coalition"]
 DEPOT = -1
 """Location of a robot before its first task."""
-_BELOW_ONE = float(np.nextafter(1.0, 0.0))
 
 
 TIME_LIMIT = 1e12
@@ -212,26 +210,23 @@ class ExecutionModel:
         return np.exp(s * rng.standard_normal(num_tasks) - 0.5 * s * s)
 
     def robot_times(self, mean: float, uniforms: np.ndarray) -> np.ndarray:
-        """Each robot's time: ``N(mean, noise_std)`` truncated below at ``min_time_fraction * mean``,
-        by inverse CDF of the given uniforms (one per robot)."""
-        if self.noise_std == 0.0:
-            return np.full(uniforms.shape, mean)
-        floor = self.min_time_fraction * mean
-        low = ndtr((floor - mean) / self.noise_std)
-        # A uniform just below 1 can round the argument to 1, where ndtri is infinite: stay below it.
-        times = mean + self.noise_std * ndtri(np.minimum(low + uniforms * (1.0 - low), _BELOW_ONE))
-        return np.maximum(times, floor)
+        """Each robot's time: ``N(mean, noise_std)`` truncated below at ``min_time_fraction * mean``, by inverse CDF
+        of the given uniforms (one per robot). The law is the simulator's own, written once
+        (:func:`mrta.core.noise.truncated_time`). A subclass may give another law; the simulator then reads it."""
+        from mrta.core.noise import robot_time
+
+        uniforms = np.asarray(uniforms, dtype=np.float64)
+        law = (robot_time(float(mean), float(u), self.noise_std, self.min_time_fraction) for u in uniforms.flat)
+        return np.fromiter(law, np.float64, uniforms.size).reshape(uniforms.shape)
 
     def time_given_elapsed(self, mean: float, elapsed: float, uniform: float) -> float:
         """A robot's work time under :meth:`robot_times`'s law with mean ``mean``, given that it has lasted
         ``elapsed`` already (its work has not ended): the same truncated normal, also truncated below at
         ``elapsed``, by inverse CDF of ``uniform``. Without noise, ``mean``."""
-        if self.noise_std == 0.0:
-            return mean
-        low_time = max(self.min_time_fraction * mean, elapsed)
-        low = float(ndtr((low_time - mean) / self.noise_std))
-        time = mean + self.noise_std * float(ndtri(min(low + uniform * (1.0 - low), _BELOW_ONE)))
-        return max(time, low_time)
+        from mrta.core.noise import time_given_elapsed
+
+        return float(time_given_elapsed(float(mean), float(elapsed), float(uniform), self.noise_std,
+                                        self.min_time_fraction))  # fmt: skip
 
 
 def model_to_dict(model: ExecutionModel) -> dict:

@@ -51,6 +51,18 @@ def test_robot_times_are_a_truncated_normal():
     assert np.median(wide) > 1000.0  # the mass below the floor is re-spread above it, not piled on it
 
 
+def test_the_noise_law_is_scipys_truncated_normal_and_the_elapsed_one_too():
+    from scipy.stats import truncnorm
+
+    model = ExecutionModel(noise_std=300.0, min_time_fraction=0.05)
+    u = np.linspace(0.0005, 0.9995, 101)
+    floor = (0.05 * 5000.0 - 5000.0) / 300.0
+    np.testing.assert_allclose(model.robot_times(5000.0, u), truncnorm.ppf(u, floor, np.inf, 5000.0, 300.0), rtol=1e-9)
+    elapsed = [model.time_given_elapsed(5000.0, 5200.0, x) for x in u]  # truncated at the time already worked
+    np.testing.assert_allclose(elapsed, truncnorm.ppf(u, 200.0 / 300.0, np.inf, 5000.0, 300.0), rtol=1e-9)
+    assert model.robot_times(5000.0, u.reshape(1, -1)).shape == (1, 101)
+
+
 def test_robot_times_are_monotone_in_the_uniform():
     model = ExecutionModel(noise_std=300.0)
     u = np.linspace(0.01, 0.99, 50)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mrta.core.noise import BELOW_ONE, ndtr, ndtri
+from mrta.core.noise import robot_time
 from mrta.core.state import (
     BAD_MEAN,
     BAD_NOMINAL,
@@ -39,8 +39,8 @@ from mrta.core.state import (
     UNFINISHED,
     State,
 )
+from mrta.execution import DEPOT
 
-DEPOT = -1
 CLOCK_RESOLUTION = 1e-12
 """Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
 
@@ -78,19 +78,13 @@ def copy_state(s, keep_log: bool):
 @njit(cache=True, inline="always")
 def robot_times(static, task: int, k: int, mean: float, out: np.ndarray) -> None:
     """Each of the ``k`` robots' times on ``task`` with mean ``mean``, into ``out[:k]``: the built-in noise law
-    computed (its truncation point once), or a custom law's table read."""
+    (:func:`mrta.core.noise.robot_time`), or a custom law's table read."""
     if static.noisy.shape[0] > 0:
         out[:k] = static.noisy[task, k - 1, :k]
         return
-    noise_std = static.params[NOISE_STD]
-    if noise_std == 0.0:
-        out[:k] = mean
-        return
-    floor = static.params[MIN_TIME_FRACTION] * mean
-    low = ndtr((floor - mean) / noise_std)
+    noise_std, fraction = static.params[NOISE_STD], static.params[MIN_TIME_FRACTION]
     for slot in range(k):
-        time = mean + noise_std * ndtri(min(low + static.uniforms[task, slot] * (1.0 - low), BELOW_ONE))
-        out[slot] = max(time, floor)
+        out[slot] = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
 
 
 @njit(cache=True, inline="always")

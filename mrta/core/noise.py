@@ -1,5 +1,6 @@
-"""The execution noise law, compiled: :meth:`~mrta.execution.ExecutionModel.robot_times` and
-:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` in the same operations, in the same order.
+"""The execution noise law, compiled and written once (:func:`truncated_time`): the simulator's core draws with
+it, and :meth:`~mrta.execution.ExecutionModel.robot_times` and
+:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` call it.
 
 ``ndtr`` and ``ndtri`` are SciPy's own C functions (``scipy.special.cython_special``), linked by name so that the
 compiled code caches on disk: the compiled times equal the reference's to the last bit (``tests/core``).
@@ -34,23 +35,28 @@ def ndtri(p: float) -> float:
     return _ndtri(p, 0)
 
 
+@njit(cache=True, inline="always")
+def truncated_time(mean: float, noise_std: float, low_time: float, uniform: float) -> float:
+    """The noise law, written once: ``N(mean, noise_std)`` truncated below at ``low_time``, by inverse CDF of
+    ``uniform``. A uniform just below 1 can round the quantile's argument to 1, where it is infinite: it stays
+    below."""
+    low = ndtr((low_time - mean) / noise_std)
+    time = mean + noise_std * ndtri(min(low + uniform * (1.0 - low), BELOW_ONE))
+    return max(time, low_time)
+
+
 @njit(cache=True)
 def robot_time(mean: float, uniform: float, noise_std: float, min_time_fraction: float) -> float:
-    """One robot's time: ``N(mean, noise_std)`` truncated below at ``min_time_fraction * mean``, by inverse CDF."""
+    """One robot's time with mean ``mean``: the law truncated at ``min_time_fraction * mean`` (``mean`` itself
+    without noise)."""
     if noise_std == 0.0:
         return mean
-    floor = min_time_fraction * mean
-    low = ndtr((floor - mean) / noise_std)
-    time = mean + noise_std * ndtri(min(low + uniform * (1.0 - low), BELOW_ONE))
-    return max(time, floor)
+    return truncated_time(mean, noise_std, min_time_fraction * mean, uniform)
 
 
 @njit(cache=True)
 def time_given_elapsed(mean: float, elapsed: float, uniform: float, noise_std: float, min_time_fraction: float):
-    """:func:`robot_time`'s law, given that the work has lasted ``elapsed`` already."""
+    """:func:`robot_time`'s law, given that the work has lasted ``elapsed`` already (truncated there too)."""
     if noise_std == 0.0:
         return mean
-    low_time = max(min_time_fraction * mean, elapsed)
-    low = ndtr((low_time - mean) / noise_std)
-    time = mean + noise_std * ndtri(min(low + uniform * (1.0 - low), BELOW_ONE))
-    return max(time, low_time)
+    return truncated_time(mean, noise_std, max(min_time_fraction * mean, elapsed), uniform)

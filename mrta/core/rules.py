@@ -2,7 +2,7 @@
 
 Each rule reads only what a scheduler may see: the state's observable fields (``clock``, ``count``,
 ``task_state``, ``task_start``, ``task_expected_end``, ``free``, ``location``), the instance's arrays and the
-nominal model (:class:`~mrta.core.state.RuleTables`), never the hidden congestion factors or the noise draws.
+nominal model (:class:`~mrta.core.tables.NominalTables`), never the hidden congestion factors or the noise draws.
 A rule runs on the simulator's own :class:`~mrta.core.state.State` (in compiled episodes and rollouts) or on
 the :class:`Seen` state of an :class:`~mrta.sim.Observation` (the Python schedulers of :mod:`mrta.schedulers`);
 the rules' documentation, and why each is what it is, lives with those schedulers.

@@ -83,19 +83,6 @@ class State(NamedTuple):
     log_end: np.ndarray
 
 
-class RuleTables(NamedTuple):
-    """What the classical rules read of the nominal model, per task (global ids)."""
-
-    times: np.ndarray
-    """``(num_tasks, num_robots)``: ``times[t, k - 1] = delta(d_t, k)``."""
-    solo: np.ndarray
-    """``delta(d_t, 1)``."""
-    tail: np.ndarray
-    """The longest path of ``solo`` times from the task to a sink of its group, the task included."""
-    solo_per_workload: np.ndarray
-    """``solo / workloads``: robot-time per unit of workload."""
-
-
 def empty_log() -> tuple[np.ndarray, ...]:
     """The five columns of a schedule log of capacity 0."""
     return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))

@@ -17,12 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta.core.state import EXECUTABLE
-from mrta.execution import ExecutionModel
+from mrta.execution import DEPOT, ExecutionModel
 from mrta.instance import Instance
 from mrta.observation import Assign, EpisodeResult, Observation
 from mrta.sim import MRTAEnv
-
-DEPOT = -1
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 
-from mrta.schedulers.base import Scheduler
+from mrta.schedulers.base import Oracle, Scheduler
+from mrta.schedulers.clairvoyant import ClairvoyantRollout
 from mrta.schedulers.gch import GreedyConstructive
 from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
@@ -27,7 +28,9 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""
 PAPER_SCHEDULERS: tuple[str, ...] = ("random", "gch", "mininterfere")
-"""The registry's entries that the paper defines (its Table I baselines); every other entry is ours."""
+"""The registry's entries that the paper defines (its Table I baselines); every other entry is ours. The
+:class:`ClairvoyantRollout`, an :class:`~mrta.schedulers.base.Oracle` handed the episode's own environment, is
+importable here but not registered: it schedules only where the harness attaches it."""
 
 
 def origin(name: str) -> str:
@@ -57,6 +60,8 @@ def make_scheduler(name: str) -> Scheduler:
 
 __all__ = [
     "PAPER_SCHEDULERS",
+    "ClairvoyantRollout",
+    "Oracle",
     "SCHEDULERS",
     "GreedyConstructive",
     "Lookahead",

@@ -15,8 +15,8 @@ from mrta.execution import ExecutionModel, USLDuration
 from mrta.generate import GeneratorConfig, generate_instance, instance_set
 from mrta.reference import rules as reference
 from mrta.reference.sim import ReferenceEnv, run_reference_episode
-from mrta.replication.experiments.headroom import ClairvoyantRollout
 from mrta.schedulers import Lookahead, Rollout, make_scheduler
+from mrta.schedulers.clairvoyant import ClairvoyantRollout
 from mrta.sim import MRTAEnv
 
 RULES = {

@@ -1,6 +1,7 @@
 """How much room there is over ``srpt`` under noise (ours): the rollout search given the episode's own future.
 
-A clairvoyant rollout is not a scheduler but an :class:`~mrta.schedulers.base.Oracle`, which the harness hands
+A clairvoyant rollout (:class:`~mrta.schedulers.clairvoyant.ClairvoyantRollout`) is not a scheduler but an
+:class:`~mrta.schedulers.base.Oracle`, which the harness hands
 the episode's environment: at each decision it forks the *real* environment, with its hidden
 congestion factors and every noise draw of the rest of the episode (:class:`~mrta.sim.MRTAEnv` draws them all at
 reset), scores the search's candidates (:meth:`~mrta.schedulers.rollout.Rollout.candidates`, every executable task
@@ -19,34 +20,9 @@ from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 from mrta.replication.methods import CLAIRVOYANT
-from mrta.schedulers.base import Oracle
-from mrta.schedulers.rollout import Rollout
-from mrta.sim import MRTAEnv, Observation
+from mrta.schedulers.clairvoyant import ClairvoyantRollout
 
 """The method label of the clairvoyant rollout's episode rows."""
-
-
-class ClairvoyantRollout(Rollout, Oracle):
-    """The rollout search (one rollout per candidate) on forks of the episode's own environment instead of the
-    nominal copy of its observation: exact under noise too, because it knows the future."""
-
-    name = CLAIRVOYANT
-
-    def __init__(self, tasks: int = 32, sizes: int = 3, budget: int = 64):
-        super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
-        self._env: MRTAEnv | None = None
-
-    def attach(self, env: MRTAEnv) -> None:
-        self._env = env
-
-    def reset(self, instance: Instance, seed: int | None = None) -> None:
-        super().reset(instance, seed)
-        self._env = None
-
-    def exact_copy(self, obs: Observation) -> MRTAEnv:
-        if self._env is None or self._env.instance is not obs.instance:
-            raise RuntimeError("the clairvoyant rollout decides only in an episode the harness attached it to")
-        return self._env.copy()
 
 
 def evaluate_clairvoyant(

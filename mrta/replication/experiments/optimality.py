@@ -60,7 +60,7 @@ def checkpoint_scale(scale: str, trained: Sequence[str] = tuple(scale_name(s) fo
 def methods_at(scale: str, checkpoints: Mapping[str, Mapping[tuple[int, int], Path]], methods: Sequence[str]) -> dict:
     """``methods`` as :func:`mrta.evaluate.evaluate` takes them at ``scale``: each learned one from its checkpoint
     (``checkpoints[method][scale]``, by :func:`checkpoint_scale`), the clairvoyant rollout as the oracle it is."""
-    from mrta.replication.experiments.headroom import ClairvoyantRollout
+    from mrta.schedulers.clairvoyant import ClairvoyantRollout
     from mrta.training.checkpoint import PolicySchedulerFactory
 
     out: dict = {}

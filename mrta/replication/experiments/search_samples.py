@@ -25,9 +25,9 @@ from mrta.evaluate import EpisodeRecord, evaluate, to_csv
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import instance_set
-from mrta.replication.experiments.headroom import ClairvoyantRollout
 from mrta.replication.methods import CLAIRVOYANT
 from mrta.schedulers import Rollout
+from mrta.schedulers.clairvoyant import ClairvoyantRollout
 from mrta.stats import mean_ci, read_episodes, relative_difference, summarize
 
 SAMPLES = (16, 64, 256)
