@@ -39,7 +39,7 @@ import numpy as np
 
 Release = Literal["robot", "coalition"]
 DEPOT = -1
-"""Location of a robot before its first task."""
+"""Location of a robot before its first task: no group (negative, as :func:`mrta.core.laws.travel` reads it)."""
 
 
 TIME_LIMIT = 1e12
@@ -192,15 +192,16 @@ class ExecutionModel:
         return check_duration(self.duration.mean_time(workload, k, congestion), workload, k)
 
     def transfer(self, origin: int, group: int) -> float:
-        """Travel time from location ``origin`` (a group, or :data:`DEPOT`) to a task of ``group``."""
-        if origin == group:
-            return 0.0
-        return self.depot_transfer_time if origin == DEPOT else self.transfer_time
+        """Travel time from location ``origin`` (a group, or :data:`DEPOT`) to a task of ``group``: the simulator's
+        rule, written once (:func:`mrta.core.laws.travel`)."""
+        return float(self.transfer_times(origin, group))
 
     def transfer_times(self, origins: np.ndarray, groups: np.ndarray) -> np.ndarray:
         """:meth:`transfer`, broadcast over arrays of origins and destination groups."""
-        away = np.where(origins == DEPOT, self.depot_transfer_time, self.transfer_time)
-        return np.where(origins == groups, 0.0, away)
+        from mrta.core.laws import travel
+
+        return travel(np.asarray(origins, dtype=np.int64), np.asarray(groups, dtype=np.int64), self.transfer_time,
+                      self.depot_transfer_time)  # fmt: skip
 
     def sample_congestion(self, rng: np.random.Generator, num_tasks: int) -> np.ndarray:
         """Hidden per-task congestion factors, lognormal with mean one."""
@@ -212,8 +213,8 @@ class ExecutionModel:
     def robot_times(self, mean: float, uniforms: np.ndarray) -> np.ndarray:
         """Each robot's time: ``N(mean, noise_std)`` truncated below at ``min_time_fraction * mean``, by inverse CDF
         of the given uniforms (one per robot). The law is the simulator's own, written once
-        (:func:`mrta.core.noise.truncated_time`). A subclass may give another law; the simulator then reads it."""
-        from mrta.core.noise import robot_time
+        (:func:`mrta.core.laws.truncated_time`). A subclass may give another law; the simulator then reads it."""
+        from mrta.core.laws import robot_time
 
         uniforms = np.asarray(uniforms, dtype=np.float64)
         law = (robot_time(float(mean), float(u), self.noise_std, self.min_time_fraction) for u in uniforms.flat)
@@ -223,7 +224,7 @@ class ExecutionModel:
         """A robot's work time under :meth:`robot_times`'s law with mean ``mean``, given that it has lasted
         ``elapsed`` already (its work has not ended): the same truncated normal, also truncated below at
         ``elapsed``, by inverse CDF of ``uniform``. Without noise, ``mean``."""
-        from mrta.core.noise import time_given_elapsed
+        from mrta.core.laws import time_given_elapsed
 
         return float(time_given_elapsed(float(mean), float(elapsed), float(uniform), self.noise_std,
                                         self.min_time_fraction))  # fmt: skip

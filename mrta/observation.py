@@ -10,9 +10,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mrta.core import build
+from mrta.core import build, rules
 from mrta.core.rules import Seen
-from mrta.core.state import DONE, EXECUTABLE, RUNNING, Static
+from mrta.core.state import DONE, EXECUTABLE, Static
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -120,17 +120,10 @@ class Observation:
     @cached_property
     def remaining_workload(self) -> np.ndarray:
         """The paper's ``w1``: the full workload before a task starts, 0 once done, and while it
-        runs the workload times the nominal fraction of its time still ahead (at least 0)."""
-        workload = self.instance.workloads
-        out = np.where(self.task_state == DONE, 0.0, workload)
-        running = self.task_state == RUNNING
-        if running.any():
-            span = self.task_expected_end[running] - self.task_start[running]
-            elapsed = self.time - self.task_start[running]
-            # A span that rounds to 0 (a tiny workload) is over at once: no 0/0.
-            fraction = np.divide(elapsed, span, out=np.ones_like(span), where=span > 0)
-            out[running] = workload[running] * np.clip(1.0 - fraction, 0.0, 1.0)
-        return out
+        runs the workload times the nominal fraction of its time still ahead (at least 0), as the
+        simulator's rules read it (:func:`mrta.core.rules.remaining_workload`)."""
+        return rules.remaining_workloads(self.task_state, self.instance.workloads, self.task_start,
+                                         self.task_expected_end, float(self.time))  # fmt: skip
 
     def task_features(self) -> np.ndarray:
         """The paper's node features ``x = (w1, w2, q)``, unscaled, shape ``(num_tasks, 3)``."""

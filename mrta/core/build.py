@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mrta.core.noise import time_given_elapsed
+from mrta.core.laws import time_given_elapsed
 from mrta.core.rules import Seen
 from mrta.core.state import (
     BAD_MEAN,

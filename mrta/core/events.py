@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mrta.core.noise import robot_time
+from mrta.core.laws import nearest_free, robot_time, travel
 from mrta.core.state import (
     BAD_MEAN,
     BAD_NOMINAL,
@@ -39,7 +39,6 @@ from mrta.core.state import (
     UNFINISHED,
     State,
 )
-from mrta.execution import DEPOT
 
 CLOCK_RESOLUTION = 1e-12
 """Relative resolution of the simulated clock: two times closer than this fraction of the clock are one."""
@@ -47,12 +46,8 @@ CLOCK_RESOLUTION = 1e-12
 
 @njit(cache=True, inline="always")
 def transfer(static, origin: int, group: int) -> float:
-    """Travel time from ``origin`` (a group, or the depot) to a task of ``group``."""
-    if origin == group:
-        return 0.0
-    if origin == DEPOT:
-        return static.params[DEPOT_TRANSFER_TIME]
-    return static.params[TRANSFER_TIME]
+    """Travel time from ``origin`` (a group, or the depot) to a task of ``group`` (:func:`mrta.core.laws.travel`)."""
+    return travel(origin, group, static.params[TRANSFER_TIME], static.params[DEPOT_TRANSFER_TIME])
 
 
 @njit(cache=True, inline="always")
@@ -78,7 +73,7 @@ def copy_state(s, keep_log: bool):
 @njit(cache=True, inline="always")
 def robot_times(static, task: int, k: int, mean: float, out: np.ndarray) -> None:
     """Each of the ``k`` robots' times on ``task`` with mean ``mean``, into ``out[:k]``: the built-in noise law
-    (:func:`mrta.core.noise.robot_time`), or a custom law's table read."""
+    (:func:`mrta.core.laws.robot_time`), or a custom law's table read."""
     if static.noisy.shape[0] > 0:
         out[:k] = static.noisy[task, k - 1, :k]
         return
@@ -108,13 +103,8 @@ def check_assignment(s, static, task: int, k: int, times: np.ndarray) -> int:
 
 @njit(cache=True, inline="always")
 def take_nearest_free(s, static, group: int) -> int:
-    """The free robot nearest to ``group`` (the lowest id among equals), now no longer free."""
-    best, best_travel = -1, 0.0
-    for robot in range(s.free.size):
-        if s.free[robot]:
-            travel = transfer(static, s.location[robot], group)
-            if best < 0 or travel < best_travel:
-                best, best_travel = robot, travel
+    """The free robot nearest to ``group`` (:func:`mrta.core.laws.nearest_free`), now no longer free."""
+    best = nearest_free(s.location, s.free, group, static.params[TRANSFER_TIME], static.params[DEPOT_TRANSFER_TIME])
     s.free[best] = False
     return best
 
@@ -131,22 +121,22 @@ def assign(s, static, task: int, k: int, times: np.ndarray) -> None:
     for slot in range(k):
         robot = take_nearest_free(s, static, group)
         work = times[slot]
-        travel = transfer(static, s.location[robot], group)
-        longest_transfer = max(longest_transfer, travel)
-        end = now + travel + work
+        away = transfer(static, s.location[robot], group)
+        longest_transfer = max(longest_transfer, away)
+        end = now + away + work
         s.event_end[robot] = end
         s.event_seq[robot] = s.count[SEQ]
         s.count[SEQ] += 1
         s.location[robot] = group
         s.robot_task[robot] = task
-        s.robot_work_start[robot] = now + travel
-        s.robot_end[robot] = now + travel + nominal
+        s.robot_work_start[robot] = now + away
+        s.robot_end[robot] = now + away + nominal
         if logging:
             row = s.count[LOG_LENGTH]
             s.log_robot[row] = robot
             s.log_task[row] = task
             s.log_start[row] = now
-            s.log_work_start[row] = now + travel
+            s.log_work_start[row] = now + away
             s.log_end[row] = end
             s.count[LOG_LENGTH] += 1
     s.count[NUM_FREE] -= k

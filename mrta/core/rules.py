@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from mrta.core.laws import travel
 from mrta.core.state import (
     DEPOT_TRANSFER_TIME,
     DONE,
@@ -49,20 +50,37 @@ def executable_tasks(s) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
+def remaining_workload(state: int, workload: float, start: float, expected_end: float, now: float) -> float:
+    """The paper's ``w1`` of one task, written once: its workload before it starts, 0 once done, and while it
+    runs its workload times the nominal share of its time still ahead (in ``[0, 1]``; a span that rounds to 0,
+    a tiny workload, is over at once)."""
+    if state == DONE:
+        return 0.0
+    if state != RUNNING:
+        return workload
+    span = expected_end - start
+    fraction = (now - start) / span if span > 0 else 1.0
+    return workload * min(max(1.0 - fraction, 0.0), 1.0)
+
+
+@njit(cache=True)
+def remaining_workloads(task_state, workloads, task_start, task_expected_end, now: float) -> np.ndarray:
+    """:func:`remaining_workload` of every task (what :attr:`mrta.observation.Observation.remaining_workload`
+    shows)."""
+    out = np.empty(workloads.size)
+    for t in range(workloads.size):
+        out[t] = remaining_workload(task_state[t], workloads[t], task_start[t], task_expected_end[t], now)
+    return out
+
+
+@njit(cache=True, inline="always")
 def group_remaining_work(s, static, tables) -> np.ndarray:
     """Per group, the robot-time still ahead at one robot's pace (the key of ``srpt``)."""
     now = s.clock[TIME]
     out = np.zeros(static.group_offsets.size - 1)
     for t in range(s.task_state.size):
-        state = s.task_state[t]
-        if state == DONE:
-            remaining = 0.0
-        else:
-            remaining = static.workloads[t]
-            if state == RUNNING:
-                span = s.task_expected_end[t] - s.task_start[t]
-                fraction = (now - s.task_start[t]) / span if span > 0 else 1.0
-                remaining = static.workloads[t] * min(max(1.0 - fraction, 0.0), 1.0)
+        remaining = remaining_workload(s.task_state[t], static.workloads[t], s.task_start[t], s.task_expected_end[t],
+                                       now)  # fmt: skip
         out[static.task_group[t]] += remaining * tables.solo_per_workload[t]
     return out
 
@@ -170,14 +188,13 @@ def gch(s, static, tables) -> tuple[int, int]:
             latest = max(latest, 0.0 if np.isnan(end) else end)
         partial[g] = latest
     best, best_increase, best_end = -1, 0.0, 0.0
+    depot = static.params[DEPOT_TRANSFER_TIME]
     for t in tasks:
         g = static.task_group[t]
         far = 0.0
         for robot in range(s.free.size):
             if s.free[robot]:
-                origin = s.location[robot]
-                if origin != g:
-                    far = max(far, static.params[DEPOT_TRANSFER_TIME] if origin == -1 else static.params[TRANSFER_TIME])
+                far = max(far, travel(s.location[robot], g, static.params[TRANSFER_TIME], depot))
         end = now + far + tables.times[t, free - 1]
         increase = max(0.0, end - partial[g])
         if best < 0 or increase < best_increase or (increase == best_increase and end < best_end):

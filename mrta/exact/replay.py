@@ -57,8 +57,21 @@ def assignments_of(instance: Instance, model: ExecutionModel, result: EpisodeRes
 
 
 def _nearest(free: list[tuple[int, int]], group: int, k: int, model: ExecutionModel) -> list[tuple[int, int]]:
-    """The ``k`` robots ``Assign`` takes for a task of ``group`` from ``free`` (``(robot, location)`` pairs)."""
-    return sorted(free, key=lambda rl: (model.transfer(rl[1], group), rl[0]))[:k]
+    """The ``k`` robots ``Assign`` takes for a task of ``group`` from ``free`` (``(robot, location)`` pairs), one
+    after another by the simulator's own rule (:func:`mrta.core.laws.nearest_free`)."""
+    from mrta.core.laws import nearest_free
+
+    size = 1 + max((robot for robot, _ in free), default=-1)
+    location = np.full(size, DEPOT, dtype=np.int64)
+    available = np.zeros(size, dtype=np.bool_)
+    for robot, where in free:
+        location[robot], available[robot] = where, True
+    taken = []
+    for _ in range(min(k, len(free))):
+        robot = int(nearest_free(location, available, group, model.transfer_time, model.depot_transfer_time))
+        available[robot] = False
+        taken.append((robot, int(location[robot])))
+    return taken
 
 
 def _order(free: list[tuple[int, int]], todo: list[Assignment], groups: np.ndarray, model: ExecutionModel,

@@ -1,6 +1,8 @@
-"""The execution noise law, compiled and written once (:func:`truncated_time`): the simulator's core draws with
-it, and :meth:`~mrta.execution.ExecutionModel.robot_times` and
-:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` call it.
+"""The execution model's laws, compiled and each written once: the noise law (:func:`truncated_time`), which the
+core draws with and :meth:`~mrta.execution.ExecutionModel.robot_times` and
+:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` call, and the travel rule (:func:`travel`), a ufunc
+that the core, the rules and :meth:`~mrta.execution.ExecutionModel.transfer` share, and the nearest free robot
+(:func:`nearest_free`), which the core and the CP-SAT schedules' replay share.
 
 ``ndtr`` and ``ndtri`` are SciPy's own C functions (``scipy.special.cython_special``), linked by name so that the
 compiled code caches on disk: the compiled times equal the reference's to the last bit (``tests/core``).
@@ -10,7 +12,7 @@ from __future__ import annotations
 
 import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, types
+from numba import njit, types, vectorize
 from numba.extending import get_cython_function_address
 
 _SPECIAL = "scipy.special.cython_special"
@@ -60,3 +62,28 @@ def time_given_elapsed(mean: float, elapsed: float, uniform: float, noise_std: f
     if noise_std == 0.0:
         return mean
     return truncated_time(mean, noise_std, max(min_time_fraction * mean, elapsed), uniform)
+
+
+@vectorize(["float64(int64, int64, float64, float64)"], cache=True)
+def travel(origin, group, transfer_time, depot_transfer_time):
+    """The travel rule, written once: from location ``origin`` to a task of ``group``, nothing within a group,
+    ``depot_transfer_time`` from the depot (the one location that is no group, :data:`mrta.execution.DEPOT`,
+    negative; this module reads only its sign, so that :mod:`mrta.execution` may import it), ``transfer_time``
+    between groups. A ufunc: scalars in compiled code, arrays broadcast in Python."""
+    if origin == group:
+        return 0.0
+    return depot_transfer_time if origin < 0 else transfer_time
+
+
+@njit(cache=True, inline="always")
+def nearest_free(location: np.ndarray, free: np.ndarray, group: int, transfer_time: float,
+                 depot_transfer_time: float) -> int:  # fmt: skip
+    """Which free robot a coalition for ``group`` takes next, written once: the nearest by :func:`travel`, the
+    lowest id among equals (``-1`` if none is free)."""
+    best, best_travel = -1, 0.0
+    for robot in range(free.size):
+        if free[robot]:
+            away = travel(location[robot], group, transfer_time, depot_transfer_time)
+            if best < 0 or away < best_travel:
+                best, best_travel = robot, away
+    return best
