@@ -25,38 +25,39 @@ FIGURE_FORMATS = ("png", "svg")
 """What :func:`save_figure` writes for a path without a suffix."""
 
 
+def group_colour(group: int):
+    """A task group's colour in the Gantt chart: the ten strong hues of ``tab20`` first, then their pale twins,
+    so that neighbouring groups never get the near-identical pair ``tab20`` puts side by side."""
+    cmap = plt.get_cmap("tab20")
+    return cmap((2 * group) % 20 + (group // 10) % 2)
+
+
 def gantt(schedule: Sequence[SchedulePart], num_robots: int, ax: Axes | None = None, title: str = "") -> Axes:
-    """Robots as rows; each part a bar coloured by task group, travel drawn hatched and pale."""
+    """Robots as rows; each part a bar coloured by task group, travel drawn hatched and pale; time in the model's
+    time units; a legend of the groups and of travel."""
     if ax is None:
         _, ax = plt.subplots(figsize=(10, 0.35 * num_robots + 1.5))
-    cmap = plt.get_cmap("tab20")
     groups = sorted({p.group for p in schedule})
+    travel = {"alpha": 0.3, "hatch": "//", "edgecolor": "grey", "linewidth": 0.3}
     for p in schedule:
-        colour = cmap(p.group % 20)
+        colour = group_colour(p.group)
         if p.work_start > p.transfer_start:
-            ax.barh(
-                p.robot,
-                p.work_start - p.transfer_start,
-                left=p.transfer_start,
-                height=0.8,
-                color=colour,
-                alpha=0.3,
-                hatch="//",
-                edgecolor="grey",
-                linewidth=0.3,
-            )
+            ax.barh(p.robot, p.work_start - p.transfer_start, left=p.transfer_start, height=0.8, color=colour,
+                    **travel)  # fmt: skip
         ax.barh(
             p.robot, p.end - p.work_start, left=p.work_start, height=0.8, color=colour, edgecolor="black", linewidth=0.3
         )
     ax.set_yticks(range(num_robots))
     ax.set_yticklabels([f"robot {r}" for r in range(num_robots)])
     ax.invert_yaxis()
-    ax.set_xlabel("time")
+    ax.set_xlabel("time (time units)")
     if title:
         ax.set_title(title)
-    if len(groups) <= 20:
-        handles = [Patch(color=cmap(g % 20), label=f"group {g}") for g in groups]
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
+    handles = [Patch(color=group_colour(g), label=f"group {g}") for g in groups[:20]]
+    if len(groups) > 20:
+        handles.append(Patch(color="white", label=f"... {len(groups) - 20} more groups"))
+    handles.append(Patch(facecolor="lightgrey", label="travel (hatched)", **travel))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize="small")
     return ax
 
 

@@ -80,11 +80,16 @@ def loss_landscapes(points, pairs: Sequence[tuple[str, str]], columns: int = 2) 
 
 
 def training_curves(
-    logs: dict, references: dict[str, dict[str, float]] | None = None, axes=None, columns: int = 4
+    logs: dict,
+    references: dict[str, dict[str, float]] | None = None,
+    axes=None,
+    columns: int = 4,
+    titles: dict[str, str] | None = None,
 ) -> list[Axes]:
-    """Per run (``name: read_log(checkpoint)``), a panel: training episodes' average completion (smoothed) and
-    greedy validation, with the reference methods' validation means in their colours; ``columns`` panels a row,
-    so that many runs stay readable at a page's width."""
+    """Per run (``name: read_log(checkpoint)``), a panel titled ``titles[name]`` (default: the name): training
+    episodes' average completion (smoothed) and greedy validation, with the reference methods' validation means in
+    their colours; ``columns`` panels a row, so that many runs stay readable at a page's width, and one legend for
+    all of them below the panels, where it covers no curve."""
     if axes is None:
         axes = panels(len(logs), columns, 4, 3.5)
     for ax, (scale, log) in zip(axes, logs.items(), strict=True):
@@ -102,12 +107,18 @@ def training_curves(
             ax.axvspan(0, imitation.max(), color="grey", alpha=0.15, label="imitation (cloning or DAgger)")
         for method, value in (references or {}).get(scale, {}).items():
             ax.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
-        ax.set_title(scale)
+        ax.set_title((titles or {}).get(scale, scale), fontsize="medium")
         ax.set_xlabel("iteration")
     for ax in axes[::columns]:
-        ax.set_ylabel("average group completion time")
-    axes[0].legend(fontsize="x-small")
-    axes[0].figure.tight_layout()
+        ax.set_ylabel("average group completion time\n(time units)")
+    shown: dict[str, object] = {}
+    for ax in axes:
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            shown.setdefault(text, handle)
+    figure = axes[0].figure
+    figure.tight_layout()
+    figure.legend(list(shown.values()), list(shown), loc="upper center", bbox_to_anchor=(0.5, 0.0),
+                  ncol=min(4, len(shown)), fontsize="small", frameon=False)  # fmt: skip
     return axes
 
 
@@ -143,8 +154,17 @@ def budget_curves(logs: dict, references: dict[str, dict[str, float]] | None = N
     return fig
 
 
-def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None) -> Axes:
-    """Mean average completion time against the number of groups, with 95% CI bands."""
+PAPER_FIGURE4 = (
+    "The paper gives no values for Figure 4, only its claim: the 20x20 policy stays ahead of the best "
+    "baseline at every size (reported.json); every curve here is ours."
+)
+"""What the paper says of Figure 4, written under the reproduced figure."""
+
+
+def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, str], ax: Axes | None = None,
+            paper_note: str = "") -> Axes:  # fmt: skip
+    """Mean average completion time against the number of groups, with 95% CI bands; ``paper_note`` under it (the
+    paper's own figure: :data:`PAPER_FIGURE4`)."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     groups = np.array([row["groups"] for row in summary])
@@ -156,8 +176,10 @@ def figure4(summary: Sequence[dict], methods: Sequence[str], labels: dict[str, s
         ax.plot(groups, mean, "o-", color=method_colour(method), label=labels.get(method, method))
         ax.fill_between(groups, mean - half, mean + half, color=method_colour(method), alpha=0.2)
     ax.set_xlabel("task groups (20 robots)")
-    ax.set_ylabel("average group completion time")
+    ax.set_ylabel("average group completion time (time units)")
     ax.legend()
+    if paper_note:
+        ax.annotate(paper_note, (0.0, -0.16), xycoords="axes fraction", fontsize="x-small", va="top", wrap=True)
     return ax
 
 
@@ -167,27 +189,38 @@ def gap_figure(
     labels: dict[str, str],
     ax: Axes | None = None,
     reference: str = "lower bound",
+    clip_factor: float = 1.6,
 ) -> Axes:
-    """Each method's noise-free average completion relative to ``reference`` (the lower bound, or the best known
-    schedule), per scale (mean, 95% CI), on a log axis: Random's 44x and the strong schedulers' 1.4x both stay
-    readable."""
+    """Each method's noise-free distance above ``reference`` (the lower bound, or the best known schedule) in %,
+    per scale (mean, 95% CI), on a linear axis scaled to the methods within ``clip_factor`` times the median
+    method's largest gap: a weak method's far taller bar (Random's thousands of %) is clipped at the top and its
+    value written on it, so that the few % between the strong methods stay readable."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4.5))
+        _, ax = plt.subplots(figsize=(8, 4.5))
     scales = [row["scale"] for row in table]
     present = [m for m in methods if any(f"{m}_gap" in row for row in table)]
     width = 0.8 / max(1, len(present))
+    largest = {m: max(100 * (row[f"{m}_gap"] + row[f"{m}_gap_ci95"]) for row in table if f"{m}_gap" in row)
+               for m in present}  # fmt: skip
+    top = clip_factor * float(np.median(list(largest.values()))) if largest else 1.0
+    top = max(top, 1.0)
     for i, method in enumerate(present):
-        x = [j + (i - (len(present) - 1) / 2) * width for j, row in enumerate(table) if f"{method}_gap" in row]
-        ratio = np.array([1 + row[f"{method}_gap"] for row in table if f"{method}_gap" in row])
-        half = [row[f"{method}_gap_ci95"] for row in table if f"{method}_gap" in row]
-        ax.bar(x, ratio - 1, bottom=1, width=width, yerr=half, color=method_colour(method),
+        here = [(j, row) for j, row in enumerate(table) if f"{method}_gap" in row]
+        x = np.array([j + (i - (len(present) - 1) / 2) * width for j, _ in here])
+        gap = np.array([100 * row[f"{method}_gap"] for _, row in here])
+        half = np.array([100 * row[f"{method}_gap_ci95"] for _, row in here])
+        shown = np.minimum(gap, top)
+        ax.bar(x, shown, width=width, yerr=np.where(gap > top, 0.0, half), color=method_colour(method),
                label=labels.get(method, method))  # fmt: skip
-    ax.set_yscale("log")
-    ax.axhline(1.0, color="k", lw=1, label=reference)
+        for xi, g in zip(x[gap > top], gap[gap > top], strict=True):
+            ax.text(xi, top, f"{g:.0f}%", rotation=90, ha="center", va="top", fontsize="x-small", color="white")
+    ax.set_ylim(0.0, top * 1.02)
     ax.set_xticks(range(len(scales)))
     ax.set_xticklabels(scales)
-    ax.set_ylabel(f"noise-free average completion / {reference} (log)")
-    ax.legend(fontsize="small", ncol=2)
+    ax.set_xlabel("scale (robots x task groups)")
+    ax.set_ylabel(f"above the {reference}, noise-free (%; bars past the top clipped, value written)")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize="small", ncol=2, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return ax
 
 

@@ -15,7 +15,7 @@ policy, and :func:`regret_test_sets` scores each policy's own decisions by the t
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
@@ -218,6 +218,15 @@ def training_curves(
             curves[name] = read_log(path)
             references[name] = levels[(scale, model)]
     return curves, references
+
+
+def curve_titles(curves: Mapping[str, object]) -> dict[str, str]:
+    """Each run of :func:`training_curves`, by name: its method's label and its scale (a panel's title)."""
+    out = {}
+    for name in curves:
+        run = runs.run(name)
+        out[name] = f"{label(run.method) if run.method else name}, {run.scale}"
+    return out
 
 
 def comparison(rows: Sequence[EpisodeRecord], setting: str, references: Sequence[str] = REFERENCES) -> list[dict]:
