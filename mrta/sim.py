@@ -203,6 +203,13 @@ class MRTAEnv:
             raise RuntimeError("the episode is not over")
         return EpisodeResult(self._state.group_completion.copy(), self.schedule, self.decisions)
 
+    def core_state(self) -> tuple[State, object]:
+        """The compiled core's arrays of the current state and of the episode's constants (its draws included):
+        the state itself, not a copy, for compiled code that searches from it (:mod:`mrta.exact.search`, the
+        bounds of :mod:`mrta.bounds`); copy the state (:meth:`copy`) before stepping it elsewhere."""
+        self._require_reset("core_state()")
+        return self._state, self._static
+
     def copy(self) -> MRTAEnv:
         """An independent copy of this environment mid-episode, its future draws included (the instance, model
         and tables, which no step changes, are shared); the copy records no schedule."""

@@ -120,3 +120,21 @@ def test_cpsat_below_unit_intervals_solves_the_event_driven_relaxation(interval)
 def test_cpsat_workers_out_of_range_are_named(workers):
     with pytest.raises(ValueError, match="cp-sat workers"):
         cpsat_bound(generate_instance(2, 2, 0), workers=workers)
+
+
+def test_the_dispatch_gives_every_bound_below_the_exact_optimum():
+    from mrta.bounds import METHODS, bound
+    from mrta.exact import solve
+
+    model = ExecutionModel(noise_std=0.0)
+    instance = generate_instance(2, 3, 5, GeneratorConfig(min_tasks=1, max_tasks=2))
+    optimum = solve(instance, model)
+    assert optimum.status == "optimal"
+    values = {method: bound(instance, model, method).value for method in METHODS}
+    assert set(values) == {"closed-form", "cp-sat", "colgen", "node"}
+    assert all(v <= optimum.objective * (1 + 1e-9) for v in values.values()), (values, optimum.objective)
+    assert values["closed-form"] == closed_form_bound(instance, model).value
+    with pytest.raises(ValueError, match="unknown bound 'lp'"):
+        bound(instance, model, "lp")
+    with pytest.raises(ValueError, match="periodic decisions"):
+        bound(instance, replace(model, decision_interval=0.0), "colgen")

@@ -221,13 +221,21 @@ def add_methods(sub) -> None:
 
 
 def _bound_one(job: tuple) -> list:
-    """The bounds of one instance file: the closed form, and CP-SAT's where asked (a job of :func:`bound`)."""
-    from mrta.bounds import closed_form_bound, cpsat_bound
+    """The bounds of one instance file: the closed form, CP-SAT's and the column generation's where asked (a job
+    of :func:`bound`, through :func:`mrta.bounds.bound`)."""
+    from mrta.bounds import bound
 
-    instance, model, time_limit, workers, deterministic = job
-    bounds = [closed_form_bound(instance, model)]
+    instance, model, time_limit, workers, deterministic, rounds = job
+    bounds = [bound(instance, model, "closed-form")]
     if time_limit > 0:
-        bounds.append(cpsat_bound(instance, model, time_limit, workers, deterministic=deterministic))
+        bounds.append(bound(instance, model, "cp-sat", time_limit=time_limit, workers=workers,
+                            deterministic=deterministic))  # fmt: skip
+    if rounds > 0:
+        import contextlib
+
+        # Event-driven decisions, or too long a horizon: the column generation does not apply, and is left out.
+        with contextlib.suppress(ValueError):
+            bounds.append(bound(instance, model, "colgen", rounds=rounds))
     return bounds
 
 
@@ -246,7 +254,8 @@ def bound(args: argparse.Namespace) -> int:
                 check_cpsat_size(instance)
             except ValueError as exc:
                 raise UsageError(f"--instance {path}: {exc}; --time-limit 0 gives the closed form alone") from None
-    jobs = [(instance, model, args.time_limit, args.workers, not args.wall_time) for instance in instances]
+    jobs = [(instance, model, args.time_limit, args.workers, not args.wall_time, args.colgen_rounds)
+            for instance in instances]  # fmt: skip
     # Locally one instance after another (CP-SAT's --workers are its parallelism); on Ray, every file at once.
     results = parallel_map(_bound_one, jobs, len(jobs) if backend_name() == "ray" else 1)
     print(f"{'method':<13}{'lower bound':>13}{'status':>12}{'relaxation':>12}{'seconds':>9}  instance")
@@ -276,6 +285,9 @@ def add_bound(sub) -> None:
         "default %(default)s)",
     )
     p.add_argument("--wall-time", action="store_true", help="read --time-limit as wall seconds (not reproducible)")
+    p.add_argument("--colgen-rounds", type=integer(0), default=300,
+                   help="pricing rounds of the column-generation bound, the tightest (0: none; default %(default)s; "
+                        "periodic decisions only)")  # fmt: skip
     p.add_argument(
         "--workers",
         type=integer(1, CPSAT_MAX_WORKERS),

@@ -1,8 +1,8 @@
 """Exact schedules of the noise-free problem in the simulator's own semantics, and hindsight bounds under noise
 (our addition to the paper): a branch and bound over the simulator's actions (:mod:`mrta.exact.search`), the
 solving protocol and the hindsight search (:mod:`mrta.exact.solve`), the benchmark files
-(:mod:`mrta.exact.protocol`), and a CP-SAT formulation beside them (:mod:`mrta.exact.model`, solved by
-:mod:`mrta.exact.cpsat`, its solutions replayed by :mod:`mrta.exact.replay`)."""
+(:mod:`mrta.exact.protocol`), and a CP-SAT formulation beside them (:mod:`mrta.exact.cpsat.model`, solved by
+:mod:`mrta.exact.cpsat.solve`, its solutions replayed by :mod:`mrta.exact.cpsat.replay`)."""
 
 from mrta.exact.search import SearchResult, branch_and_bound
 from mrta.exact.solve import ExactResult, Hindsight, SolverSettings, hindsight, play, solve

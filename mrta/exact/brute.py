@@ -144,10 +144,10 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES) -> tup
     states = List.empty_list(nbtypes.uint64[::1])
     values = List.empty_list(nbtypes.float64)
     chain = List.empty_list(nbtypes.int64)
-    state = env._state
+    state, static = env.core_state()
     total = float(np.nansum(state.group_completion))
     if state.count[UNFINISHED] > 0:
-        total += _best(state, env._static, heads, states, values, chain, limit)
+        total += _best(state, static, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 
 
@@ -187,7 +187,7 @@ def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
       :func:`mrta.exact.solve.hindsight` under noise), and each of ``bounds`` (``name: f(instance, model,
       episode) -> bound``).
     """
-    from mrta.exact.bound import lower_bound, tables
+    from mrta.bounds.node import lower_bound, tables
     from mrta.exact.search import branch_and_bound
     from mrta.exact.solve import SolverSettings, actions_of, hindsight, incumbents, play, solve
 
@@ -203,7 +203,8 @@ def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
                                nodes=max(1, full.nodes // 4))  # fmt: skip
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=episode)
-    root = lower_bound(env._state, env._static, tables(instance, env._static)) / instance.num_groups
+    state, static = env.core_state()
+    root = lower_bound(state, static, tables(instance, static)) / instance.num_groups
     quick = SolverSettings(nodes=max(1, full.nodes // 4), rollout=False)
     if model.noise_std > 0:
         protocol = hindsight(instance, model, episode, quick)
@@ -225,8 +226,8 @@ def check_case(index: int, bounds: dict[str, Callable] | None = None) -> dict:
 
 
 def colgen_bound(instance: Instance, model: ExecutionModel, episode: int) -> float:
-    """The column-generation bound of the case (:mod:`mrta.exact.colgen`); ``-inf`` where it does not apply."""
-    from mrta.exact.colgen import column_generation_bound
+    """The column-generation bound of the case (:mod:`mrta.bounds.colgen`); ``-inf`` where it does not apply."""
+    from mrta.bounds.colgen import column_generation_bound
 
     found = column_generation_bound(instance, model, episode)
     return -math.inf if found is None else found.bound

@@ -15,7 +15,7 @@ time), ``bound`` (the best lower bound), ``seconds`` (wall), ``nodes`` (searched
 schedule came from), ``incumbent`` (the best incumbent's value), ``closed_form``, ``actions`` (the best
 schedule as ``[task, robots]`` pairs in the order ``MRTAEnv`` takes them: :func:`mrta.exact.solve.play` replays
 them) and ``colgen`` (the column-generation bound at the root: ``bound``, ``master``, ``rounds``, ``converged``,
-``seconds``; :mod:`mrta.exact.colgen`).
+``seconds``; :mod:`mrta.bounds.colgen`).
 
 ``mrta exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version 4)
 the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
@@ -215,7 +215,7 @@ def colgen_set(
     noise-free, resuming ``out_dir/colgen_SCALE.json``: per instance ``upper`` (the best incumbent's average
     completion, a schedule's) and its ``source``, and the bound's ``bound``, ``master``, ``rounds``,
     ``converged`` and ``seconds``. Cheap beside the search, so it reaches scales the search cannot finish."""
-    from mrta.exact.colgen import column_generation_bound
+    from mrta.bounds.colgen import column_generation_bound
     from mrta.exact.solve import incumbents
 
     robots, groups = parse_scale(scale)

@@ -9,7 +9,7 @@ draws known in advance) gives the clairvoyant optimum of that episode: a lower b
 
 The search, with
 
-* **bounds** at every node (:func:`mrta.exact.bound.lower_bound`: critical paths from the state and the robots'
+* **bounds** at every node (:func:`mrta.bounds.node.lower_bound`: critical paths from the state and the robots'
   capacity over the best order of the groups);
 * **transpositions**: a state reached again with no smaller sum of finished groups' completions is not searched
   twice (two 64-bit hashes of what decides its futures, the robots in id order: :func:`state_key` says why that
@@ -33,9 +33,9 @@ from numba import njit
 from numba import types as nbtypes
 from numba.typed import Dict
 
+from mrta.bounds.node import lower_bound, tables
 from mrta.core.events import copy_state, step
 from mrta.core.state import EXECUTABLE, NUM_FREE, OK, TIME, UNFINISHED
-from mrta.exact.bound import lower_bound, tables
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -316,7 +316,7 @@ def branch_and_bound(
     started = time.perf_counter()
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
-    static, root = env._static, env._state
+    root, static = env.core_state()
     tb = tables(instance, static)
     n_groups = instance.num_groups
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])

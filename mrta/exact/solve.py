@@ -11,7 +11,7 @@ answer on every machine (the wall time is measured and written beside it). A sta
 
 The search starts from the best of the incumbents (the compiled rules' noise-free schedules and, unless turned
 off, the rollout search's), so its schedule is never worse than theirs; the bound is the largest of the search's,
-the column-generation bound's at the root (:mod:`mrta.exact.colgen`, with a budget of pricing rounds, not
+the column-generation bound's at the root (:mod:`mrta.bounds.colgen`, with a budget of pricing rounds, not
 seconds, so that it is the same on every machine) and :func:`mrta.bounds.closed_form_bound`.
 """
 
@@ -121,7 +121,7 @@ def incumbents(
 
 @dataclass(frozen=True)
 class RootBound:
-    """The column-generation bound of an instance or episode (:func:`mrta.exact.colgen.column_generation_bound`)."""
+    """The column-generation bound of an instance or episode (:func:`mrta.bounds.colgen.column_generation_bound`)."""
 
     bound: float
     master: float
@@ -133,7 +133,7 @@ class RootBound:
 def _search_from_incumbents(
     instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: Seed
 ) -> tuple[SearchResult, str, float, RootBound | None]:
-    from mrta.exact.colgen import column_generation_bound
+    from mrta.bounds.colgen import column_generation_bound
 
     found = incumbents(instance, model, settings.rollout, seed)
     name = min(found, key=lambda n: found[n].average_completion)

@@ -1,5 +1,5 @@
 """Compile the exact search (:mod:`mrta.exact.search`), depth first and best first, and the column-generation
-bound (:mod:`mrta.exact.colgen`) once (``python -m mrta.exact.warmup``), into the disk cache beside the core's."""
+bound (:mod:`mrta.bounds.colgen`) once (``python -m mrta.exact.warmup``), into the disk cache beside the core's."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import time
 
 def compile_search() -> float:
     """Run the searches and the bound once on a tiny instance; return the seconds it took."""
-    from mrta.exact.colgen import column_generation_bound
+    from mrta.bounds.colgen import column_generation_bound
     from mrta.exact.search import branch_and_bound
     from mrta.execution import ExecutionModel
     from mrta.warmup import tiny_instance

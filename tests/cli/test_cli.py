@@ -97,15 +97,15 @@ def test_methods_lists_every_scheduler_with_its_origin(capsys):
     assert any(line.startswith("gch") and "[paper]" in line for line in lines)
 
 
-def test_bound_prints_both_bounds_below_a_noise_free_run(tmp_path, capsys):
+def test_bound_prints_every_bound_below_a_noise_free_run(tmp_path, capsys):
     inst = tmp_path / "inst.json"
     main(["generate", "--robots", "2", "--groups", "2", "--seed", "3", "--out", str(inst)])
     capsys.readouterr()
-    assert main(["bound", "--instance", str(inst), "--time-limit", "0.2"]) == 0
+    assert main(["bound", "--instance", str(inst), "--time-limit", "0.2", "--colgen-rounds", "50"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.endswith(str(inst))]
-    assert [r[0] for r in rows] == ["closed-form", "cp-sat", "best"]
+    assert [r[0] for r in rows] == ["closed-form", "cp-sat", "colgen", "best"]
     assert rows[1][2] in ("optimal", "feasible", "bound")
-    assert float(rows[2][1]) == max(float(rows[0][1]), float(rows[1][1]))  # the larger proven bound, named
+    assert float(rows[3][1]) == max(float(r[1]) for r in rows[:3])  # the largest proven bound, named
     assert main(["run", "--instance", str(inst), "--method", "srpt", "--noise-std", "0"]) == 0
     run = float(next(line for line in capsys.readouterr().out.splitlines() if "average" in line).split()[-1])
     assert all(float(r[1]) <= run for r in rows)

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from mrta.bounds.colgen import column_generation_bound
 from mrta.evaluate import run_episode
 from mrta.exact.brute import sweep_case
-from mrta.exact.colgen import column_generation_bound
 from mrta.execution import ExecutionModel
 from mrta.generate import instance_set
 from mrta.schedulers import make_scheduler

@@ -13,13 +13,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mrta.bounds.node import lower_bound, tables
 from mrta.evaluate import episode_seed, run_episode
 from mrta.exact import branch_and_bound, hindsight, play, solve
-from mrta.exact.bound import lower_bound, tables
-from mrta.exact.cpsat import CpSatSettings, solve_cp_sat
-from mrta.exact.model import ticks_until
+from mrta.exact.cpsat.model import ticks_until
+from mrta.exact.cpsat.replay import assignments_of, replay
+from mrta.exact.cpsat.solve import CpSatSettings, solve_cp_sat
 from mrta.exact.protocol import HINDSIGHT_FORMAT, hindsight_set, load, result_of, settings_for, solve_set
-from mrta.exact.replay import assignments_of, replay
 from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance

@@ -221,7 +221,7 @@ def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> 
         for r in table
     ]  # fmt: skip
     note = (
-        "The column-generation bound without noise (ours, not in the paper; `mrta.exact.colgen`, `python -m "
+        "The column-generation bound without noise (ours, not in the paper; `mrta.bounds.colgen`, `python -m "
         "mrta.exact colgen SCALE`): one schedule per task group, at most `m` robots engaged at each decision tick, "
         "the least sum of completions, its LP solved by HiGHS and its columns priced exactly over a relaxation of "
         "each DAG; the Lagrangian bound of every round is proven. `incumbent to bound` is the best incumbent's (a "

@@ -169,7 +169,7 @@ class Relaxation:
         return out
 
 
-def _sorted_completion_bounds(relax: Relaxation, instance: Instance) -> np.ndarray:
+def sorted_completion_bounds(relax: Relaxation, instance: Instance) -> np.ndarray:
     """Lower bound on ``C_(j)``, the ``j``-th group completion in time order, for ``j = 1..n``."""
     engaged, work = relax.robot_time()
     m = instance.num_robots
@@ -183,7 +183,7 @@ def closed_form_bound(instance: Instance, model: ExecutionModel | None = None) -
     """The work and critical-path bound (module docstring); milliseconds to compute."""
     started = time.perf_counter()
     relax = Relaxation.of(instance, model if model is not None else ExecutionModel())
-    value = float(_sorted_completion_bounds(relax, instance).mean())
+    value = float(sorted_completion_bounds(relax, instance).mean())
     return Bound("closed-form", value, "closed-form", seconds=time.perf_counter() - started)
 
 
@@ -196,7 +196,7 @@ def check_cpsat_size(instance: Instance) -> None:
         )
 
 
-def _interruptible_solve(solver, cp) -> int:
+def interruptible_solve(solver, cp) -> int:
     """``solver.solve(cp)``, stopped at once by Ctrl-C. CP-SAT's own SIGINT handler would end the search and
     return its best bound as if the time limit had come (the command would go on and exit 0), and Python's
     handlers do not run while the main thread is inside the solver: so the solver runs in a thread, the main
@@ -308,7 +308,7 @@ def cpsat_bound(
         completion.append(c)
     # Redundant constraints, each lowered by the rounding of C_g down to an integer (a schedule's image has
     # C_g = floor of its real completion).
-    closed = float(_sorted_completion_bounds(relax, instance).sum())
+    closed = float(sorted_completion_bounds(relax, instance).sum())
     cp.add(sum(completion) >= math.floor(closed) - n_groups)
     for g in range(n_groups):
         for h in range(g + 1, n_groups):
@@ -324,7 +324,7 @@ def cpsat_bound(
     solver.parameters.num_workers = int(workers)
     solver.parameters.interleave_search = bool(interleave)
     solver.parameters.random_seed = seed
-    code = _interruptible_solve(solver, cp)
+    code = interruptible_solve(solver, cp)
     if code == cp_model.OPTIMAL:
         status: Status = "optimal"
     elif code == cp_model.FEASIBLE:

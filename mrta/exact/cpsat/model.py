@@ -19,7 +19,7 @@ The simulator with periodic decisions (``decision_interval = D > 0``), written a
 
 **What is relaxed.** ``Assign(task, k)`` takes the nearest free robots (same group, then the depot, then the
 rest, ties by lower id) in the order a tick's actions are taken; the model instead chooses any free robots. So its
-optimum is a lower bound on the simulator's; :mod:`mrta.exact.replay` turns a solution into actions, choosing the
+optimum is a lower bound on the simulator's; :mod:`mrta.exact.cpsat.replay` turns a solution into actions, choosing the
 order of each tick's assignments so that the nearest-robot rule takes robots from the same places, and a solution
 that replays to its own objective is a schedule of the simulator. That is how a value becomes an optimum, never by
 the model alone.

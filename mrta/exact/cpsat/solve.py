@@ -1,8 +1,8 @@
-"""The CP-SAT formulation of the noise-free problem (:mod:`mrta.exact.model`) solved, as a second, independent
+"""The CP-SAT formulation of the noise-free problem (:mod:`mrta.exact.cpsat.model`) solved, as a second, independent
 method beside the branch and bound of :mod:`mrta.exact.search`.
 
 CP-SAT with a fixed number of workers, interleaved, and a limit in deterministic seconds, so that a solve gives
-the same answer on every machine. Its solution becomes a schedule only through :func:`mrta.exact.replay.replay`;
+the same answer on every machine. Its solution becomes a schedule only through :func:`mrta.exact.cpsat.replay.replay`;
 its status is ``optimal`` only when CP-SAT proved it and the solution replayed to the same objective. The tests
 check it against brute force and against the branch and bound on tiny instances; on the 3x3 benchmark it proves
 much less than the search in far more time (``docs/exact.md``), which is why the protocol uses the search.
@@ -13,9 +13,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from mrta.bounds import Relaxation, _interruptible_solve, closed_form_bound
-from mrta.exact.model import SCALE, Durations, EpisodeModel, build_model
-from mrta.exact.replay import Assignment, assignments_of, replay
+from mrta.bounds.relaxation import Relaxation, closed_form_bound, interruptible_solve
+from mrta.exact.cpsat.model import SCALE, Durations, EpisodeModel, build_model
+from mrta.exact.cpsat.replay import Assignment, assignments_of, replay
 from mrta.exact.solve import Status, incumbents
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
@@ -141,7 +141,7 @@ def solve_cp_sat(
     _hint(em, best, model.decision_interval)
 
     solver = _solver(settings, log)
-    code = _interruptible_solve(solver, em.cp)
+    code = interruptible_solve(solver, em.cp)
     if code == cp_model.INFEASIBLE or code == cp_model.MODEL_INVALID:
         raise RuntimeError(f"the exact model answered {solver.status_name(code)}: the incumbent should be feasible")
     exact_bound = max(float(solver.best_objective_bound), 0.0) / SCALE / n_groups
@@ -172,14 +172,14 @@ def solve_cp_sat(
 def completion_cuts(instance: Instance, model: ExecutionModel) -> tuple[tuple[float, tuple[int, ...]], ...]:
     """Valid cuts on sums of group completions: the closed form's on all groups, and on every pair (the pair's
     own closed form: the two groups alone)."""
-    from mrta.bounds import _sorted_completion_bounds
+    from mrta.bounds.relaxation import sorted_completion_bounds
 
     relax = Relaxation.of(instance, model)
-    out = [(float(_sorted_completion_bounds(relax, instance).sum()), tuple(range(instance.num_groups)))]
+    out = [(float(sorted_completion_bounds(relax, instance).sum()), tuple(range(instance.num_groups)))]
     for g in range(instance.num_groups):
         for h in range(g + 1, instance.num_groups):
             pair = Instance(instance.num_robots, (instance.groups[g], instance.groups[h]))
-            out.append((float(_sorted_completion_bounds(Relaxation.of(pair, model), pair).sum()), (g, h)))
+            out.append((float(sorted_completion_bounds(Relaxation.of(pair, model), pair).sum()), (g, h)))
     return tuple(out)
 
 

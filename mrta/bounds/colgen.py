@@ -279,7 +279,7 @@ def column_generation_bound(
     started = time.perf_counter()
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
-    static = env._static
+    _, static = env.core_state()
     interval = float(static.params[DECISION_INTERVAL])
     if interval <= 0.0:
         return None
