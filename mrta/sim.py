@@ -36,17 +36,13 @@ import numpy as np
 from mrta.core import build, events, rollout, rules
 from mrta.core.events import CLOCK_RESOLUTION  # noqa: F401 (re-exported)
 from mrta.core.state import (
-    COST,
-    DECISIONS,
+    CLOCK,
+    COUNT,
     DONE,  # noqa: F401 (re-exported: the task states)
     EXECUTABLE,  # noqa: F401
     LOG_FULL,
-    LOG_LENGTH,
-    NUM_FREE,
     OK,
     RUNNING,  # noqa: F401
-    TIME,
-    UNFINISHED,
     WAITING,  # noqa: F401
     State,
     with_log_capacity,
@@ -109,8 +105,8 @@ class MRTAEnv:
         task, k = self._resolve(action)
         self._take(task, k)
         state = self._state
-        reward = -float(state.clock[COST])
-        state.clock[COST] = 0.0
+        reward = -float(state.clock[CLOCK.cost])
+        state.clock[CLOCK.cost] = 0.0
         info: dict[str, Any] = {"time": self.time}
         done = self.done
         if done:
@@ -122,8 +118,8 @@ class MRTAEnv:
         """One checked step of the core, the log grown first where it must hold ``k`` more parts."""
         state = self._state
         capacity = len(state.log_robot)
-        if self.record_schedule and state.count[LOG_LENGTH] + k > capacity:
-            self._state = state = with_log_capacity(state, max(2 * capacity, int(state.count[LOG_LENGTH]) + k))
+        if self.record_schedule and state.count[COUNT.log_length] + k > capacity:
+            self._state = state = with_log_capacity(state, max(2 * capacity, int(state.count[COUNT.log_length]) + k))
         status = events.step(state, self._static, task, k)
         if status != OK:
             build.raise_step_error(status, self.instance, self.model, self._congestion, self._uniforms, task, k)
@@ -141,7 +137,7 @@ class MRTAEnv:
                 self._take(task, k)  # grows the log, then takes the step the rule chose
             elif status != OK:
                 build.raise_step_error(status, self.instance, self.model, self._congestion, self._uniforms, task, k)
-        self._state.clock[COST] = 0.0
+        self._state.clock[CLOCK.cost] = 0.0
 
     def rollouts(self, actions: list[Assign], rule: int, rule_params: np.ndarray,
                  rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
@@ -170,25 +166,25 @@ class MRTAEnv:
     def time(self) -> float:
         """The simulated time."""
         self._require_reset("time")
-        return float(self._state.clock[TIME])
+        return float(self._state.clock[CLOCK.time])
 
     @property
     def decisions(self) -> int:
         """Decisions taken in this episode (in a copy: since the copy was made)."""
         self._require_reset("decisions")
-        return int(self._state.count[DECISIONS])
+        return int(self._state.count[COUNT.decisions])
 
     @property
     def done(self) -> bool:
         self._require_reset("done")
-        return bool(self._state.count[UNFINISHED] == 0)
+        return bool(self._state.count[COUNT.unfinished] == 0)
 
     @property
     def schedule(self) -> list[SchedulePart]:
         """Every robot's part so far, in the order the parts were assigned (empty unless ``record_schedule``)."""
         self._require_reset("schedule")
         state, parts = self._state, self._schedule
-        length = int(state.count[LOG_LENGTH])
+        length = int(state.count[COUNT.log_length])
         if len(parts) < length:
             groups = self.instance.task_group
             rows = zip(state.log_robot[len(parts):length].tolist(), state.log_task[len(parts):length].tolist(),
@@ -267,13 +263,15 @@ class MRTAEnv:
     # ---------------------------------------------------------------- actions
     def _resolve(self, action: Action) -> tuple[int, int]:
         state = self._state
-        return resolve_action(action, self.instance, state.task_state, int(state.count[NUM_FREE]), state.group_busy)
+        return resolve_action(
+            action, self.instance, state.task_state, int(state.count[COUNT.num_free]), state.group_busy
+        )
 
     def _observation(self) -> Observation:
         state = self._state
         free = np.flatnonzero(state.free)
         return Observation(
-            time=float(state.clock[TIME]),
+            time=float(state.clock[CLOCK.time]),
             instance=self.instance,
             model=self.model,
             task_state=state.task_state.copy(),

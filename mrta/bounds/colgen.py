@@ -43,7 +43,7 @@ from numba import njit
 from scipy.optimize import linprog
 
 from mrta.core.events import robot_times
-from mrta.core.state import COALITION_RELEASE, DECISION_INTERVAL, DEPOT_TRANSFER_TIME, TRANSFER_TIME
+from mrta.core.state import PARAM
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -280,14 +280,14 @@ def column_generation_bound(
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
     _, static = env.core_state()
-    interval = float(static.params[DECISION_INTERVAL])
+    interval = float(static.params[PARAM.decision_interval])
     if interval <= 0.0:
         return None
     if upper is None:
         upper = _srpt_value(instance, model, seed)
     m, n_groups = instance.num_robots, instance.num_groups
-    coalition = bool(static.params[COALITION_RELEASE] != 0.0)
-    depot, transfer = float(static.params[DEPOT_TRANSFER_TIME]), float(static.params[TRANSFER_TIME])
+    coalition = bool(static.params[PARAM.coalition_release] != 0.0)
+    depot, transfer = float(static.params[PARAM.depot_transfer_time]), float(static.params[PARAM.transfer_time])
     times, slowest = _task_times(static, m)
     slowest_min = slowest.min(axis=1)
     groups = [_Group(instance, g, slowest_min) for g in range(n_groups)]

@@ -19,7 +19,12 @@ import numpy as np
 from numba import njit
 
 from mrta.core.events import next_tick, robot_times, transfer
-from mrta.core.state import DECISION_INTERVAL, DONE, RUNNING, TIME
+from mrta.core.state import (
+    CLOCK,
+    DONE,
+    PARAM,
+    RUNNING,
+)
 from mrta.instance import Instance
 
 SUBSET_GROUPS = 12
@@ -53,7 +58,7 @@ def _tick(t: float, interval: float) -> float:
 @njit(cache=True)
 def _task_tables(static, has_successors: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = static.mean.shape[0]
-    interval = static.params[DECISION_INTERVAL]
+    interval = static.params[PARAM.decision_interval]
     fastest = np.full(n, np.inf)
     least_work = np.full(n, np.inf)
     least_time = np.full(n, np.inf)
@@ -102,8 +107,8 @@ def _task_end(s, u: int, now: float) -> float:
 @njit(cache=True)
 def lower_bound(s, static, tb) -> float:
     """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
-    now = s.clock[TIME]
-    interval = static.params[DECISION_INTERVAL]
+    now = s.clock[CLOCK.time]
+    interval = static.params[PARAM.decision_interval]
     groups = s.group_completion.size
     robots = s.location.size
     # Each robot's time until it can work in each group: until its part ends (engaged to the next tick) and its

@@ -5,29 +5,24 @@ from __future__ import annotations
 
 import contextlib
 import math
-import weakref
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from mrta.core.cache import memo
 from mrta.core.laws import time_given_elapsed
 from mrta.core.rules import Seen
 from mrta.core.state import (
     BAD_MEAN,
     BAD_NOMINAL,
     BAD_TIMES,
-    COALITION_RELEASE,
-    DECISION_INTERVAL,
-    DEPOT_TRANSFER_TIME,
+    CLOCK,
+    COUNT,
     DONE,
     EXECUTABLE,
     LOG_FULL,
-    MIN_TIME_FRACTION,
-    NOISE_STD,
-    NUM_EXECUTABLE,
-    NUM_FREE,
-    TRANSFER_TIME,
+    PARAM,
     State,
     Static,
     empty_log,
@@ -52,14 +47,11 @@ class Graph(NamedTuple):
     group_size: np.ndarray
 
 
-_GRAPH_OWNERS: dict[int, tuple[weakref.ref, Graph]] = {}
-
-
 def graph(instance: Instance) -> Graph:
-    """The instance's :class:`Graph`, computed once while the instance lives."""
-    entry = _GRAPH_OWNERS.get(id(instance))
-    if entry is not None and entry[0]() is instance:
-        return entry[1]
+    """The instance's :class:`Graph`, computed once while the instance lives (:func:`mrta.core.cache.memo`)."""
+    kept = memo(instance)
+    if "graph" in kept:
+        return kept["graph"]
     n = instance.num_tasks
     u, v = instance.edge_index
     order = np.argsort(u, kind="stable")  # successors of each task in the order the groups list them
@@ -75,8 +67,7 @@ def graph(instance: Instance) -> Graph:
         num_preds=np.bincount(v, minlength=n).astype(np.int64),
         group_size=np.diff(instance.group_offsets).astype(np.int64),
     )
-    key = id(instance)
-    _GRAPH_OWNERS[key] = (weakref.ref(instance, lambda _, key=key: _GRAPH_OWNERS.pop(key, None)), built)
+    kept["graph"] = built
     return built
 
 
@@ -86,14 +77,29 @@ def custom_noise_law(model: ExecutionModel) -> bool:
     return type(model).robot_times is not ExecutionModel.robot_times
 
 
+def clock_array(time: float = 0.0) -> np.ndarray:
+    """A ``State.clock`` at ``time``, no cost accrued (:class:`~mrta.core.state.ClockSlots`)."""
+    clock = np.zeros(len(CLOCK))
+    clock[CLOCK.time] = time
+    return clock
+
+
+def count_array(unfinished: int = 0, seq: int = 0, num_free: int = 0, num_executable: int = 0) -> np.ndarray:
+    """A ``State.count`` filled by slot name (:class:`~mrta.core.state.CountSlots`), no decisions or log yet."""
+    count = np.zeros(len(COUNT), dtype=np.int64)
+    count[COUNT.unfinished], count[COUNT.seq] = unfinished, seq
+    count[COUNT.num_free], count[COUNT.num_executable] = num_free, num_executable
+    return count
+
+
 def params(model: ExecutionModel) -> np.ndarray:
-    out = np.zeros(6)
-    out[NOISE_STD] = model.noise_std
-    out[MIN_TIME_FRACTION] = model.min_time_fraction
-    out[TRANSFER_TIME] = model.transfer_time
-    out[DEPOT_TRANSFER_TIME] = model.depot_transfer_time
-    out[DECISION_INTERVAL] = model.decision_interval
-    out[COALITION_RELEASE] = 1.0 if model.release == "coalition" else 0.0
+    out = np.zeros(len(PARAM))
+    out[PARAM.noise_std] = model.noise_std
+    out[PARAM.min_time_fraction] = model.min_time_fraction
+    out[PARAM.transfer_time] = model.transfer_time
+    out[PARAM.depot_transfer_time] = model.depot_transfer_time
+    out[PARAM.decision_interval] = model.decision_interval
+    out[PARAM.coalition_release] = 1.0 if model.release == "coalition" else 0.0
     return out
 
 
@@ -146,8 +152,8 @@ def initial_state(instance: Instance, log_capacity: int) -> State:
     task_state = np.where(g.num_preds == 0, EXECUTABLE, 0).astype(np.int8)
     log = empty_log() if log_capacity == 0 else _log(log_capacity)
     return State(
-        clock=np.zeros(2),
-        count=np.array([groups, 0, 0, m, int((task_state == EXECUTABLE).sum()), 0], dtype=np.int64),
+        clock=clock_array(),
+        count=count_array(groups, num_free=m, num_executable=int((task_state == EXECUTABLE).sum())),
         task_state=task_state,
         pending_preds=g.num_preds.copy(),
         robots_on_task=np.zeros(n, dtype=np.int64),
@@ -228,10 +234,8 @@ def state_from_observation(obs, model: ExecutionModel, running_uniforms: np.ndar
     unfinished = int((~obs.group_done).sum())
     log = empty_log()
     return State(
-        clock=np.array([now, 0.0]),
-        count=np.array(
-            [unfinished, len(working), 0, int(free.sum()), int((task_state == EXECUTABLE).sum()), 0], dtype=np.int64
-        ),  # fmt: skip
+        clock=clock_array(now),
+        count=count_array(unfinished, len(working), int(free.sum()), int((task_state == EXECUTABLE).sum())),
         task_state=task_state,
         pending_preds=pending,
         robots_on_task=obs.robots_on_task.astype(np.int64),
@@ -273,25 +277,19 @@ def raise_step_error(status: int, instance: Instance, model: ExecutionModel, con
     raise RuntimeError(f"task {task} with {k} robots: the core stopped with status {status}")
 
 
-_RULE_STATICS: dict[int, tuple[weakref.ref, dict]] = {}
-
-
 def rule_static(instance: Instance, model: ExecutionModel) -> Static:
     """The :class:`Static` the rules read when they decide on an observation: the instance's arrays and the
-    model's numbers (its duration tables the nominal ones; no noise draws), kept per instance and model."""
-    entry = _RULE_STATICS.get(id(instance))
-    if entry is None or entry[0]() is not instance:
-        key = id(instance)
-        entry = (weakref.ref(instance, lambda _, key=key: _RULE_STATICS.pop(key, None)), {})
-        _RULE_STATICS[key] = entry
+    model's numbers (its duration tables the nominal ones; no noise draws), kept per instance and model
+    (:func:`mrta.core.cache.memo`)."""
+    per_model = memo(instance).setdefault("rule_static", {})
     try:
-        return entry[1][model]
+        return per_model[model]
     except (KeyError, TypeError):  # not yet made, or a model with an unhashable law
         g, nominal = graph(instance), nominal_tables(instance, model.duration).times
         made = Static(g.successors_ptr, g.successors, g.task_group, g.group_offsets, g.workloads, nominal, nominal,
                       np.zeros((0, 0)), np.zeros((0, 0, 0)), params(model))  # fmt: skip
         with contextlib.suppress(TypeError):
-            entry[1][model] = made
+            per_model[model] = made
         return made
 
 
@@ -302,8 +300,6 @@ def seen(obs) -> Seen:
     free[obs.free_robots] = True
     location = np.full(m, DEPOT, dtype=np.int64)
     location[obs.free_robots] = obs.free_robot_location
-    count = np.zeros(6, dtype=np.int64)
-    count[NUM_FREE] = len(obs.free_robots)
-    count[NUM_EXECUTABLE] = len(obs.executable)
-    return Seen(np.array([float(obs.time), 0.0]), count, obs.task_state, obs.task_start, obs.task_expected_end,
-                free, location)  # fmt: skip
+    count = count_array(num_free=len(obs.free_robots), num_executable=len(obs.executable))
+    return Seen(clock_array(float(obs.time)), count, obs.task_state, obs.task_start, obs.task_expected_end, free,
+                location)  # fmt: skip

@@ -18,25 +18,14 @@ from mrta.core.state import (
     BAD_MEAN,
     BAD_NOMINAL,
     BAD_TIMES,
-    COALITION_RELEASE,
-    COST,
-    DECISION_INTERVAL,
-    DECISIONS,
-    DEPOT_TRANSFER_TIME,
+    CLOCK,
+    COUNT,
     DONE,
     EXECUTABLE,
     LOG_FULL,
-    LOG_LENGTH,
-    MIN_TIME_FRACTION,
-    NOISE_STD,
-    NUM_EXECUTABLE,
-    NUM_FREE,
     OK,
+    PARAM,
     RUNNING,
-    SEQ,
-    TIME,
-    TRANSFER_TIME,
-    UNFINISHED,
     State,
 )
 
@@ -47,7 +36,7 @@ CLOCK_RESOLUTION = 1e-12
 @njit(cache=True, inline="always")
 def transfer(static, origin: int, group: int) -> float:
     """Travel time from ``origin`` (a group, or the depot) to a task of ``group`` (:func:`mrta.core.laws.travel`)."""
-    return travel(origin, group, static.params[TRANSFER_TIME], static.params[DEPOT_TRANSFER_TIME])
+    return travel(origin, group, static.params[PARAM.transfer_time], static.params[PARAM.depot_transfer_time])
 
 
 @njit(cache=True, inline="always")
@@ -60,7 +49,7 @@ def copy_state(s, keep_log: bool):
                s.log_end[:0].copy())  # fmt: skip
     count = s.count.copy()
     if not keep_log:
-        count[LOG_LENGTH] = 0
+        count[COUNT.log_length] = 0
     return State(
         s.clock.copy(), count, s.task_state.copy(), s.pending_preds.copy(), s.robots_on_task.copy(),
         s.parts_left.copy(), s.task_start.copy(), s.task_expected_end.copy(), s.group_busy.copy(),
@@ -77,7 +66,7 @@ def robot_times(static, task: int, k: int, mean: float, out: np.ndarray) -> None
     if static.noisy.shape[0] > 0:
         out[:k] = static.noisy[task, k - 1, :k]
         return
-    noise_std, fraction = static.params[NOISE_STD], static.params[MIN_TIME_FRACTION]
+    noise_std, fraction = static.params[PARAM.noise_std], static.params[PARAM.min_time_fraction]
     for slot in range(k):
         out[slot] = robot_time(mean, static.uniforms[task, slot], noise_std, fraction)
 
@@ -96,7 +85,7 @@ def check_assignment(s, static, task: int, k: int, times: np.ndarray) -> int:
     nominal = static.nominal[task, k - 1]
     if not 0.0 < nominal < math.inf:
         return BAD_NOMINAL
-    if s.log_robot.shape[0] > 0 and s.count[LOG_LENGTH] + k > s.log_robot.shape[0]:
+    if s.log_robot.shape[0] > 0 and s.count[COUNT.log_length] + k > s.log_robot.shape[0]:
         return LOG_FULL
     return OK
 
@@ -104,7 +93,9 @@ def check_assignment(s, static, task: int, k: int, times: np.ndarray) -> int:
 @njit(cache=True, inline="always")
 def take_nearest_free(s, static, group: int) -> int:
     """The free robot nearest to ``group`` (:func:`mrta.core.laws.nearest_free`), now no longer free."""
-    best = nearest_free(s.location, s.free, group, static.params[TRANSFER_TIME], static.params[DEPOT_TRANSFER_TIME])
+    best = nearest_free(
+        s.location, s.free, group, static.params[PARAM.transfer_time], static.params[PARAM.depot_transfer_time]
+    )
     s.free[best] = False
     return best
 
@@ -113,7 +104,7 @@ def take_nearest_free(s, static, group: int) -> int:
 def assign(s, static, task: int, k: int, times: np.ndarray) -> None:
     """Start ``task`` with ``k`` free robots (checked by :func:`check_assignment`, which gave their ``times``):
     robots at the task's group first, then the rest by transfer time, ties by id."""
-    now = s.clock[TIME]
+    now = s.clock[CLOCK.time]
     group = static.task_group[task]
     nominal = static.nominal[task, k - 1]
     longest_transfer = 0.0
@@ -125,23 +116,23 @@ def assign(s, static, task: int, k: int, times: np.ndarray) -> None:
         longest_transfer = max(longest_transfer, away)
         end = now + away + work
         s.event_end[robot] = end
-        s.event_seq[robot] = s.count[SEQ]
-        s.count[SEQ] += 1
+        s.event_seq[robot] = s.count[COUNT.seq]
+        s.count[COUNT.seq] += 1
         s.location[robot] = group
         s.robot_task[robot] = task
         s.robot_work_start[robot] = now + away
         s.robot_end[robot] = now + away + nominal
         if logging:
-            row = s.count[LOG_LENGTH]
+            row = s.count[COUNT.log_length]
             s.log_robot[row] = robot
             s.log_task[row] = task
             s.log_start[row] = now
             s.log_work_start[row] = now + away
             s.log_end[row] = end
-            s.count[LOG_LENGTH] += 1
-    s.count[NUM_FREE] -= k
+            s.count[COUNT.log_length] += 1
+    s.count[COUNT.num_free] -= k
     s.task_state[task] = RUNNING
-    s.count[NUM_EXECUTABLE] -= 1
+    s.count[COUNT.num_executable] -= 1
     s.robots_on_task[task] = k
     s.parts_left[task] = k
     s.group_busy[group] += k
@@ -152,7 +143,7 @@ def assign(s, static, task: int, k: int, times: np.ndarray) -> None:
 @njit(cache=True, inline="always")
 def release(s, robot: int, task: int, group: int) -> None:
     s.free[robot] = True
-    s.count[NUM_FREE] += 1
+    s.count[COUNT.num_free] += 1
     s.robot_task[robot] = -1
     s.robot_work_start[robot] = math.nan
     s.robots_on_task[task] -= 1
@@ -166,7 +157,7 @@ def finish_part(s, static, robot: int, task: int) -> None:
     s.parts_left[task] -= 1
     s.robot_end[robot] = math.nan
     s.event_end[robot] = math.inf
-    coalition_release = static.params[COALITION_RELEASE] != 0.0
+    coalition_release = static.params[PARAM.coalition_release] != 0.0
     if not coalition_release:
         release(s, robot, task, group)
     if s.parts_left[task] > 0:
@@ -176,17 +167,17 @@ def finish_part(s, static, robot: int, task: int) -> None:
             if s.robot_task[other] == task:
                 release(s, other, task, group)
     s.task_state[task] = DONE
-    s.task_expected_end[task] = s.clock[TIME]
+    s.task_expected_end[task] = s.clock[CLOCK.time]
     for i in range(static.successors_ptr[task], static.successors_ptr[task + 1]):
         succ = static.successors[i]
         s.pending_preds[succ] -= 1
         if s.pending_preds[succ] == 0:
             s.task_state[succ] = EXECUTABLE
-            s.count[NUM_EXECUTABLE] += 1
+            s.count[COUNT.num_executable] += 1
     s.group_tasks_left[group] -= 1
     if s.group_tasks_left[group] == 0:
-        s.group_completion[group] = s.clock[TIME]
-        s.count[UNFINISHED] -= 1
+        s.group_completion[group] = s.clock[CLOCK.time]
+        s.count[COUNT.unfinished] -= 1
 
 
 @njit(cache=True, inline="always")
@@ -200,8 +191,8 @@ def next_tick(now: float, interval: float) -> float:
 
 @njit(cache=True, inline="always")
 def move_clock(s, t: float) -> None:
-    s.clock[COST] += (t - s.clock[TIME]) * s.count[UNFINISHED]
-    s.clock[TIME] = t
+    s.clock[CLOCK.cost] += (t - s.clock[CLOCK.time]) * s.count[COUNT.unfinished]
+    s.clock[CLOCK.time] = t
 
 
 @njit(cache=True, inline="always")
@@ -209,13 +200,13 @@ def advance_to_decision(s, static) -> None:
     """Apply events until a robot is free while a task is executable (at a decision tick, when the decision
     interval is positive), or the episode ends. Simultaneous part ends are applied in the order they were
     scheduled."""
-    interval = static.params[DECISION_INTERVAL]
-    while s.count[UNFINISHED] > 0:
+    interval = static.params[PARAM.decision_interval]
+    while s.count[COUNT.unfinished] > 0:
         t = np.min(s.event_end)
-        if s.count[NUM_FREE] > 0 and s.count[NUM_EXECUTABLE] > 0:
+        if s.count[COUNT.num_free] > 0 and s.count[COUNT.num_executable] > 0:
             if interval == 0.0:
                 return
-            tick = next_tick(s.clock[TIME], interval)
+            tick = next_tick(s.clock[CLOCK.time], interval)
             if t > tick:  # no event before the tick (none at all: t is inf)
                 move_clock(s, tick)
                 return
@@ -241,6 +232,6 @@ def step(s, static, task: int, k: int) -> int:
     if status != OK:
         return status
     assign(s, static, task, k, times)
-    s.count[DECISIONS] += 1
+    s.count[COUNT.decisions] += 1
     advance_to_decision(s, static)
     return OK

@@ -13,7 +13,7 @@ from numba import njit
 
 from mrta.core.events import copy_state, step
 from mrta.core.rules import decide
-from mrta.core.state import LOG_FULL, OK, UNFINISHED
+from mrta.core.state import COUNT, LOG_FULL, OK
 
 
 @njit(cache=True)
@@ -21,7 +21,7 @@ def run_rule(s, static, tables, rule: int, rule_params: np.ndarray, rng) -> tupl
     """Let ``rule`` decide every step of ``s`` until the episode ends. Returns ``(status, task, robots)``: ``OK``,
     or the status of the step that could not be taken and the action it would have taken (a ``LOG_FULL`` step is
     taken again once the log has room)."""
-    while s.count[UNFINISHED] > 0:
+    while s.count[COUNT.unfinished] > 0:
         task, k = decide(rule, s, static, tables, rule_params, rng)
         status = step(s, static, task, k)
         if status != OK:

@@ -17,13 +17,12 @@ from numba import njit
 
 from mrta.core.laws import travel
 from mrta.core.state import (
-    DEPOT_TRANSFER_TIME,
+    CLOCK,
+    COUNT,
     DONE,
     EXECUTABLE,
-    NUM_FREE,
+    PARAM,
     RUNNING,
-    TIME,
-    TRANSFER_TIME,
 )
 
 RANDOM, GCH, MININTERFERE, SRPT, CPATH = range(5)
@@ -76,7 +75,7 @@ def remaining_workloads(task_state, workloads, task_start, task_expected_end, no
 @njit(cache=True, inline="always")
 def group_remaining_work(s, static, tables) -> np.ndarray:
     """Per group, the robot-time still ahead at one robot's pace (the key of ``srpt``)."""
-    now = s.clock[TIME]
+    now = s.clock[CLOCK.time]
     out = np.zeros(static.group_offsets.size - 1)
     for t in range(s.task_state.size):
         remaining = remaining_workload(s.task_state[t], static.workloads[t], s.task_start[t], s.task_expected_end[t],
@@ -88,7 +87,7 @@ def group_remaining_work(s, static, tables) -> np.ndarray:
 @njit(cache=True, inline="always")
 def group_critical_path(s, static, tables) -> np.ndarray:
     """Per group, its remaining critical path (the key of ``cpath``)."""
-    now = s.clock[TIME]
+    now = s.clock[CLOCK.time]
     groups = static.group_offsets.size - 1
     out = np.zeros(groups)
     for g in range(groups):
@@ -116,7 +115,7 @@ def priority_order(s, static, tables, group_key: np.ndarray, locality_weight: fl
     for robot in range(s.free.size):
         if s.free[robot]:
             here[s.location[robot]] = True
-    bonus = locality_weight * static.params[TRANSFER_TIME]
+    bonus = locality_weight * static.params[PARAM.transfer_time]
     score = np.empty(tasks.size)
     for i in range(tasks.size):
         g = static.task_group[tasks[i]]
@@ -156,7 +155,7 @@ def coalition_sizes(ordered: np.ndarray, free: int, tables, min_marginal_speedup
 def priority_rule(s, static, tables, critical_path: bool, rule_params: np.ndarray) -> tuple[int, int]:
     key = group_critical_path(s, static, tables) if critical_path else group_remaining_work(s, static, tables)
     ordered = priority_order(s, static, tables, key, rule_params[LOCALITY_WEIGHT])
-    k = coalition_sizes(ordered, s.count[NUM_FREE], tables, rule_params[MIN_MARGINAL_SPEEDUP])
+    k = coalition_sizes(ordered, s.count[COUNT.num_free], tables, rule_params[MIN_MARGINAL_SPEEDUP])
     return ordered[0], k[0]
 
 
@@ -169,7 +168,7 @@ def mininterfere(s, static) -> tuple[int, int]:
             count += 1
             if best < 0 or static.workloads[t] > static.workloads[best]:
                 best = t
-    free = s.count[NUM_FREE]
+    free = s.count[COUNT.num_free]
     return best, -(-free // count)
 
 
@@ -177,8 +176,8 @@ def mininterfere(s, static) -> tuple[int, int]:
 def gch(s, static, tables) -> tuple[int, int]:
     """All free robots to the executable task whose expected end raises its group's partial completion least."""
     tasks = executable_tasks(s)
-    free = s.count[NUM_FREE]
-    now = s.clock[TIME]
+    free = s.count[COUNT.num_free]
+    now = s.clock[CLOCK.time]
     groups = static.group_offsets.size - 1
     partial = np.empty(groups)
     for g in range(groups):
@@ -188,13 +187,13 @@ def gch(s, static, tables) -> tuple[int, int]:
             latest = max(latest, 0.0 if np.isnan(end) else end)
         partial[g] = latest
     best, best_increase, best_end = -1, 0.0, 0.0
-    depot = static.params[DEPOT_TRANSFER_TIME]
+    depot = static.params[PARAM.depot_transfer_time]
     for t in tasks:
         g = static.task_group[t]
         far = 0.0
         for robot in range(s.free.size):
             if s.free[robot]:
-                far = max(far, travel(s.location[robot], g, static.params[TRANSFER_TIME], depot))
+                far = max(far, travel(s.location[robot], g, static.params[PARAM.transfer_time], depot))
         end = now + far + tables.times[t, free - 1]
         increase = max(0.0, end - partial[g])
         if best < 0 or increase < best_increase or (increase == best_increase and end < best_end):
@@ -206,7 +205,7 @@ def gch(s, static, tables) -> tuple[int, int]:
 def random_rule(s, rng) -> tuple[int, int]:
     """All free robots to a uniformly random executable task (``rng``: a numpy ``Generator``)."""
     tasks = executable_tasks(s)
-    return tasks[rng.integers(0, tasks.size)], s.count[NUM_FREE]
+    return tasks[rng.integers(0, tasks.size)], s.count[COUNT.num_free]
 
 
 @njit(cache=True, inline="always")

@@ -14,11 +14,43 @@ import numpy as np
 # Task states, as stored in State.task_state (and Observation.task_state).
 WAITING, EXECUTABLE, RUNNING, DONE = 0, 1, 2, 3
 
-# Slots of Static.params.
-NOISE_STD, MIN_TIME_FRACTION, TRANSFER_TIME, DEPOT_TRANSFER_TIME, DECISION_INTERVAL, COALITION_RELEASE = range(6)
-# Slots of State.clock and State.count.
-TIME, COST = range(2)
-UNFINISHED, SEQ, DECISIONS, NUM_FREE, NUM_EXECUTABLE, LOG_LENGTH = range(6)
+
+class ParamSlots(NamedTuple):
+    """The slots of ``Static.params``, the model's numbers (vectorbt's enums: compiled code reads
+    ``params[PARAM.noise_std]``, a constant folded at compile time)."""
+
+    noise_std: int = 0
+    min_time_fraction: int = 1
+    transfer_time: int = 2
+    depot_transfer_time: int = 3
+    decision_interval: int = 4
+    coalition_release: int = 5
+    """1.0 under the coalition release rule, 0.0 under the per-robot one."""
+
+
+class ClockSlots(NamedTuple):
+    """The slots of ``State.clock``."""
+
+    time: int = 0
+    cost: int = 1
+    """The reward's integral since the last decision (the number of unfinished groups over time)."""
+
+
+class CountSlots(NamedTuple):
+    """The slots of ``State.count``."""
+
+    unfinished: int = 0
+    """Unfinished groups."""
+    seq: int = 1
+    """The next event's sequence number (ties between equal event times go by it)."""
+    decisions: int = 2
+    num_free: int = 3
+    num_executable: int = 4
+    log_length: int = 5
+    """Rows of the schedule log in use."""
+
+
+PARAM, CLOCK, COUNT = ParamSlots(), ClockSlots(), CountSlots()
 
 # What a compiled step returns: OK, or why it stopped before changing anything.
 OK, BAD_MEAN, BAD_TIMES, BAD_NOMINAL, LOG_FULL = range(5)
@@ -44,17 +76,18 @@ class Static(NamedTuple):
     """``noisy[t, k - 1, :k]``: each robot's time, tabulated for a model whose noise law is its own (an
     ``ExecutionModel`` subclass); empty, shape ``(0, 0, 0)``, for the built-in law, which is computed."""
     params: np.ndarray
-    """The model's numbers, by the slots ``NOISE_STD`` .. ``COALITION_RELEASE``."""
+    """The model's numbers, by the slots of :data:`PARAM`."""
 
 
 class State(NamedTuple):
     """Everything a step changes."""
 
     clock: np.ndarray
-    """``[TIME]``: the simulated time; ``[COST]``: the integral of unfinished groups since the last decision."""
+    """By the slots of :data:`CLOCK`: the simulated time, and the integral of unfinished groups since the last
+    decision."""
     count: np.ndarray
-    """``UNFINISHED`` groups, the event ``SEQ``uence number, ``DECISIONS``, ``NUM_FREE`` robots,
-    ``NUM_EXECUTABLE`` tasks, ``LOG_LENGTH`` (schedule parts recorded)."""
+    """By the slots of :data:`COUNT`: unfinished groups, the next event's sequence number, decisions, free robots,
+    executable tasks, schedule parts recorded."""
     task_state: np.ndarray
     pending_preds: np.ndarray
     robots_on_task: np.ndarray
@@ -90,7 +123,7 @@ def empty_log() -> tuple[np.ndarray, ...]:
 
 def with_log_capacity(state: State, capacity: int) -> State:
     """``state`` with its log's columns grown to ``capacity`` rows (the rows recorded kept)."""
-    length = int(state.count[LOG_LENGTH])
+    length = int(state.count[COUNT.log_length])
     columns = []
     for column in (state.log_robot, state.log_task, state.log_start, state.log_work_start, state.log_end):
         grown = np.zeros(capacity, dtype=column.dtype)

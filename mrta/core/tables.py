@@ -9,11 +9,11 @@ law by one call per task and coalition size, where a call that fails or gives an
 from __future__ import annotations
 
 import math
-import weakref
 from typing import NamedTuple
 
 import numpy as np
 
+from mrta.core.cache import memo
 from mrta.execution import DurationModel, ExecutionModel, USLDuration
 from mrta.instance import Instance
 
@@ -73,18 +73,10 @@ def duration_table(instance: Instance, duration: DurationModel, congestion: np.n
     return table
 
 
-_CACHE: dict[int, tuple[weakref.ref, dict]] = {}
-
-
 def nominal_tables(instance: Instance, duration: DurationModel) -> NominalTables:
     """:class:`NominalTables` of ``instance`` under ``duration``, kept while the instance lives (per law, when the
-    law is hashable, as the built-in one is)."""
-    entry = _CACHE.get(id(instance))
-    if entry is None or entry[0]() is not instance:
-        key = id(instance)
-        entry = (weakref.ref(instance, lambda _, key=key: _CACHE.pop(key, None)), {})
-        _CACHE[key] = entry
-    per_law = entry[1]
+    law is hashable, as the built-in one is; :func:`mrta.core.cache.memo`)."""
+    per_law = memo(instance).setdefault("nominal_tables", {})
     try:
         return per_law[duration]
     except KeyError:

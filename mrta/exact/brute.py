@@ -24,7 +24,12 @@ from numba import types as nbtypes
 from numba.typed import Dict, List
 
 from mrta.core.events import copy_state, step
-from mrta.core.state import EXECUTABLE, NUM_EXECUTABLE, NUM_FREE, OK, TIME, UNFINISHED
+from mrta.core.state import (
+    CLOCK,
+    COUNT,
+    EXECUTABLE,
+    OK,
+)
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import GeneratorConfig, generate_instance
@@ -47,10 +52,10 @@ def _exact_state(s) -> np.ndarray:
     """Every field a step could read, as raw bits, the pending parts' order as ranks."""
     robots, tasks, groups = s.free.size, s.task_state.size, s.group_busy.size
     out = np.empty(4 + 4 * tasks + 2 * groups + 5 * robots, dtype=np.uint64)
-    i = _put(out, 0, s.clock[TIME : TIME + 1])
-    i = _put(out, i, s.count[UNFINISHED : UNFINISHED + 1])
-    i = _put(out, i, s.count[NUM_FREE : NUM_FREE + 1])
-    i = _put(out, i, s.count[NUM_EXECUTABLE : NUM_EXECUTABLE + 1])
+    i = _put(out, 0, s.clock[CLOCK.time : CLOCK.time + 1])
+    i = _put(out, i, s.count[COUNT.unfinished : COUNT.unfinished + 1])
+    i = _put(out, i, s.count[COUNT.num_free : COUNT.num_free + 1])
+    i = _put(out, i, s.count[COUNT.num_executable : COUNT.num_executable + 1])
     i = _put(out, i, s.task_state)
     i = _put(out, i, s.pending_preds)
     i = _put(out, i, s.robots_on_task)
@@ -110,7 +115,7 @@ def _best(s, static, heads, states, values, chain, limit) -> float:
             return values[i]
         i = chain[i]
     best = math.inf
-    free = s.count[NUM_FREE]
+    free = s.count[COUNT.num_free]
     for u in range(s.task_state.size):
         if s.task_state[u] != EXECUTABLE:
             continue
@@ -119,7 +124,7 @@ def _best(s, static, heads, states, values, chain, limit) -> float:
             if step(child, static, u, k) != OK:
                 continue
             after = _finished_after(child, s)
-            if child.count[UNFINISHED] > 0:
+            if child.count[COUNT.unfinished] > 0:
                 after += _best(child, static, heads, states, values, chain, limit)
             if after != after:
                 return math.nan
@@ -146,7 +151,7 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES) -> tup
     chain = List.empty_list(nbtypes.int64)
     state, static = env.core_state()
     total = float(np.nansum(state.group_completion))
-    if state.count[UNFINISHED] > 0:
+    if state.count[COUNT.unfinished] > 0:
         total += _best(state, static, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 

@@ -35,7 +35,12 @@ from numba.typed import Dict
 
 from mrta.bounds.node import lower_bound, tables
 from mrta.core.events import copy_state, step
-from mrta.core.state import EXECUTABLE, NUM_FREE, OK, TIME, UNFINISHED
+from mrta.core.state import (
+    CLOCK,
+    COUNT,
+    EXECUTABLE,
+    OK,
+)
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -65,9 +70,9 @@ def state_key(s, seed: np.uint64) -> np.int64:
 
     Why it is sound: two states with equal keys have the same successor under every action, so the same set of
     futures, and the search may keep the one whose finished groups sum lower. A step (:func:`mrta.core.events.step`)
-    reads of the state only ``clock[TIME]``, ``task_state``, the robots' ``location``, ``robot_task``,
+    reads of the state only ``clock[CLOCK.time]``, ``task_state``, the robots' ``location``, ``robot_task``,
     ``event_end`` and ``free``, and counts derived from them: ``pending_preds``, ``group_tasks_left``,
-    ``NUM_EXECUTABLE`` and ``UNFINISHED`` from the tasks' states; ``NUM_FREE``, ``robots_on_task``,
+    ``NUM_EXECUTABLE`` and ``COUNT.unfinished`` from the tasks' states; ``COUNT.num_free``, ``robots_on_task``,
     ``parts_left`` and ``group_busy`` from the robots' (a task's parts left are its robots still pending, and under
     the coalition rule also those done and held). The noise draws are indexed by task and coalition slot, never by
     robot. The fields it writes and never reads (``task_start``, ``task_expected_end``, ``robot_work_start``,
@@ -79,7 +84,7 @@ def state_key(s, seed: np.uint64) -> np.int64:
     states need two 64-bit hashes to collide at once (``check`` beside ``key``), a chance below ``n^2 / 2^128``
     for ``n`` stored states."""
     now = np.empty(1)
-    now[0] = s.clock[TIME]
+    now[0] = s.clock[CLOCK.time]
     h = _mix(seed, now.view(np.uint64)[0])
     for u in range(s.task_state.size):
         h = _mix(h, np.uint64(s.task_state[u]))
@@ -106,7 +111,7 @@ def _expand(s, static, tb, best, seen):
     """The children of ``s`` worth searching: each action's successor state whose bound is below the best sum and
     that is no transposition of one seen with a sum of finished groups as low. A finished episode better than the
     best becomes the best (``best[0]``); the last such action is returned, ``-1`` if none."""
-    free = s.count[NUM_FREE]
+    free = s.count[COUNT.num_free]
     n = 0
     for u in range(s.task_state.size):
         if s.task_state[u] == EXECUTABLE:
@@ -124,7 +129,7 @@ def _expand(s, static, tb, best, seen):
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            if child.count[UNFINISHED] == 0:
+            if child.count[COUNT.unfinished] == 0:
                 value = _finished_sum(child)
                 if value < best[0] * (1.0 - TOLERANCE):
                     best[0], leaf_task, leaf_size = value, u, k
