@@ -167,7 +167,7 @@ BY_TARGETS = {
 
 VERDICT_READS = ("calibration.json", "table1.csv", "table2.csv", "figure4.csv", "strength.csv", "figure4_strength.csv",
                  "gaps.csv", "dagger.csv", "seeds_{scale}.csv", "table1_episodes.csv", "strong_episodes.csv",
-                 "dagger_episodes_{setting}.csv", "optimality.csv")  # fmt: skip
+                 "dagger_episodes_{setting}.csv", "optimality.csv", "colgen.csv")  # fmt: skip
 """The files the verdict's claims and summaries read (:mod:`.claims`, :mod:`.report`)."""
 READS: dict[str, tuple[str, ...]] = {
     "05_baselines": ("table1_episodes.csv", "figure4_episodes.csv", "calibration.json"),

@@ -300,20 +300,23 @@ BOUND_GAP = 0.05
 """O7: the most the best known schedules may lie above the best bound on average at 5x5."""
 
 
-def claim_o7(optimality: list[dict]) -> Claim:
+def claim_o7(optimality: list[dict], colgen: list[dict] = ()) -> Claim:
     """Ours: the exact benchmark (``optimality.csv``, :mod:`mrta.exact`) proves at least :data:`PROVEN_SHARE` of
     the 3x3 instances optimal, and at 5x5 its best schedules are within :data:`BOUND_GAP` of its best bounds on
     average. The evidence gives every scale's share proven and gap, and the learned policies' distance to the best
-    known schedule."""
+    known schedule. Where the search has not solved 5x5, the column-generation file's (``colgen.csv``) best
+    incumbent and bound stand for it: its gap is then the best known schedule's to that bound."""
     statement = (
         f"Without noise, the exact benchmark (ours) proves at least {100 * PROVEN_SHARE:.0f}% of the 3x3 instances "
         f"optimal, and at 5x5 the best schedules known are on average within {100 * BOUND_GAP:.0f}% of the best "
         "bound (criterion: the share proven, and the mean of `(best - bound) / best`)."
     )
     rows = {r["scale"]: r for r in optimality}
-    if "3x3" not in rows or "5x5" not in rows:
+    bounded = {r["scale"]: r for r in colgen if r["scale"] not in rows}
+    if "3x3" not in rows or ("5x5" not in rows and "5x5" not in bounded):
         return Claim("O7", statement, False, f"the benchmark has {', '.join(rows) or 'no scale'} only")
-    ok = float(rows["3x3"]["optimal_share"]) >= PROVEN_SHARE and float(rows["5x5"]["bound_gap"]) <= BOUND_GAP
+    gap_5x5 = float(rows["5x5"]["bound_gap"]) if "5x5" in rows else float(bounded["5x5"]["gap"])
+    ok = float(rows["3x3"]["optimal_share"]) >= PROVEN_SHARE and gap_5x5 <= BOUND_GAP
     lines = []
     for scale, r in rows.items():
         learned = ", ".join(f"{NAMES[m]} {100 * float(r[f'{m}_gap']):+.1f}%" for m in NAMES if r.get(f"{m}_gap"))
@@ -321,6 +324,9 @@ def claim_o7(optimality: list[dict]) -> Claim:
         distances = ", ".join(filter(None, [search, learned]))
         lines.append(f"{scale}: {r['optimal']} of {r['instances']} proven, gap to the bound "
                      f"{100 * float(r['bound_gap']):.1f}%; to the best known: {distances}")  # fmt: skip
+    for scale, r in bounded.items():
+        lines.append(f"{scale} (not solved by the search): the best incumbent {100 * float(r['gap']):.1f}% above the "
+                     "column-generation bound")  # fmt: skip
     return Claim("O7", statement, ok, "; ".join(lines))
 
 
@@ -374,7 +380,8 @@ def our_claims(results: Path) -> list[Claim]:
         dagger_rows = read_table(_read(results, "dagger.csv"))
         found += [claim_o4(dagger_rows), claim_o5(dagger_rows), claim_o6(dagger_rows)]
     if _read(results, "optimality.csv").exists():
-        found.append(claim_o7(read_table(_read(results, "optimality.csv"))))
+        colgen = read_table(_read(results, "colgen.csv")) if _read(results, "colgen.csv").exists() else []
+        found.append(claim_o7(read_table(_read(results, "optimality.csv")), colgen))
     return [replace(c, ours=True) for c in found]
 
 

@@ -146,3 +146,8 @@ def test_o7_needs_nine_in_ten_3x3_instances_proven_and_the_5x5_bound_within_five
     assert not claims.claim_o7([row("3x3", 0.88, 0.01), met[1]]).reproduced  # too few proven
     assert not claims.claim_o7([met[0], row("5x5", 0.2, 0.06)]).reproduced  # the bound too far
     assert claims.claim_o7([met[0]]).evidence == "the benchmark has 3x3 only"
+    bounded = claims.claim_o7([met[0]], [{"scale": "3x3", "gap": "0.1"}, {"scale": "5x5", "gap": "0.156"}])
+    assert not bounded.reproduced  # the column-generation file judges 5x5 where the search has not solved it
+    assert bounded.evidence.endswith("5x5 (not solved by the search): the best incumbent 15.6% above the "
+                                     "column-generation bound")  # fmt: skip
+    assert claims.claim_o7([met[0]], [{"scale": "5x5", "gap": "0.04"}]).reproduced
