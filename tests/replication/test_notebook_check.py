@@ -60,3 +60,13 @@ def test_a_figure_wider_than_a_page_is_reported(tmp_path):
 
 def test_the_committed_figures_read_at_a_page_s_width():
     assert notebook_check.too_wide(Path(__file__).resolve().parents[2] / "results") == []
+
+
+def test_every_cell_of_every_notebook_has_an_id():
+    # nbformat 4.5 requires them; a cell without one warns on every read and will be refused.
+    import json
+    from pathlib import Path
+
+    missing = [f"{path.name} cell {i}" for path in sorted(Path("notebooks").glob("*.ipynb"))
+               for i, cell in enumerate(json.loads(path.read_text())["cells"]) if "id" not in cell]  # fmt: skip
+    assert not missing
