@@ -118,7 +118,7 @@ def training_curves(
     figure = axes[0].figure
     figure.tight_layout()
     figure.legend(list(shown.values()), list(shown), loc="upper center", bbox_to_anchor=(0.5, 0.0),
-                  ncol=min(4, len(shown)), fontsize="small", frameon=False)  # fmt: skip
+                  ncol=min(3, len(shown)), fontsize="small", frameon=False)  # fmt: skip
     return axes
 
 

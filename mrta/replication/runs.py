@@ -336,8 +336,9 @@ _RUNS: list[Run] = [
           note=f"slim/5x5-own with training seed {seed}") for seed in TRAINING_SEEDS),
     Run("slim/3x3-own", "slim", _self_labelled("3x3", "slim/5x5-own", self_label_teacher=0),
         note="self-labeling continued at 3x3, where the exact benchmark proves most optima"),
-    Run("slim/10x10-own", "slim", _self_labelled("10x10", "dagger/10x10-ppo", self_label_teacher=0),
-        note="self-labeling from the DAgger policy at 10x10"),
+    Run("slim/10x10-own", "slim", _self_labelled("10x10", "dagger/10x10-ppo", self_label_teacher=0, iterations=200,
+                                                 imitation_iterations=200),
+        note="self-labeling from the DAgger policy at 10x10 (200 iterations: a 10x10 one costs four 5x5 ones)"),
     # The DAgger policy's training seeds are those of its last PPO stage, from the same 5x5 policy.
     *(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", _dagger_ppo(SEED_SCALE, "dagger/5x5-ppo", seed=seed),
           note=f"the DAgger policy's last stage at {SEED_SCALE}, seed {seed}") for seed in TRAINING_SEEDS),

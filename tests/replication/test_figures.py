@@ -82,7 +82,8 @@ def test_many_training_curves_wrap_into_rows_a_page_wide(tmp_path):
     log = pd.DataFrame({"iteration": [1, 2, 3, 4], "train/average_completion": [9.0, 8.0, 7.0, 6.0],
                         "validation/average_completion": [None, 8.5, None, 6.5],
                         "train/phase": ["imitation"] * 4})  # fmt: skip
-    axes = figures.training_curves({f"run {i}": log for i in range(9)}, {"run 0": {"srpt": 7.0}})
+    references = {"run 0": {"srpt": 7.0, "rollout_nominal": 6.0, "mininterfere": 8.0}}  # a long legend
+    axes = figures.training_curves({f"run {i}": log for i in range(9)}, references)
     assert len(axes) == 9 and len(axes[0].figure.axes) == 9  # three rows of four, the last with one panel
     (path,) = save_figure(axes[0], tmp_path / "curves.png")
     from PIL import Image
