@@ -26,6 +26,8 @@ TEACHER = "rollout_nominal"
 """The rollout on the model's noise-free copy: the DAgger teacher."""
 DEEP = "rollout_deep"
 """The rollout search two decisions deep (ours)."""
+MONTE_CARLO = "rollout_mc"
+"""The Monte Carlo rollout search, 8 candidates x 64 samples (ours): the teacher of DAgger under noise."""
 CLAIRVOYANT = "rollout_clairvoyant"
 """The clairvoyant rollout: an oracle that knows an episode's future draws, not a scheduler."""
 CLIENT = "maskable_ppo"
@@ -45,6 +47,7 @@ LABELS: dict[str, str] = {
     SEARCH: "Rollout search (ours)",
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
     DEEP: "Rollout search two decisions deep (ours)",
+    MONTE_CARLO: "Monte Carlo rollout search, 8 x 64 (ours)",
     CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
     EXTENDED: "Extended policy (ours)",
     DAGGER: "DAgger policy (ours)",

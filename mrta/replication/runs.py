@@ -18,7 +18,8 @@ Groups:
   (DAgger), then the extended recipe's PPO on the calibrated model (``-ppo``), with the runs it was chosen from.
 * ``slim`` (ours): the DAgger policy taught by itself: self-labeling (SLIM), the best of its own greedy and sampled
   episodes (and the search's), without noise, cloned (:func:`mrta.training.experience.self_labels`), then expert
-  iteration, the search over the policy as its teacher (:func:`mrta.training.experience.search_labels`).
+  iteration, the search over the policy as its teacher (:func:`mrta.training.experience.search_labels`), and
+  the DAgger recipe's PPO on the calibrated model after self-labeling (``-own-ppo``).
 
 A run's status is ``shipped`` when a table in ``results/`` reads its weights, ``probe`` when none does: a probe's
 log and config stay in git, its weights do not (``python -m mrta.replication train RUN`` makes them again).
@@ -166,6 +167,15 @@ def _self_labelled(scale: str, start: str, **changes) -> TrainConfig:
     recipe = dict(imitation_states="self", imitation_expert="rollout_nominal", imitation_temperature=0.0,
                   rollouts=32, instances_per_iteration=1, iterations=400, imitation_iterations=400,
                   learning_rate=1e-4, validate_every=10, validation_instances=50, init_from=_from(start))  # fmt: skip
+    return _dagger(scale, **(recipe | changes))
+
+
+def _noisy_dagger(scale: str, start: str, **changes) -> TrainConfig:
+    """Run ``start``'s policy taught again by DAgger on the calibrated model: its own noisy states, each labelled
+    by the Monte Carlo search (``rollout_mc``, 8 candidates x 64 samples, soft labels over its candidates' mean
+    scores), 60 iterations at a tenth of the learning rate; validated under noise on 50 instances."""
+    recipe = dict(model=EXTENDED.model, imitation_expert="rollout_mc", iterations=60, imitation_iterations=60,
+                  learning_rate=1e-4, validation_instances=50, init_from=_from(start))  # fmt: skip
     return _dagger(scale, **(recipe | changes))
 
 
@@ -339,6 +349,15 @@ _RUNS: list[Run] = [
     Run("slim/10x10-own", "slim", _self_labelled("10x10", "dagger/10x10-ppo", self_label_teacher=0, iterations=200,
                                                  imitation_iterations=200),
         note="self-labeling from the DAgger policy at 10x10 (200 iterations: a 10x10 one costs four 5x5 ones)"),
+    # Self-labeling is noise-free; the DAgger recipe's last stage, PPO on the calibrated model, follows it as it
+    # followed DAgger, at 5x5 and 10x10 from each scale's self-labeled run.
+    Run("slim/5x5-own-ppo", "slim", _validated_ppo("5x5", "slim/5x5-own"),
+        note="slim/5x5-own, then the DAgger recipe's PPO on the calibrated model"),
+    Run("slim/10x10-own-ppo", "slim", _validated_ppo("10x10", "slim/10x10-own"),
+        note="slim/10x10-own, then the DAgger recipe's PPO on the calibrated model"),
+    # Under noise the noise-free teacher's labels are not the best legal actions; the Monte Carlo search's are.
+    Run("dagger/5x5-mc", "dagger", _noisy_dagger("5x5", "dagger/5x5-ppo"),
+        note="the DAgger policy at 5x5 taught again on noisy states by the Monte Carlo search (rollout_mc)"),
     # The DAgger policy's training seeds are those of its last PPO stage, from the same 5x5 policy.
     *(Run(f"seeds/dagger/{SEED_SCALE}-seed{seed}", "seeds", _dagger_ppo(SEED_SCALE, "dagger/5x5-ppo", seed=seed),
           note=f"the DAgger policy's last stage at {SEED_SCALE}, seed {seed}") for seed in TRAINING_SEEDS),

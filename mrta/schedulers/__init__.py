@@ -12,7 +12,7 @@ from mrta.schedulers.lookahead import Lookahead
 from mrta.schedulers.mininterfere import MinInterfere
 from mrta.schedulers.priority import PriorityListScheduler, ShortestCriticalPath, ShortestRemainingWork
 from mrta.schedulers.random_task import RandomScheduler
-from mrta.schedulers.rollout import DeepRollout, NominalRollout, Rollout
+from mrta.schedulers.rollout import DeepRollout, MonteCarloRollout, NominalRollout, Rollout
 
 SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "random": RandomScheduler,
@@ -24,6 +24,7 @@ SCHEDULERS: dict[str, Callable[[], Scheduler]] = {
     "rollout": Rollout,
     "rollout_nominal": NominalRollout,
     "rollout_deep": DeepRollout,
+    "rollout_mc": MonteCarloRollout,
 }
 """Every built-in scheduler by the name the CLI and the harness use: the paper's three baselines (Table I),
 then the strong classical schedulers that are our additions."""

@@ -140,6 +140,19 @@ class NominalRollout(Rollout):
         super().__init__(tasks=tasks, sizes=sizes, samples=0, budget=budget)
 
 
+class MonteCarloRollout(Rollout):
+    """Monte Carlo rollout search: the SRPT rule's first 8 candidates, each scored by 64 sampled rollouts of the rule.
+
+    :class:`Rollout` with ``samples=64`` and ``budget=512`` whatever the model: on the calibrated model the best of
+    the sample study's settings at tens of milliseconds per decision (``results/search_samples.md``), the teacher
+    of DAgger on noisy states. Without noise its 64 samples are 64 equal rollouts: use :class:`Rollout` there."""
+
+    name = "rollout_mc"
+
+    def __init__(self, tasks: int = 32, sizes: int = 3, samples: int = 64, budget: int = 512):
+        super().__init__(tasks=tasks, sizes=sizes, samples=samples, budget=budget)
+
+
 class DeepRollout(Rollout):
     """Rollout search two decisions deep: the best few candidates scored again by every continuation of their next
     decision, each rolled out by the rule, on the nominal copy.

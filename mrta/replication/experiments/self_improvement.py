@@ -59,6 +59,7 @@ POLICIES: dict[str, tuple[str, str]] = {
     "dagger": ("dagger/{scale}-ppo", "the DAgger policy"),
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
+    "slim_own_ppo": ("slim/{scale}-own-ppo", "the DAgger policy after self-labeling, then PPO under noise"),
     **{
         f"slim_own_seed{seed}": (
             f"slim/{{scale}}-own-seed{seed}",
