@@ -3,6 +3,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import warnings
 
 import gymnasium
 import numpy as np
@@ -30,9 +31,11 @@ def masked_random_episode(env, rng):
     return steps, total, info
 
 
-def test_check_env_passes_for_the_generator_and_a_fixed_instance():
-    check_env(MRTAGymEnv(robots=3, groups=2, seed=0), skip_render_check=True)
-    check_env(MRTAGymEnv(instance=generate_instance(4, 3, 1)), skip_render_check=True)
+def test_check_env_passes_without_a_warning_for_the_generator_and_a_fixed_instance():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # check_env warns on infinite bounds, dtypes, and determinism
+        check_env(MRTAGymEnv(robots=3, groups=2, seed=0), skip_render_check=True)
+        check_env(MRTAGymEnv(instance=generate_instance(4, 3, 1)), skip_render_check=True)
 
 
 def test_make_runs_a_masked_random_episode_whose_return_is_the_objective():

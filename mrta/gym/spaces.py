@@ -136,7 +136,8 @@ class Encoding:
                 "robots_on_task": spaces.Box(0, m, (t,), np.int64),
                 "free_robots": spaces.Discrete(m + 1),
                 "group_busy": spaces.Box(0, m, (g,), np.int64),
-                "time": spaces.Box(0.0, np.inf, (1,), np.float64),
+                # Lognormal congestion leaves the clock unbounded in law; a finite top keeps check_env quiet.
+                "time": spaces.Box(0.0, np.finfo(np.float64).max, (1,), np.float64),
                 **discrete,
             }
         )
