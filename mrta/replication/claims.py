@@ -17,11 +17,13 @@ from mrta.replication.methods import (
     CLAIRVOYANT,
     DAGGER,
     DEEP,
+    LABELS,
     NAMES,
     SEARCH,
     STRONG_CLASSICAL,
     TEACHER,
     label,
+    run_of,
 )
 from mrta.stats import compared, read_table
 
@@ -262,7 +264,8 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
         best = min(here, key=lambda r: float(r["vs_rollout"]))
         rel, half, ratio = (float(best[k]) for k in ("vs_rollout", "vs_rollout_ci95", "time_vs_rollout"))
         ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
-        name = label(best["method"])
+        run = None if best["method"] in LABELS else run_of(best["method"], scale)
+        name = f"the run `{run}` (ours)" if run else label(best["method"])  # a stage's label reads in its table only
         lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
     return Claim("O5", statement, ok, "; ".join(lines))

@@ -111,6 +111,8 @@ def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_sca
     assert judged.reproduced and "5x5: DAgger policy (ours)" in judged.evidence
     assert "+1.4% ± 0.7, time ratio 0.090 (the closest of 2 learned rows)" in judged.evidence
     assert "15x15:" not in judged.evidence and "SRPT" not in judged.evidence
+    # A stage is named by its run: its label ("that DAgger continued ...") reads only after the row above it.
+    assert claims.claim_o5([row("5x5", "dagger_stage", 0.01, 0.05)]).evidence.startswith("5x5: the run `dagger/5x5`")
     assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
     assert not claims.claim_o5([row("10x10", "dagger_stage", 0.0, 0.2)]).reproduced  # too slow
     assert claims.claim_o5(others).evidence == "no learned policy beside the search"

@@ -60,6 +60,7 @@ POLICIES: dict[str, tuple[str, str]] = {
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
     "slim_own_ppo": ("slim/{scale}-own-ppo", "the DAgger policy after self-labeling, then PPO under noise"),
+    "dagger_mc": ("dagger/{scale}-mc", "the DAgger policy taught again under noise by the Monte Carlo search"),
     **{
         f"slim_own_seed{seed}": (
             f"slim/{{scale}}-own-seed{seed}",
@@ -95,8 +96,11 @@ REFERENCES: tuple[str, ...] = ("srpt", SEARCH)
 """The classical methods beside the variants."""
 
 
-SLIM_RUNS: tuple[str, ...] = tuple(name for name in runs.RUNS if name.startswith("slim/"))
-"""The self-improvement runs whose training the comparison reports (probes included: their logs are shipped)."""
+TRAINING_RUNS: tuple[str, ...] = tuple(
+    name for name in runs.RUNS if name.startswith("slim/") or (name.startswith("dagger/") and name.endswith("-mc"))
+)
+"""The runs whose training the comparison reports: self-improvement (``slim``) and DAgger under noise (``-mc``),
+probes included (their logs are shipped)."""
 
 
 def benchmarks(read, scales: Sequence[str], instances: int) -> dict[str, dict]:
@@ -242,7 +246,7 @@ def versus_srpt_markdown(table: Sequence[dict], command: str, variants: Mapping[
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
-def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = SLIM_RUNS) -> list[dict]:
+def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = TRAINING_RUNS) -> list[dict]:
     """Per run (its training log): the run it starts from, its iterations, its wall seconds (one core), the
     decisions its sampler played (every candidate episode's) and their rate, its first and best validation."""
     from mrta.training.checkpoint import read_log
@@ -254,7 +258,9 @@ def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[s
         played = float((log["time/env_steps_per_second"].to_numpy(dtype=float) * seconds).sum())
         validated = log["validation/average_completion"].dropna().to_numpy(dtype=float)
         run = runs.run(name)
+        noisy = run.config.model.noise_std > 0 or run.config.model.congestion_spread > 0
         out.append({"run": name, "after": run.after, "phase": str(log["train/phase"].iloc[-1]),
+                    "validated": "calibrated noise" if noisy else "no noise",
                     "iterations": int(log["iteration"].max()), "hours": float(seconds.sum() / 3600),
                     "decisions": int(played), "decisions_per_second": played / float(seconds.sum()),
                     "first_validation": float(validated[0]) if len(validated) else float("nan"),
@@ -262,7 +268,9 @@ def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[s
     return out
 
 
-def start_validation(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = SLIM_RUNS) -> dict[str, float]:
+def start_validation(
+    root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = TRAINING_RUNS
+) -> dict[str, float]:
     """Per run of ``names``, its start's best weights scored as the run validates (its config's validation set and
     model): the score the run starts from."""
     from mrta.training.checkpoint import load_policy
@@ -313,18 +321,19 @@ def training_markdown(table: Sequence[dict], start_validation: Mapping[str, floa
     """:func:`training_table` as a table; ``start_validation``: each starting run's own validation score on the same
     set, so that each row says what it gained."""
     header = ["run", "after", "phase", "iterations", "core-hours", "decisions played", "decisions / s",
-              "best validation", "vs its start"]  # fmt: skip
+              "validated under", "best validation", "vs its start"]  # fmt: skip
     cells = []
     for r in table:
         start = start_validation.get(r["run"])
         gain = "" if start is None else f"{100 * (r['best_validation'] / start - 1):+.2f}%"
         cells.append([r["run"], r["after"], r["phase"].replace("_", " "), r["iterations"], f"{r['hours']:.2f}",
-                      f"{r['decisions']:,}", f"{r['decisions_per_second']:,.0f}", f"{r['best_validation']:.0f}",
+                      f"{r['decisions']:,}", f"{r['decisions_per_second']:,.0f}", r["validated"],
+                      f"{r['best_validation']:.0f}",
                       gain])  # fmt: skip
     note = (
         "Each run's training log: its wall-clock hours on one core, the decisions its sampler played "
         "(every candidate episode's, the search's continuations included) and their rate over the iterations' wall "
-        "time, validation without noise on the run's 50 validation instances (its best, whose weights the "
-        "checkpoint keeps), and that best over its start's score on the same set."
+        "time, validation on the run's 50 validation instances under its training model (its best, whose weights "
+        "the checkpoint keeps), and that best over its start's score on the same set and model."
     )
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

@@ -42,9 +42,10 @@ def test_versus_srpt_is_paired_over_the_episodes():
 
 
 def test_the_training_table_reads_each_runs_log():
-    rows = si.training_table(names=("slim/5x5-own",))
+    rows = si.training_table(names=("slim/5x5-own", "slim/5x5-own-ppo"))
     assert rows[0]["after"] == "dagger/5x5-ppo" and rows[0]["iterations"] == 400 and rows[0]["decisions"] > 0
     assert rows[0]["best_validation"] <= rows[0]["first_validation"]
+    assert [r["validated"] for r in rows] == ["no noise", "calibrated noise"]
 
 
 def test_the_seeds_spread_is_over_the_recipes_seeds_at_each_scale():
