@@ -166,13 +166,15 @@ def _learned_beats_classical(key: str, method: str, who: str, strength: list[dic
     column = f"{method}_vs_best"
     if not any(row.get(column) for row in strength):
         return Claim(key, statement, False, f"no {method} results")
-    lines, won = [], 0
+    lines, won, missed = [], 0, []
     for row in strength:
         if not row.get(column):
             lines.append(f"{row['scale']}: no {method} checkpoint")
+            missed.append(row["scale"])
             continue
         rel, half = float(row[column]), float(row[f"{column}_ci95"])
         won += rel + half < 0
+        missed += [] if rel + half < 0 else [row["scale"]]
         word = compared(rel, half)
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} vs {row['best_classical']} ({word})")
     evidence = "; ".join(lines)
@@ -183,7 +185,15 @@ def _learned_beats_classical(key: str, method: str, who: str, strength: list[dic
             f"; at 20 robots and {sweep[0]['scale'].split('x')[1]}..{sweep[-1]['scale'].split('x')[1]} groups: "
             f"better at {len(better)}, worse at {len(worse)} of {len(sweep)} sizes"
         )
-    return Claim(key, statement, won == len(strength), evidence)
+    return Claim(key, statement, won == len(strength), evidence + _missed(missed, "the 95% CI reaches zero or above"))
+
+
+def _missed(scales: list[str], why: str = "") -> str:
+    """The evidence's last words where a claim fails: the scales where it does, so that a reader does not take the
+    "(better)" of most entries for a pass."""
+    if not scales:
+        return ""
+    return f". Not met at {', '.join(scales)}" + (f": {why}" if why else "")
 
 
 def claim_o1(strength: list[dict], sweep: list[dict]) -> Claim:
@@ -229,11 +239,16 @@ def claim_o4(dagger_rows: list[dict]) -> Claim:
     if not rows:
         return Claim("O4", statement, False, "no DAgger results")
     lines, ok = [], {"5x5", "10x10", "15x15", "20x20"} <= {r["scale"] for r in rows}
+    missed = []
     for row in rows:
         rel, half = float(row["vs_srpt"]), float(row["vs_srpt_ci95"])
-        ok &= rel + half < 0 and (row["scale"] == "5x5" or rel <= -DAGGER_MARGIN)
+        below, margin = rel + half < 0, row["scale"] == "5x5" or rel <= -DAGGER_MARGIN
+        ok &= below and margin
+        if not below or not margin:
+            why = "the 95% CI reaches zero" if not below else f"short of -{100 * DAGGER_MARGIN:.0f}%"
+            missed.append(f"{row['scale']} ({why})")
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} ({compared(rel, half)})")
-    return Claim("O4", statement, ok, "; ".join(lines))
+    return Claim("O4", statement, ok, "; ".join(lines) + _missed(missed))
 
 
 SEARCH_MARGIN = 0.015
@@ -258,17 +273,19 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
             and r.get("vs_rollout")]  # fmt: skip
     if not rows:
         return Claim("O5", statement, False, "no learned policy beside the search")
-    lines, ok = [], True
+    lines, ok, missed = [], True, []
     for scale in dict.fromkeys(r["scale"] for r in rows):
         here = [r for r in rows if r["scale"] == scale]
         best = min(here, key=lambda r: float(r["vs_rollout"]))
         rel, half, ratio = (float(best[k]) for k in ("vs_rollout", "vs_rollout_ci95", "time_vs_rollout"))
         ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
+        why = [w for w, bad in (("too far", rel > SEARCH_MARGIN), ("too slow", ratio > SEARCH_TIME_RATIO)) if bad]
+        missed += [f"{scale} ({' and '.join(why)})"] if why else []
         run = None if best["method"] in LABELS else run_of(best["method"], scale)
         name = f"the run `{run}` (ours)" if run else label(best["method"])  # a stage's label reads in its table only
         lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
-    return Claim("O5", statement, ok, "; ".join(lines))
+    return Claim("O5", statement, ok, "; ".join(lines) + _missed(missed))
 
 
 DEEP_MARGIN = 0.04

@@ -89,8 +89,10 @@ def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
               {"setting": "calibrated noise", "scale": "5x5", "method": "srpt", "vs_srpt": ""}]  # fmt: skip
     judged = claims.claim_o4(met + others)
     assert judged.reproduced and "10x10: -3.1% ± 1.0 (better)" in judged.evidence and "extended" not in judged.evidence
-    assert not claims.claim_o4([*met[:3], row("20x20", -0.029, 0.01)]).reproduced  # short of the margin
-    assert not claims.claim_o4([row("5x5", -0.01, 0.02), *met[1:]]).reproduced  # 5x5 a tie
+    short = claims.claim_o4([*met[:3], row("20x20", -0.029, 0.01)])
+    assert not short.reproduced and short.evidence.endswith("Not met at 20x20 (short of -3%)")
+    tie = claims.claim_o4([row("5x5", -0.01, 0.02), *met[1:]])
+    assert not tie.reproduced and tie.evidence.endswith("Not met at 5x5 (the 95% CI reaches zero)")
     assert not claims.claim_o4(met[:3]).reproduced  # a scale missing
     assert claims.claim_o4(others).evidence == "no DAgger results"
 
@@ -113,7 +115,7 @@ def test_o5_needs_a_learned_row_close_to_the_search_and_fast_at_every_search_sca
     assert "15x15:" not in judged.evidence and "SRPT" not in judged.evidence
     # A stage is named by its run: its label ("that DAgger continued ...") reads only after the row above it.
     assert claims.claim_o5([row("5x5", "dagger_stage", 0.01, 0.05)]).evidence.startswith("5x5: the run `dagger/5x5`")
-    assert not claims.claim_o5([near[0], near[2]]).reproduced  # 5x5 too far
+    assert claims.claim_o5([near[0], near[2]]).evidence.endswith("Not met at 5x5 (too far)")
     assert not claims.claim_o5([row("10x10", "dagger_stage", 0.0, 0.2)]).reproduced  # too slow
     assert claims.claim_o5(others).evidence == "no learned policy beside the search"
 
@@ -153,3 +155,14 @@ def test_o7_needs_nine_in_ten_3x3_instances_proven_and_the_5x5_bound_within_five
     assert bounded.evidence.endswith("5x5 (not solved by the search): the best incumbent 15.6% above the "
                                      "column-generation bound")  # fmt: skip
     assert claims.claim_o7([met[0]], [{"scale": "5x5", "gap": "0.04"}]).reproduced
+
+
+def test_o3_needs_the_ci_below_zero_at_every_scale_and_names_where_it_is_not():
+    def row(scale, rel, half):
+        return {"scale": scale, "best_classical": "rollout", "extended_vs_best": str(rel),
+                "extended_vs_best_ci95": str(half)}  # fmt: skip
+
+    met = [row("5x5", -0.01, 0.005), row("10x10", -0.02, 0.01)]
+    assert claims.claim_o3(met, []).reproduced and "Not met" not in claims.claim_o3(met, []).evidence
+    tie = claims.claim_o3([row("5x5", 0.005, 0.008), met[1]], [])
+    assert not tie.reproduced and tie.evidence.endswith("Not met at 5x5: the 95% CI reaches zero or above")
