@@ -8,10 +8,11 @@ in ``results/`` (``table1.csv``, ``table2.csv``, ``figure4.csv``, ``strength.csv
 
 from __future__ import annotations
 
+from contextlib import suppress
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from mrta.replication import paper
+from mrta.replication import paper, runs
 from mrta.replication.artifacts import verdict_path as _read
 from mrta.replication.methods import (
     CLAIRVOYANT,
@@ -23,7 +24,6 @@ from mrta.replication.methods import (
     STRONG_CLASSICAL,
     TEACHER,
     label,
-    run_of,
 )
 from mrta.stats import compared, read_table
 
@@ -281,8 +281,10 @@ def claim_o5(dagger_rows: list[dict]) -> Claim:
         ok &= rel <= SEARCH_MARGIN and ratio <= SEARCH_TIME_RATIO
         why = [w for w, bad in (("too far", rel > SEARCH_MARGIN), ("too slow", ratio > SEARCH_TIME_RATIO)) if bad]
         missed += [f"{scale} ({' and '.join(why)})"] if why else []
-        run = None if best["method"] in LABELS else run_of(best["method"], scale)
-        name = f"the run `{run}` (ours)" if run else label(best["method"])  # a stage's label reads in its table only
+        name = label(best["method"])
+        if best["method"] not in LABELS:  # a stage's label ("that continued ...") reads only after the row above it
+            with suppress(KeyError):
+                name = f"the run `{runs.run_of(best['method'], scale).name}` (ours)"
         lines.append(f"{scale}: {name} {100 * rel:+.1f}% ± {100 * half:.1f}, time ratio {ratio:.3f} "
                      f"(the closest of {len(here)} learned rows)")  # fmt: skip
     return Claim("O5", statement, ok, "; ".join(lines) + _missed(missed))
@@ -305,13 +307,13 @@ def claim_o6(dagger_rows: list[dict]) -> Claim:
             and r.get("vs_srpt")}  # fmt: skip
     if not set(DEEP_SCALES) <= set(rows):
         return Claim("O6", statement, False, f"the deep search ran at {', '.join(rows) or 'no scale'} only")
-    lines, ok = [], True
+    lines, missed = [], []
     for scale in DEEP_SCALES:
         rel, half = float(rows[scale]["vs_srpt"]), float(rows[scale]["vs_srpt_ci95"])
-        ok &= rel <= -DEEP_MARGIN and rel + half < 0
+        missed += [] if rel <= -DEEP_MARGIN and rel + half < 0 else [scale]
         lines.append(f"{scale}: {100 * rel:+.1f}% ± {100 * half:.1f}, {float(rows[scale]['decision_ms']):.3g} ms per "
                      "decision")  # fmt: skip
-    return Claim("O6", statement, ok, "; ".join(lines))
+    return Claim("O6", statement, not missed, "; ".join(lines) + _missed(missed))
 
 
 PROVEN_SHARE = 0.90
@@ -336,7 +338,10 @@ def claim_o7(optimality: list[dict], colgen: list[dict] = ()) -> Claim:
     if "3x3" not in rows or ("5x5" not in rows and "5x5" not in bounded):
         return Claim("O7", statement, False, f"the benchmark has {', '.join(rows) or 'no scale'} only")
     gap_5x5 = float(rows["5x5"]["bound_gap"]) if "5x5" in rows else float(bounded["5x5"]["gap"])
-    ok = float(rows["3x3"]["optimal_share"]) >= PROVEN_SHARE and gap_5x5 <= BOUND_GAP
+    missed = [f"3x3 (the share proven below {100 * PROVEN_SHARE:.0f}%)"] * (
+        float(rows["3x3"]["optimal_share"]) < PROVEN_SHARE
+    )
+    missed += [f"5x5 (the gap above {100 * BOUND_GAP:.0f}%)"] * (gap_5x5 > BOUND_GAP)
     lines = []
     for scale, r in rows.items():
         learned = ", ".join(f"{NAMES[m]} {100 * float(r[f'{m}_gap']):+.1f}%" for m in NAMES if r.get(f"{m}_gap"))
@@ -347,44 +352,7 @@ def claim_o7(optimality: list[dict], colgen: list[dict] = ()) -> Claim:
     for scale, r in bounded.items():
         lines.append(f"{scale} (not solved by the search): the best incumbent {100 * float(r['gap']):.1f}% above the "
                      "column-generation bound")  # fmt: skip
-    return Claim("O7", statement, ok, "; ".join(lines))
-
-
-def seed_summary(rows: list[dict]) -> str:
-    """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
-    its seeds beat the strongest classical scheduler."""
-    parts = []
-    for row in rows:
-        if row["seed"] != "all":
-            continue
-        name = NAMES.get(row["policy"], row["policy"])
-        parts.append(
-            f"{name} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
-            f"{100 * float(row['vs_best']):+.1f}% vs {row['best_classical']}, {row['seeds_better']} of "
-            f"{row['seeds']} seeds better)"
-        )
-    if not parts:
-        return "fewer than two training seeds of any policy."
-    scale = rows[0]["scale"]
-    return f"at {scale}, the mean over training seeds with a 95% t-interval over seeds: " + "; ".join(parts) + "."
-
-
-def gap_summary(gaps: list[dict]) -> str:
-    """Ours: how far the best method and the policy are from the lower bound without noise, per scale."""
-    parts = []
-    for row in gaps:
-        present = [k.removesuffix("_gap") for k, v in row.items() if k.endswith("_gap") and v]
-        best = min(present, key=lambda m: float(row[f"{m}_gap"]))
-        text = f"{row['scale']}: best {best} {100 * float(row[f'{best}_gap']):+.0f}%"
-        for learned in ("policy", "extended"):
-            if row.get(f"{learned}_gap") and learned != best:
-                text += f", {learned} {100 * float(row[f'{learned}_gap']):+.0f}%"
-        parts.append(text + f" (CP-SAT: {row['cpsat_statuses']})")
-    return (
-        "Noise-free gap to the best lower bound, `result / bound - 1` (an upper limit on the distance to optimal): "
-        + "; ".join(parts)
-        + "."
-    )
+    return Claim("O7", statement, not missed, "; ".join(lines) + _missed(missed))
 
 
 def our_claims(results: Path) -> list[Claim]:

@@ -88,12 +88,6 @@ def label(method: str) -> str:
     return LABELS.get(method) or _RUN_LABELS.get(method, method)
 
 
-def run_of(method: str, scale: str) -> str | None:
-    """The registry's run that stands as ``method`` at ``scale``, if one does: a row's name outside its table,
-    where a label that reads after the row above it ("that continued ...") would not."""
-    return next((r.name for r in runs.RUNS.values() if r.method == method and r.scale == scale), None)
-
-
 def labels(methods: Iterable[str]) -> dict[str, str]:
     """The labels of ``methods``, by key (for a figure's legend)."""
     return {m: label(m) for m in methods}

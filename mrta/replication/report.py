@@ -15,11 +15,48 @@ from mrta.replication import paper, runs
 from mrta.replication.artifacts import VERDICT_NOTEBOOK, found, sections
 from mrta.replication.artifacts import verdict_path as _read
 from mrta.replication.checkpoints import checkpoint_path
-from mrta.replication.claims import claims, gap_summary, our_claims, seed_summary
-from mrta.replication.methods import DAGGER, EXTENDED, LEARNED, POLICY, SEARCH, label, scale_name
+from mrta.replication.claims import claims, our_claims
+from mrta.replication.methods import DAGGER, EXTENDED, LEARNED, NAMES, POLICY, SEARCH, label, scale_name
 from mrta.stats import markdown as table_markdown
 from mrta.stats import read_episodes, read_table, relative_difference, summarize
 from mrta.training.checkpoint import config_path, log_path, read_log
+
+
+def seed_summary(rows: list[dict]) -> str:
+    """Ours: the spread of each learned policy over its training seeds (``seeds_SCALE.csv``), and how many of
+    its seeds beat the strongest classical scheduler."""
+    parts = []
+    for row in rows:
+        if row["seed"] != "all":
+            continue
+        name = NAMES.get(row["policy"], row["policy"])
+        parts.append(
+            f"{name} {float(row['mean']):.0f} ± {float(row['ci95']):.0f} (std {float(row['std']):.0f}; "
+            f"{100 * float(row['vs_best']):+.1f}% vs {row['best_classical']}, {row['seeds_better']} of "
+            f"{row['seeds']} seeds better)"
+        )
+    if not parts:
+        return "fewer than two training seeds of any policy."
+    scale = rows[0]["scale"]
+    return f"at {scale}, the mean over training seeds with a 95% t-interval over seeds: " + "; ".join(parts) + "."
+
+
+def gap_summary(gaps: list[dict]) -> str:
+    """Ours: how far the best method and the policy are from the lower bound without noise, per scale."""
+    parts = []
+    for row in gaps:
+        present = [k.removesuffix("_gap") for k, v in row.items() if k.endswith("_gap") and v]
+        best = min(present, key=lambda m: float(row[f"{m}_gap"]))
+        text = f"{row['scale']}: best {best} {100 * float(row[f'{best}_gap']):+.0f}%"
+        for learned in ("policy", "extended"):
+            if row.get(f"{learned}_gap") and learned != best:
+                text += f", {learned} {100 * float(row[f'{learned}_gap']):+.0f}%"
+        parts.append(text + f" (CP-SAT: {row['cpsat_statuses']})")
+    return (
+        "Noise-free gap to the best lower bound, `result / bound - 1` (an upper limit on the distance to optimal): "
+        + "; ".join(parts)
+        + "."
+    )
 
 
 def provenance(notebook: str, made_by: str, **parameters: object) -> str:

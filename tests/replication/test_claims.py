@@ -66,20 +66,6 @@ def test_c4_needs_every_size(tmp_path):
     assert not claim.reproduced and "not at 30 groups" in claim.evidence
 
 
-def test_seed_summary_reads_the_spread_rows_only():
-    rows = [
-        {"scale": "20x20", "policy": "extended", "seed": "0", "mean": "37000"},
-        {"scale": "20x20", "policy": "extended", "seed": "all", "mean": "37100.4", "ci95": "300.2", "std": "120.9",
-         "vs_best": "-0.0151", "best_classical": "srpt", "seeds_better": "2", "seeds": "3"},
-    ]  # fmt: skip
-    text = claims.seed_summary(rows)
-    assert text == (
-        "at 20x20, the mean over training seeds with a 95% t-interval over seeds: "
-        "extended policy 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
-    )
-    assert claims.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
-
-
 def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
     def row(scale, rel, half, method="dagger", setting="calibrated noise"):
         return {"setting": setting, "scale": scale, "method": method, "vs_srpt": str(rel), "vs_srpt_ci95": str(half)}
@@ -147,13 +133,14 @@ def test_o7_needs_nine_in_ten_3x3_instances_proven_and_the_5x5_bound_within_five
     assert judged.reproduced
     assert judged.evidence.startswith("3x3: 45 of 50 proven, gap to the bound 1.0%; to the best known: rollout "
                                       "search +5.0%, DAgger policy +10.0%")  # fmt: skip
-    assert not claims.claim_o7([row("3x3", 0.88, 0.01), met[1]]).reproduced  # too few proven
+    few = claims.claim_o7([row("3x3", 0.88, 0.01), met[1]])
+    assert not few.reproduced and few.evidence.endswith("Not met at 3x3 (the share proven below 90%)")
     assert not claims.claim_o7([met[0], row("5x5", 0.2, 0.06)]).reproduced  # the bound too far
     assert claims.claim_o7([met[0]]).evidence == "the benchmark has 3x3 only"
     bounded = claims.claim_o7([met[0]], [{"scale": "3x3", "gap": "0.1"}, {"scale": "5x5", "gap": "0.156"}])
     assert not bounded.reproduced  # the column-generation file judges 5x5 where the search has not solved it
     assert bounded.evidence.endswith("5x5 (not solved by the search): the best incumbent 15.6% above the "
-                                     "column-generation bound")  # fmt: skip
+                                     "column-generation bound. Not met at 5x5 (the gap above 5%)")  # fmt: skip
     assert claims.claim_o7([met[0]], [{"scale": "5x5", "gap": "0.04"}]).reproduced
 
 

@@ -66,3 +66,17 @@ def test_notebook_times_read_papermills_durations_and_leave_out_the_verdict(tmp_
     (tmp_path / "01_training.ipynb").write_text(json.dumps({"metadata": {}}))  # run by hand: no duration
     text = notebook_times(tmp_path)
     assert text.startswith("00_calibration 120 s, 05_baselines 600 s; 12 min in all, 11_verdict not counted"), text
+
+
+def test_seed_summary_reads_the_spread_rows_only():
+    rows = [
+        {"scale": "20x20", "policy": "extended", "seed": "0", "mean": "37000"},
+        {"scale": "20x20", "policy": "extended", "seed": "all", "mean": "37100.4", "ci95": "300.2", "std": "120.9",
+         "vs_best": "-0.0151", "best_classical": "srpt", "seeds_better": "2", "seeds": "3"},
+    ]  # fmt: skip
+    text = report.seed_summary(rows)
+    assert text == (
+        "at 20x20, the mean over training seeds with a 95% t-interval over seeds: "
+        "extended policy 37100 ± 300 (std 121; -1.5% vs srpt, 2 of 3 seeds better)."
+    )
+    assert report.seed_summary(rows[:1]) == "fewer than two training seeds of any policy."
