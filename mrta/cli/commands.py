@@ -134,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
 
     warmup.load(announce=True)  # before the clock starts: the decision times never count compilation
     result, times = run_episode(instance, scheduler, model, seed=args.seed)
-    return _report(args, instance, result, scheduler.name, schedule_out, gantt_out, times.mean())
+    return _report(args, instance, model, result, scheduler.name, schedule_out, gantt_out, times.mean())
 
 
 def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) -> int:
@@ -147,13 +147,16 @@ def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) 
         result = play(instance, model, actions, args.seed)
     except ValueError as exc:
         raise UsageError(f"--replay {args.replay}: {exc} (another instance or model?)") from None
-    return _report(args, instance, result, f"replay of {args.replay}", schedule_out, gantt_out)
+    return _report(args, instance, model, result, f"replay of {args.replay}", schedule_out, gantt_out)
 
 
-def _report(args, instance, result, method: str, schedule_out, gantt_out, decision_seconds: float | None = None
-            ) -> int:  # fmt: skip
+def _report(args, instance, model, result, method: str, schedule_out, gantt_out,
+            decision_seconds: float | None = None) -> int:  # fmt: skip
     """What ``mrta run`` prints of an episode, and its schedule and chart where asked."""
+    noisy = model.noise_std > 0 or model.congestion_spread > 0
     print(f"method              {method}")
+    # Said because a noisy episode's value is not comparable with mrta solve's noise-free objective and bound.
+    print(f"episode             {f'seed {args.seed} of the noisy model' if noisy else 'noise-free'}")
     print(f"average completion  {result.average_completion:.1f}")
     print(f"makespan            {result.makespan:.1f}")
     print(f"decisions           {result.decisions}")

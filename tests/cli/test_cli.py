@@ -170,7 +170,10 @@ def test_solve_writes_a_schedule_that_run_replays_to_its_objective(tmp_path, cap
     assert lines["status"] == "optimal" and lines["gap"] == "0.00%"
     objective = lines["objective"].split()[0]
     assert main(["run", "--instance", instance, "--replay", actions, "--noise-std", "0"]) == 0
-    assert f"average completion  {objective}" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"average completion  {objective}" in out and "episode             noise-free" in out
+    assert main(["run", "--instance", instance, "--method", "srpt", "--seed", "4"]) == 0
+    assert "episode             seed 4 of the noisy model" in capsys.readouterr().out
 
 
 def test_solve_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys):
