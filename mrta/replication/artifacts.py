@@ -177,7 +177,7 @@ READS: dict[str, tuple[str, ...]] = {
                   "search_samples_episodes.csv"),
     "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json", "exact/colgen_{scale}.json",
                       "exact/sweep.json"),
-    "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json"),
+    "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json", "strong_episodes.csv"),
     "11_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
                    *(a.figure for a in ARTIFACTS if a.figure)),
 }  # fmt: skip

@@ -190,14 +190,21 @@ def noisy_episodes(
     root: str | os.PathLike = runs.CHECKPOINTS,
     workers: int | None = None,
     references: Sequence[str] = REFERENCES,
+    known: Sequence[EpisodeRecord] = (),
 ) -> list[EpisodeRecord]:
     """The ``references`` and the variants on each scale's first ``instances`` test instances under ``model``,
-    noise seed 0."""
+    noise seed 0. A reference whose episodes at a scale are among ``known`` (notebook 05's, on the same test sets
+    and noise seeds under the same model) is read from them instead of run again."""
     rows: list[EpisodeRecord] = []
     for scale in scales:
         robots, groups = parse_scale(scale)
-        rows += evaluate(schedulers(scale, variants, root, references), instance_set("test", robots, groups, instances),
-                         model, workers=workers)  # fmt: skip
+        reused = {name: [r for r in known if (r.method, r.robots, r.groups, r.seed) == (name, robots, groups, 0)
+                         and r.instance < instances] for name in references}  # fmt: skip
+        reused = {name: found for name, found in reused.items() if len(found) == instances}
+        methods = schedulers(scale, variants, root, [name for name in references if name not in reused])
+        evaluated = evaluate(methods, instance_set("test", robots, groups, instances), model, workers=workers)
+        rows += [r for name in references for r in reused.get(name, [e for e in evaluated if e.method == name])]
+        rows += [e for e in evaluated if e.method not in references]
     return rows
 
 
@@ -241,7 +248,9 @@ def versus_srpt_markdown(table: Sequence[dict], command: str, variants: Mapping[
               f"{r['decision_ms']:.2f}"] for r in table]  # fmt: skip
     note = (
         "Under the calibrated noise, the Table I test sets' first instances, noise seed 0 (common random numbers): "
-        "each method's mean average completion over srpt's, minus 1, paired over the episodes, ± its 95% CI."
+        "each method's mean average completion over srpt's, minus 1, paired over the episodes, ± its 95% CI. srpt's "
+        "and the rollout search's episodes (4 candidates x 16 Monte Carlo samples under noise) are notebook 05's, "
+        "on the same episodes."
     )
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
@@ -272,7 +281,7 @@ def start_validation(
     root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[str] = TRAINING_RUNS
 ) -> dict[str, float]:
     """Per run of ``names``, its start's best weights scored as the run validates (its config's validation set and
-    model): the score the run starts from."""
+    model: a start shared by a noise-free run and a noisy one is scored twice): the score the run starts from."""
     from mrta.training.checkpoint import load_policy
     from mrta.training.loop import validate
 
@@ -280,7 +289,7 @@ def start_validation(
     scored: dict[tuple, float] = {}
     for name in names:
         config = runs.run(name).config
-        key = (runs.run(name).after, config.robots, config.groups, config.validation_instances)
+        key = (runs.run(name).after, config.robots, config.groups, config.validation_instances, config.model)
         if key not in scored:
             validation = instance_set("validation", config.robots, config.groups, config.validation_instances)
             scored[key] = validate(load_policy(checkpoint_path(key[0], root))[0], config, validation)

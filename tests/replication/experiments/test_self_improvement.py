@@ -61,7 +61,21 @@ def test_each_run_starts_from_its_starts_score_at_its_own_scale(monkeypatch):
     scored = []
     monkeypatch.setattr("mrta.training.checkpoint.load_policy", lambda path: (path, None))
     monkeypatch.setattr("mrta.training.loop.validate", lambda policy, config, validation: scored.append(
-        (policy.name, config.robots)) or 10.0 * config.robots)  # fmt: skip
-    starts = si.start_validation(names=("slim/3x3-own", "slim/5x5-search", "slim/5x5-own", "slim/5x5-own-seed1"))
-    assert starts == {"slim/3x3-own": 30.0, "slim/5x5-search": 50.0, "slim/5x5-own": 50.0, "slim/5x5-own-seed1": 50.0}
-    assert scored == [("5x5-own.pt", 3), ("5x5-own.pt", 5), ("5x5-ppo.pt", 5)]  # one score per start and scale
+        (policy.name, config.robots)) or 10.0 * config.robots + (config.model.noise_std > 0))  # fmt: skip
+    starts = si.start_validation(names=("slim/3x3-own", "slim/5x5-search", "slim/5x5-own", "slim/5x5-own-seed1",
+                                        "slim/5x5-own-ppo"))  # fmt: skip
+    assert starts == {"slim/3x3-own": 30.0, "slim/5x5-search": 50.0, "slim/5x5-own": 50.0, "slim/5x5-own-seed1": 50.0,
+                      "slim/5x5-own-ppo": 51.0}  # fmt: skip
+    # one score per start, scale and model: slim/5x5-own starts a noise-free run and a noisy one
+    assert scored == [("5x5-own.pt", 3), ("5x5-own.pt", 5), ("5x5-ppo.pt", 5), ("5x5-own.pt", 5)]
+
+
+def test_the_noisy_comparison_reads_a_references_known_episodes_and_runs_the_rest():
+    from mrta.execution import ExecutionModel
+
+    known = [record("srpt", i, 1.0 + i, scale=(2, 2)) for i in range(3)]  # notebook 05's, on more instances
+    known += [record("srpt", 0, 7.0, seed=1, scale=(2, 2)), record("gch", 0, 5.0, scale=(2, 2))]  # another seed; short
+    rows = si.noisy_episodes(["2x2"], 2, ExecutionModel(), {}, references=("srpt", "gch"), known=known)
+    assert [(r.method, r.instance) for r in rows] == [("srpt", 0), ("srpt", 1), ("gch", 0), ("gch", 1)]
+    assert [r.average_completion for r in rows[:2]] == [1.0, 2.0]  # read, not run
+    assert rows[2].average_completion > 1000  # gch's known episodes do not cover the set: it ran
