@@ -1,10 +1,11 @@
 """The learned policies in settings they were not trained on (ours): the 20x20 checkpoints against ``srpt``, paired.
 
 Every setting changes one thing of the calibrated 20x20 test setting: the robots (10 and 30, at 20 groups: other
-test instances), the noise (doubled, zero), the decision semantics (event-driven), the release (coalitions), or
-the whole model (the calibration grid's best event-driven and coalition-release profiles, as in the sensitivity
-table). In each, every method meets the same instances and noise (common random numbers), and each policy's
-difference to ``srpt`` is paired.
+test instances), the noise (doubled, zero), the decision semantics (event-driven), the release (coalitions), the
+whole model (the calibration grid's best event-driven and coalition-release profiles, as in the sensitivity
+table), or the groups themselves: 24 groups of 60 tasks each, the shape of public multi-project networks (MPLIB's
+24 projects of 60 activities), with 10 and 20 robots. In each, every method meets the same instances and noise
+(common random numbers), and each policy's difference to ``srpt`` is paired.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import replace
 
 from mrta.evaluate import EpisodeRecord, evaluate
 from mrta.execution import ExecutionModel
-from mrta.generate import instance_set
+from mrta.generate import GeneratorConfig, instance_set
 from mrta.replication.experiments.strong import sensitivity_profiles
 from mrta.replication.methods import LABELS
 from mrta.stats import compared, paired_difference, summarize
@@ -25,6 +26,16 @@ from mrta.training.checkpoint import PolicySchedulerFactory
 REFERENCE = "srpt"
 TRAINED = (20, 20)
 """The scale the policies were trained at."""
+LARGE_GROUPS = GeneratorConfig(min_tasks=60, max_tasks=60, edge_probability=4 / 59)
+"""Groups of 60 tasks with 2 precedence edges per task on average (``4 / 59`` of the ordered pairs), as sparse as
+PSPLIB's and MPLIB's networks; the paper's groups have 2 to 15 tasks."""
+LARGE_INSTANCES = 20
+"""The most test instances of a large-group setting (an episode is 1,440 decisions)."""
+GROUP_CONFIGS: dict[str, GeneratorConfig] = {
+    "24 groups of 60 tasks, 20 robots": LARGE_GROUPS,
+    "24 groups of 60 tasks, 10 robots": LARGE_GROUPS,
+}
+"""The settings that change the groups, with their generator's configuration (the others: the paper's)."""
 
 
 def settings(calibration: Mapping | None = None) -> dict[str, tuple[tuple[int, int], ExecutionModel]]:
@@ -38,6 +49,8 @@ def settings(calibration: Mapping | None = None) -> dict[str, tuple[tuple[int, i
         "no noise": (TRAINED, replace(calibrated, noise_std=0.0)),
         "event-driven decisions": (TRAINED, replace(calibrated, decision_interval=0.0)),
         "coalition release": (TRAINED, replace(calibrated, release="coalition")),
+        "24 groups of 60 tasks, 20 robots": ((20, 24), calibrated),
+        "24 groups of 60 tasks, 10 robots": ((10, 24), calibrated),
     }
     for name, profile in sensitivity_profiles(calibration or {"grid": []}).items():
         out[name] = (TRAINED, profile.model())
@@ -50,15 +63,18 @@ def run(
     instances: int,
     workers: int | None = None,
 ) -> dict[str, list[EpisodeRecord]]:
-    """``srpt`` and every checkpoint (``label -> path``) in every setting, on that scale's test set."""
+    """``srpt`` and every checkpoint (``label -> path``) in every setting, on that scale's test set (of its groups'
+    configuration, :data:`GROUP_CONFIGS`; at most :data:`LARGE_INSTANCES` of large groups)."""
     methods = {
         REFERENCE: REFERENCE,
         **{label: PolicySchedulerFactory(path, name=label) for label, path in checkpoints.items()},
     }
-    return {
-        name: evaluate(methods, instance_set("test", *scale, size=instances), model, workers=workers)
-        for name, (scale, model) in chosen.items()
-    }
+    out = {}
+    for name, (scale, model) in chosen.items():
+        config = GROUP_CONFIGS.get(name, GeneratorConfig())
+        size = min(instances, LARGE_INSTANCES) if name in GROUP_CONFIGS else instances
+        out[name] = evaluate(methods, instance_set("test", *scale, size=size, config=config), model, workers=workers)
+    return out
 
 
 def table(rows_by_setting: Mapping[str, Sequence[EpisodeRecord]]) -> list[dict]:
@@ -91,7 +107,8 @@ def markdown(rows: Sequence[dict], command: str) -> str:
     header = ["setting", "scale", LABELS[REFERENCE], *(f"{LABELS.get(m, m)} (vs SRPT)" for m in methods)]
     note = (
         "The policies trained at 20x20 (greedy) in settings they were not trained on, on the first "
-        f"{rows[0]['episodes']} test instances of each setting's scale with the same noise for every method; each "
+        f"{'/'.join(str(e) for e in sorted({r['episodes'] for r in rows}, reverse=True))} test instances of each "
+        "setting's scale (fewer for the 1,440-task instances) with the same noise for every method; each "
         "policy's paired difference to SRPT in % of SRPT's mean, with its 95% CI (negative: better)."
     )
     return table_markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"

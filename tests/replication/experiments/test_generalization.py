@@ -14,7 +14,7 @@ def test_every_setting_changes_one_thing_of_the_trained_one():
     calibration = json.loads((ROOT / "results" / "calibration.json").read_text())
     chosen = generalization.settings(calibration)
     (scale, trained), *others = chosen.values()
-    assert scale == (20, 20) and len(chosen) == 9
+    assert scale == (20, 20) and len(chosen) == 11
     assert chosen["10 robots"][0] == (10, 20) and chosen["no noise"][1].noise_std == 0.0
     assert chosen["coalition release"][1].release == "coalition" and any("coalition-release" in k for k in chosen)
 
@@ -26,3 +26,13 @@ def test_the_table_pairs_each_policy_with_srpt():
     assert [r["setting"] for r in table] == ["10 robots", "no noise"] and table[0]["scale"] == "10x20"
     assert {"srpt_mean", "extended_mean", "extended_vs_srpt", "extended_vs_srpt_ci95"} <= set(table[0])
     assert "Extended policy (ours) (vs SRPT)" in generalization.markdown(table, "test")
+
+
+def test_the_large_group_settings_play_24_groups_of_60_sparse_tasks_on_their_own_instances(monkeypatch):
+    monkeypatch.setattr(generalization, "LARGE_INSTANCES", 1)
+    name = "24 groups of 60 tasks, 10 robots"
+    rows = generalization.run({name: generalization.settings()[name]}, {}, instances=2)[name]
+    (episode,) = rows  # capped at LARGE_INSTANCES
+    assert (episode.robots, episode.groups, episode.decisions) == (10, 24, 24 * 60)
+    (instance,) = generalization.instance_set("test", 10, 24, 1, generalization.LARGE_GROUPS)
+    assert 1.5 < instance.edge_index.shape[1] / instance.num_tasks < 2.5  # as sparse as public project networks
