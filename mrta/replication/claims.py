@@ -238,17 +238,16 @@ def claim_o4(dagger_rows: list[dict]) -> Claim:
     rows = [r for r in dagger_rows if r["setting"] == "calibrated noise" and r["method"] == DAGGER and r.get("vs_srpt")]
     if not rows:
         return Claim("O4", statement, False, "no DAgger results")
-    lines, ok = [], {"5x5", "10x10", "15x15", "20x20"} <= {r["scale"] for r in rows}
-    missed = []
+    lines, present = [], {r["scale"] for r in rows}
+    missed = [f"{s} (no result)" for s in ("5x5", "10x10", "15x15", "20x20") if s not in present]
     for row in rows:
         rel, half = float(row["vs_srpt"]), float(row["vs_srpt_ci95"])
         below, margin = rel + half < 0, row["scale"] == "5x5" or rel <= -DAGGER_MARGIN
-        ok &= below and margin
         if not below or not margin:
             why = "the 95% CI reaches zero" if not below else f"short of -{100 * DAGGER_MARGIN:.0f}%"
             missed.append(f"{row['scale']} ({why})")
         lines.append(f"{row['scale']}: {100 * rel:+.1f}% ± {100 * half:.1f} ({compared(rel, half)})")
-    return Claim("O4", statement, ok, "; ".join(lines) + _missed(missed))
+    return Claim("O4", statement, not missed, "; ".join(lines) + _missed(missed))
 
 
 SEARCH_MARGIN = 0.015

@@ -80,6 +80,7 @@ def test_o4_needs_every_scale_below_zero_and_the_margin_from_10x10_up():
     tie = claims.claim_o4([row("5x5", -0.01, 0.02), *met[1:]])
     assert not tie.reproduced and tie.evidence.endswith("Not met at 5x5 (the 95% CI reaches zero)")
     assert not claims.claim_o4(met[:3]).reproduced  # a scale missing
+    assert claims.claim_o4(met[:3]).evidence.endswith("Not met at 20x20 (no result)")
     assert claims.claim_o4(others).evidence == "no DAgger results"
 
 
