@@ -15,11 +15,11 @@ Groups:
 * ``ablation`` (ours): one change at a time from the paper policy towards the extended one (:data:`ABLATION_STEPS`).
 * ``paper-budget`` (ours): the paper policy's 5x5 and 10x10 runs continued to the paper's 12000 iterations.
 * ``dagger`` (ours): the extended network, three times as wide, taught by the noise-free search on its own states
-  (DAgger), then the extended recipe's PPO on the calibrated model (``-ppo``), with the runs it was chosen from.
-* ``slim`` (ours): the DAgger policy taught by itself: self-labeling (SLIM), the best of its own greedy and sampled
-  episodes (and the search's), without noise, cloned (:func:`mrta.training.experience.self_labels`), then expert
-  iteration, the search over the policy as its teacher (:func:`mrta.training.experience.search_labels`), and
-  the DAgger recipe's PPO on the calibrated model after self-labeling (``-own-ppo``).
+  (DAgger), then the extended recipe's PPO on the calibrated model (``-ppo``), with the runs it was chosen from;
+  ``-mc``: taught again on its noisy states by the Monte Carlo search.
+* ``slim`` (ours): the DAgger policy taught by itself without noise: self-labeling (SLIM, the best of its greedy,
+  sampled and the search's episodes cloned, :func:`mrta.training.experience.self_labels`), expert iteration (the
+  search over the policy as teacher, :func:`mrta.training.experience.search_labels`), then PPO (``-own-ppo``).
 
 A run's status is ``shipped`` when a table in ``results/`` reads its weights, ``probe`` when none does: a probe's
 log and config stay in git, its weights do not (``python -m mrta.replication train RUN`` makes them again).
@@ -171,9 +171,8 @@ def _self_labelled(scale: str, start: str, **changes) -> TrainConfig:
 
 
 def _noisy_dagger(scale: str, start: str, **changes) -> TrainConfig:
-    """Run ``start``'s policy taught again by DAgger on the calibrated model: its own noisy states, each labelled
-    by the Monte Carlo search (``rollout_mc``, 8 candidates x 64 samples, soft labels over its candidates' mean
-    scores), 60 iterations at a tenth of the learning rate; validated under noise on 50 instances."""
+    """Run ``start``'s policy taught again by DAgger on its own noisy states, each labelled by ``rollout_mc`` (soft
+    labels over its candidates' mean scores), 60 iterations at a tenth of the rate; validated under noise on 50."""
     recipe = dict(model=EXTENDED.model, imitation_expert="rollout_mc", iterations=60, imitation_iterations=60,
                   learning_rate=1e-4, validation_instances=50, init_from=_from(start))  # fmt: skip
     return _dagger(scale, **(recipe | changes))
@@ -349,12 +348,9 @@ _RUNS: list[Run] = [
     Run("slim/10x10-own", "slim", _self_labelled("10x10", "dagger/10x10-ppo", self_label_teacher=0, iterations=200,
                                                  imitation_iterations=200),
         note="self-labeling from the DAgger policy at 10x10 (200 iterations: a 10x10 one costs four 5x5 ones)"),
-    # Self-labeling is noise-free; the DAgger recipe's last stage, PPO on the calibrated model, follows it as it
-    # followed DAgger, at 5x5 and 10x10 from each scale's self-labeled run.
-    Run("slim/5x5-own-ppo", "slim", _validated_ppo("5x5", "slim/5x5-own"),
-        note="slim/5x5-own, then the DAgger recipe's PPO on the calibrated model"),
-    Run("slim/10x10-own-ppo", "slim", _validated_ppo("10x10", "slim/10x10-own"),
-        note="slim/10x10-own, then the DAgger recipe's PPO on the calibrated model"),
+    # Self-labeling is noise-free: the DAgger recipe's last stage, PPO on the calibrated model, follows it.
+    *(Run(f"slim/{s}-own-ppo", "slim", _validated_ppo(s, f"slim/{s}-own"),
+          note=f"slim/{s}-own, then the DAgger recipe's PPO on the calibrated model") for s in ("5x5", "10x10")),
     # Under noise the noise-free teacher's labels are not the best legal actions; the Monte Carlo search's are.
     Run("dagger/5x5-mc", "dagger", _noisy_dagger("5x5", "dagger/5x5-ppo"),
         note="the DAgger policy at 5x5 taught again on noisy states by the Monte Carlo search (rollout_mc)"),
