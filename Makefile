@@ -29,7 +29,7 @@ test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everythi
 	$(BIN)/python -m mrta.warmup
 	$(BIN)/python -m mrta.exact.warmup
 	$(BIN)/pytest -q -n 2 --durations=10
-	$(MAKE) --no-print-directory reproduce QUICK=1
+	$(MAKE) --no-print-directory -j2 reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
 
 test-fast: $(STAMP) ## The tests not marked slow (no subprocesses, Ray, README commands or package checks)
@@ -95,7 +95,7 @@ else
 OUT    := results
 # CP-SAT: 0.5 deterministic seconds per instance (a few wall seconds here); the lookahead only where it is cheap.
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
-	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, \
+	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, large_instances: 20, \
 	ablation_scales: [10x10, 20x20], noisy_instances: 50, noise_free_scales: [3x3, 4x4, 5x5, 10x10], searched_scales: [3x3], \
 	searched: [dagger_best_of_16, slim_own_best_of_16], noisy_scales: [5x5, 10x10, 20x20], score_starts: True}'
 endif

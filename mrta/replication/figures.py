@@ -5,6 +5,7 @@ Every method keeps its one colour (:func:`mrta.replication.methods.colour`); :fu
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 
 import matplotlib.pyplot as plt
@@ -107,7 +108,8 @@ def training_curves(
             ax.axvspan(0, imitation.max(), color="grey", alpha=0.15, label="imitation (cloning or DAgger)")
         for method, value in (references or {}).get(scale, {}).items():
             ax.axhline(value, ls="--", color=method_colour(method), label=f"{method}, validation set")
-        ax.set_title((titles or {}).get(scale, scale), fontsize="medium")
+        # wrapped to the panel's width: a long title in the last column would widen the whole figure
+        ax.set_title(textwrap.fill((titles or {}).get(scale, scale), 44), fontsize="medium")
         ax.set_xlabel("iteration")
     for ax in axes[::columns]:
         ax.set_ylabel("average group completion time\n(time units)")

@@ -83,7 +83,9 @@ def test_many_training_curves_wrap_into_rows_a_page_wide(tmp_path):
                         "validation/average_completion": [None, 8.5, None, 6.5],
                         "train/phase": ["imitation"] * 4})  # fmt: skip
     references = {"run 0": {"srpt": 7.0, "rollout_nominal": 6.0, "mininterfere": 8.0}}  # a long legend
-    axes = figures.training_curves({f"run {i}": log for i in range(9)}, references)
+    long = "that continued again, 4 instances per iteration, a tenth of the first learning rate (ours), 5x5"
+    titles = {f"run {i}": long for i in range(9)}  # as notebook 09's panels have them
+    axes = figures.training_curves({f"run {i}": log for i in range(9)}, references, titles=titles)
     assert len(axes) == 9 and len(axes[0].figure.axes) == 9  # three rows of four, the last with one panel
     (path,) = save_figure(axes[0], tmp_path / "curves.png")
     from PIL import Image

@@ -30,7 +30,7 @@ LARGE_GROUPS = GeneratorConfig(min_tasks=60, max_tasks=60, edge_probability=4 / 
 """Groups of 60 tasks with 2 precedence edges per task on average (``4 / 59`` of the ordered pairs), as sparse as
 PSPLIB's and MPLIB's networks; the paper's groups have 2 to 15 tasks."""
 LARGE_INSTANCES = 20
-"""The most test instances of a large-group setting (an episode is 1,440 decisions)."""
+"""The test instances of a large-group setting in ``make reproduce`` (an episode is 1,440 decisions)."""
 GROUP_CONFIGS: dict[str, GeneratorConfig] = {
     "24 groups of 60 tasks, 20 robots": LARGE_GROUPS,
     "24 groups of 60 tasks, 10 robots": LARGE_GROUPS,
@@ -62,9 +62,10 @@ def run(
     checkpoints: Mapping[str, str | os.PathLike],
     instances: int,
     workers: int | None = None,
+    large_instances: int = LARGE_INSTANCES,
 ) -> dict[str, list[EpisodeRecord]]:
-    """``srpt`` and every checkpoint (``label -> path``) in every setting, on that scale's test set (of its groups'
-    configuration, :data:`GROUP_CONFIGS`; at most :data:`LARGE_INSTANCES` of large groups)."""
+    """``srpt`` and every checkpoint (``label -> path``) in every setting, on that scale's first ``instances`` test
+    instances (of its groups' configuration, :data:`GROUP_CONFIGS`: then its first ``large_instances``)."""
     methods = {
         REFERENCE: REFERENCE,
         **{label: PolicySchedulerFactory(path, name=label) for label, path in checkpoints.items()},
@@ -72,7 +73,7 @@ def run(
     out = {}
     for name, (scale, model) in chosen.items():
         config = GROUP_CONFIGS.get(name, GeneratorConfig())
-        size = min(instances, LARGE_INSTANCES) if name in GROUP_CONFIGS else instances
+        size = large_instances if name in GROUP_CONFIGS else instances
         out[name] = evaluate(methods, instance_set("test", *scale, size=size, config=config), model, workers=workers)
     return out
 

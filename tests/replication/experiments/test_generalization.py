@@ -28,11 +28,10 @@ def test_the_table_pairs_each_policy_with_srpt():
     assert "Extended policy (ours) (vs SRPT)" in generalization.markdown(table, "test")
 
 
-def test_the_large_group_settings_play_24_groups_of_60_sparse_tasks_on_their_own_instances(monkeypatch):
-    monkeypatch.setattr(generalization, "LARGE_INSTANCES", 1)
+def test_the_large_group_settings_play_24_groups_of_60_sparse_tasks_on_their_own_instances():
     name = "24 groups of 60 tasks, 10 robots"
-    rows = generalization.run({name: generalization.settings()[name]}, {}, instances=2)[name]
-    (episode,) = rows  # capped at LARGE_INSTANCES
+    rows = generalization.run({name: generalization.settings()[name]}, {}, instances=2, large_instances=1)[name]
+    (episode,) = rows  # large_instances, not instances
     assert (episode.robots, episode.groups, episode.decisions) == (10, 24, 24 * 60)
     (instance,) = generalization.instance_set("test", 10, 24, 1, generalization.LARGE_GROUPS)
     assert 1.5 < instance.edge_index.shape[1] / instance.num_tasks < 2.5  # as sparse as public project networks
