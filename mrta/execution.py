@@ -198,10 +198,9 @@ class ExecutionModel:
 
     def transfer_times(self, origins: np.ndarray, groups: np.ndarray) -> np.ndarray:
         """:meth:`transfer`, broadcast over arrays of origins and destination groups."""
-        from mrta.core.laws import travel
+        from mrta.core.laws import travel_times
 
-        return travel(np.asarray(origins, dtype=np.int64), np.asarray(groups, dtype=np.int64), self.transfer_time,
-                      self.depot_transfer_time)  # fmt: skip
+        return travel_times(origins, groups, self.transfer_time, self.depot_transfer_time)
 
     def sample_congestion(self, rng: np.random.Generator, num_tasks: int) -> np.ndarray:
         """Hidden per-task congestion factors, lognormal with mean one."""

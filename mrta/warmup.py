@@ -41,6 +41,7 @@ def compile_all() -> float:
         env = MRTAEnv(instance, model)
         env.reset(seed=0)
         MRTAEnv.from_observation(env._observation(), rng=np.random.default_rng(0))
+        model.transfer_times(np.array([-1, 0]), np.array([0, 1]))  # the travel rule over arrays, from Python
     return time.perf_counter() - started
 
 

@@ -1,7 +1,7 @@
 """The execution model's laws, compiled and each written once: the noise law (:func:`truncated_time`), which the
 core draws with and :meth:`~mrta.execution.ExecutionModel.robot_times` and
-:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` call, and the travel rule (:func:`travel`), a ufunc
-that the core, the rules and :meth:`~mrta.execution.ExecutionModel.transfer` share, and the nearest free robot
+:meth:`~mrta.execution.ExecutionModel.time_given_elapsed` call, and the travel rule (:func:`travel`), which
+the core, the rules and :meth:`~mrta.execution.ExecutionModel.transfer` share, and the nearest free robot
 (:func:`nearest_free`), which the core and the CP-SAT schedules' replay share.
 
 ``ndtr`` and ``ndtri`` are SciPy's own C functions (``scipy.special.cython_special``), linked by name so that the
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import llvmlite.binding as llvm
 import numpy as np
-from numba import njit, types, vectorize
+from numba import njit, types
 from numba.extending import get_cython_function_address
 
 _SPECIAL = "scipy.special.cython_special"
@@ -64,15 +64,31 @@ def time_given_elapsed(mean: float, elapsed: float, uniform: float, noise_std: f
     return truncated_time(mean, noise_std, max(min_time_fraction * mean, elapsed), uniform)
 
 
-@vectorize(["float64(int64, int64, float64, float64)"], cache=True)
+@njit(cache=True)
 def travel(origin, group, transfer_time, depot_transfer_time):
     """The travel rule, written once: from location ``origin`` to a task of ``group``, nothing within a group,
     ``depot_transfer_time`` from the depot (the one location that is no group, :data:`mrta.execution.DEPOT`,
     negative; this module reads only its sign, so that :mod:`mrta.execution` may import it), ``transfer_time``
-    between groups. A ufunc: scalars in compiled code, arrays broadcast in Python."""
+    between groups. Scalars; :func:`travel_times` broadcasts it over arrays."""
     if origin == group:
         return 0.0
     return depot_transfer_time if origin < 0 else transfer_time
+
+
+@njit(cache=True)
+def _travel_flat(origins, groups, transfer_time, depot_transfer_time):
+    out = np.empty(origins.size)
+    for i in range(origins.size):
+        out[i] = travel(origins[i], groups[i], transfer_time, depot_transfer_time)
+    return out
+
+
+def travel_times(origins, groups, transfer_time: float, depot_transfer_time: float) -> np.ndarray:
+    """:func:`travel` broadcast over arrays of origins and groups, from Python. (Not a ``vectorize`` ufunc: one
+    with a signature compiles when its module is imported, which every import of the core then paid.)"""
+    o, g = np.broadcast_arrays(np.asarray(origins, dtype=np.int64), np.asarray(groups, dtype=np.int64))
+    flat = _travel_flat(o.ravel(), g.ravel(), float(transfer_time), float(depot_transfer_time))
+    return flat.reshape(o.shape)
 
 
 @njit(cache=True, inline="always")
