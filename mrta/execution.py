@@ -183,6 +183,12 @@ class ExecutionModel:
         """The scheduler-visible model: this one without noise and without hidden congestion."""
         return replace(self, noise_std=0.0, congestion_spread=0.0)
 
+    @property
+    def is_nominal(self) -> bool:
+        """Whether the model has neither noise nor hidden congestion (it is its own :meth:`nominal` copy): an
+        episode under it is the noise-free problem."""
+        return self.noise_std == 0.0 and self.congestion_spread == 0.0
+
     def nominal_time(self, workload: float, k: int) -> float:
         """The scheduler-visible estimate ``delta(d, k)`` (no hidden factor, no noise)."""
         return check_duration(self.duration.mean_time(workload, k, 1.0), workload, k)
@@ -194,7 +200,9 @@ class ExecutionModel:
     def transfer(self, origin: int, group: int) -> float:
         """Travel time from location ``origin`` (a group, or :data:`DEPOT`) to a task of ``group``: the simulator's
         rule, written once (:func:`mrta.core.laws.travel`)."""
-        return float(self.transfer_times(origin, group))
+        from mrta.core.laws import travel
+
+        return float(travel(int(origin), int(group), self.transfer_time, self.depot_transfer_time))
 
     def transfer_times(self, origins: np.ndarray, groups: np.ndarray) -> np.ndarray:
         """:meth:`transfer`, broadcast over arrays of origins and destination groups."""

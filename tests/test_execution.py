@@ -76,6 +76,12 @@ def test_transfer():
     assert model.transfer(DEPOT, 3) == 250.0
     origins = np.array([3, 2, DEPOT])
     assert model.transfer_times(origins, np.array(3)).tolist() == [0.0, 1000.0, 250.0]
+    assert model.transfer(np.int64(2), np.int64(3)) == 1000.0  # numpy scalars, as the harness passes them
+
+
+def test_a_model_is_nominal_with_neither_noise_nor_hidden_congestion():
+    assert ExecutionModel().nominal().is_nominal and not ExecutionModel().is_nominal
+    assert not ExecutionModel(noise_std=0.0, congestion_spread=0.1).is_nominal
 
 
 @pytest.mark.parametrize(

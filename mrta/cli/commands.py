@@ -153,10 +153,9 @@ def _replay(args: argparse.Namespace, instance, model, schedule_out, gantt_out) 
 def _report(args, instance, model, result, method: str, schedule_out, gantt_out,
             decision_seconds: float | None = None) -> int:  # fmt: skip
     """What ``mrta run`` prints of an episode, and its schedule and chart where asked."""
-    noisy = model.noise_std > 0 or model.congestion_spread > 0
     print(f"method              {method}")
     # Said because a noisy episode's value is not comparable with mrta solve's noise-free objective and bound.
-    print(f"episode             {f'seed {args.seed} of the noisy model' if noisy else 'noise-free'}")
+    print(f"episode             {'noise-free' if model.is_nominal else f'seed {args.seed} of the noisy model'}")
     print(f"average completion  {result.average_completion:.1f}")
     print(f"makespan            {result.makespan:.1f}")
     print(f"decisions           {result.decisions}")

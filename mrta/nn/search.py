@@ -58,7 +58,7 @@ class PolicySearch(PolicyScheduler):
 
     @torch.inference_mode()
     def act(self, obs: Observation) -> SetParallelism:
-        exact = obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0
+        exact = obs.model.is_nominal
         first = self.candidates(obs)
         if len(first) == 1 and self.samples == 0 and not exact:
             return first[0]

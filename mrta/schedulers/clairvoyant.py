@@ -1,5 +1,5 @@
 """The rollout search given the episode's own future (ours): an oracle, not a scheduler, for measuring how much
-room one step of search over ``srpt`` has under noise (notebook 08's headroom)."""
+room one step of search over ``srpt`` has under noise (notebook 09's headroom)."""
 
 from __future__ import annotations
 

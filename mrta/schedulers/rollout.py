@@ -78,7 +78,7 @@ class Rollout(Scheduler):
     def _samples(self, obs: Observation) -> int:
         if self.samples is not None:
             return self.samples
-        return 0 if obs.model.noise_std == 0.0 and obs.model.congestion_spread == 0.0 else 16
+        return 0 if obs.model.is_nominal else 16
 
     def act(self, obs: Observation) -> Assign:
         options, costs = self.scores(obs)

@@ -98,7 +98,7 @@ def run_test_sets(
     ``deep_scales``), and at ``clairvoyant_scales`` the clairvoyant rollout (:mod:`.headroom`) on
     the same episodes. A method whose episodes at a scale are among ``known`` (notebook 05's, on the same test
     sets and noise seeds under the same model) is read from them instead of run again."""
-    noisy = model.noise_std > 0 or model.congestion_spread > 0
+    noisy = not model.is_nominal
     rows: list[EpisodeRecord] = []
     for scale in scale_names:
         m, n = parse_scale(scale)

@@ -22,8 +22,6 @@ from mrta.instance import Instance
 from mrta.replication.methods import CLAIRVOYANT
 from mrta.schedulers.clairvoyant import ClairvoyantRollout
 
-"""The method label of the clairvoyant rollout's episode rows."""
-
 
 def evaluate_clairvoyant(
     instances: Sequence[Instance],

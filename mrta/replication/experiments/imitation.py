@@ -110,7 +110,7 @@ def decision_regrets(
     instance ``i``, noise seed 0 as in :func:`mrta.evaluate.evaluate`) in ``model`` (default: the calibrated model
     without noise, where the teacher is exact)."""
     model = model if model is not None else ExecutionModel().nominal()
-    if model.noise_std > 0 or model.congestion_spread > 0:
+    if not model.is_nominal:
         raise ValueError("the teacher's regret is exact only without noise: give a model with noise_std=0 and "
                          "congestion_spread=0")  # fmt: skip
     if not methods or not instances:

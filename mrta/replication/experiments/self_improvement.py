@@ -267,9 +267,8 @@ def training_table(root: str | os.PathLike = runs.CHECKPOINTS, names: Sequence[s
         played = float((log["time/env_steps_per_second"].to_numpy(dtype=float) * seconds).sum())
         validated = log["validation/average_completion"].dropna().to_numpy(dtype=float)
         run = runs.run(name)
-        noisy = run.config.model.noise_std > 0 or run.config.model.congestion_spread > 0
         out.append({"run": name, "after": run.after, "phase": str(log["train/phase"].iloc[-1]),
-                    "validated": "calibrated noise" if noisy else "no noise",
+                    "validated": "no noise" if run.config.model.is_nominal else "calibrated noise",
                     "iterations": int(log["iteration"].max()), "hours": float(seconds.sum() / 3600),
                     "decisions": int(played), "decisions_per_second": played / float(seconds.sum()),
                     "first_validation": float(validated[0]) if len(validated) else float("nan"),
