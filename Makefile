@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+WARMUP := $(BIN)/python -m mrta.warmup && $(BIN)/python -m mrta.exact.warmup
 
 .DEFAULT_GOAL := help
 .PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-slim train-client search-samples exact reproduce lab clean FORCE
@@ -13,12 +14,13 @@ help: ## Show this help
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	# torch first, pinned: the local CPU build, never the multi-GB CUDA one.
-	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[dev,ray,sb3]'
-	@# Compile the core and the exact search once, into the disk cache: no later command waits for numba.
-	$(BIN)/python -m mrta.warmup
-	$(BIN)/python -m mrta.exact.warmup
+	# One resolve, torch pinned: the local CPU build, never the multi-GB CUDA one.
+	$(BIN)/pip install --quiet torch==2.13.0 -e '.[dev,ray,sb3]'
+	@# Compile the core and the exact search once, into the disk cache: no later command waits for numba. Two
+	@# processes at once (numba writes each cache file whole, under a temporary name), then each again in turn,
+	@# which loads in a second and compiles whatever the other process's index write left out.
+	$(BIN)/python -m mrta.warmup & core=$$!; $(BIN)/python -m mrta.exact.warmup && wait $$core
+	$(WARMUP)
 	touch $(STAMP)
 
 install: $(STAMP) ## Create .venv and install torch (CPU) and the package with its dev tools
@@ -26,15 +28,13 @@ install: $(STAMP) ## Create .venv and install torch (CPU) and the package with i
 test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everything up from nothing; CI runs it)
 	$(MAKE) --no-print-directory lint
 	@# Compile once (cached on disk; again only where a source changed), not once in each of pytest's workers.
-	$(BIN)/python -m mrta.warmup
-	$(BIN)/python -m mrta.exact.warmup
+	$(WARMUP)
 	$(BIN)/pytest -q -n 2 --durations=10
 	$(MAKE) --no-print-directory -j2 reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
 
 test-fast: $(STAMP) ## The tests not marked slow (no subprocesses, Ray, README commands or package checks)
-	$(BIN)/python -m mrta.warmup
-	$(BIN)/python -m mrta.exact.warmup
+	$(WARMUP)
 	$(BIN)/pytest -q -n 2 -m "not slow"
 
 lint: $(STAMP) ## Check the code with ruff

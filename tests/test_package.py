@@ -137,6 +137,7 @@ def test_the_references_constants_are_the_cores():
 _ALONE = """
 import importlib, os, sys
 import matplotlib, numba, numpy, pandas, scipy, torch, torch_geometric  # noqa: F401 (third-party only)
+import gymnasium, matplotlib.pyplot, ortools.sat.python.cp_model, scipy.optimize, scipy.stats  # noqa: F401
 assert not any(m == "mrta" or m.startswith("mrta.") for m in sys.modules)
 for name in sys.argv[1:]:
     pid = os.fork()

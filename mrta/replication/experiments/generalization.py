@@ -65,7 +65,8 @@ def run(
     large_instances: int = LARGE_INSTANCES,
 ) -> dict[str, list[EpisodeRecord]]:
     """``srpt`` and every checkpoint (``label -> path``) in every setting, on that scale's first ``instances`` test
-    instances (of its groups' configuration, :data:`GROUP_CONFIGS`: then its first ``large_instances``)."""
+    instances (of its groups' configuration, :data:`GROUP_CONFIGS`: then its first ``large_instances``; none: those
+    settings are left out)."""
     methods = {
         REFERENCE: REFERENCE,
         **{label: PolicySchedulerFactory(path, name=label) for label, path in checkpoints.items()},
@@ -74,6 +75,8 @@ def run(
     for name, (scale, model) in chosen.items():
         config = GROUP_CONFIGS.get(name, GeneratorConfig())
         size = large_instances if name in GROUP_CONFIGS else instances
+        if size == 0:
+            continue
         out[name] = evaluate(methods, instance_set("test", *scale, size=size, config=config), model, workers=workers)
     return out
 

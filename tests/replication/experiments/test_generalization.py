@@ -35,3 +35,8 @@ def test_the_large_group_settings_play_24_groups_of_60_sparse_tasks_on_their_own
     assert (episode.robots, episode.groups, episode.decisions) == (10, 24, 24 * 60)
     (instance,) = generalization.instance_set("test", 10, 24, 1, generalization.LARGE_GROUPS)
     assert 1.5 < instance.edge_index.shape[1] / instance.num_tasks < 2.5  # as sparse as public project networks
+
+
+def test_no_large_instances_leave_the_large_group_settings_out():
+    chosen = {name: generalization.settings()[name] for name in ("10 robots", "24 groups of 60 tasks, 10 robots")}
+    assert list(generalization.run(chosen, {}, instances=1, large_instances=0)) == ["10 robots"]
