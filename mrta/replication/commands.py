@@ -32,7 +32,6 @@ from mrta.cli.options import (
     set_threads,
     use_backend,
 )
-from mrta.replication.checkpoints import plan
 
 PROG = "python -m mrta.replication"
 
@@ -49,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def train(args: argparse.Namespace) -> int:
+    from mrta.replication.checkpoints import plan  # torch: not for the notebooks' execute
     from mrta.training.plan import train_plan
 
     try:

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Literal
 
 from mrta.generate import parse_scale, scale_name
-from mrta.nn.policy import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
+from mrta.nn.config import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
 from mrta.training.config import TrainConfig
 
 CHECKPOINTS = Path("results/checkpoints")
