@@ -29,8 +29,7 @@ test: $(STAMP) ## Lint, every test, and the notebooks' quick path (sets everythi
 	$(MAKE) --no-print-directory lint
 	@# Compile once (cached on disk; again only where a source changed), not once in each of pytest's workers.
 	$(WARMUP)
-	@# Three workers on two cores: a third fills the time the others wait on subprocesses, Ray and sockets.
-	$(BIN)/pytest -q -n 3 --durations=10
+	$(BIN)/pytest -q -n 2 --durations=10
 	$(MAKE) --no-print-directory -j2 reproduce QUICK=1
 	$(BIN)/python -m mrta.replication check-notebooks .quick
 

@@ -63,7 +63,8 @@ def graph(instance: Instance) -> Graph:
         successors=successors.astype(np.int64),
         task_group=instance.task_group.astype(np.int64),
         group_offsets=instance.group_offsets.astype(np.int64),
-        workloads=instance.workloads,
+        # A copy of its own: an instance that came through Ray holds read-only arrays, another compiled type.
+        workloads=np.array(instance.workloads, dtype=np.float64),
         num_preds=np.bincount(v, minlength=n).astype(np.int64),
         group_size=np.diff(instance.group_offsets).astype(np.int64),
     )

@@ -37,7 +37,7 @@ from mrta.instance import Instance
 from mrta.sim import MRTAEnv
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _put(out: np.ndarray, i: int, a: np.ndarray) -> int:
     """``a``'s entries as raw bits into ``out[i:]``; the next free index."""
     for j in range(a.size):
@@ -47,7 +47,7 @@ def _put(out: np.ndarray, i: int, a: np.ndarray) -> int:
     return i + a.size
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _exact_state(s) -> np.ndarray:
     """Every field a step could read, as raw bits, the pending parts' order as ranks."""
     robots, tasks, groups = s.free.size, s.task_state.size, s.group_busy.size
@@ -77,7 +77,7 @@ def _exact_state(s) -> np.ndarray:
     return out[:i]
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _hash(v: np.ndarray) -> np.int64:
     h = np.uint64(1469598103934665603)
     for x in v:
@@ -86,7 +86,7 @@ def _hash(v: np.ndarray) -> np.int64:
     return np.int64(h)
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _finished_after(s, before) -> float:
     """The sum of completions of the groups finished in ``s`` but not in ``before``."""
     total = 0.0
@@ -100,7 +100,7 @@ def _finished_after(s, before) -> float:
     return total
 
 
-@njit(cache=False)
+@njit(cache=True)
 def _best(s, static, heads, states, values, chain, limit) -> float:
     """The least sum of the completions of the groups unfinished in ``s`` over every continuation of ``s``
     (``nan`` once more than ``limit`` states are stored)."""

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mrta.exact import branch_and_bound, play, solve
@@ -36,7 +37,7 @@ def test_robots_swapped_are_another_state():
     env.step(Assign(3, 1))  # two robots, each in a group of its own
     twin = env._state._replace(location=env._state.location[::-1].copy())
     assert env._state.location[0] != env._state.location[1]
-    assert state_key(env._state, 1) != state_key(twin, 1)
+    assert state_key(env._state, np.uint64(1)) != state_key(twin, np.uint64(1))  # the search's own seed type
 
 
 def test_the_counterexample_to_robot_symmetry_is_solved_to_its_optimum():
