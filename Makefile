@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 WARMUP := $(BIN)/python -m mrta.warmup && $(BIN)/python -m mrta.exact.warmup
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-slim train-client search-samples exact reproduce lab clean FORCE
+.PHONY: help install test test-fast lint bench train train-seeds train-ablation train-paper-budget train-dagger train-slim train-client search-samples searched-policies exact reproduce lab clean FORCE
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-15s %s\n", $$1, $$2}'
@@ -75,6 +75,9 @@ train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contri
 search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates under noise (results/search_samples_episodes.csv; resumable)
 	$(BIN)/python -m mrta.replication.experiments.search_samples
 
+searched-policies: $(STAMP) ## The searches over the learned policies, noise-free and under noise (results/searched_*_episodes.csv; hours, resumable)
+	$(BIN)/python -m mrta.replication.experiments.searched
+
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 EXACT_NODES  ?=
@@ -96,8 +99,8 @@ OUT    := results
 # CP-SAT: 0.5 deterministic seconds per instance (a few wall seconds here); the lookahead only where it is cheap.
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
 	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, probe_instances: 3, large_instances: 20, \
-	ablation_scales: [10x10, 20x20], noisy_instances: 50, noise_free_scales: [3x3, 4x4, 5x5, 10x10], searched_scales: [3x3], \
-	searched: [dagger_best_of_16, slim_own_best_of_16], noisy_scales: [5x5, 10x10, 20x20], score_starts: True}'
+	ablation_scales: [10x10, 20x20], noisy_instances: 50, noise_free_scales: [3x3, 4x4, 5x5, 10x10], \
+	noisy_scales: [5x5, 10x10, 20x20], score_starts: True}'
 endif
 ifeq ($(RETRAIN),1)
 PARAMS += -p retrain True

@@ -142,6 +142,8 @@ ARTIFACTS: tuple[Artifact, ...] = (
             OURS + "the hindsight bound under noise"),
     *_table("colgen", "10_optimality", "the column-generation bound against the best schedules known",
             OURS + "the column-generation bound"),
+    Artifact("searched_noise_free_episodes.csv", "make", "the searches over the learned policies, noise-free"),
+    Artifact("searched_noisy_episodes.csv", "make", "the searches over the learned policies under noise"),
     Artifact("self_improvement_episodes.csv", "12_self_improvement", "the self-improved policies' noise-free episodes"),
     *_table("self_improvement", "12_self_improvement", "the learned policies and the searches over them, noise-free",
             OURS + "a learned scheduler near the optimum, without noise", "self_improvement.png"),
@@ -177,7 +179,8 @@ READS: dict[str, tuple[str, ...]] = {
                   "search_samples_episodes.csv"),
     "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json", "exact/colgen_{scale}.json",
                       "exact/sweep.json"),
-    "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json", "strong_episodes.csv"),
+    "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json", "strong_episodes.csv",
+                            "searched_noise_free_episodes.csv", "searched_noisy_episodes.csv"),
     "11_verdict": (*VERDICT_READS, *(a.name for a in ARTIFACTS if a.section),
                    *(a.figure for a in ARTIFACTS if a.figure)),
 }  # fmt: skip

@@ -155,6 +155,17 @@ def noise_free_episodes(
     return rows
 
 
+def on_benchmarks(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[EpisodeRecord]:
+    """The ``rows`` on the benchmark files' instances (by scale), as :func:`noise_free_table` takes them."""
+    kept = {scale: {int(r["instance"]) for r in data["instances"]} for scale, data in benchmarks.items()}
+    return [r for r in rows if r.instance in kept.get(f"{r.robots}x{r.groups}", ())]
+
+
+def on_test_sets(rows: Sequence[EpisodeRecord], scales: Sequence[str], instances: int) -> list[EpisodeRecord]:
+    """The ``rows`` at ``scales`` on the first ``instances`` of each test set, as :func:`noisy_episodes` plays them."""
+    return [r for r in rows if f"{r.robots}x{r.groups}" in scales and r.instance < instances and r.seed == 0]
+
+
 def best_known(data: dict) -> dict[int, float]:
     """Each instance's best schedule in a benchmark file: the search's (``objective``) or the best incumbent's
     (``upper``, a column-generation file's)."""
