@@ -172,6 +172,25 @@ def best_known(data: dict) -> dict[int, float]:
     return {int(r["instance"]): float(r["objective"] if "objective" in r else r["upper"]) for r in data["instances"]}
 
 
+def _best_of_all(data: dict, here: Sequence[EpisodeRecord]) -> dict[int, float]:
+    """Each instance's best schedule known: the benchmark file's, or any of ``here``'s if better."""
+    best = best_known(data)
+    for r in here:
+        best[r.instance] = min(best[r.instance], r.average_completion)
+    return best
+
+
+def bound_gaps(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> dict[str, tuple[float, float]]:
+    """Per scale, how far the file's proven lower bound lies below the best known (of the file and ``rows``):
+    the mean of ``1 - bound / best`` over the instances and its 95% CI, the yardstick's own gap."""
+    out = {}
+    for scale, data in benchmarks.items():
+        here = [r for r in rows if f"{r.robots}x{r.groups}" == scale]
+        best = _best_of_all(data, here)
+        out[scale] = mean_ci([1.0 - float(r["bound"]) / best[int(r["instance"])] for r in data["instances"]])
+    return out
+
+
 def noise_free_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict]) -> list[dict]:
     """Per scale and method: the mean gap ``method / best known - 1`` (95% CI over the instances), the best known
     being the file's and every method's in ``rows``; the share of instances whose best is proven optimal; the
@@ -180,9 +199,7 @@ def noise_free_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dic
     for scale, data in benchmarks.items():
         robots, groups = parse_scale(scale)
         here = [r for r in rows if (r.robots, r.groups) == (robots, groups)]
-        best = best_known(data)
-        for r in here:
-            best[r.instance] = min(best[r.instance], r.average_completion)
+        best = _best_of_all(data, here)
         proven = sum(r.get("status") == "optimal" for r in data["instances"])
         for method in dict.fromkeys(r.method for r in here):
             got = {r.instance: r for r in here if r.method == method}
@@ -238,7 +255,9 @@ def _label(method: str, variants: Mapping[str, Variant]) -> str:
     return variants[method].label if method in variants else label(method)
 
 
-def noise_free_markdown(table: Sequence[dict], command: str, variants: Mapping[str, Variant] = VARIANTS) -> str:
+def noise_free_markdown(table: Sequence[dict], command: str, variants: Mapping[str, Variant] = VARIANTS,
+                        bounds: Mapping[str, tuple[float, float]] | None = None) -> str:  # fmt: skip
+    """The table, and where given each scale's :func:`bound_gaps` (how far from optimal the best known can be)."""
     header = ["scale", "method", "instances", "above the best known", "decision (ms)"]
     cells = [[r["scale"], _label(r["method"], variants), r["instances"],
               f"{100 * r['gap']:+.2f}% ± {100 * r['gap_ci95']:.2f}", f"{r['decision_ms']:.2f}"]
@@ -249,6 +268,10 @@ def noise_free_markdown(table: Sequence[dict], command: str, variants: Mapping[s
         "best schedule known (the benchmark's or any method's here), ± its 95% CI over the instances. The best known "
         f"is proven optimal on {proven} instances."
     )
+    if bounds:
+        below = ", ".join(f"{scale} {100 * gap:.1f}% ± {100 * half:.1f}" for scale, (gap, half) in bounds.items())
+        note += (" The benchmark's proven lower bound (its search's, or column generation's) lies below the best "
+                 f"known by {below} on average: the most by which an optimal schedule could beat it.")  # fmt: skip
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 

@@ -79,3 +79,11 @@ def test_the_noisy_comparison_reads_a_references_known_episodes_and_runs_the_res
     assert [(r.method, r.instance) for r in rows] == [("srpt", 0), ("srpt", 1), ("gch", 0), ("gch", 1)]
     assert [r.average_completion for r in rows[:2]] == [1.0, 2.0]  # read, not run
     assert rows[2].average_completion > 1000  # gch's known episodes do not cover the set: it ran
+
+
+def test_the_bound_gap_is_to_the_best_of_the_file_and_every_method():
+    benchmark = {"3x3": {"instances": [{"instance": 0, "objective": 100.0, "bound": 90.0},
+                                       {"instance": 1, "upper": 200.0, "bound": 150.0}]}}  # fmt: skip
+    gap, _ = si.bound_gaps([record("policy", 1, 180.0)], benchmark)["3x3"]
+    assert gap == pytest.approx((0.1 + 30 / 180) / 2)
+    assert "below the best known by 3x3 13.3%" in si.noise_free_markdown([], "test", bounds={"3x3": (0.133, 0.01)})
