@@ -104,8 +104,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.checkpoint and args.method:
         raise UsageError("--method and --checkpoint exclude each other (a checkpoint schedules with its policy)")
-    if args.sample and not args.checkpoint:
-        raise UsageError("--sample needs --checkpoint (only a learned policy samples its actions)")
+    if (args.sample or args.best_of) and not args.checkpoint:
+        option = "--sample" if args.sample else "--best-of"
+        raise UsageError(f"{option} needs --checkpoint (only a learned policy samples its actions)")
+    if args.sample and args.best_of:
+        raise UsageError("--sample and --best-of exclude each other (the search plays the greedy policy too)")
     if args.replay and (args.method or args.checkpoint):
         raise UsageError("--replay excludes --method and --checkpoint (the file's actions are the schedule)")
     gantt_out = output(args, "--gantt", [args.instance, args.checkpoint])
@@ -127,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
         from mrta.training.checkpoint import PolicySchedulerFactory
 
         name = f"policy ({args.checkpoint})"
-        scheduler = PolicySchedulerFactory(args.checkpoint, name, greedy=not args.sample, threads=args.threads)()
+        scheduler = PolicySchedulerFactory(args.checkpoint, name, greedy=not args.sample, threads=args.threads,
+                                           samples=args.best_of or 0)()  # fmt: skip
     else:
         scheduler = make_scheduler(args.method or "mininterfere")
     from mrta import warmup
@@ -193,6 +197,9 @@ def add_run(sub) -> None:
     p.add_argument("--method", choices=sorted(SCHEDULERS), help="a registered scheduler (default: mininterfere)")
     p.add_argument("--checkpoint", help="schedule with the trained policy of this checkpoint instead of a --method")
     p.add_argument("--sample", action="store_true", help="sample the policy's actions instead of greedy decoding")
+    p.add_argument("--best-of", type=COUNT, metavar="K",
+                   help="search over the policy: at each decision, the first action of the best of the greedy episode "
+                        "and K sampled ones on the noise-free copy (tenths of a second per decision)")  # fmt: skip
     p.add_argument("--replay", metavar="FILE", help="play the actions of this file (mrta solve --schedule-out)")
     p.add_argument("--seed", type=SEED, default=0, help="seed of the execution noise (default %(default)s)")
     p.add_argument("--gantt", help="write the schedule's Gantt chart to this image file (.png, .svg, .pdf, ...)")

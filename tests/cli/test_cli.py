@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import assert_refused, cli
@@ -184,3 +185,15 @@ def test_solve_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys):
     (tmp_path / "bad.json").write_text('{"format": "mrta-actions", "actions": [[1]]}')
     assert_refused(capsys, tmp_path, ["run", "--instance", instance, "--replay", tmp_path / "bad.json"],
                    "--replay", "bad.json")  # fmt: skip
+
+
+def test_run_searches_over_the_policy_and_never_does_worse_without_noise(tmp_path, capsys):
+    inst = tmp_path / "inst.json"
+    checkpoint = str(Path(__file__).resolve().parents[2] / "results" / "checkpoints" / "slim" / "3x3-own.pt")
+    main(["generate", "--robots", "3", "--groups", "3", "--seed", "2", "--out", str(inst)])
+    values = []
+    for extra in ([], ["--best-of", "4"]):
+        assert main(["run", "--instance", str(inst), "--checkpoint", checkpoint, "--noise-std", "0", *extra]) == 0
+        out = capsys.readouterr().out
+        values.append(float(next(line for line in out.splitlines() if "average completion" in line).split()[-1]))
+    assert values[1] <= values[0] * (1 + 1e-9)  # the search keeps the greedy episode among its candidates

@@ -127,6 +127,10 @@ def test_run_refuses_contradictory_method_options(tmp_path, capsys, instance_fil
         capsys, tmp_path, [*args, "--method", "random", "--checkpoint", checkpoint], "--method and --checkpoint"
     )
     assert_refused(capsys, tmp_path, [*args, "--sample"], "--sample needs --checkpoint")
+    assert_refused(capsys, tmp_path, [*args, "--best-of", "4"], "--best-of needs --checkpoint")
+    assert_refused(capsys, tmp_path, [*args, "--checkpoint", checkpoint, "--sample", "--best-of", "4"],
+                   "--sample and --best-of exclude each other")  # fmt: skip
+    assert_refused(capsys, tmp_path, [*args, "--checkpoint", checkpoint, "--best-of", "0"], "--best-of")
 
 
 @pytest.mark.parametrize(
