@@ -283,9 +283,10 @@ def gap_bars(table: Sequence[dict], labels: dict[str, str], value: str, axis_lab
              ) -> list[Axes]:  # fmt: skip
     """One panel per scale of a long table (rows of ``scale``, ``method``, ``value`` and ``value_ci95``, fractions):
     each method a horizontal bar in %, its 95% CI as the error bar, the methods in the table's order from the top,
-    labelled in full (``labels``) so that no legend is needed."""
+    labelled in full (``labels``, wrapped so that the bars keep most of the panel) so that no legend is needed, and
+    each value written beside its bar (a bar near zero stays readable)."""
     scales = list(dict.fromkeys(r["scale"] for r in table))
-    axes = panels(len(scales), min(columns, len(scales)), 7, 0.45 * max(4, max(
+    axes = panels(len(scales), min(columns, len(scales)), 7, 0.6 * max(4, max(
         sum(r["scale"] == s for r in table) for s in scales)))  # fmt: skip
     for ax, scale in zip(axes, scales, strict=True):
         rows = [r for r in table if r["scale"] == scale][::-1]
@@ -294,8 +295,12 @@ def gap_bars(table: Sequence[dict], labels: dict[str, str], value: str, axis_lab
                    for i, r in enumerate(rows)]  # fmt: skip
         ax.barh(y, [100 * r[value] for r in rows], xerr=[100 * r[f"{value}_ci95"] for r in rows], color=colours,
                 alpha=0.85)  # fmt: skip
+        for i, r in enumerate(rows):
+            ax.annotate(f"{100 * r[value]:+.1f}%", (max(0.0, 100 * (r[value] + r[f"{value}_ci95"])), i),
+                        xytext=(3, 0), textcoords="offset points", va="center", fontsize="x-small")  # fmt: skip
         ax.set_yticks(y)
-        ax.set_yticklabels([labels.get(r["method"], r["method"]) for r in rows], fontsize="x-small")
+        ax.set_yticklabels([textwrap.fill(labels.get(r["method"], r["method"]), 34) for r in rows], fontsize="x-small")
+        ax.margins(x=0.15)
         ax.axvline(0.0, color="k", lw=1)
         ax.set_title(scale)
         ax.set_xlabel(axis_label)
