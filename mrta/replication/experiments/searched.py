@@ -2,12 +2,12 @@
 
 A searched variant (:data:`mrta.replication.experiments.self_improvement.SEARCHES`) samples whole episodes from
 the policy on the nominal model at every decision and keeps the first action of the best, so a decision costs
-tenths of a second: the 3x3, 5x5 and 10x10 benchmarks and the noisy test sets take more than an hour on two cores,
-longer than ``make reproduce`` can give them. So they have their own command, resumable: ``python -m
-mrta.replication.experiments.searched`` (``make searched-policies``) appends each finished (scale, variant) to
-:data:`NOISE_FREE` (the exact benchmark's instances, noise-free, as notebook 12's table) and :data:`NOISY` (the
-Table I test sets under the calibrated noise, noise seed 0, as its table against ``srpt``) and skips those already
-there. Each episode is the harness's own, so a row is the same whenever and wherever it was played.
+tenths of a second: the benchmarks from 3x3 to 10x10 and the 5x5 noisy test set take about 25 minutes on two
+cores, more than ``make reproduce``'s hour has left beside the rest. So they have their own command, resumable:
+``python -m mrta.replication.experiments.searched`` (``make searched-policies``) appends each finished (scale,
+variant) to :data:`NOISE_FREE` (the exact benchmark's instances, noise-free, as notebook 12's table) and
+:data:`NOISY` (the Table I test sets under the calibrated noise, noise seed 0, as its table against ``srpt``) and
+skips those already there. Each episode is the harness's own, so a row is the same whenever and wherever it was played.
 """
 
 from __future__ import annotations
