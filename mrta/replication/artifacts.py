@@ -160,6 +160,8 @@ ARTIFACTS: tuple[Artifact, ...] = (
 
 BY_TARGETS = {
     "search_samples_episodes.csv": "make search-samples",
+    "searched_noise_free_episodes.csv": "make searched-policies",
+    "searched_noisy_episodes.csv": "make searched-policies",
     "exact/{scale}.json": "make exact",
     "exact/hindsight_{scale}.json": "make exact",
     "exact/colgen_{scale}.json": "make exact",
