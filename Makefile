@@ -75,7 +75,7 @@ train-client: $(STAMP) ## Train the Gymnasium env's reference client, sb3-contri
 search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates under noise (results/search_samples_episodes.csv; resumable)
 	$(BIN)/python -m mrta.replication.experiments.search_samples
 
-searched-policies: $(STAMP) ## The searches over the learned policies, noise-free and under noise (results/searched_*_episodes.csv; hours, resumable)
+searched-policies: $(STAMP) ## The searches over the learned policies, noise-free and under noise (results/searched_*_episodes.csv; 25 min on 2 cores, resumable)
 	$(BIN)/python -m mrta.replication.experiments.searched
 
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
