@@ -20,6 +20,7 @@ from pathlib import Path
 from mrta.evaluate import EpisodeRecord, to_csv
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
+from mrta.replication import runs
 from mrta.replication.experiments import self_improvement as si
 from mrta.stats import read_episodes
 
@@ -49,7 +50,7 @@ def run(
     noisy_plan: Mapping[str, Sequence[str]] = NOISY_PLAN,
     instances: int | None = None,
     noisy_instances: int = NOISY_INSTANCES,
-    root: str | os.PathLike = "results/checkpoints",
+    root: str | os.PathLike = runs.CHECKPOINTS,
     read: Callable[[str], Path] = _exact_file,
     workers: int | None = None,
     log=print,
