@@ -170,6 +170,51 @@ def lower_bound(s, static, tb) -> float:
 
 
 @njit(cache=True)
+def path_bound(s, static, tb, durations: np.ndarray) -> float:
+    """The sum over the unfinished groups of their longest path from ``s``, each task not yet started lasting
+    ``durations[task]`` and starting no earlier than its predecessors end (no tick rounding after a task not yet
+    started: only the running tasks' ends are known), plus the finished groups' completions. With the realized
+    times it is below the episode's completions; the penalized search gives it each task's least time plus charge
+    (:mod:`mrta.exact.penalty` says why that bounds the completions plus the charges)."""
+    now = s.clock[CLOCK.time]
+    interval = static.params[PARAM.decision_interval]
+    groups = s.group_completion.size
+    reach = np.full(groups, np.inf)
+    for r in range(s.location.size):
+        busy = 0.0
+        if not s.free[r]:
+            end = s.event_end[r]
+            if end == math.inf:
+                end = _task_end(s, s.robot_task[r], now)
+            busy = _tick(end, interval) - now
+        for g in range(groups):
+            reach[g] = min(reach[g], busy + transfer(static, s.location[r], g))
+    critical = np.zeros(groups)
+    finish = np.empty(s.task_state.size)
+    for u in tb.order:
+        state = s.task_state[u]
+        if state == DONE:
+            continue
+        g = static.task_group[u]
+        if state == RUNNING:
+            finish[u] = _task_end(s, u, now)
+        else:
+            ready = now
+            for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
+                p = tb.preds[i]
+                if s.task_state[p] == RUNNING:
+                    ready = max(ready, _tick(finish[p], interval))
+                elif s.task_state[p] != DONE:
+                    ready = max(ready, finish[p])
+            finish[u] = max(ready, now + reach[g]) + durations[u]
+        critical[g] = max(critical[g], finish[u])
+    total = 0.0
+    for g in range(groups):
+        total += s.group_completion[g] if s.group_completion[g] == s.group_completion[g] else critical[g]
+    return total
+
+
+@njit(cache=True)
 def _best_order(open_groups, critical, work, busy, to_work, now: float) -> float:
     """``min`` over orders of the open groups of ``sum_j C_j``, where the last of a set ``S`` of groups to finish
     ends after every critical path of ``S`` and after the robots have done the work of ``S`` from now: each robot

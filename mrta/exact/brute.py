@@ -101,9 +101,10 @@ def _finished_after(s, before) -> float:
 
 
 @njit(cache=True)
-def _best(s, static, heads, states, values, chain, limit) -> float:
-    """The least sum of the completions of the groups unfinished in ``s`` over every continuation of ``s``
-    (``nan`` once more than ``limit`` states are stored)."""
+def _best(s, static, penalty, heads, states, values, chain, limit) -> float:
+    """The least sum of the completions of the groups unfinished in ``s``, plus the continuation's charges
+    ``penalty[task, k - 1]``, over every continuation of ``s`` (``nan`` once more than ``limit`` states are
+    stored)."""
     if len(states) > limit:
         return math.nan
     exact = _exact_state(s)
@@ -123,9 +124,9 @@ def _best(s, static, heads, states, values, chain, limit) -> float:
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            after = _finished_after(child, s)
+            after = _finished_after(child, s) + penalty[u, k - 1]
             if child.count[COUNT.unfinished] > 0:
-                after += _best(child, static, heads, states, values, chain, limit)
+                after += _best(child, static, penalty, heads, states, values, chain, limit)
             if after != after:
                 return math.nan
             best = min(best, after)
@@ -140,9 +141,11 @@ BRUTE_FORCE_STATES = 2_000_000
 """The most states the brute force stores (about a gigabyte); a case that needs more is skipped, and counted."""
 
 
-def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES) -> tuple[float, int]:
+def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalty: np.ndarray | None = None
+                ) -> tuple[float, int]:  # fmt: skip
     """The least average group completion of episode ``seed`` of ``instance`` under ``model`` over every action
-    sequence, and the number of distinct states it took (``nan`` when it would store more than ``limit``)."""
+    sequence, and the number of distinct states it took (``nan`` when it would store more than ``limit``).
+    ``penalty``: a charge per action, ``penalty[task, k - 1]``, added to the sum of completions (none: zeros)."""
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
     heads = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.int64)
@@ -150,9 +153,10 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES) -> tup
     values = List.empty_list(nbtypes.float64)
     chain = List.empty_list(nbtypes.int64)
     state, static = env.core_state()
+    penalty = np.zeros(static.mean.shape) if penalty is None else np.ascontiguousarray(penalty, dtype=np.float64)
     total = float(np.nansum(state.group_completion))
     if state.count[COUNT.unfinished] > 0:
-        total += _best(state, static, heads, states, values, chain, limit)
+        total += _best(state, static, penalty, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 
 

@@ -19,6 +19,10 @@ The search, with
   unexplored, the open node of least bound first, which raises the proven bound (the least bound of the open
   nodes) as fast as the bound allows. A search that ends within the budget proves its best schedule optimal (to
   a relative ``1e-9``); one stopped by it keeps that proven bound.
+
+The objective may carry a **penalty per action**, ``penalty[task, k - 1]`` added when ``task`` starts with ``k``
+robots (:mod:`mrta.exact.penalty`, which says why the bound with penalties holds). Without one (zeros) the search
+is the plain one.
 """
 
 from __future__ import annotations
@@ -33,14 +37,16 @@ from numba import njit
 from numba import types as nbtypes
 from numba.typed import Dict
 
-from mrta.bounds.node import lower_bound, tables
+from mrta.bounds.node import lower_bound, path_bound, tables
 from mrta.core.events import copy_state, step
 from mrta.core.state import (
     CLOCK,
     COUNT,
     EXECUTABLE,
     OK,
+    RUNNING,
 )
+from mrta.exact.penalty import PenaltyWeights, path_durations, penalty_table
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -107,10 +113,29 @@ def _finished_sum(s) -> float:
 
 
 @njit(cache=True)
-def _expand(s, static, tb, best, seen):
-    """The children of ``s`` worth searching: each action's successor state whose bound is below the best sum and
-    that is no transposition of one seen with a sum of finished groups as low. A finished episode better than the
-    best becomes the best (``best[0]``); the last such action is returned, ``-1`` if none."""
+def _bound(s, static, tb, penalties) -> float:
+    """A lower bound on the sum of completions of every episode continuing from ``s``, plus its charges still to
+    come: the node bound (:func:`mrta.bounds.node.lower_bound`) and, with penalties, the longest paths with each
+    unstarted task's least time plus charge (:func:`mrta.bounds.node.path_bound`), whichever is higher, and each
+    unstarted task's least charge. ``penalties``: the per-action table, each task's least charge, the paths'
+    durations (:func:`mrta.exact.penalty.path_durations`) and whether any charge is not zero."""
+    _, least, durations, charging = penalties
+    bound = lower_bound(s, static, tb)
+    if not charging:
+        return bound
+    bound = max(bound, path_bound(s, static, tb, durations))
+    for u in range(s.task_state.size):
+        if s.task_state[u] < RUNNING:
+            bound += least[u]
+    return bound
+
+
+@njit(cache=True)
+def _expand(s, charged, static, tb, penalties, best, seen):
+    """The children of ``s`` (whose actions were charged ``charged`` penalties) worth searching: each action's
+    successor state whose bound is below the best value and that is no transposition of one seen with a sum of
+    finished groups and penalties as low. A finished episode better than the best becomes the best (``best[0]``);
+    the last such action is returned, ``-1`` if none."""
     free = s.count[COUNT.num_free]
     n = 0
     for u in range(s.task_state.size):
@@ -119,6 +144,7 @@ def _expand(s, static, tb, best, seen):
     tasks = np.empty(n, dtype=np.int64)
     sizes = np.empty(n, dtype=np.int64)
     bounds = np.empty(n)
+    charges = np.empty(n)
     children = [s]
     children.pop()  # typed, empty
     leaf_task, leaf_size, i = -1, 0, 0
@@ -129,41 +155,44 @@ def _expand(s, static, tb, best, seen):
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
+            paid = charged + penalties[0][u, k - 1]
             if child.count[COUNT.unfinished] == 0:
-                value = _finished_sum(child)
+                value = _finished_sum(child) + paid
                 if value < best[0] * (1.0 - TOLERANCE):
                     best[0], leaf_task, leaf_size = value, u, k
                 continue
-            bound = lower_bound(child, static, tb)
+            bound = _bound(child, static, tb, penalties) + paid
             if bound >= best[0] * (1.0 - TOLERANCE):
                 continue
             key = state_key(child, np.uint64(1))
             check = state_key(child, np.uint64(2))
-            finished = _finished_sum(child)
+            finished = _finished_sum(child) + paid
             if key in seen:
                 stored, stored_check = seen[key]
                 if stored_check == check and stored <= finished:
                     continue
             seen[key] = (finished, check)
-            tasks[i], sizes[i], bounds[i] = u, k, bound
+            tasks[i], sizes[i], bounds[i], charges[i] = u, k, bound, paid
             children.append(child)
             i += 1
-    return tasks[:i], sizes[:i], bounds[:i], children, leaf_task, leaf_size
+    return tasks[:i], sizes[:i], bounds[:i], charges[:i], children, leaf_task, leaf_size
 
 
 @njit(cache=True)
-def _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths
-                 ) -> None:  # fmt: skip
+def _depth_first(root, static, tb, penalties, path, best, best_path, ctx, seen, frontier, frontier_bounds,
+                 frontier_paths, frontier_charges) -> None:  # fmt: skip
     """Depth first from ``root``, children in the order of their bounds, until the budget (``ctx[1]``) runs out;
     then every node left unexplored goes to the frontier, with its bound and its path. A stack, not recursion (a
     recursive compiled function does not load back from numba's cache)."""
     stack = [root]
-    stack_bounds = [lower_bound(root, static, tb)]
+    stack_bounds = [_bound(root, static, tb, penalties)]
+    stack_charges = [0.0]
     stack_depths = [0]
     stack_actions = [(-1, 0)]
     while stack:
         s = stack.pop()
         bound = stack_bounds.pop()
+        charged = stack_charges.pop()
         depth = stack_depths.pop()
         task, k = stack_actions.pop()
         if depth > 0:  # the path to this node: its parent's (the path's first depth - 1 actions), then its own
@@ -174,6 +203,7 @@ def _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, f
             ctx[2] = 1
             frontier.append(s)
             frontier_bounds.append(bound)
+            frontier_charges.append(charged)
             frontier_paths.append(path[:depth].copy())
             for i in range(len(stack)):  # each a child of a node on this path
                 if stack_bounds[i] < best[0] * (1.0 - TOLERANCE):
@@ -182,10 +212,12 @@ def _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, f
                     prefix[d - 1, 0], prefix[d - 1, 1] = stack_actions[i]
                     frontier.append(stack[i])
                     frontier_bounds.append(stack_bounds[i])
+                    frontier_charges.append(stack_charges[i])
                     frontier_paths.append(prefix)
             return
         ctx[0] += 1
-        tasks, sizes, bounds, children, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
+        tasks, sizes, bounds, charges, children, leaf_task, leaf_size = _expand(s, charged, static, tb, penalties,
+                                                                                best, seen)  # fmt: skip
         if leaf_task >= 0:
             best_path[:depth] = path[:depth]
             best_path[depth, 0], best_path[depth, 1] = leaf_task, leaf_size
@@ -195,12 +227,14 @@ def _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, f
             c = order[j]
             stack.append(children[c])
             stack_bounds.append(bounds[c])
+            stack_charges.append(charges[c])
             stack_depths.append(depth + 1)
             stack_actions.append((tasks[c], sizes[c]))
 
 
 @njit(cache=True)
-def _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths) -> float:
+def _best_first(static, tb, penalties, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths,
+                frontier_charges) -> float:  # fmt: skip
     """Best first from the frontier the depth-first search left (every node it did not explore): always expand
     the open node of least bound, so that the least bound of the open nodes, a bound on the optimum, only rises.
     Returns it when the budget (``ctx[1]``) runs out, ``inf`` when no open node is left below the best schedule
@@ -212,6 +246,8 @@ def _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bound
     actions = np.zeros((capacity, 2), dtype=np.int64)
     expanded = [frontier[0]]
     expanded.pop()  # typed, empty
+    expanded_charges = [0.0]
+    expanded_charges.pop()
     heap = [(frontier_bounds[i], np.int64(i), np.int64(-1 - i), np.int64(0), np.int64(0)) for i in range(len(frontier))]
     heapq.heapify(heap)
     pushed = np.int64(len(frontier))
@@ -226,13 +262,16 @@ def _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bound
         here = len(expanded)
         if row < 0:  # a node of the frontier
             s = frontier[-1 - row]
+            charged = frontier_charges[-1 - row]
             origin[here] = -1 - row
         else:
             s = copy_state(expanded[row], False)
             step(s, static, task, k)
+            charged = expanded_charges[row] + penalties[0][task, k - 1]
             parent[here], actions[here, 0], actions[here, 1] = row, task, k
         expanded.append(s)
-        tasks, sizes, bounds, _, leaf_task, leaf_size = _expand(s, static, tb, best, seen)
+        expanded_charges.append(charged)
+        tasks, sizes, bounds, _, _, leaf_task, leaf_size = _expand(s, charged, static, tb, penalties, best, seen)
         if leaf_task >= 0:
             _record(best_path, ctx, parent, origin, actions, frontier_paths, here, leaf_task, leaf_size)
         for i in range(tasks.size):
@@ -262,7 +301,7 @@ def _record(best_path, ctx, parent, origin, actions, frontier_paths, row, task, 
 
 
 @njit(cache=True)
-def _search(root, static, tb, best, best_path, ctx, seen, nodes: int) -> float:
+def _search(root, static, tb, penalties, best, best_path, ctx, seen, nodes: int) -> float:
     """Depth first for ``ctx[1]`` nodes, then best first from what it left, up to ``nodes`` in all; the least
     bound left open (``inf`` when the search ended)."""
     path = np.zeros_like(best_path)
@@ -270,18 +309,23 @@ def _search(root, static, tb, best, best_path, ctx, seen, nodes: int) -> float:
     frontier.pop()
     frontier_bounds = [0.0]
     frontier_bounds.pop()
+    frontier_charges = [0.0]
+    frontier_charges.pop()
     frontier_paths = [path[:0].copy()]
     frontier_paths.pop()
     if ctx[1] > 0:
-        _depth_first(root, static, tb, path, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
+        _depth_first(root, static, tb, penalties, path, best, best_path, ctx, seen, frontier, frontier_bounds,
+                     frontier_paths, frontier_charges)  # fmt: skip
         if not ctx[2]:
             return math.inf
     else:
         frontier.append(root)
-        frontier_bounds.append(lower_bound(root, static, tb))
+        frontier_bounds.append(_bound(root, static, tb, penalties))
+        frontier_charges.append(0.0)
         frontier_paths.append(path[:0].copy())
     ctx[1], ctx[2] = nodes, 0
-    return _best_first(static, tb, best, best_path, ctx, seen, frontier, frontier_bounds, frontier_paths)
+    return _best_first(static, tb, penalties, best, best_path, ctx, seen, frontier, frontier_bounds,
+                       frontier_paths, frontier_charges)  # fmt: skip
 
 
 def _table():
@@ -311,11 +355,13 @@ def branch_and_bound(
     upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
     nodes: int = 1_000_000,
     depth_first: float = DEPTH_FIRST_SHARE,
+    penalty: PenaltyWeights | None = None,
 ) -> SearchResult:
     """Search episode ``seed`` of ``instance`` under ``model`` (its noise draws known: noise-free, the problem
     itself). ``upper``: a schedule's average completion and its actions, the search's first incumbent (none:
     the search finds its own). ``nodes``: the budget of searched nodes, the share ``depth_first`` of it depth
-    first."""
+    first. ``penalty``: the weights of the episode's penalty per action (:mod:`mrta.exact.penalty`); the
+    objective and the bound are then of the average completion plus the penalties over the groups."""
     from mrta.sim import MRTAEnv
 
     started = time.perf_counter()
@@ -323,12 +369,18 @@ def branch_and_bound(
     env.reset(seed=seed)
     root, static = env.core_state()
     tb = tables(instance, static)
+    table = np.zeros(static.mean.shape) if penalty is None else penalty_table(static, penalty)
+    charging = bool(np.any(table != 0.0))
+    durations = path_durations(static, table) if charging else np.zeros(instance.num_tasks)
+    penalties = (table, table.min(axis=1), durations, charging)
     n_groups = instance.num_groups
+    if upper is not None:  # its value with its penalties
+        upper = (upper[0] + sum(float(table[t, k - 1]) for t, k in upper[1]) / n_groups, upper[1])
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)
-    root_bound = lower_bound(root, static, tb)
-    left = _search(root, static, tb, best, best_path, ctx, _table(), nodes)
+    root_bound = _bound(root, static, tb, penalties)
+    left = _search(root, static, tb, penalties, best, best_path, ctx, _table(), nodes)
     # The incumbent was raised by 2 TOLERANCE so that the search may reach it; what it finds no better stays it.
     found = int(ctx[3]) > 0 and (upper is None or float(best[0]) / n_groups < upper[0])
     if found:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mrta.bounds import closed_form_bound
+from mrta.exact.penalty import PenaltyWeights
 from mrta.exact.search import DEPTH_FIRST_SHARE, TOLERANCE, SearchResult, Seed, branch_and_bound
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
@@ -200,5 +201,23 @@ def hindsight(
                      result.actions)  # fmt: skip
 
 
+def penalized_hindsight(instance: Instance, model: ExecutionModel | None = None, seed: Seed = 0,
+                        settings: SolverSettings = SolverSettings(), weights: PenaltyWeights = PenaltyWeights()
+                        ) -> Hindsight:  # fmt: skip
+    """:func:`hindsight` with each action charged for the luck of its draws (:mod:`mrta.exact.penalty`, with
+    ``weights``): ``value`` and ``bound`` are of the average completion plus the charges over the groups. Its
+    ``bound`` holds in expectation, not in each episode: the mean over episodes is a lower bound on the expected
+    average completion of every scheduler that does not know the future. The search starts from the best rule's
+    (or the rollout search's) schedule."""
+    started = time.perf_counter()
+    model = model if model is not None else ExecutionModel()
+    found = incumbents(instance, model, settings.rollout, seed)
+    name = min(found, key=lambda n: found[n].average_completion)
+    upper = (found[name].average_completion, actions_of(found[name]))
+    result = branch_and_bound(instance, model, seed, upper, settings.nodes, penalty=weights)
+    return Hindsight(result.objective, result.bound, result.proven, result.nodes, time.perf_counter() - started,
+                     None, result.actions)  # fmt: skip
+
+
 __all__ = ["ExactResult", "Hindsight", "INCUMBENT_RULES", "RootBound", "SolverSettings", "actions_of", "hindsight",
-           "incumbents", "play", "solve"]  # fmt: skip
+           "incumbents", "penalized_hindsight", "play", "solve"]  # fmt: skip
