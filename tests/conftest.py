@@ -138,3 +138,14 @@ def wait_for(condition, seconds: float = 60.0) -> None:
     while not condition():
         assert time.monotonic() < deadline, "timed out"
         time.sleep(0.1)
+
+
+LONGEST = ("tests/test_readme.py::test_every_mrta_command_of_a_page_runs_in_order",)
+"""The longest single tests (a minute each, one process at a time), which run first, one on each worker."""
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """The longest tests first: with ``-n 2`` the workers then end together, rather than one running a long test
+    alone at the end while the other waits. (All the slow tests first is slower: Ray clusters and process pools
+    then run side by side.)"""
+    items.sort(key=lambda item: not item.nodeid.startswith(LONGEST))
