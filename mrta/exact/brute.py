@@ -101,10 +101,10 @@ def _finished_after(s, before) -> float:
 
 
 @njit(cache=True)
-def _best(s, static, penalty, heads, states, values, chain, limit) -> float:
+def _best(s, static, penalty, charged, heads, states, values, chain, limit) -> float:
     """The least sum of the completions of the groups unfinished in ``s``, plus the continuation's charges
-    ``penalty[task, k - 1]``, over every continuation of ``s`` (``nan`` once more than ``limit`` states are
-    stored)."""
+    ``penalty[task, k - 1]`` at the episode's first ``charged`` decisions, over every continuation of ``s``
+    (``nan`` once more than ``limit`` states are stored)."""
     if len(states) > limit:
         return math.nan
     exact = _exact_state(s)
@@ -124,9 +124,9 @@ def _best(s, static, penalty, heads, states, values, chain, limit) -> float:
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            after = _finished_after(child, s) + penalty[u, k - 1]
+            after = _finished_after(child, s) + (penalty[u, k - 1] if s.count[COUNT.decisions] < charged else 0.0)
             if child.count[COUNT.unfinished] > 0:
-                after += _best(child, static, penalty, heads, states, values, chain, limit)
+                after += _best(child, static, penalty, charged, heads, states, values, chain, limit)
             if after != after:
                 return math.nan
             best = min(best, after)
@@ -141,11 +141,12 @@ BRUTE_FORCE_STATES = 2_000_000
 """The most states the brute force stores (about a gigabyte); a case that needs more is skipped, and counted."""
 
 
-def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalty: np.ndarray | None = None
-                ) -> tuple[float, int]:  # fmt: skip
+def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalty: np.ndarray | None = None,
+                charged: int | None = None) -> tuple[float, int]:  # fmt: skip
     """The least average group completion of episode ``seed`` of ``instance`` under ``model`` over every action
     sequence, and the number of distinct states it took (``nan`` when it would store more than ``limit``).
-    ``penalty``: a charge per action, ``penalty[task, k - 1]``, added to the sum of completions (none: zeros)."""
+    ``penalty``: a charge per action, ``penalty[task, k - 1]``, added to the sum of completions (none: zeros), at
+    the first ``charged`` decisions (default every one)."""
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
     heads = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.int64)
@@ -156,7 +157,8 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalt
     penalty = np.zeros(static.mean.shape) if penalty is None else np.ascontiguousarray(penalty, dtype=np.float64)
     total = float(np.nansum(state.group_completion))
     if state.count[COUNT.unfinished] > 0:
-        total += _best(state, static, penalty, heads, states, values, chain, limit)
+        charged = instance.num_tasks if charged is None else charged
+        total += _best(state, static, penalty, charged, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 
 

@@ -18,7 +18,8 @@ robots' times, and they are independent of every other draw. Started with ``k`` 
   ``E[W] = k * integral of Q(v) dv``.
 
 Starting task ``i`` with ``k`` robots is charged ``p[i, k - 1] = end * (E[D] - D) + work * (E[W] - W)``: more
-where the draws are luckier than their mean, less (negative) where they are worse.
+where the draws are luckier than their mean, less (negative) where they are worse. Optionally only the first
+``decisions`` decisions of an episode are charged.
 
 **Why the bound holds.** Take any scheduler ``pi`` that does not know the future. When it starts task ``i`` with
 ``k`` robots, what it has seen (the episode so far) is independent of ``uniforms[i]``, and so is its choice;
@@ -68,12 +69,19 @@ class PenaltyWeights:
     """Per unit of the task's last part's work below its mean (the task ends sooner: its successors, its group)."""
     work: float = 0.0
     """Per unit of robot-time worked below its mean (the robots are free sooner)."""
+    decisions: int | None = None
+    """Only the episode's first this many decisions are charged (``None``: every one). Any rule that a scheduler's
+    history decides keeps every charge's mean zero; fewer charges leave the search's node bound closer to the
+    plain one, so that more episodes are proven."""
 
     def __post_init__(self) -> None:
         for name in ("end", "work"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"penalty weight {name} must be a finite number, got {value!r}")
+        if self.decisions is not None and (isinstance(self.decisions, bool) or not isinstance(self.decisions, int)
+                                           or self.decisions < 0):  # fmt: skip
+            raise ValueError(f"penalty decisions must be a whole number, at least 0, got {self.decisions!r}")
 
 
 def _means(mean: float, k: int, noise_std: float, fraction: float) -> tuple[float, float]:
@@ -111,6 +119,14 @@ def penalty_table(static, weights: PenaltyWeights) -> np.ndarray:
     return table
 
 
+def penalty_decisions(instance, weights: PenaltyWeights | None) -> int:
+    """How many of the episode's first decisions are charged: every one (one per task) unless ``weights`` says
+    fewer; none without weights."""
+    if weights is None:
+        return 0
+    return instance.num_tasks if weights.decisions is None else min(weights.decisions, instance.num_tasks)
+
+
 def path_durations(static, table: np.ndarray) -> np.ndarray:
     """Each task's ``a - b`` (module docstring): the least over the sizes of its last part's work plus its charge
     ``table[task, k - 1]``, less its least charge."""
@@ -126,4 +142,4 @@ def path_durations(static, table: np.ndarray) -> np.ndarray:
     return durations - table.min(axis=1)
 
 
-__all__ = ["PenaltyWeights", "QUADRATURE_TOLERANCE", "path_durations", "penalty_table"]
+__all__ = ["PenaltyWeights", "QUADRATURE_TOLERANCE", "path_durations", "penalty_decisions", "penalty_table"]

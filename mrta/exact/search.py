@@ -46,7 +46,7 @@ from mrta.core.state import (
     OK,
     RUNNING,
 )
-from mrta.exact.penalty import PenaltyWeights, path_durations, penalty_table
+from mrta.exact.penalty import PenaltyWeights, path_durations, penalty_decisions, penalty_table
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -118,16 +118,39 @@ def _bound(s, static, tb, penalties) -> float:
     come: the node bound (:func:`mrta.bounds.node.lower_bound`) and, with penalties, the longest paths with each
     unstarted task's least time plus charge (:func:`mrta.bounds.node.path_bound`), whichever is higher, and each
     unstarted task's least charge. ``penalties``: the per-action table, each task's least charge, the paths'
-    durations (:func:`mrta.exact.penalty.path_durations`) and whether any charge is not zero."""
-    _, least, durations, charging = penalties
+    durations (:func:`mrta.exact.penalty.path_durations`), whether any charge is not zero, and how many decisions
+    are charged (the first ones; each decision starts one task). Where fewer decisions are left to charge than
+    tasks to start, only the most negative least charges of that many tasks, and no path bound."""
+    _, least, durations, charging, charged = penalties
     bound = lower_bound(s, static, tb)
-    if not charging:
+    left = charged - s.count[COUNT.decisions]
+    if not charging or left <= 0:
         return bound
-    bound = max(bound, path_bound(s, static, tb, durations))
+    unstarted = 0
     for u in range(s.task_state.size):
         if s.task_state[u] < RUNNING:
-            bound += least[u]
-    return bound
+            unstarted += 1
+    if left >= unstarted:
+        bound = max(bound, path_bound(s, static, tb, durations))
+        for u in range(s.task_state.size):
+            if s.task_state[u] < RUNNING:
+                bound += least[u]
+        return bound
+    worst = np.zeros(left)  # the ``left`` most negative least charges of the unstarted tasks, ascending
+    for u in range(s.task_state.size):
+        if s.task_state[u] < RUNNING and least[u] < worst[left - 1]:
+            j = left - 1
+            while j > 0 and worst[j - 1] > least[u]:
+                worst[j] = worst[j - 1]
+                j -= 1
+            worst[j] = least[u]
+    return bound + worst.sum()
+
+
+@njit(cache=True)
+def _charge(s, penalties, task: int, k: int) -> float:
+    """What starting ``task`` with ``k`` robots in ``s`` is charged: its table entry while decisions are charged."""
+    return penalties[0][task, k - 1] if s.count[COUNT.decisions] < penalties[4] else 0.0
 
 
 @njit(cache=True)
@@ -155,7 +178,7 @@ def _expand(s, charged, static, tb, penalties, best, seen):
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            paid = charged + penalties[0][u, k - 1]
+            paid = charged + _charge(s, penalties, u, k)
             if child.count[COUNT.unfinished] == 0:
                 value = _finished_sum(child) + paid
                 if value < best[0] * (1.0 - TOLERANCE):
@@ -267,7 +290,7 @@ def _best_first(static, tb, penalties, best, best_path, ctx, seen, frontier, fro
         else:
             s = copy_state(expanded[row], False)
             step(s, static, task, k)
-            charged = expanded_charges[row] + penalties[0][task, k - 1]
+            charged = expanded_charges[row] + _charge(expanded[row], penalties, task, k)
             parent[here], actions[here, 0], actions[here, 1] = row, task, k
         expanded.append(s)
         expanded_charges.append(charged)
@@ -372,10 +395,11 @@ def branch_and_bound(
     table = np.zeros(static.mean.shape) if penalty is None else penalty_table(static, penalty)
     charging = bool(np.any(table != 0.0))
     durations = path_durations(static, table) if charging else np.zeros(instance.num_tasks)
-    penalties = (table, table.min(axis=1), durations, charging)
+    penalties = (table, table.min(axis=1), durations, charging, penalty_decisions(instance, penalty))
     n_groups = instance.num_groups
-    if upper is not None:  # its value with its penalties
-        upper = (upper[0] + sum(float(table[t, k - 1]) for t, k in upper[1]) / n_groups, upper[1])
+    if upper is not None:  # its value with its charges
+        paid = sum(float(table[t, k - 1]) for t, k in upper[1][: penalties[4]])
+        upper = (upper[0] + paid / n_groups, upper[1])
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)

@@ -11,7 +11,7 @@ import pytest
 from mrta.evaluate import run_episode
 from mrta.exact import branch_and_bound
 from mrta.exact.brute import brute_force, sweep_case
-from mrta.exact.penalty import PenaltyWeights, penalty_table
+from mrta.exact.penalty import PenaltyWeights, penalty_decisions, penalty_table
 from mrta.exact.solve import actions_of, incumbents, penalized_hindsight
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance
@@ -19,7 +19,14 @@ from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv
 
 NOISY_CASES = [i for i in range(60) if sweep_case(i)[1].noise_std > 0 and sweep_case(i)[0].num_tasks <= 10][:14]
-WEIGHTS = [PenaltyWeights(1.0, 0.0), PenaltyWeights(0.5, 0.3), PenaltyWeights(3.0, 1.0), PenaltyWeights(-1.0, 0.5)]
+WEIGHTS = [
+    PenaltyWeights(1.0, 0.0),
+    PenaltyWeights(0.5, 0.3, decisions=2),
+    PenaltyWeights(3.0, 1.0),
+    PenaltyWeights(-1.0, 0.5),
+    PenaltyWeights(2.0, 0.0, decisions=4),
+    PenaltyWeights(1.0, 1.0, decisions=0),
+]
 
 
 def _table(instance, model, seed, weights):
@@ -31,16 +38,18 @@ def _table(instance, model, seed, weights):
 @pytest.mark.slow
 @pytest.mark.parametrize("case", NOISY_CASES)
 def test_the_search_with_charges_is_exact_and_its_bounds_hold_against_brute_force(case):
-    """Every weight (negative ones too: the search must be exact for any charges), the search's optimum equals the
-    brute force's over every action sequence, and a search stopped early bounds it from below."""
+    """Every weight (negative ones too: the search must be exact for any charges), every decision or only the first
+    few charged, the search's optimum equals the brute force's over every action sequence, and a search stopped
+    early bounds it from below."""
     instance, model, episode, _ = sweep_case(case)
     weights = WEIGHTS[case % len(WEIGHTS)]
     table = _table(instance, model, episode, weights)
     assert np.any(table != 0.0)
-    optimum, _ = brute_force(instance, model, episode, penalty=table)
+    charged = penalty_decisions(instance, weights)
+    optimum, _ = brute_force(instance, model, episode, penalty=table, charged=charged)
     full = branch_and_bound(instance, model, episode, nodes=10**8, penalty=weights)
     assert full.proven and full.objective == pytest.approx(optimum, rel=1e-9)
-    charges = sum(table[t, k - 1] for t, k in full.actions) / instance.num_groups
+    charges = sum(table[t, k - 1] for t, k in full.actions[:charged]) / instance.num_groups
     assert play(instance, model, full.actions, episode) + charges == pytest.approx(full.objective, rel=1e-9)
     rules = incumbents(instance, model, rollout=False, seed=episode)
     worst = max(rules.values(), key=lambda r: r.average_completion)  # the longest way down
@@ -94,3 +103,30 @@ def test_penalized_hindsight_is_below_its_own_schedule_and_a_model_of_its_own_la
 
     with pytest.raises(ValueError, match="noise law of its own"):
         penalized_hindsight(instance, OwnLaw(), seed=3, weights=PenaltyWeights())
+
+
+def test_the_penalized_benchmark_replays_its_values_and_sets_both_bounds_below_the_best_method(tmp_path):
+    from mrta.evaluate import episode_seed, evaluate
+    from mrta.exact.protocol import HINDSIGHT_FORMAT, PENALIZED_FORMAT, hindsight_set, load
+    from mrta.exact.solve import SolverSettings, play
+    from mrta.generate import instance_set
+    from mrta.replication.experiments.optimality import penalized_markdown, penalized_table
+
+    quick, weights = SolverSettings(nodes=10**5, rollout=False), PenaltyWeights(0.5, decisions=3)
+    quiet = {"count": 2, "seeds": 2, "progress": lambda line: None}
+    data = load(hindsight_set("2x2", tmp_path, quick, weights=weights, **quiet), PENALIZED_FORMAT)
+    plain = load(hindsight_set("2x2", tmp_path, quick, **quiet), HINDSIGHT_FORMAT)
+    assert data["settings"]["penalty"] == {"end": 0.5, "work": 0.0, "decisions": 3}
+    instances, model = instance_set("test", 2, 2, 2), ExecutionModel()
+    for row in data["instances"]:  # the value is the schedule's average completion plus its charges
+        instance, seed = instances[row["instance"]], episode_seed(row["seed"], row["instance"])
+        table = _table(instance, model, seed, weights)
+        charges = sum(table[t, k - 1] for t, k in row["actions"][:3]) / instance.num_groups
+        played = play(instance, model, row["actions"], seed).average_completion
+        assert played + charges == pytest.approx(row["value"], rel=1e-12) and row["bound"] <= row["value"]
+    rows = evaluate(["srpt", "mininterfere"], instances, model, seeds=[0, 1], workers=1)
+    (line,) = penalized_table(rows, {"2x2": plain}, {"2x2": data})
+    assert line["best_method"] in ("srpt", "mininterfere") and line["episodes"] == 4
+    assert "plain_gap" in line and "penalized_gap" in line and "| 2x2 " in penalized_markdown([line], "cmd")
+    with pytest.raises(ValueError, match="written under other settings"):
+        hindsight_set("2x2", tmp_path, quick, weights=PenaltyWeights(1.0), **quiet)
