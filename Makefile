@@ -80,12 +80,15 @@ searched-policies: $(STAMP) ## The searches over the learned policies, noise-fre
 
 EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
+# The penalized search proves too few episodes beyond 3x3 for its bound to pass the plain one (results/penalized.md).
+PENALIZED_SCALES ?= 3x3
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
 	$(BIN)/mrta exact sweep
 	$(BIN)/mrta exact colgen $(EXACT_SCALES)
 	$(BIN)/mrta exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 	$(BIN)/mrta exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
+	$(BIN)/mrta exact penalized $(PENALIZED_SCALES) --end-weight 0.5 $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 
 # Reproduction: every notebook runs through papermill into $(OUT); QUICK=1 runs the tiny parameters into .quick/.
 NOTEBOOKS := $(sort $(wildcard notebooks/*.ipynb))

@@ -1,7 +1,7 @@
 """``mrta solve``: the exact search and its bounds on a user's own instance (:mod:`mrta.exact`); ``mrta exact
-solve|hindsight|colgen SCALE [SCALE ...]``: the benchmark files of the exact schedules, the hindsight bounds and the
-column-generation bound (:mod:`mrta.exact.protocol`); ``mrta exact sweep``: the search checked against brute force
-(:mod:`mrta.exact.brute`).
+solve|hindsight|penalized|colgen SCALE [SCALE ...]``: the benchmark files of the exact schedules, the hindsight
+bounds, plain and penalized, and the column-generation bound (:mod:`mrta.exact.protocol`); ``mrta exact sweep``:
+the search checked against brute force (:mod:`mrta.exact.brute`).
 
 Noise-free by default (the problem itself); with ``--hindsight --seed S``, episode ``S`` of the execution model
 with its draws known in advance (a bound on every scheduler in that episode). The best schedule can be written
@@ -173,6 +173,19 @@ def hindsight_benchmark(args: argparse.Namespace) -> int:
     )
 
 
+def penalized_benchmark(args: argparse.Namespace) -> int:
+    from mrta.exact.penalty import PenaltyWeights
+    from mrta.exact.protocol import hindsight_set
+
+    weights = PenaltyWeights(args.end_weight, args.work_weight, args.decisions)
+    return _each_scale(
+        args,
+        lambda scale, settings: hindsight_set(
+            scale, args.out, settings, count=args.count, seeds=args.seeds, workers=args.workers, weights=weights
+        ),
+    )
+
+
 def colgen_benchmark(args: argparse.Namespace) -> int:
     from mrta.exact.protocol import colgen_set
 
@@ -196,6 +209,10 @@ def add_exact(sub) -> None:
             hindsight_benchmark,
             "search a scale's noisy episodes with their draws known, resuming hindsight_SCALE.json",
         ),
+        "penalized": (
+            penalized_benchmark,
+            "the same episodes searched with each action charged for its draws' luck, resuming penalized_SCALE.json",
+        ),
         "colgen": (
             colgen_benchmark,
             "the column-generation bound alone of a scale's test instances, resuming colgen_SCALE.json",
@@ -211,9 +228,24 @@ def add_exact(sub) -> None:
         p.add_argument("--count", type=integer(1), default=None, help="instances per scale (default: the benchmark's)")
         p.add_argument("--workers", type=integer(1), default=None,
                        help="instances solved at once (default: 1; MRTA_BACKEND=ray: the cluster's CPUs)")  # fmt: skip
-        if name == "hindsight":
+        if name in ("hindsight", "penalized"):
             p.add_argument("--seeds", type=integer(1), default=None,
                            help="episodes per instance (default: the benchmark's)")  # fmt: skip
+        if name == "penalized":
+            p.add_argument(
+                "--end-weight",
+                type=float,
+                default=1.0,
+                help="charge per unit of a task's last part's work below its mean (default %(default)s)",
+            )
+            p.add_argument(
+                "--work-weight",
+                type=float,
+                default=0.0,
+                help="charge per unit of robot-time below its mean (default %(default)s)",
+            )
+            p.add_argument("--decisions", type=integer(0), default=None,
+                           help="charge only each episode's first this many decisions (default: all)")  # fmt: skip
         p.set_defaults(
             func=func, kept=lambda args: f"every instance solved so far is kept in {args.out}; run it again to resume"
         )

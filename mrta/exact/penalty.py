@@ -52,9 +52,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from mrta.bounds.node import lower_bound, path_bound
 from mrta.core.laws import robot_time
-from mrta.core.state import PARAM
+from mrta.core.state import COUNT, PARAM, RUNNING
 
 QUADRATURE_TOLERANCE = 1e-10
 """Relative: the means ``E[D]`` and ``E[W]`` are integrated to this precision (SciPy's ``quad``), far inside the
@@ -119,6 +121,47 @@ def penalty_table(static, weights: PenaltyWeights) -> np.ndarray:
     return table
 
 
+@njit(cache=True)
+def node_bound(s, static, tb, penalties) -> float:
+    """A lower bound on the sum of completions of every episode continuing from ``s``, plus its charges still to
+    come: the node bound (:func:`mrta.bounds.node.lower_bound`) and, with penalties, the longest paths with each
+    unstarted task's least time plus charge (:func:`mrta.bounds.node.path_bound`), whichever is higher, and each
+    unstarted task's least charge. ``penalties``: the per-action table, each task's least charge, the paths'
+    durations (:func:`mrta.exact.penalty.path_durations`), whether any charge is not zero, and how many decisions
+    are charged (the first ones; each decision starts one task). Where fewer decisions are left to charge than
+    tasks to start, only the most negative least charges of that many tasks, and no path bound."""
+    _, least, durations, charging, charged = penalties
+    bound = lower_bound(s, static, tb)
+    left = charged - s.count[COUNT.decisions]
+    if not charging or left <= 0:
+        return bound
+    unstarted = 0
+    for u in range(s.task_state.size):
+        if s.task_state[u] < RUNNING:
+            unstarted += 1
+    if left >= unstarted:
+        bound = max(bound, path_bound(s, static, tb, durations))
+        for u in range(s.task_state.size):
+            if s.task_state[u] < RUNNING:
+                bound += least[u]
+        return bound
+    worst = np.zeros(left)  # the ``left`` most negative least charges of the unstarted tasks, ascending
+    for u in range(s.task_state.size):
+        if s.task_state[u] < RUNNING and least[u] < worst[left - 1]:
+            j = left - 1
+            while j > 0 and worst[j - 1] > least[u]:
+                worst[j] = worst[j - 1]
+                j -= 1
+            worst[j] = least[u]
+    return bound + worst.sum()
+
+
+@njit(cache=True)
+def charge(s, penalties, task: int, k: int) -> float:
+    """What starting ``task`` with ``k`` robots in ``s`` is charged: its table entry while decisions are charged."""
+    return penalties[0][task, k - 1] if s.count[COUNT.decisions] < penalties[4] else 0.0
+
+
 def penalty_decisions(instance, weights: PenaltyWeights | None) -> int:
     """How many of the episode's first decisions are charged: every one (one per task) unless ``weights`` says
     fewer; none without weights."""
@@ -142,4 +185,5 @@ def path_durations(static, table: np.ndarray) -> np.ndarray:
     return durations - table.min(axis=1)
 
 
-__all__ = ["PenaltyWeights", "QUADRATURE_TOLERANCE", "path_durations", "penalty_decisions", "penalty_table"]
+__all__ = ["PenaltyWeights", "QUADRATURE_TOLERANCE", "charge", "node_bound", "path_durations", "penalty_decisions",
+           "penalty_table"]  # fmt: skip

@@ -18,7 +18,9 @@ them) and ``colgen`` (the column-generation bound at the root: ``bound``, ``mast
 ``seconds``; :mod:`mrta.bounds.colgen`).
 
 ``mrta exact hindsight`` writes ``hindsight_SCALE.json`` (``"format": "mrta-hindsight"``, version 4)
-the same way, one record per episode (:func:`hindsight_set`). Episode ``seed`` of instance ``instance`` is the
+the same way, one record per episode (:func:`hindsight_set`), and ``mrta exact penalized`` writes
+``penalized_SCALE.json`` (``"format": "mrta-penalized"``, version 1) with the penalized search
+(:mod:`mrta.exact.penalty`) on the same episodes. Episode ``seed`` of instance ``instance`` is the
 evaluation harness's (:func:`mrta.evaluate.episode_seed`): the draws every method meets there.
 
 Older versions are refused: ``mrta-exact`` 2 and ``mrta-hindsight`` 3 were written by a search whose
@@ -36,7 +38,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from mrta.evaluate import episode_seed
-from mrta.exact.solve import ExactResult, RootBound, SolverSettings, hindsight, solve
+from mrta.exact.penalty import PenaltyWeights
+from mrta.exact.solve import ExactResult, RootBound, SolverSettings, hindsight, penalized_hindsight, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
 from mrta.generate import instance_set, parse_scale
@@ -50,8 +53,9 @@ NODES: dict[str, int] = {"10x10": 200_000}
 minutes (the wall times are in each file)."""
 
 HINDSIGHT_FORMAT = "mrta-hindsight"
+PENALIZED_FORMAT = "mrta-penalized"
 COLGEN_FORMAT = "mrta-colgen"
-VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 4, COLGEN_FORMAT: 1}
+VERSIONS = {FORMAT: VERSION, HINDSIGHT_FORMAT: 4, PENALIZED_FORMAT: 1, COLGEN_FORMAT: 1}
 """Each format's version: a file of another version is refused."""
 HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5x5": (10, 3)}
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
@@ -118,8 +122,10 @@ def _solve_job(job: tuple) -> ExactResult:
 
 
 def _hindsight_job(job: tuple):
-    index, seed, instance, model, settings = job
-    return hindsight(instance, model, episode_seed(seed, index), settings)
+    index, seed, instance, model, settings, weights = job
+    if weights is None:
+        return hindsight(instance, model, episode_seed(seed, index), settings)
+    return penalized_hindsight(instance, model, episode_seed(seed, index), settings, weights)
 
 
 def load(path: str | Path, kind: str = FORMAT) -> dict:
@@ -175,20 +181,28 @@ def hindsight_set(
     seeds: int | None = None,
     progress: Callable[[str], None] = print,
     workers: int | None = None,
+    weights: PenaltyWeights | None = None,
 ) -> Path:
     """Search the episodes ``0..seeds-1`` of the first ``count`` test instances of ``scale`` under ``model``'s noise
     (default the calibrated model; the harness's episodes, :func:`mrta.evaluate.episode_seed`) in hindsight
     (:func:`mrta.exact.solve.hindsight`), resuming ``out_dir/hindsight_SCALE.json``: per episode ``instance``,
     ``seed``, ``value`` (the best schedule knowing the draws), ``bound`` (below every scheduler's value in that
-    episode), ``proven``, ``nodes`` and ``seconds``."""
+    episode), ``proven``, ``nodes`` and ``seconds``. With ``weights``, the penalized search
+    (:func:`mrta.exact.solve.penalized_hindsight`) into ``penalized_SCALE.json`` (``"format": "mrta-penalized"``,
+    the weights in its settings): ``value`` and ``bound`` are then of the average completion plus the charges,
+    and the bound holds for the mean over the episodes."""
     robots, groups = parse_scale(scale)
     model = model if model is not None else ExecutionModel()
     default_count, default_seeds = HINDSIGHT_SETS.get(scale, (10, 3))
     count, seeds = count or default_count, seeds or default_seeds
-    path = Path(out_dir) / f"hindsight_{scale}.json"
-    data = _resume(path, header(scale, settings, model, HINDSIGHT_FORMAT), HINDSIGHT_FORMAT)
+    kind = HINDSIGHT_FORMAT if weights is None else PENALIZED_FORMAT
+    path = Path(out_dir) / (f"hindsight_{scale}.json" if weights is None else f"penalized_{scale}.json")
+    head = header(scale, settings, model, kind)
+    if weights is not None:
+        head["settings"]["penalty"] = asdict(weights)
+    data = _resume(path, head, kind)
     done = {(int(r["instance"]), int(r["seed"])) for r in data["instances"]}
-    jobs = [(index, seed, instance, model, settings)
+    jobs = [(index, seed, instance, model, settings, weights)
             for index, instance in enumerate(instance_set("test", robots, groups, count))
             for seed in range(seeds) if (index, seed) not in done]  # fmt: skip
 
@@ -196,7 +210,7 @@ def hindsight_set(
         index, seed, instance = job[0], job[1], job[2]
         _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
         status = "proven" if found.proven else "not proven"
-        progress(f"hindsight {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
+        progress(f"{kind[5:]} {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
                  f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip
 
     _in_chunks(jobs, _hindsight_job, write, workers)

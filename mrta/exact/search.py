@@ -37,16 +37,15 @@ from numba import njit
 from numba import types as nbtypes
 from numba.typed import Dict
 
-from mrta.bounds.node import lower_bound, path_bound, tables
+from mrta.bounds.node import tables
 from mrta.core.events import copy_state, step
 from mrta.core.state import (
     CLOCK,
     COUNT,
     EXECUTABLE,
     OK,
-    RUNNING,
 )
-from mrta.exact.penalty import PenaltyWeights, path_durations, penalty_decisions, penalty_table
+from mrta.exact.penalty import PenaltyWeights, charge, node_bound, path_durations, penalty_decisions, penalty_table
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -113,47 +112,6 @@ def _finished_sum(s) -> float:
 
 
 @njit(cache=True)
-def _bound(s, static, tb, penalties) -> float:
-    """A lower bound on the sum of completions of every episode continuing from ``s``, plus its charges still to
-    come: the node bound (:func:`mrta.bounds.node.lower_bound`) and, with penalties, the longest paths with each
-    unstarted task's least time plus charge (:func:`mrta.bounds.node.path_bound`), whichever is higher, and each
-    unstarted task's least charge. ``penalties``: the per-action table, each task's least charge, the paths'
-    durations (:func:`mrta.exact.penalty.path_durations`), whether any charge is not zero, and how many decisions
-    are charged (the first ones; each decision starts one task). Where fewer decisions are left to charge than
-    tasks to start, only the most negative least charges of that many tasks, and no path bound."""
-    _, least, durations, charging, charged = penalties
-    bound = lower_bound(s, static, tb)
-    left = charged - s.count[COUNT.decisions]
-    if not charging or left <= 0:
-        return bound
-    unstarted = 0
-    for u in range(s.task_state.size):
-        if s.task_state[u] < RUNNING:
-            unstarted += 1
-    if left >= unstarted:
-        bound = max(bound, path_bound(s, static, tb, durations))
-        for u in range(s.task_state.size):
-            if s.task_state[u] < RUNNING:
-                bound += least[u]
-        return bound
-    worst = np.zeros(left)  # the ``left`` most negative least charges of the unstarted tasks, ascending
-    for u in range(s.task_state.size):
-        if s.task_state[u] < RUNNING and least[u] < worst[left - 1]:
-            j = left - 1
-            while j > 0 and worst[j - 1] > least[u]:
-                worst[j] = worst[j - 1]
-                j -= 1
-            worst[j] = least[u]
-    return bound + worst.sum()
-
-
-@njit(cache=True)
-def _charge(s, penalties, task: int, k: int) -> float:
-    """What starting ``task`` with ``k`` robots in ``s`` is charged: its table entry while decisions are charged."""
-    return penalties[0][task, k - 1] if s.count[COUNT.decisions] < penalties[4] else 0.0
-
-
-@njit(cache=True)
 def _expand(s, charged, static, tb, penalties, best, seen):
     """The children of ``s`` (whose actions were charged ``charged`` penalties) worth searching: each action's
     successor state whose bound is below the best value and that is no transposition of one seen with a sum of
@@ -178,13 +136,13 @@ def _expand(s, charged, static, tb, penalties, best, seen):
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            paid = charged + _charge(s, penalties, u, k)
+            paid = charged + charge(s, penalties, u, k)
             if child.count[COUNT.unfinished] == 0:
                 value = _finished_sum(child) + paid
                 if value < best[0] * (1.0 - TOLERANCE):
                     best[0], leaf_task, leaf_size = value, u, k
                 continue
-            bound = _bound(child, static, tb, penalties) + paid
+            bound = node_bound(child, static, tb, penalties) + paid
             if bound >= best[0] * (1.0 - TOLERANCE):
                 continue
             key = state_key(child, np.uint64(1))
@@ -208,7 +166,7 @@ def _depth_first(root, static, tb, penalties, path, best, best_path, ctx, seen, 
     then every node left unexplored goes to the frontier, with its bound and its path. A stack, not recursion (a
     recursive compiled function does not load back from numba's cache)."""
     stack = [root]
-    stack_bounds = [_bound(root, static, tb, penalties)]
+    stack_bounds = [node_bound(root, static, tb, penalties)]
     stack_charges = [0.0]
     stack_depths = [0]
     stack_actions = [(-1, 0)]
@@ -290,7 +248,7 @@ def _best_first(static, tb, penalties, best, best_path, ctx, seen, frontier, fro
         else:
             s = copy_state(expanded[row], False)
             step(s, static, task, k)
-            charged = expanded_charges[row] + _charge(expanded[row], penalties, task, k)
+            charged = expanded_charges[row] + charge(expanded[row], penalties, task, k)
             parent[here], actions[here, 0], actions[here, 1] = row, task, k
         expanded.append(s)
         expanded_charges.append(charged)
@@ -343,7 +301,7 @@ def _search(root, static, tb, penalties, best, best_path, ctx, seen, nodes: int)
             return math.inf
     else:
         frontier.append(root)
-        frontier_bounds.append(_bound(root, static, tb, penalties))
+        frontier_bounds.append(node_bound(root, static, tb, penalties))
         frontier_charges.append(0.0)
         frontier_paths.append(path[:0].copy())
     ctx[1], ctx[2] = nodes, 0
@@ -403,7 +361,7 @@ def branch_and_bound(
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)
-    root_bound = _bound(root, static, tb, penalties)
+    root_bound = node_bound(root, static, tb, penalties)
     left = _search(root, static, tb, penalties, best, best_path, ctx, _table(), nodes)
     # The incumbent was raised by 2 TOLERANCE so that the search may reach it; what it finds no better stays it.
     found = int(ctx[3]) > 0 and (upper is None or float(best[0]) / n_groups < upper[0])

@@ -40,7 +40,8 @@ def shipped(read: Callable[[str], Path], scales: Sequence[str], kind: str, insta
     reader), each cut to its first ``instances`` instances; a scale with no file is left out, and said so."""
     from mrta.exact import protocol
 
-    prefix = {protocol.FORMAT: "", protocol.HINDSIGHT_FORMAT: "hindsight_", protocol.COLGEN_FORMAT: "colgen_"}[kind]
+    prefix = {protocol.FORMAT: "", protocol.HINDSIGHT_FORMAT: "hindsight_", protocol.PENALIZED_FORMAT: "penalized_",
+              protocol.COLGEN_FORMAT: "colgen_"}[kind]  # fmt: skip
     out = {}
     for scale in scales:
         path = read(f"exact/{prefix}{scale}.json")
@@ -294,6 +295,65 @@ def hindsight_markdown(table: Sequence[dict], command: str) -> str:
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
+def penalized_table(rows: Sequence[EpisodeRecord], plain: Mapping[str, dict], penalized: Mapping[str, dict]
+                    ) -> list[dict]:  # fmt: skip
+    """Per scale of the penalized files (:mod:`mrta.exact.penalty`): the best legal method's mean over the episodes
+    (the legal method of least mean in ``rows``; the clairvoyant rollout is no scheduler), and how far below it
+    the plain and the penalized hindsight bounds' means lie, ``(best - bound) / best`` of the means with a 95% CI
+    paired over the episodes; the penalized searches proven, their weights and seconds."""
+    out = []
+    for scale, data in penalized.items():
+        robots, groups = parse_scale(scale)
+        records = {(int(r["instance"]), int(r["seed"])): r for r in data["instances"]}
+        values = _by_episode(rows, robots, groups)
+        legal = {m: v for m, v in values.items() if m != CLAIRVOYANT and set(records) <= set(v)}
+        if not legal:
+            continue
+        best = min(legal, key=lambda m: np.mean([legal[m][k] for k in records]))
+        keys = sorted(records)
+        reached = np.array([legal[best][k] for k in keys])
+        row: dict = {"scale": scale, "episodes": len(keys), "best_method": best, "best_mean": float(reached.mean())}
+        row["proven"] = sum(records[k]["proven"] for k in keys)
+        row["weights"] = data["settings"]["penalty"]
+        row["seconds_mean"] = float(np.mean([records[k]["seconds"] for k in keys]))
+        plain_bounds = {(int(r["instance"]), int(r["seed"])): float(r["bound"]) for r in plain.get(scale, {}).get(
+            "instances", [])}  # fmt: skip
+        bounds = {"penalized": np.array([float(records[k]["bound"]) for k in keys])}
+        if set(keys) <= set(plain_bounds):
+            bounds["plain"] = np.array([plain_bounds[k] for k in keys])
+        for name, bound in bounds.items():
+            gap, ci = mean_ci(list(reached - bound))
+            row[f"{name}_bound_mean"] = float(bound.mean())
+            row[f"{name}_gap"], row[f"{name}_gap_ci95"] = gap / reached.mean(), ci / reached.mean()
+        out.append(row)
+    return out
+
+
+def penalized_markdown(table: Sequence[dict], command: str) -> str:
+    def gap(r: dict, name: str) -> str:
+        return f"{100 * r[f'{name}_gap']:.1f}% ± {100 * r[f'{name}_gap_ci95']:.1f}" if f"{name}_gap" in r else "-"
+
+    cells = [
+        [r["scale"], r["episodes"], f"{LABELS[r['best_method']]}: {r['best_mean']:.0f}", gap(r, "plain"),
+         gap(r, "penalized"), f"{r['proven']} of {r['episodes']}",
+         f"end {r['weights']['end']:g}, work {r['weights']['work']:g}", f"{r['seconds_mean']:.0f}"]
+        for r in table
+    ]  # fmt: skip
+    note = (
+        "The penalized hindsight bound under the calibrated noise (ours, not in the paper; `mrta.exact.penalty`). "
+        "Each episode is searched knowing its draws, as for the plain hindsight bound, but each action is charged "
+        "for the luck of its own draws against their mean, weighted by `end` (its last part's work) and `work` (its "
+        "robot-time). The charges average zero for every scheduler that cannot see the future, so the mean over "
+        "the episodes of the penalized bound is below every such scheduler's mean, for any weights; it holds for "
+        "the mean, not in each episode. Columns: the best legal method's mean average completion over the "
+        "episodes, and how far below it each bound's mean lies, `(best - bound) / best`, ± a 95% CI paired over "
+        "the episodes; the penalized searches that ended within their node budget; the weights; seconds per episode."
+    )
+    header = ["scale", "episodes", "best legal method", "plain bound below it", "penalized bound below it",
+              "penalized searches proven", "weights", "seconds"]  # fmt: skip
+    return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
+
+
 def proven_share(table: Sequence[dict], scale: str) -> float:
     """The share of ``scale``'s instances proven optimal (``nan`` if the scale is not in the table)."""
     row = next((r for r in table if r["scale"] == scale), None)
@@ -313,6 +373,8 @@ __all__ = [
     "methods_at",
     "optimality_markdown",
     "optimality_table",
+    "penalized_markdown",
+    "penalized_table",
     "proven_share",
     "shipped",
     "limited",
