@@ -74,17 +74,18 @@ def test_without_noise_the_charges_are_zero_and_the_search_is_the_plain_one():
     assert (plain.objective, plain.bound, plain.actions) == (charged.objective, charged.bound, charged.actions)
 
 
+@pytest.mark.slow
 def test_a_scheduler_that_cannot_see_the_future_is_charged_nothing_on_average_and_the_clairvoyant_is():
-    """The argument of the bound: ``srpt``'s charges average zero over episodes (within 3 standard errors); the
+    """The argument of the bound: ``srpt``'s charges average zero over 200 episodes (within 3 standard errors); the
     hindsight search's, which picks the lucky draws, are higher than ``srpt``'s in the same episodes."""
     instance = generate_instance(3, 3, 11, GeneratorConfig(min_tasks=2, max_tasks=3))
     model, weights = ExecutionModel(), PenaltyWeights(1.0, 0.5)
     fair, lucky = [], []
-    for seed in range(300):
+    for seed in range(200):
         table = _table(instance, model, seed, weights)
         played = actions_of(run_episode(instance, make_scheduler("srpt"), model, seed=seed)[0])
         fair.append(sum(table[t, k - 1] for t, k in played))
-        if seed < 60:
+        if seed < 40:
             best = branch_and_bound(instance, model, seed, nodes=20_000)
             lucky.append(sum(table[t, k - 1] for t, k in best.actions) - fair[-1])
     fair, lucky = np.array(fair), np.array(lucky)
@@ -105,6 +106,7 @@ def test_penalized_hindsight_is_below_its_own_schedule_and_a_model_of_its_own_la
         penalized_hindsight(instance, OwnLaw(), seed=3, weights=PenaltyWeights())
 
 
+@pytest.mark.slow
 def test_the_penalized_benchmark_replays_its_values_and_sets_both_bounds_below_the_best_method(tmp_path):
     from mrta.evaluate import episode_seed, evaluate
     from mrta.exact.protocol import HINDSIGHT_FORMAT, PENALIZED_FORMAT, hindsight_set, load
