@@ -177,7 +177,7 @@ def penalized_benchmark(args: argparse.Namespace) -> int:
     from mrta.exact.penalty import PenaltyWeights
     from mrta.exact.protocol import hindsight_set
 
-    weights = PenaltyWeights(args.end_weight, args.work_weight, args.decisions)
+    weights = PenaltyWeights(args.end_weight, args.work_weight, args.decisions, args.alone)
     return _each_scale(
         args,
         lambda scale, settings: hindsight_set(
@@ -244,8 +244,14 @@ def add_exact(sub) -> None:
                 default=0.0,
                 help="charge per unit of robot-time below its mean (default %(default)s)",
             )
-            p.add_argument("--decisions", type=integer(0), default=None,
-                           help="charge only each episode's first this many decisions (default: all)")  # fmt: skip
+            p.add_argument(
+                "--decisions",
+                type=integer(0),
+                default=None,
+                help="charge only each episode's first this many decisions (default: all)",
+            )
+            p.add_argument("--alone", action="store_true",
+                           help="charge a task only when it is its group's only activity as it starts")  # fmt: skip
         p.set_defaults(
             func=func, kept=lambda args: f"every instance solved so far is kept in {args.out}; run it again to resume"
         )

@@ -1,7 +1,8 @@
 """A brute force over every action sequence the simulator accepts, memoized on the exact state: the reference the
 exact search and every bound are checked against.
 
-It shares no code with :mod:`mrta.exact` and a finer notion of "the same state" than its search: two states share
+It shares no code with :mod:`mrta.exact`'s search, only the definition of the penalized objective's charges
+(:func:`mrta.exact.penalty.charge`), and a finer notion of "the same state" than its search: two states share
 a memo entry only when every field a step of :mod:`mrta.core.events` reads is bit for bit the same, the counts
 derived from others included, the robots in id order, and the order of the robots' pending parts as their rank
 (what :func:`mrta.core.events.advance_to_decision` reads of ``event_seq``). Left out are only the fields no step
@@ -30,6 +31,7 @@ from mrta.core.state import (
     EXECUTABLE,
     OK,
 )
+from mrta.exact.penalty import charge
 from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import GeneratorConfig, generate_instance
@@ -101,9 +103,9 @@ def _finished_after(s, before) -> float:
 
 
 @njit(cache=True)
-def _best(s, static, penalty, charged, heads, states, values, chain, limit) -> float:
+def _best(s, static, penalty, charged, alone, heads, states, values, chain, limit) -> float:
     """The least sum of the completions of the groups unfinished in ``s``, plus the continuation's charges
-    ``penalty[task, k - 1]`` at the episode's first ``charged`` decisions, over every continuation of ``s``
+    (:func:`mrta.exact.penalty.charge` of ``penalty``, ``charged`` and ``alone``), over every continuation of ``s``
     (``nan`` once more than ``limit`` states are stored)."""
     if len(states) > limit:
         return math.nan
@@ -124,9 +126,9 @@ def _best(s, static, penalty, charged, heads, states, values, chain, limit) -> f
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            after = _finished_after(child, s) + (penalty[u, k - 1] if s.count[COUNT.decisions] < charged else 0.0)
+            after = _finished_after(child, s) + charge(s, static, penalty, charged, alone, u, k)
             if child.count[COUNT.unfinished] > 0:
-                after += _best(child, static, penalty, charged, heads, states, values, chain, limit)
+                after += _best(child, static, penalty, charged, alone, heads, states, values, chain, limit)
             if after != after:
                 return math.nan
             best = min(best, after)
@@ -142,11 +144,12 @@ BRUTE_FORCE_STATES = 2_000_000
 
 
 def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalty: np.ndarray | None = None,
-                charged: int | None = None) -> tuple[float, int]:  # fmt: skip
+                charged: int | None = None, alone: bool = False) -> tuple[float, int]:  # fmt: skip
     """The least average group completion of episode ``seed`` of ``instance`` under ``model`` over every action
     sequence, and the number of distinct states it took (``nan`` when it would store more than ``limit``).
     ``penalty``: a charge per action, ``penalty[task, k - 1]``, added to the sum of completions (none: zeros), at
-    the first ``charged`` decisions (default every one)."""
+    the first ``charged`` decisions (default every one), only where the task is its group's only activity if
+    ``alone`` (:func:`mrta.exact.penalty.charge`)."""
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
     heads = Dict.empty(key_type=nbtypes.int64, value_type=nbtypes.int64)
@@ -158,7 +161,7 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalt
     total = float(np.nansum(state.group_completion))
     if state.count[COUNT.unfinished] > 0:
         charged = instance.num_tasks if charged is None else charged
-        total += _best(state, static, penalty, charged, heads, states, values, chain, limit)
+        total += _best(state, static, penalty, charged, alone, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
 
 

@@ -19,7 +19,8 @@ robots' times, and they are independent of every other draw. Started with ``k`` 
 
 Starting task ``i`` with ``k`` robots is charged ``p[i, k - 1] = end * (E[D] - D) + work * (E[W] - W)``: more
 where the draws are luckier than their mean, less (negative) where they are worse. Optionally only the first
-``decisions`` decisions of an episode are charged.
+``decisions`` decisions of an episode are charged, or (``alone``) only a task that is its group's only activity
+as it starts: any rule decided by what a scheduler has seen keeps each charge's mean zero.
 
 **Why the bound holds.** Take any scheduler ``pi`` that does not know the future. When it starts task ``i`` with
 ``k`` robots, what it has seen (the episode so far) is independent of ``uniforms[i]``, and so is its choice;
@@ -56,7 +57,7 @@ from numba import njit
 
 from mrta.bounds.node import lower_bound, path_bound
 from mrta.core.laws import robot_time
-from mrta.core.state import COUNT, PARAM, RUNNING
+from mrta.core.state import COUNT, EXECUTABLE, PARAM, RUNNING
 
 QUADRATURE_TOLERANCE = 1e-10
 """Relative: the means ``E[D]`` and ``E[W]`` are integrated to this precision (SciPy's ``quad``), far inside the
@@ -75,6 +76,10 @@ class PenaltyWeights:
     """Only the episode's first this many decisions are charged (``None``: every one). Any rule that a scheduler's
     history decides keeps every charge's mean zero; fewer charges leave the search's node bound closer to the
     plain one, so that more episodes are proven."""
+    alone: bool = False
+    """Charge a task only when it is its group's only activity as it starts (no other task of the group running
+    or executable), where its luck moves the group's completion one for one; elsewhere the search could earn a
+    negative charge for an unlucky task whose delay costs nothing."""
 
     def __post_init__(self) -> None:
         for name in ("end", "work"):
@@ -127,10 +132,11 @@ def node_bound(s, static, tb, penalties) -> float:
     come: the node bound (:func:`mrta.bounds.node.lower_bound`) and, with penalties, the longest paths with each
     unstarted task's least time plus charge (:func:`mrta.bounds.node.path_bound`), whichever is higher, and each
     unstarted task's least charge. ``penalties``: the per-action table, each task's least charge, the paths'
-    durations (:func:`mrta.exact.penalty.path_durations`), whether any charge is not zero, and how many decisions
-    are charged (the first ones; each decision starts one task). Where fewer decisions are left to charge than
-    tasks to start, only the most negative least charges of that many tasks, and no path bound."""
-    _, least, durations, charging, charged = penalties
+    durations (:func:`mrta.exact.penalty.path_durations`), whether any charge is not zero, how many decisions
+    are charged (the first ones; each decision starts one task) and whether only tasks alone in their group. Where
+    fewer decisions are left to charge than tasks to start, only the most negative least charges of that many
+    tasks, and no path bound."""
+    _, least, durations, charging, charged, _ = penalties
     bound = lower_bound(s, static, tb)
     left = charged - s.count[COUNT.decisions]
     if not charging or left <= 0:
@@ -157,9 +163,34 @@ def node_bound(s, static, tb, penalties) -> float:
 
 
 @njit(cache=True)
-def charge(s, penalties, task: int, k: int) -> float:
-    """What starting ``task`` with ``k`` robots in ``s`` is charged: its table entry while decisions are charged."""
-    return penalties[0][task, k - 1] if s.count[COUNT.decisions] < penalties[4] else 0.0
+def charge(s, static, table, charged: int, alone: bool, task: int, k: int) -> float:
+    """What starting ``task`` with ``k`` robots in ``s`` is charged: ``table[task, k - 1]`` among the first
+    ``charged`` decisions (and, if ``alone``, where the task is its group's only activity), else nothing. The
+    objective's definition, which the search and the brute force share."""
+    if s.count[COUNT.decisions] >= charged:
+        return 0.0
+    if alone:
+        g = static.task_group[task]
+        for u in range(static.group_offsets[g], static.group_offsets[g + 1]):
+            if u != task and (s.task_state[u] == RUNNING or s.task_state[u] == EXECUTABLE):
+                return 0.0
+    return table[task, k - 1]
+
+
+def schedule_charges(instance, model, seed, actions, weights: PenaltyWeights) -> float:
+    """The sum of the charges of the schedule ``actions`` in episode ``seed`` under ``weights``."""
+    from mrta.sim import Assign, MRTAEnv
+
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=seed)
+    state, static = env.core_state()
+    table = penalty_table(static, weights)
+    total = 0.0
+    for task, k in actions:
+        state, _ = env.core_state()
+        total += charge(state, static, table, penalty_decisions(instance, weights), weights.alone, int(task), int(k))
+        env.step(Assign(int(task), int(k)))
+    return total
 
 
 def penalty_decisions(instance, weights: PenaltyWeights | None) -> int:
@@ -186,4 +217,4 @@ def path_durations(static, table: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["PenaltyWeights", "QUADRATURE_TOLERANCE", "charge", "node_bound", "path_durations", "penalty_decisions",
-           "penalty_table"]  # fmt: skip
+           "penalty_table", "schedule_charges"]  # fmt: skip

@@ -45,7 +45,15 @@ from mrta.core.state import (
     EXECUTABLE,
     OK,
 )
-from mrta.exact.penalty import PenaltyWeights, charge, node_bound, path_durations, penalty_decisions, penalty_table
+from mrta.exact.penalty import (
+    PenaltyWeights,
+    charge,
+    node_bound,
+    path_durations,
+    penalty_decisions,
+    penalty_table,
+    schedule_charges,
+)
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
 
@@ -136,7 +144,7 @@ def _expand(s, charged, static, tb, penalties, best, seen):
             child = copy_state(s, False)
             if step(child, static, u, k) != OK:
                 continue
-            paid = charged + charge(s, penalties, u, k)
+            paid = charged + charge(s, static, penalties[0], penalties[4], penalties[5], u, k)
             if child.count[COUNT.unfinished] == 0:
                 value = _finished_sum(child) + paid
                 if value < best[0] * (1.0 - TOLERANCE):
@@ -246,9 +254,10 @@ def _best_first(static, tb, penalties, best, best_path, ctx, seen, frontier, fro
             charged = frontier_charges[-1 - row]
             origin[here] = -1 - row
         else:
-            s = copy_state(expanded[row], False)
+            before = expanded[row]
+            s = copy_state(before, False)
             step(s, static, task, k)
-            charged = expanded_charges[row] + charge(expanded[row], penalties, task, k)
+            charged = expanded_charges[row] + charge(before, static, penalties[0], penalties[4], penalties[5], task, k)
             parent[here], actions[here, 0], actions[here, 1] = row, task, k
         expanded.append(s)
         expanded_charges.append(charged)
@@ -352,12 +361,13 @@ def branch_and_bound(
     tb = tables(instance, static)
     table = np.zeros(static.mean.shape) if penalty is None else penalty_table(static, penalty)
     charging = bool(np.any(table != 0.0))
-    durations = path_durations(static, table) if charging else np.zeros(instance.num_tasks)
-    penalties = (table, table.min(axis=1), durations, charging, penalty_decisions(instance, penalty))
+    alone = penalty is not None and penalty.alone
+    least = np.minimum(table, 0.0) if alone else table  # a task may then go uncharged: its least charge is at most 0
+    durations = path_durations(static, least) if charging else np.zeros(instance.num_tasks)
+    penalties = (table, least.min(axis=1), durations, charging, penalty_decisions(instance, penalty), alone)
     n_groups = instance.num_groups
-    if upper is not None:  # its value with its charges
-        paid = sum(float(table[t, k - 1]) for t, k in upper[1][: penalties[4]])
-        upper = (upper[0] + paid / n_groups, upper[1])
+    if upper is not None and charging:  # its value with its charges
+        upper = (upper[0] + schedule_charges(instance, model, seed, upper[1], penalty) / n_groups, upper[1])
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)

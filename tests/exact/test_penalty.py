@@ -11,7 +11,7 @@ import pytest
 from mrta.evaluate import run_episode
 from mrta.exact import branch_and_bound
 from mrta.exact.brute import brute_force, sweep_case
-from mrta.exact.penalty import PenaltyWeights, penalty_decisions, penalty_table
+from mrta.exact.penalty import PenaltyWeights, penalty_decisions, penalty_table, schedule_charges
 from mrta.exact.solve import actions_of, incumbents, penalized_hindsight
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance
@@ -26,6 +26,8 @@ WEIGHTS = [
     PenaltyWeights(-1.0, 0.5),
     PenaltyWeights(2.0, 0.0, decisions=4),
     PenaltyWeights(1.0, 1.0, decisions=0),
+    PenaltyWeights(1.0, 0.0, alone=True),
+    PenaltyWeights(2.0, 0.5, decisions=3, alone=True),
 ]
 
 
@@ -46,10 +48,10 @@ def test_the_search_with_charges_is_exact_and_its_bounds_hold_against_brute_forc
     table = _table(instance, model, episode, weights)
     assert np.any(table != 0.0)
     charged = penalty_decisions(instance, weights)
-    optimum, _ = brute_force(instance, model, episode, penalty=table, charged=charged)
+    optimum, _ = brute_force(instance, model, episode, penalty=table, charged=charged, alone=weights.alone)
     full = branch_and_bound(instance, model, episode, nodes=10**8, penalty=weights)
     assert full.proven and full.objective == pytest.approx(optimum, rel=1e-9)
-    charges = sum(table[t, k - 1] for t, k in full.actions[:charged]) / instance.num_groups
+    charges = schedule_charges(instance, model, episode, full.actions, weights) / instance.num_groups
     assert play(instance, model, full.actions, episode) + charges == pytest.approx(full.objective, rel=1e-9)
     rules = incumbents(instance, model, rollout=False, seed=episode)
     worst = max(rules.values(), key=lambda r: r.average_completion)  # the longest way down
@@ -118,12 +120,11 @@ def test_the_penalized_benchmark_replays_its_values_and_sets_both_bounds_below_t
     quiet = {"count": 2, "seeds": 2, "progress": lambda line: None}
     data = load(hindsight_set("2x2", tmp_path, quick, weights=weights, **quiet), PENALIZED_FORMAT)
     plain = load(hindsight_set("2x2", tmp_path, quick, **quiet), HINDSIGHT_FORMAT)
-    assert data["settings"]["penalty"] == {"end": 0.5, "work": 0.0, "decisions": 3}
+    assert data["settings"]["penalty"] == {"end": 0.5, "work": 0.0, "decisions": 3, "alone": False}
     instances, model = instance_set("test", 2, 2, 2), ExecutionModel()
     for row in data["instances"]:  # the value is the schedule's average completion plus its charges
         instance, seed = instances[row["instance"]], episode_seed(row["seed"], row["instance"])
-        table = _table(instance, model, seed, weights)
-        charges = sum(table[t, k - 1] for t, k in row["actions"][:3]) / instance.num_groups
+        charges = schedule_charges(instance, model, seed, row["actions"], weights) / instance.num_groups
         played = play(instance, model, row["actions"], seed).average_completion
         assert played + charges == pytest.approx(row["value"], rel=1e-12) and row["bound"] <= row["value"]
     rows = evaluate(["srpt", "mininterfere"], instances, model, seeds=[0, 1], workers=1)
