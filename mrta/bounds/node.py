@@ -105,14 +105,11 @@ def _task_end(s, u: int, now: float) -> float:
 
 
 @njit(cache=True)
-def lower_bound(s, static, tb) -> float:
-    """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
-    now = s.clock[CLOCK.time]
-    interval = static.params[PARAM.decision_interval]
+def _robots_reach(s, static, now: float, interval: float):
+    """Each robot's time until it is free (its part engaged to the next tick), its time until it can work in each
+    group (then its trip there, 0 from the group itself), and each group's earliest such time."""
     groups = s.group_completion.size
     robots = s.location.size
-    # Each robot's time until it can work in each group: until its part ends (engaged to the next tick) and its
-    # trip there (0 from the group itself).
     busy = np.zeros(robots)
     for r in range(robots):
         if not s.free[r]:
@@ -126,8 +123,16 @@ def lower_bound(s, static, tb) -> float:
         for g in range(groups):
             to_work[r, g] = busy[r] + transfer(static, s.location[r], g)
             reach[g] = min(reach[g], to_work[r, g])
-    critical = np.zeros(groups)
-    work = np.zeros((2, groups))  # rounded to ticks, and as worked
+    return busy, to_work, reach
+
+
+@njit(cache=True)
+def _critical_paths(s, static, tb, reach, durations, now: float, interval: float, rounded: bool) -> np.ndarray:
+    """Each group's latest end over its paths from ``s``: running tasks end when their parts end, a task not yet
+    started lasts ``durations[task]``, starts no earlier than a robot can reach its group and than its
+    predecessors end, rounded up to the next tick after each predecessor (``rounded``) or after running ones only
+    (the ends of tasks not yet started are then not known times)."""
+    critical = np.zeros(s.group_completion.size)
     finish = np.empty(s.task_state.size)
     for u in tb.order:
         state = s.task_state[u]
@@ -140,12 +145,31 @@ def lower_bound(s, static, tb) -> float:
             ready = now
             for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
                 p = tb.preds[i]
-                if s.task_state[p] != DONE:
+                if s.task_state[p] == DONE:
+                    continue
+                if rounded or s.task_state[p] == RUNNING:
                     ready = max(ready, _tick(finish[p], interval))
-            finish[u] = max(ready, now + reach[g]) + tb.fastest[u]
+                else:
+                    ready = max(ready, finish[p])
+            finish[u] = max(ready, now + reach[g]) + durations[u]
+        critical[g] = max(critical[g], finish[u])
+    return critical
+
+
+@njit(cache=True)
+def lower_bound(s, static, tb) -> float:
+    """A lower bound on the sum of group completion times of every episode continuing from ``s``."""
+    now = s.clock[CLOCK.time]
+    interval = static.params[PARAM.decision_interval]
+    groups = s.group_completion.size
+    busy, to_work, reach = _robots_reach(s, static, now, interval)
+    critical = _critical_paths(s, static, tb, reach, tb.fastest, now, interval, True)
+    work = np.zeros((2, groups))  # rounded to ticks, and as worked
+    for u in tb.order:  # in the order the sums were always taken, so that the bound stays bit for bit
+        if s.task_state[u] < RUNNING:
+            g = static.task_group[u]
             work[0, g] += tb.least_work[u]
             work[1, g] += tb.least_time[u]
-        critical[g] = max(critical[g], finish[u])
     total = 0.0
     open_groups = np.empty(groups, dtype=np.int64)
     n_open = 0
@@ -165,7 +189,7 @@ def lower_bound(s, static, tb) -> float:
     acc = 0.0
     for j in range(n_open):
         acc += w[j]
-        total += max(cp[j], now + acc / robots)
+        total += max(cp[j], now + acc / s.location.size)
     return total
 
 
@@ -178,38 +202,10 @@ def path_bound(s, static, tb, durations: np.ndarray) -> float:
     (:mod:`mrta.exact.penalty` says why that bounds the completions plus the charges)."""
     now = s.clock[CLOCK.time]
     interval = static.params[PARAM.decision_interval]
-    groups = s.group_completion.size
-    reach = np.full(groups, np.inf)
-    for r in range(s.location.size):
-        busy = 0.0
-        if not s.free[r]:
-            end = s.event_end[r]
-            if end == math.inf:
-                end = _task_end(s, s.robot_task[r], now)
-            busy = _tick(end, interval) - now
-        for g in range(groups):
-            reach[g] = min(reach[g], busy + transfer(static, s.location[r], g))
-    critical = np.zeros(groups)
-    finish = np.empty(s.task_state.size)
-    for u in tb.order:
-        state = s.task_state[u]
-        if state == DONE:
-            continue
-        g = static.task_group[u]
-        if state == RUNNING:
-            finish[u] = _task_end(s, u, now)
-        else:
-            ready = now
-            for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):
-                p = tb.preds[i]
-                if s.task_state[p] == RUNNING:
-                    ready = max(ready, _tick(finish[p], interval))
-                elif s.task_state[p] != DONE:
-                    ready = max(ready, finish[p])
-            finish[u] = max(ready, now + reach[g]) + durations[u]
-        critical[g] = max(critical[g], finish[u])
+    _, _, reach = _robots_reach(s, static, now, interval)
+    critical = _critical_paths(s, static, tb, reach, durations, now, interval, False)
     total = 0.0
-    for g in range(groups):
+    for g in range(critical.size):
         total += s.group_completion[g] if s.group_completion[g] == s.group_completion[g] else critical[g]
     return total
 
