@@ -56,6 +56,7 @@ import numpy as np
 from numba import njit
 
 from mrta.bounds.node import lower_bound, path_bound
+from mrta.core.events import robot_times
 from mrta.core.laws import robot_time
 from mrta.core.state import COUNT, EXECUTABLE, PARAM, RUNNING
 
@@ -103,6 +104,21 @@ def _means(mean: float, k: int, noise_std: float, fraction: float) -> tuple[floa
     return last, k * one
 
 
+def _episode_times(static) -> tuple[np.ndarray, np.ndarray]:
+    """Each task's last part's work and robot-time at each size in the episode of ``static``, as the simulator
+    times them (:func:`mrta.core.events.robot_times`); ``nan`` where the size has no usable time."""
+    tasks, robots = static.mean.shape
+    last, work = np.full((tasks, robots), np.nan), np.full((tasks, robots), np.nan)
+    times = np.empty(robots)
+    for task in range(tasks):
+        for k in range(1, robots + 1):
+            mean = float(static.mean[task, k - 1])
+            if 0.0 < mean < math.inf:
+                robot_times(static, task, k, mean, times)
+                last[task, k - 1], work[task, k - 1] = max(times[:k].tolist()), sum(times[:k].tolist())
+    return last, work
+
+
 def penalty_table(static, weights: PenaltyWeights) -> np.ndarray:
     """``p[task, k - 1]``: the charge for starting ``task`` with ``k`` robots in the episode of ``static``
     (:class:`mrta.core.state.Static`), under ``weights``; zero where the size has no usable time, and everywhere
@@ -114,15 +130,13 @@ def penalty_table(static, weights: PenaltyWeights) -> np.ndarray:
     table = np.zeros((tasks, robots))
     if noise_std == 0.0 or (weights.end == 0.0 and weights.work == 0.0):
         return table
+    last, work = _episode_times(static)
     for task in range(tasks):
         for k in range(1, robots + 1):
-            mean = float(static.mean[task, k - 1])
-            if not 0.0 < mean < math.inf:
-                continue
-            times = [robot_time(mean, float(u), noise_std, fraction) for u in static.uniforms[task, :k]]
-            expected_last, expected_work = _means(mean, k, noise_std, fraction)
-            luck_last, luck_work = expected_last - max(times), expected_work - sum(times)
-            table[task, k - 1] = weights.end * luck_last + weights.work * luck_work
+            if last[task, k - 1] == last[task, k - 1]:  # a usable size (not nan)
+                expected_last, expected_work = _means(float(static.mean[task, k - 1]), k, noise_std, fraction)
+                luck_last, luck_work = expected_last - last[task, k - 1], expected_work - work[task, k - 1]
+                table[task, k - 1] = weights.end * luck_last + weights.work * luck_work
     return table
 
 
@@ -183,12 +197,11 @@ def schedule_charges(instance, model, seed, actions, weights: PenaltyWeights) ->
 
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
-    state, static = env.core_state()
-    table = penalty_table(static, weights)
+    _, static = env.core_state()
+    table, charged = penalty_table(static, weights), penalty_decisions(instance, weights)
     total = 0.0
     for task, k in actions:
-        state, _ = env.core_state()
-        total += charge(state, static, table, penalty_decisions(instance, weights), weights.alone, int(task), int(k))
+        total += charge(env.core_state()[0], static, table, charged, weights.alone, int(task), int(k))
         env.step(Assign(int(task), int(k)))
     return total
 
@@ -204,15 +217,8 @@ def penalty_decisions(instance, weights: PenaltyWeights | None) -> int:
 def path_durations(static, table: np.ndarray) -> np.ndarray:
     """Each task's ``a - b`` (module docstring): the least over the sizes of its last part's work plus its charge
     ``table[task, k - 1]``, less its least charge."""
-    noise_std, fraction = float(static.params[PARAM.noise_std]), float(static.params[PARAM.min_time_fraction])
-    tasks, robots = static.mean.shape
-    durations = np.full(tasks, np.inf)
-    for task in range(tasks):
-        for k in range(1, robots + 1):
-            mean = float(static.mean[task, k - 1])
-            if 0.0 < mean < math.inf:
-                last = max(robot_time(mean, float(u), noise_std, fraction) for u in static.uniforms[task, :k])
-                durations[task] = min(durations[task], last + table[task, k - 1])
+    last, _ = _episode_times(static)
+    durations = np.where(np.isnan(last), np.inf, last + table).min(axis=1)
     return durations - table.min(axis=1)
 
 

@@ -195,8 +195,8 @@ def hindsight_set(
     model = model if model is not None else ExecutionModel()
     default_count, default_seeds = HINDSIGHT_SETS.get(scale, (10, 3))
     count, seeds = count or default_count, seeds or default_seeds
-    kind = HINDSIGHT_FORMAT if weights is None else PENALIZED_FORMAT
-    path = Path(out_dir) / (f"hindsight_{scale}.json" if weights is None else f"penalized_{scale}.json")
+    name, kind = ("hindsight", HINDSIGHT_FORMAT) if weights is None else ("penalized", PENALIZED_FORMAT)
+    path = Path(out_dir) / f"{name}_{scale}.json"
     head = header(scale, settings, model, kind)
     if weights is not None:
         head["settings"]["penalty"] = asdict(weights)
@@ -210,7 +210,7 @@ def hindsight_set(
         index, seed, instance = job[0], job[1], job[2]
         _add(path, data, {"instance": index, "seed": seed, "tasks": instance.num_tasks, **asdict(found)})
         status = "proven" if found.proven else "not proven"
-        progress(f"{kind[5:]} {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
+        progress(f"{name} {scale} #{index} seed {seed}: value {found.value:.1f}, bound {found.bound:.1f}, "
                  f"{status}, {found.nodes} nodes, {found.seconds:.0f} s")  # fmt: skip
 
     _in_chunks(jobs, _hindsight_job, write, workers)

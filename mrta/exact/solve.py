@@ -131,20 +131,27 @@ class RootBound:
     seconds: float
 
 
+def _best_incumbent(instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: Seed
+                    ) -> tuple[str, EpisodeResult]:  # fmt: skip
+    """The incumbent of least average completion (:func:`incumbents`) and its name."""
+    found = incumbents(instance, model, settings.rollout, seed)
+    name = min(found, key=lambda n: found[n].average_completion)
+    return name, found[name]
+
+
 def _search_from_incumbents(
     instance: Instance, model: ExecutionModel, settings: SolverSettings, seed: Seed
 ) -> tuple[SearchResult, str, float, RootBound | None]:
     from mrta.bounds.colgen import column_generation_bound
 
-    found = incumbents(instance, model, settings.rollout, seed)
-    name = min(found, key=lambda n: found[n].average_completion)
-    upper = found[name].average_completion
+    name, best = _best_incumbent(instance, model, settings, seed)
+    upper = best.average_completion
     root = None
     if settings.colgen_rounds > 0:
         cg = column_generation_bound(instance, model, seed, upper, rounds=settings.colgen_rounds)
         if cg is not None:
             root = RootBound(cg.bound, cg.master, cg.rounds, cg.converged, cg.seconds)
-    result = branch_and_bound(instance, model, seed, (upper, actions_of(found[name])), settings.nodes)
+    result = branch_and_bound(instance, model, seed, (upper, actions_of(best)), settings.nodes)
     return result, "search" if result.objective < upper else name, upper, root
 
 
@@ -211,9 +218,8 @@ def penalized_hindsight(instance: Instance, model: ExecutionModel | None = None,
     (or the rollout search's) schedule."""
     started = time.perf_counter()
     model = model if model is not None else ExecutionModel()
-    found = incumbents(instance, model, settings.rollout, seed)
-    name = min(found, key=lambda n: found[n].average_completion)
-    upper = (found[name].average_completion, actions_of(found[name]))
+    _, best = _best_incumbent(instance, model, settings, seed)
+    upper = (best.average_completion, actions_of(best))
     result = branch_and_bound(instance, model, seed, upper, settings.nodes, penalty=weights)
     return Hindsight(result.objective, result.bound, result.proven, result.nodes, time.perf_counter() - started,
                      None, result.actions)  # fmt: skip
