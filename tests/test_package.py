@@ -15,6 +15,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "mrta"
 LONGEST = 400
 LONG_MODULES: dict[str, str] = {
     "mrta.instance": "the file format's checks, each naming the file, the key and the limit, beside the classes",
+    "mrta.replication.runs": "the registry is data, one entry per training run, each beside the recipe it uses",
 }
 """The modules allowed past :data:`LONGEST` lines, each with the reason."""
 """Lines a module may have unless its docstring says why it is longer."""

@@ -354,9 +354,28 @@ def branch_and_bound(
     objective and the bound are then of the average completion plus the penalties over the groups."""
     from mrta.sim import MRTAEnv
 
-    started = time.perf_counter()
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
+    if upper is not None and penalty is not None:  # its value with its charges
+        upper = (upper[0] + schedule_charges(instance, model, seed, upper[1], penalty) / instance.num_groups,
+                 upper[1])  # fmt: skip
+    return search_from(env, upper, nodes, depth_first, penalty)
+
+
+def search_from(
+    env,
+    upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
+    nodes: int = 1_000_000,
+    depth_first: float = DEPTH_FIRST_SHARE,
+    penalty: PenaltyWeights | None = None,
+) -> SearchResult:
+    """The search of :func:`branch_and_bound` from the state ``env`` (an ``MRTAEnv``) is in, which it leaves as
+    it is: the schedules are the rest of the episode, their values the sum of the completions of the groups
+    ``env`` has not seen finish (a finished group's own is counted where ``env`` knows it) over all the groups.
+    ``upper`` is on that scale, its value with its charges. A penalty's table is the episode's from its start,
+    so search with one only from a reset environment."""
+    started = time.perf_counter()
+    instance = env.instance
     root, static = env.core_state()
     tb = tables(instance, static)
     table = np.zeros(static.mean.shape) if penalty is None else penalty_table(static, penalty)
@@ -366,8 +385,6 @@ def branch_and_bound(
     durations = path_durations(static, least) if charging else np.zeros(instance.num_tasks)
     penalties = (table, least.min(axis=1), durations, charging, penalty_decisions(instance, penalty), alone)
     n_groups = instance.num_groups
-    if upper is not None and charging:  # its value with its charges
-        upper = (upper[0] + schedule_charges(instance, model, seed, upper[1], penalty) / n_groups, upper[1])
     best = np.array([math.inf if upper is None else upper[0] * n_groups * (1.0 + 2 * TOLERANCE)])
     best_path = np.zeros((instance.num_tasks + 1, 2), dtype=np.int64)
     ctx = np.array([0, int(nodes * depth_first), 0, 0], dtype=np.int64)

@@ -19,7 +19,8 @@ Groups:
   ``-mc``: taught again on its noisy states by the Monte Carlo search.
 * ``slim`` (ours): the DAgger policy taught by itself without noise: self-labeling (SLIM, the best of its greedy,
   sampled and the search's episodes cloned, :func:`mrta.training.experience.self_labels`), expert iteration (the
-  search over the policy as teacher, :func:`mrta.training.experience.search_labels`), then PPO (``-own-ppo``).
+  search over the policy as teacher, :func:`mrta.training.experience.search_labels`), then PPO (``-own-ppo``);
+  ``-exact``: taught again on its own states by the branch and bound (exact labels, DAgger).
 
 A run's status is ``shipped`` when a table in ``results/`` reads its weights, ``probe`` when none does: a probe's
 log and config stay in git, its weights do not (``python -m mrta.replication train RUN`` makes them again).
@@ -33,7 +34,7 @@ from typing import Literal
 
 from mrta.generate import parse_scale, scale_name
 from mrta.nn.config import DAGGER_POLICY, EXTENDED_POLICY, PolicyConfig
-from mrta.training.config import TrainConfig
+from mrta.training.config import EXACT_TEACHER, TrainConfig
 
 CHECKPOINTS = Path("results/checkpoints")
 """Where the shipped checkpoints lie, relative to the repository root."""
@@ -186,6 +187,15 @@ def _expert_iteration(scale: str, start: str, **changes) -> TrainConfig:
                   instances_per_iteration=1, iterations=100, imitation_iterations=100, learning_rate=1e-4,
                   validate_every=5, validation_instances=50, init_from=_from(start))  # fmt: skip
     return _dagger(scale, **(recipe | changes))
+
+
+def _exactly_labelled(scale: str, start: str, **changes) -> TrainConfig:
+    """DAgger with exact labels from run ``start``'s policy: per iteration two instances, four episodes of the
+    policy each, every state labelled by the branch and bound from it (:data:`EXACT_TEACHER`), without noise, at a
+    tenth of the learning rate; validated without noise on 50 instances."""
+    recipe = dict(imitation_expert=EXACT_TEACHER, imitation_temperature=0.0, learning_rate=1e-4,
+                  validation_instances=50, instances_per_iteration=2)  # fmt: skip
+    return _relabelled(scale, start, **(recipe | changes))
 
 
 _FINE_TUNED = dict(init_from=_from("extended/5x5"), policy=EXTENDED.policy)
@@ -345,6 +355,8 @@ _RUNS: list[Run] = [
           note=f"slim/5x5-own with training seed {seed}") for seed in TRAINING_SEEDS),
     Run("slim/3x3-own", "slim", _self_labelled("3x3", "slim/5x5-own", self_label_teacher=0),
         note="self-labeling continued at 3x3, where the exact benchmark proves most optima"),
+    Run("slim/3x3-exact", "slim", _exactly_labelled("3x3", "slim/3x3-own"),
+        note="the self-labeled policy at 3x3 taught again on its own states by the branch and bound"),
     Run("slim/10x10-own", "slim", _self_labelled("10x10", "dagger/10x10-ppo", self_label_teacher=0, iterations=200,
                                                  imitation_iterations=200),
         note="self-labeling from the DAgger policy at 10x10 (200 iterations: a 10x10 one costs four 5x5 ones)"),

@@ -34,10 +34,15 @@ IMITATION_STATES = ("expert", "learner", "self", "search")
 """The values of :attr:`TrainConfig.imitation_states`."""
 
 
+EXACT_TEACHER = "exact"
+"""The teacher that is no registered scheduler: the branch and bound from each state
+(:class:`mrta.exact.replan.ExactReplanning`), whose labels are optimal where its search ends."""
+
+
 def _schedulers() -> tuple[str, ...]:
     from mrta.schedulers import SCHEDULERS
 
-    return tuple(SCHEDULERS)
+    return (*SCHEDULERS, EXACT_TEACHER)
 
 
 @dataclass
@@ -60,7 +65,11 @@ class TrainConfig:
     imitation_iterations: int = setting(
         0, "warm start: clone --imitation-expert for this many iterations first (0: pure REINFORCE)", 0, 10**7
     )
-    imitation_expert: str = setting("mininterfere", "the scheduler cloned during the warm start", choices=_schedulers)
+    imitation_expert: str = setting(
+        "mininterfere",
+        "the scheduler cloned during the warm start (or 'exact': the branch and bound)",
+        choices=_schedulers,
+    )
     imitation_states: str = setting(
         "expert",
         "whose episodes the warm start learns from: 'expert' (behaviour cloning on the expert's own episodes), "

@@ -23,7 +23,7 @@ from mrta.schedulers import Scheduler, make_scheduler
 from mrta.seeding import derive_seed
 from mrta.sim import Assign, MRTAEnv, Observation, SetParallelism
 from mrta.training.checkpoint import copy_state
-from mrta.training.config import TrainConfig
+from mrta.training.config import EXACT_TEACHER, TrainConfig
 
 
 @dataclass
@@ -163,7 +163,12 @@ def expert_labels(expert: Scheduler, obs: Observation, temperature: float) -> li
 
 
 def _reset_expert(name: str, instance: Instance, seed) -> Scheduler:
-    expert = make_scheduler(name)
+    if name == EXACT_TEACHER:
+        from mrta.exact.replan import ExactReplanning
+
+        expert = ExactReplanning()
+    else:
+        expert = make_scheduler(name)
     expert.reset(instance, seed)
     return expert
 
