@@ -98,6 +98,8 @@ def checkpoint_methods(paths: list[str], taken: set[str]) -> dict:
     """``--checkpoint`` files as methods labelled by file name (by path where that name is taken by a registered
     method or another checkpoint: a label never shadows a method), each checked here so that a bad file is one
     line before any episode runs."""
+    if not paths:
+        return {}  # without importing the network (torch and PyG: seconds of a command that needs neither)
     from mrta.training.checkpoint import PolicySchedulerFactory
 
     refuse_repeated_files("--checkpoint", paths)

@@ -362,13 +362,9 @@ def branch_and_bound(
     return search_from(env, upper, nodes, depth_first, penalty)
 
 
-def search_from(
-    env,
-    upper: tuple[float, tuple[tuple[int, int], ...]] | None = None,
-    nodes: int = 1_000_000,
-    depth_first: float = DEPTH_FIRST_SHARE,
-    penalty: PenaltyWeights | None = None,
-) -> SearchResult:
+def search_from(env, upper: tuple[float, tuple[tuple[int, int], ...]] | None = None, nodes: int = 1_000_000,
+                depth_first: float = DEPTH_FIRST_SHARE, penalty: PenaltyWeights | None = None
+                ) -> SearchResult:  # fmt: skip
     """The search of :func:`branch_and_bound` from the state ``env`` (an ``MRTAEnv``) is in, which it leaves as
     it is: the schedules are the rest of the episode, their values the sum of the completions of the groups
     ``env`` has not seen finish (a finished group's own is counted where ``env`` knows it) over all the groups.

@@ -28,6 +28,8 @@ DEEP = "rollout_deep"
 """The rollout search two decisions deep (ours)."""
 MONTE_CARLO = "rollout_mc"
 """The Monte Carlo rollout search, 8 candidates x 64 samples (ours): the teacher of DAgger under noise."""
+EXACT = "exact"
+"""The branch and bound at every decision (:class:`mrta.exact.replan.ExactReplanning`): the exact teacher."""
 CLAIRVOYANT = "rollout_clairvoyant"
 """The clairvoyant rollout: an oracle that knows an episode's future draws, not a scheduler."""
 CLIENT = "maskable_ppo"
@@ -48,6 +50,7 @@ LABELS: dict[str, str] = {
     TEACHER: "Rollout on the nominal copy (ours; the DAgger teacher)",
     DEEP: "Rollout search two decisions deep (ours)",
     MONTE_CARLO: "Monte Carlo rollout search, 8 x 64 (ours)",
+    EXACT: "Branch and bound at every decision (ours; the exact teacher)",
     CLAIRVOYANT: "Clairvoyant rollout (ours; an oracle, not a scheduler: it knows the episode's future draws)",
     EXTENDED: "Extended policy (ours)",
     DAGGER: "DAgger policy (ours)",

@@ -24,7 +24,7 @@ from mrta.execution import ExecutionModel, model_from_dict
 from mrta.generate import instance_set, parse_scale
 from mrta.replication import runs
 from mrta.replication.checkpoints import checkpoint_path
-from mrta.replication.methods import SEARCH, label
+from mrta.replication.methods import EXACT, SEARCH, label
 from mrta.stats import markdown, mean_ci, relative_difference
 from mrta.training.checkpoint import PolicySchedulerFactory
 
@@ -59,6 +59,7 @@ POLICIES: dict[str, tuple[str, str]] = {
     "dagger": ("dagger/{scale}-ppo", "the DAgger policy"),
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
+    "slim_exact": ("slim/{scale}-exact", "the self-labeled policy taught by the branch and bound (exact labels)"),
     "slim_own_ppo": ("slim/{scale}-own-ppo", "the DAgger policy after self-labeling, then PPO under noise"),
     "dagger_mc": ("dagger/{scale}-mc", "the DAgger policy taught again under noise by the Monte Carlo search"),
     **{
@@ -126,8 +127,11 @@ def benchmarks(read, scales: Sequence[str], instances: int) -> dict[str, dict]:
 
 def schedulers(scale: str, variants: Mapping[str, Variant], root: str | os.PathLike = runs.CHECKPOINTS,
                references: Sequence[str] = REFERENCES) -> dict:  # fmt: skip
-    """The ``references`` and each variant whose checkpoint is under ``root``, as the harness takes them."""
-    out: dict = {name: name for name in references}
+    """The ``references`` and each variant whose checkpoint is under ``root``, as the harness takes them (the exact
+    teacher, :data:`~mrta.replication.methods.EXACT`, is no registered scheduler: its class)."""
+    from mrta.exact.replan import ExactReplanning
+
+    out: dict = {name: ExactReplanning if name == EXACT else name for name in references}
     for key, variant in variants.items():
         path = checkpoint_path(variant.run_at(scale), root)
         if path.exists():
@@ -272,6 +276,11 @@ def noise_free_markdown(table: Sequence[dict], command: str, variants: Mapping[s
         below = ", ".join(f"{scale} {100 * gap:.1f}% ± {100 * half:.1f}" for scale, (gap, half) in bounds.items())
         note += (" The benchmark's proven lower bound (its search's, or column generation's) lies below the best "
                  f"known by {below} on average: the most by which an optimal schedule could beat it.")  # fmt: skip
+    if any(r["method"] == EXACT for r in table):
+        from mrta.exact.replan import REPLAN_NODES
+
+        note += (f" The exact teacher searches up to {REPLAN_NODES:,} nodes from each state, from the rollout search's "
+                 "episode and its own last plan.")  # fmt: skip
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
 
