@@ -153,6 +153,8 @@ ARTIFACTS: tuple[Artifact, ...] = (
     Artifact("self_improvement_noisy_episodes.csv", "12_self_improvement", "the self-improved policies under noise"),
     *_table("self_improvement_noisy", "12_self_improvement", "the self-improved policies against srpt under noise",
             OURS + "a learned scheduler near the optimum, under noise"),
+    *_table("self_improvement_losses", "12_self_improvement", "where the greedy policies lose against the optimum",
+            OURS + "where the learned policies lose against the optimum, decision by decision"),
     *_table("self_improvement_seeds", "12_self_improvement", "the self-labeling recipe's three training seeds",
             OURS + "the spread of self-labeling's training seeds"),
     *_table("self_improvement_training", "12_self_improvement", "the self-improvement runs' cost",

@@ -38,8 +38,10 @@ GROUP_CONFIGS: dict[str, GeneratorConfig] = {
 """The settings that change the groups, with their generator's configuration (the others: the paper's)."""
 
 
-def settings(calibration: Mapping | None = None) -> dict[str, tuple[tuple[int, int], ExecutionModel]]:
-    """Each setting's name, its scale and its model; the calibration's alternative profiles when it is given."""
+def settings(calibration: Mapping | None = None, first: int | None = None
+             ) -> dict[str, tuple[tuple[int, int], ExecutionModel]]:  # fmt: skip
+    """Each setting's name, its scale and its model; the calibration's alternative profiles when it is given;
+    only the ``first`` settings where given (a quick run's)."""
     calibrated = ExecutionModel()
     out = {
         "as trained (20 robots, calibrated model)": (TRAINED, calibrated),
@@ -54,7 +56,7 @@ def settings(calibration: Mapping | None = None) -> dict[str, tuple[tuple[int, i
     }
     for name, profile in sensitivity_profiles(calibration or {"grid": []}).items():
         out[name] = (TRAINED, profile.model())
-    return out
+    return out if first is None else dict(list(out.items())[:first])
 
 
 def run(
