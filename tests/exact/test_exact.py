@@ -110,7 +110,7 @@ def test_in_hindsight_the_search_finds_the_episodes_clairvoyant_optimum(release)
     model = ExecutionModel(release=release)  # calibrated noise and congestion
     instance = tiny(6, robots=3)
     for seed in (0, 1):
-        found = hindsight(instance, model, seed, SolverSettings(rollout=False))
+        found = hindsight(instance, model, seed, SolverSettings(rollout=False, colgen_rounds=0))
         assert found.proven and found.value == pytest.approx(brute_force(instance, model, seed, check_bound=True))
         for name in METHODS:
             assert found.bound <= run_episode(instance, make_scheduler(name), model, seed=seed)[0].average_completion
@@ -191,7 +191,7 @@ def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_pa
     from mrta.generate import instance_set
     from mrta.replication.experiments.optimality import hindsight_table
 
-    path = hindsight_set("2x2", tmp_path, SolverSettings(nodes=10**6, rollout=False), count=2, seeds=2,
+    path = hindsight_set("2x2", tmp_path, SolverSettings(nodes=10**6, rollout=False, colgen_rounds=0), count=2, seeds=2,
                          progress=lambda line: None)  # fmt: skip
     data = load(path, HINDSIGHT_FORMAT)
     assert all(r["proven"] for r in data["instances"])  # each bound is the episode's clairvoyant optimum
@@ -204,7 +204,7 @@ def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_pa
     seen: list = []
     reset = MRTAEnv.reset
     monkeypatch.setattr(MRTAEnv, "reset", lambda env, seed=None: (seen.append(seed), reset(env, seed))[1])
-    hindsight_set("2x2", tmp_path / "again", SolverSettings(nodes=10, rollout=False), count=2, seeds=2,
+    hindsight_set("2x2", tmp_path / "again", SolverSettings(nodes=10, rollout=False, colgen_rounds=0), count=2, seeds=2,
                   progress=lambda line: None)  # fmt: skip
     searched = set(map(tuple, seen))
     seen.clear()

@@ -116,7 +116,7 @@ def test_the_penalized_benchmark_replays_its_values_and_sets_both_bounds_below_t
     from mrta.generate import instance_set
     from mrta.replication.experiments.optimality import penalized_markdown, penalized_table
 
-    quick, weights = SolverSettings(nodes=10**5, rollout=False), PenaltyWeights(0.5, decisions=3)
+    quick, weights = SolverSettings(nodes=10**5, rollout=False, colgen_rounds=0), PenaltyWeights(0.5, decisions=3)
     quiet = {"count": 2, "seeds": 2, "progress": lambda line: None}
     data = load(hindsight_set("2x2", tmp_path, quick, weights=weights, **quiet), PENALIZED_FORMAT)
     plain = load(hindsight_set("2x2", tmp_path, quick, **quiet), HINDSIGHT_FORMAT)

@@ -27,7 +27,7 @@ from mrta.stats import read_episodes
 NOISE_FREE = Path("results") / "searched_noise_free_episodes.csv"
 NOISY = Path("results") / "searched_noisy_episodes.csv"
 NOISE_FREE_PLAN: dict[str, tuple[str, ...]] = {
-    "3x3": ("dagger_best_of_16", "slim_own_best_of_16"),
+    "3x3": ("dagger_best_of_16", "slim_own_best_of_16", "slim_exact_best_of_16"),
     "4x4": ("slim_own_best_of_16",),
     "5x5": ("slim_own_best_of_16", "slim_search_best_of_16"),
     "10x10": ("slim_own_best_of_16",),
