@@ -103,7 +103,7 @@ OUT    := results
 PARAMS := -p quick False -p instances 50 -p cpsat_limit 0.5 \
 	-y '{groups: [25, 30, 35, 40, 45, 50, 55, 60, 65, 70, 75, 80], cpsat_scales: [5x5, 10x10], lookahead_scales: [5x5, 10x10, 15x15, 20x20], rollout_scales: [5x5, 10x10, 15x15, 20x20], search_scales_noise_free: [5x5, 10x10, 15x15, 20x20], search_scales_noisy: [5x5, 10x10, 15x15, 20x20], deep_scales: [5x5, 10x10], clairvoyant_scales: [5x5, 10x10], regret_scales: [5x5, 10x10], regret_instances: 10, size_instances: 10, first_settings: null, probe_instances: 3, large_instances: 20, \
 	ablation_scales: [10x10, 20x20], noisy_instances: 50, noise_free_scales: [3x3, 4x4, 5x5, 10x10], \
-	noisy_scales: [5x5, 10x10, 20x20], teacher_scales: [3x3], score_starts: True}'
+	noisy_scales: [5x5, 10x10, 20x20], teacher_scales: [3x3], loss_instances: 10, score_starts: True}'
 endif
 ifeq ($(RETRAIN),1)
 PARAMS += -p retrain True
