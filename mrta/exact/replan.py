@@ -79,6 +79,8 @@ class ExactReplanning(Scheduler):
     def _replayed(obs: Observation, plan: tuple[tuple[int, int], ...]) -> tuple[float, tuple[tuple[int, int], ...]]:
         """``plan`` played from the state, its value on the search's scale (``inf`` if the simulator refuses it or
         it ends before the episode does)."""
+        if not plan:  # none yet (the episode's first decision)
+            return math.inf, plan
         env = MRTAEnv.from_observation(obs)
         try:
             for task, k in plan:

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 
 from mrta.generate import parse_scale, scale_name  # noqa: F401 (the replication's spelling of a scale)
 from mrta.replication import runs
+from mrta.training.config import EXACT_TEACHER
 
 POLICY = "policy"
 """The paper policy: the paper's network, trained by the paper's REINFORCE (Table I's "Ours")."""
@@ -28,7 +29,7 @@ DEEP = "rollout_deep"
 """The rollout search two decisions deep (ours)."""
 MONTE_CARLO = "rollout_mc"
 """The Monte Carlo rollout search, 8 candidates x 64 samples (ours): the teacher of DAgger under noise."""
-EXACT = "exact"
+EXACT = EXACT_TEACHER
 """The branch and bound at every decision (:class:`mrta.exact.replan.ExactReplanning`): the exact teacher."""
 CLAIRVOYANT = "rollout_clairvoyant"
 """The clairvoyant rollout: an oracle that knows an episode's future draws, not a scheduler."""

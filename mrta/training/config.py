@@ -9,9 +9,9 @@ checkpoint it is written as the plain data of :func:`~mrta.execution.model_to_di
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import MISSING, asdict, dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mrta.execution import ExecutionModel, model_from_dict, model_to_dict
 from mrta.generate import check_scale
@@ -19,6 +19,9 @@ from mrta.instance import MAX_ROBOTS, MAX_TASKS
 from mrta.nn.config import PolicyConfig
 from mrta.seeding import MAX_SEED
 from mrta.settings import setting
+
+if TYPE_CHECKING:
+    from mrta.schedulers import Scheduler
 
 
 class ConfigError(ValueError):
@@ -43,6 +46,20 @@ def _schedulers() -> tuple[str, ...]:
     from mrta.schedulers import SCHEDULERS
 
     return (*SCHEDULERS, EXACT_TEACHER)
+
+
+def expert_factory(name: str) -> Callable[[], Scheduler]:
+    """What makes the expert ``name`` (one of :func:`_schedulers`): the exact teacher's class, else the registered
+    scheduler's factory (a ``ValueError`` naming the choices for an unknown name). Both are picklable."""
+    if name == EXACT_TEACHER:
+        from mrta.exact.replan import ExactReplanning
+
+        return ExactReplanning
+    from mrta.schedulers import SCHEDULERS, make_scheduler
+
+    if name not in SCHEDULERS:
+        make_scheduler(name)  # its error names the choices
+    return SCHEDULERS[name]
 
 
 @dataclass

@@ -19,11 +19,11 @@ from mrta.instance import Instance
 from mrta.nn.encode import collate, state_fields
 from mrta.nn.policy import SchedulingPolicy, UnstartedEmbeddings
 from mrta.nominal import NominalTables
-from mrta.schedulers import Scheduler, make_scheduler
+from mrta.schedulers import Scheduler
 from mrta.seeding import derive_seed
 from mrta.sim import Assign, MRTAEnv, Observation, SetParallelism
 from mrta.training.checkpoint import copy_state
-from mrta.training.config import EXACT_TEACHER, TrainConfig
+from mrta.training.config import TrainConfig, expert_factory
 
 
 @dataclass
@@ -163,12 +163,7 @@ def expert_labels(expert: Scheduler, obs: Observation, temperature: float) -> li
 
 
 def _reset_expert(name: str, instance: Instance, seed) -> Scheduler:
-    if name == EXACT_TEACHER:
-        from mrta.exact.replan import ExactReplanning
-
-        expert = ExactReplanning()
-    else:
-        expert = make_scheduler(name)
+    expert = expert_factory(name)()
     expert.reset(instance, seed)
     return expert
 

@@ -27,6 +27,7 @@ from mrta.replication.checkpoints import checkpoint_path
 from mrta.replication.methods import EXACT, SEARCH, label
 from mrta.stats import markdown, mean_ci, relative_difference
 from mrta.training.checkpoint import PolicySchedulerFactory
+from mrta.training.config import expert_factory
 
 
 @dataclass(frozen=True)
@@ -129,9 +130,7 @@ def schedulers(scale: str, variants: Mapping[str, Variant], root: str | os.PathL
                references: Sequence[str] = REFERENCES) -> dict:  # fmt: skip
     """The ``references`` and each variant whose checkpoint is under ``root``, as the harness takes them (the exact
     teacher, :data:`~mrta.replication.methods.EXACT`, is no registered scheduler: its class)."""
-    from mrta.exact.replan import ExactReplanning
-
-    out: dict = {name: ExactReplanning if name == EXACT else name for name in references}
+    out: dict = {name: expert_factory(name) if name == EXACT else name for name in references}
     for key, variant in variants.items():
         path = checkpoint_path(variant.run_at(scale), root)
         if path.exists():

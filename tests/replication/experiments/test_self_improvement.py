@@ -87,3 +87,9 @@ def test_the_bound_gap_is_to_the_best_of_the_file_and_every_method():
     gap, _ = si.bound_gaps([record("policy", 1, 180.0)], benchmark)["3x3"]
     assert gap == pytest.approx((0.1 + 30 / 180) / 2)
     assert "below the best known by 3x3 13.3%" in si.noise_free_markdown([], "test", bounds={"3x3": (0.133, 0.01)})
+
+
+def test_the_exact_teacher_is_a_reference_by_its_class_and_the_others_by_name():
+    from mrta.exact.replan import ExactReplanning
+
+    assert si.schedulers("3x3", {}, references=("srpt", si.EXACT)) == {"srpt": "srpt", si.EXACT: ExactReplanning}
