@@ -21,10 +21,18 @@ the depot), so every simulator schedule's groups are columns or dominated by col
   schedule has a group finish later), which bounds the ticks.
 
 Pricing, per group and per tick duals ``pi >= 0``: the cheapest schedule by completion plus ``pi``-weighted robot
-use, by dynamic programming over ticks. It is exact over a relaxation of the group's DAG: each task keeps one
-successor (the one on its longest path to a sink, so every critical path stays), which makes the DAG an in-forest
-whose schedules decompose (a task's cost given the tick by which it must be done, summed over its predecessors).
-Dropping edges only adds columns, so the bound stays a bound.
+use, by dynamic programming over ticks, in two phases:
+
+* the relaxation (:mod:`mrta.bounds.pricing`), fast: exact over a relaxed DAG (each task keeps one successor, the
+  one on its longest path to a sink, so the DAG is an in-forest whose schedules decompose) with no limit on the
+  robots one group engages at a tick (its branches run side by side). Dropping edges and the limit only adds
+  columns, so the bound stays a bound;
+* then, with ``exact_states > 0``, where it applies (noise-free, :mod:`mrta.bounds.group_dp`), the exact program:
+  every DAG edge and at most ``m`` robots a tick, so every column is a schedule the group could run alone. The
+  relaxed columns of those groups leave the master then (they would hold it below the bound); the first exact
+  pricing, at the relaxation's best duals, already lifts the bound (each group's price can only rise), and srpt's
+  schedule of each group is the program's first incumbent. It costs far more than the relaxation (what it gains
+  and costs on the benchmark: ``mrta exact colgen SCALE --exact-states N``).
 
 Valid at every iteration: the Lagrangian bound ``sum_g price_g(pi) - m * sum_j pi_j`` holds for any ``pi >= 0``
 (each group's cheapest priced column is at most its column in an optimal schedule, whose robot use at each tick
@@ -39,22 +47,20 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.optimize import linprog
 
-from mrta.core.events import robot_times
+from mrta.bounds.group_dp import MAX_RUNNING, MAX_TASKS, price_group
+from mrta.bounds.pricing import column_use, price_from, relaxed_schedule, task_times, ticks_at
 from mrta.core.state import PARAM
 from mrta.execution import ExecutionModel
 from mrta.instance import Instance
+from mrta.observation import EpisodeResult
 
 MAX_TICKS = 4096
 """The most decision ticks the bound spans (the incumbent's horizon): beyond, no bound is computed."""
 FIRST_TICKS = 4
 """A group's first tick is priced exactly (its first tasks' travel counted) up to this tick; a schedule starting
 later is priced with no travel at all, one pricing for every later start instead of one each."""
-EPS = 1e-9
-"""Relative slack of tick rounding: a time within it of a tick counts as on the tick (never later than the
-simulator's clock), so the relaxation only ever rounds in the schedule's favour."""
 
 
 @dataclass(frozen=True)
@@ -73,167 +79,25 @@ class ColumnGenerationBound:
     """Whether pricing found no column of negative reduced cost (the bound then equals the master's value)."""
 
 
-@njit(cache=True)
-def _ticks(t: float, interval: float) -> int:
-    """The number of whole ticks from 0 to the first tick at or after ``t``."""
-    return max(0, int(math.ceil(t / interval - EPS * max(1.0, t / interval))))
-
-
-@njit(cache=True)
-def _task_times(static, robots: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each robot's time per task and size, sorted (``inf``: no usable time), and the slowest robot's."""
-    n = static.mean.shape[0]
-    times = np.full((n, robots, robots), np.inf)
-    slowest = np.full((n, robots), np.inf)
-    out = np.empty(robots)
-    for t in range(n):
-        for k in range(1, robots + 1):
-            mean = static.mean[t, k - 1]
-            if not 0.0 < mean < math.inf:
-                continue
-            robot_times(static, t, k, mean, out)
-            ok = True
-            for i in range(k):
-                if not 0.0 < out[i] < math.inf:
-                    ok = False
-            if not ok:
-                continue
-            times[t, k - 1, :k] = np.sort(out[:k])
-            slowest[t, k - 1] = times[t, k - 1, k - 1]
-    return times, slowest
-
-
-@njit(cache=True)
-def _slots(times_tk: np.ndarray, k: int, travel: float, interval: float, coalition: bool, out: np.ndarray) -> None:
-    """How many ticks each of the ``k`` robots stays engaged from its assignment, into ``out[:k]``."""
-    end = travel + times_tk[k - 1]
-    for i in range(k):
-        out[i] = _ticks(end if coalition else travel + times_tk[i], interval)
-
-
-@njit(cache=True)
-def _price_from(tasks, rpreds_ptr, rpreds, sinks, times, slowest, prefix, robots, first, travel_first, interval,
-                coalition, horizon, deadline, arg_a, arg_k, h):  # fmt: skip
-    """The cheapest schedule of one group whose first assignment is at tick ``first`` (its tasks there travelling
-    ``travel_first``), as ``completion + pi-weighted use`` (``inf`` if none); fills the argmins ``arg_a``,
-    ``arg_k`` (per task and tick by which it must be done) and returns the chosen sinks' ``(a, k)``."""
-    n = tasks.size
-    ticks = h.shape[1]
-    h[:, :] = np.inf
-    slots = np.empty(robots, dtype=np.int64)
-    cand_c = np.empty(0)
-    cand_v = np.empty(0)
-    cand_s = np.empty(0, dtype=np.int64)
-    cand_a = np.empty(0, dtype=np.int64)
-    cand_k = np.empty(0, dtype=np.int64)
-    count = 0
-    is_sink = np.zeros(n, dtype=np.bool_)
-    for s in sinks:
-        is_sink[s] = True
-    capacity = sinks.size * (horizon - first) * robots
-    if capacity > 0:
-        cand_c = np.empty(capacity)
-        cand_v = np.empty(capacity)
-        cand_s = np.empty(capacity, dtype=np.int64)
-        cand_a = np.empty(capacity, dtype=np.int64)
-        cand_k = np.empty(capacity, dtype=np.int64)
-    for i in range(n):  # a topological order of the group
-        t = tasks[i]
-        best_at = np.full(ticks, np.inf)
-        best_a = np.full(ticks, -1, dtype=np.int64)
-        best_k = np.full(ticks, -1, dtype=np.int64)
-        for a in range(first, horizon):
-            base = 0.0
-            for j in range(rpreds_ptr[i], rpreds_ptr[i + 1]):
-                base += h[rpreds[j], a]
-            if base == np.inf:
-                continue
-            travel = travel_first if a == first else 0.0
-            for k in range(1, robots + 1):
-                if slowest[t, k - 1] == np.inf:
-                    continue
-                completion = a * interval + travel + slowest[t, k - 1]
-                if completion > deadline:
-                    continue
-                _slots(times[t, k - 1], k, travel, interval, coalition, slots)
-                use = 0.0
-                for r in range(k):
-                    use += prefix[min(a + slots[r], prefix.size - 1)] - prefix[a]
-                value = base + use
-                if is_sink[i]:
-                    cand_c[count], cand_v[count], cand_s[count] = completion, value, i
-                    cand_a[count], cand_k[count] = a, k
-                    count += 1
-                else:
-                    ready = min(a + _ticks(travel + slowest[t, k - 1], interval), ticks - 1)
-                    if value < best_at[ready]:
-                        best_at[ready], best_a[ready], best_k[ready] = value, a, k
-        if not is_sink[i]:
-            run, ra, rk = np.inf, -1, -1
-            for e in range(ticks):
-                if best_at[e] < run:
-                    run, ra, rk = best_at[e], best_a[e], best_k[e]
-                h[i, e], arg_a[i, e], arg_k[i, e] = run, ra, rk
-    # every sink done by D: D plus each sink's cheapest way to be done by D, least over D
-    order = np.argsort(cand_c[:count], kind="mergesort")
-    per_sink = np.full(n, np.inf)
-    per_a = np.full(n, -1, dtype=np.int64)
-    per_k = np.full(n, -1, dtype=np.int64)
-    best, chosen_a, chosen_k = np.inf, per_a.copy(), per_k.copy()
-    for idx in order:
-        s = cand_s[idx]
-        if cand_v[idx] < per_sink[s]:
-            per_sink[s], per_a[s], per_k[s] = cand_v[idx], cand_a[idx], cand_k[idx]
-        total = cand_c[idx]
-        for q in sinks:
-            total += per_sink[q]
-        if total < best:
-            best, chosen_a, chosen_k = total, per_a.copy(), per_k.copy()
-    return best, chosen_a, chosen_k
-
-
-@njit(cache=True)
-def _column(tasks, rpreds_ptr, rpreds, sinks, times, slowest, robots, first, travel_first, interval, coalition,
-            arg_a, arg_k, sink_a, sink_k, columns_ticks):  # fmt: skip
-    """The chosen schedule's completion and robot use per tick (each task's ``(a, k)`` read back from the
-    argmins: a task is the relaxed predecessor of one task only, so each is chosen once)."""
-    n = tasks.size
-    a_of = np.full(n, -1, dtype=np.int64)
-    k_of = np.full(n, -1, dtype=np.int64)
-    for s in sinks:
-        a_of[s], k_of[s] = sink_a[s], sink_k[s]
-    for i in range(n - 1, -1, -1):  # successors before predecessors
-        if a_of[i] < 0:
-            continue
-        for j in range(rpreds_ptr[i], rpreds_ptr[i + 1]):
-            p = rpreds[j]
-            a_of[p], k_of[p] = arg_a[p, a_of[i]], arg_k[p, a_of[i]]
-    use = np.zeros(columns_ticks)
-    completion = 0.0
-    slots = np.empty(robots, dtype=np.int64)
-    for i in range(n):
-        a, k = a_of[i], k_of[i]
-        t = tasks[i]
-        travel = travel_first if a == first else 0.0
-        completion = max(completion, a * interval + travel + slowest[t, k - 1])
-        _slots(times[t, k - 1], k, travel, interval, coalition, slots)
-        for r in range(k):
-            for j in range(a, min(a + slots[r], columns_ticks)):
-                use[j] += 1.0
-    return completion, use
-
-
-def _srpt_value(instance: Instance, model: ExecutionModel, seed) -> float:
-    """``srpt``'s average completion in the episode: a schedule's, which bounds the ticks."""
+def _srpt_episode(instance: Instance, model: ExecutionModel, seed) -> EpisodeResult:
+    """``srpt``'s episode: a schedule, whose average completion bounds the ticks and whose groups' parts seed
+    the exact pricing."""
     from mrta.schedulers import make_scheduler
     from mrta.sim import MRTAEnv
 
-    env, scheduler = MRTAEnv(instance, model, record_schedule=False), make_scheduler("srpt")
+    env, scheduler = MRTAEnv(instance, model), make_scheduler("srpt")
     obs, _ = env.reset(seed=seed)
     scheduler.reset(instance, seed)
     while not env.done:
         obs, *_ = env.step(scheduler.act(obs))
-    return env.result().average_completion
+    return env.result()
+
+
+def _assignments(result: EpisodeResult, tasks: np.ndarray, interval: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each of ``tasks``' assignment tick and coalition size in an episode's schedule."""
+    tick = {p.task: round(p.transfer_start / interval) for p in result.schedule}
+    size = np.bincount([p.task for p in result.schedule], minlength=int(tasks.max()) + 1)
+    return np.array([tick[int(t)] for t in tasks], np.int64), size[tasks].astype(np.int64)
 
 
 class _Group:
@@ -260,6 +124,34 @@ class _Group:
         self.critical = max(tail.values())
 
 
+def _exact_tables(instance: Instance, g: int, grp: _Group, times, slowest, travels, interval: float):
+    """The exact program's arrays for group ``g`` (:func:`mrta.bounds.group_dp.price_group`), or ``None`` where
+    it does not apply: more tasks or robots than it takes, or a coalition's robots taking different times."""
+    n, m = grp.tasks.size, times.shape[1]
+    if n > MAX_TASKS or m > MAX_RUNNING:
+        return None
+    chosen = times[grp.tasks]
+    finite = np.isfinite(slowest[grp.tasks])
+    for k in range(1, m + 1):
+        rows = chosen[:, k - 1, :k][finite[:, k - 1]]
+        if rows.size and not np.all(rows == rows[:, -1:]):
+            return None
+    position = {int(t): i for i, t in enumerate(grp.tasks - int(instance.group_offsets[g]))}
+    pred_mask = np.zeros(n, np.int64)
+    for u, v in instance.groups[g].edges:
+        pred_mask[position[v]] |= 1 << position[u]
+    offset = slowest[grp.tasks][:, :, None] + travels[None, None, :]
+    span = np.full(offset.shape, -1, np.int64)
+    for index in zip(*np.nonzero(np.isfinite(offset)), strict=True):
+        span[index] = ticks_at(float(offset[index]), interval)
+    least = np.min(offset, axis=(1, 2))  # over sizes and travel classes: a bound whatever the classes
+    tail = np.zeros(n)
+    for i in range(n - 1, -1, -1):  # a topological order: successors first
+        after = [tail[j] for j in range(n) if pred_mask[j] >> i & 1]
+        tail[i] = least[i] + max(after, default=0.0)
+    return pred_mask, span, np.where(np.isfinite(offset), offset, math.inf), tail
+
+
 def column_generation_bound(
     instance: Instance,
     model: ExecutionModel,
@@ -268,12 +160,14 @@ def column_generation_bound(
     rounds: int = 300,
     seconds: float = math.inf,
     smoothing: float = 0.5,
+    exact_states: int = 0,
 ) -> ColumnGenerationBound | None:
     """The bound (module docstring) of episode ``seed`` of ``instance`` under ``model``, its draws known (noise-free
-        when ``model`` is nominal). ``upper``: an average completion some schedule reaches (default: ``srpt``'s),
-        which bounds the ticks. Stops after ``rounds`` of pricing or ``seconds`` (a budget of rounds gives the
-    same bound on every machine); ``None`` where decisions are event-driven (no tick grid) or the horizon spans
-    more than :data:`MAX_TICKS` ticks."""
+    when ``model`` is nominal). ``upper``: an average completion some schedule reaches (default: ``srpt``'s),
+    which bounds the ticks. Stops after ``rounds`` of pricing (both phases) or ``seconds`` (a budget of rounds
+    gives the same bound on every machine). ``exact_states``: the most states a tick of the exact pricing holds
+    (0: the relaxation alone; a pricing that needs more falls back on the relaxation). ``None`` where decisions
+    are event-driven (no tick grid) or the horizon spans more than :data:`MAX_TICKS` ticks."""
     from mrta.sim import MRTAEnv
 
     started = time.perf_counter()
@@ -283,18 +177,19 @@ def column_generation_bound(
     interval = float(static.params[PARAM.decision_interval])
     if interval <= 0.0:
         return None
+    rule = _srpt_episode(instance, model, seed)
     if upper is None:
-        upper = _srpt_value(instance, model, seed)
+        upper = rule.average_completion
     m, n_groups = instance.num_robots, instance.num_groups
     coalition = bool(static.params[PARAM.coalition_release] != 0.0)
     depot, transfer = float(static.params[PARAM.depot_transfer_time]), float(static.params[PARAM.transfer_time])
-    times, slowest = _task_times(static, m)
+    times, slowest = task_times(static, m)
     slowest_min = slowest.min(axis=1)
     groups = [_Group(instance, g, slowest_min) for g in range(n_groups)]
     total_upper = upper * n_groups * (1 + 1e-9)
     criticals = np.array([g.critical + min(depot, transfer) for g in groups])
     deadlines = total_upper - (criticals.sum() - criticals)
-    horizons = [_ticks(d, interval) + 1 for d in deadlines]
+    horizons = [ticks_at(d, interval) + 1 for d in deadlines]
     ticks = max(horizons) + int(np.nanmax(np.where(np.isfinite(slowest), slowest, 0.0)) / interval) + 3
     if ticks > MAX_TICKS:
         return None
@@ -304,40 +199,80 @@ def column_generation_bound(
               + ([(FIRST_TICKS, 0.0)] if h > FIRST_TICKS else []) for h in horizons]  # fmt: skip
     arg = [(np.full((g.tasks.size, ticks), -1, np.int64), np.full((g.tasks.size, ticks), -1, np.int64),
             np.empty((g.tasks.size, ticks))) for g in groups]  # fmt: skip
+    travels = np.array([0.0, depot, min(depot, transfer)])  # the exact program's travel classes
+    exact = [_exact_tables(instance, g, grp, times, slowest, travels, interval) if exact_states else None
+             for g, grp in enumerate(groups)]  # fmt: skip
+    found: list[list[tuple[float, np.ndarray]]] = [[] for _ in groups]  # each group's exact columns
 
-    def price(g: int, pi: np.ndarray) -> tuple[float, float, np.ndarray]:
-        """Group ``g``'s cheapest column under ``pi``: its priced value, completion and use."""
+    def schedule(g: int, a_of: np.ndarray, k_of: np.ndarray) -> tuple[float, np.ndarray]:
+        """The completion and robots engaged per tick of group ``g``'s schedule ``a_of``, ``k_of``."""
+        tasks, first = groups[g].tasks, int(a_of.min())
+        travel = depot if first == 0 else min(depot, transfer)
+        moved = np.where(a_of == first, travel, 0.0)
+        completion = float(np.max(a_of * interval + moved + slowest[tasks, k_of - 1]))
+        return completion, column_use(tasks, times, m, a_of, k_of, first, travel, interval, coalition, ticks)
+
+    def price(g: int, pi: np.ndarray, exactly: bool) -> tuple[float, float, np.ndarray]:
+        """Group ``g``'s cheapest column under ``pi``: its priced value (a lower bound on it, by the relaxation,
+        unless ``exactly`` and the exact program applies), completion and use."""
         grp, (arg_a, arg_k, h) = groups[g], arg[g]
         prefix = np.concatenate(([0.0], np.cumsum(pi)))
+        if exactly and exact[g] is not None:
+            # the best exact column so far bounds the search: only a cheaper schedule is looked for
+            upper, incumbent = math.inf, None
+            for completion, use in found[g]:
+                if completion + float(pi @ use) < upper:
+                    upper, incumbent = completion + float(pi @ use), (completion, use)
+            a_of, k_of = np.full(grp.tasks.size, -1, np.int16), np.full(grp.tasks.size, -1, np.int16)
+            value = price_group(*exact[g], prefix, m, horizons[g], deadlines[g], interval, upper, exact_states, a_of,
+                                k_of)  # fmt: skip
+            if value == math.inf:  # nothing cheaper than the incumbent (if any): it is the least
+                return (upper, *incumbent) if incumbent else (math.inf, math.inf, np.zeros(ticks))
+            if not math.isnan(value):
+                completion, use = schedule(g, a_of.astype(np.int64), k_of.astype(np.int64))
+                found[g].append((completion, use))
+                return value, completion, use
         best, best_start = math.inf, (-1, 0.0)
         for first, travel in starts[g]:
-            value, _, _ = _price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest, prefix, m,
-                                      first, travel, interval, coalition, horizons[g], deadlines[g], arg_a, arg_k,
-                                      h)  # fmt: skip
+            value, _, _ = price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest, prefix, m,
+                                     first, travel, interval, coalition, horizons[g], deadlines[g], arg_a, arg_k,
+                                     h)  # fmt: skip
             if value < best:
                 best, best_start = value, (first, travel)
         best_first, travel = best_start
         if best_first < 0:
             return math.inf, math.inf, np.zeros(ticks)
-        value, sink_a, sink_k = _price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest,
-                                            prefix, m, best_first, travel, interval, coalition, horizons[g],
-                                            deadlines[g], arg_a, arg_k, h)  # fmt: skip
-        completion, use = _column(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest, m, best_first,
-                                  travel, interval, coalition, arg_a, arg_k, sink_a, sink_k, ticks)  # fmt: skip
+        value, sink_a, sink_k = price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest,
+                                           prefix, m, best_first, travel, interval, coalition, horizons[g],
+                                           deadlines[g], arg_a, arg_k, h)  # fmt: skip
+        a_of, k_of = relaxed_schedule(grp.rpreds_ptr, grp.rpreds, grp.sinks, arg_a, arg_k, sink_a, sink_k)
+        completion = float(np.max(a_of * interval + np.where(a_of == best_first, travel, 0.0)
+                                  + slowest[grp.tasks, k_of - 1]))  # fmt: skip
+        use = column_use(grp.tasks, times, m, a_of, k_of, best_first, travel, interval, coalition, ticks)
         return value, completion, use
 
+    # first the relaxation's columns until they price out, then, where the exact program applies, its columns
+    # alone: a relaxed column is no schedule the group could run, and would hold the master below the bound
     cost: list[float] = []
     use: list[np.ndarray] = []
     owner: list[int] = []
+    relaxed: list[bool] = []
     big = total_upper * 10.0  # an artificial column per group keeps the first masters feasible
-    for g in range(n_groups):
-        cost.append(big)
-        use.append(np.zeros(ticks))
-        owner.append(g)
-        _, completion, u = price(g, np.zeros(ticks))
+
+    def add(g: int, completion: float, u: np.ndarray, is_relaxed: bool) -> None:
         cost.append(completion)
         use.append(u)
         owner.append(g)
+        relaxed.append(is_relaxed)
+
+    exact_phase = False
+    for g in range(n_groups):
+        add(g, big, np.zeros(ticks), False)
+        add(g, *price(g, np.zeros(ticks), exact_phase)[1:], True)
+        # srpt's schedule of the group: a column the group runs in a real schedule, the exact pricing's first
+        # incumbent (the program's rules only ever round a schedule's times in its favour)
+        found[g].append(schedule(g, *_assignments(rule, groups[g].tasks, interval)))
+        add(g, *found[g][0], False)
     best_bound, best_pi = -math.inf, np.zeros(ticks)
     master, converged, done = math.inf, False, 0
     for done in range(1, rounds + 1):  # noqa: B007 (the count is returned)
@@ -359,24 +294,32 @@ def column_generation_bound(
             else [smoothing * best_pi + (1 - smoothing) * pi_lp, pi_lp]
         )
         for pi in points:
-            priced = [price(g, pi) for g in range(n_groups)]
+            priced = [price(g, pi, exact_phase) for g in range(n_groups)]
             lagrangian = sum(p[0] for p in priced) - m * float(pi.sum())
             if lagrangian > best_bound:
                 best_bound, best_pi = lagrangian, pi.copy()
             for g, (_, completion, u) in enumerate(priced):
                 reduced = completion + float(pi_lp @ u) - mu[g]
                 if reduced < -1e-9 * max(1.0, abs(mu[g])):
-                    cost.append(completion)
-                    use.append(u)
-                    owner.append(g)
+                    add(g, completion, u, not (exact_phase and exact[g] is not None))
                     added += 1
             if added:
                 break
-        if not added:  # no column prices out at the LP's duals: the master's value is the bound
+        ended = not added or best_bound >= master * (1 - 1e-9)
+        if ended and not exact_phase and any(e is not None for e in exact):
+            exact_phase = True
+            keep = [j for j in range(len(cost)) if not (relaxed[j] and exact[owner[j]] is not None)]
+            cost, use, owner, relaxed = ([x[j] for j in keep] for x in (cost, use, owner, relaxed))
+            priced = [price(g, best_pi, True) for g in range(n_groups)]  # no cheaper than relaxed: the bound rises
+            best_bound = max(best_bound, sum(p[0] for p in priced) - m * float(best_pi.sum()))
+            for g, (_, completion, u) in enumerate(priced):
+                if exact[g] is not None:
+                    add(g, completion, u, False)
+            continue
+        if ended:  # no column prices out at the LP's duals: the master's value is the bound
             converged = True
             break
-        if best_bound >= master * (1 - 1e-9) or time.perf_counter() - started > seconds:
-            converged = best_bound >= master * (1 - 1e-9)
+        if time.perf_counter() - started > seconds:
             break
     return ColumnGenerationBound(best_bound / n_groups, master / n_groups, done, len(cost) - n_groups,
                                  time.perf_counter() - started, converged)  # fmt: skip

@@ -189,7 +189,8 @@ def penalized_benchmark(args: argparse.Namespace) -> int:
 def colgen_benchmark(args: argparse.Namespace) -> int:
     from mrta.exact.protocol import colgen_set
 
-    return _each_scale(args, lambda scale, settings: colgen_set(scale, args.out, settings, count=args.count))
+    return _each_scale(args, lambda scale, settings: colgen_set(scale, args.out, settings, count=args.count,
+                                                                exact_states=args.exact_states))  # fmt: skip
 
 
 def sweep(args: argparse.Namespace) -> int:
@@ -231,6 +232,11 @@ def add_exact(sub) -> None:
         if name in ("hindsight", "penalized"):
             p.add_argument("--seeds", type=integer(1), default=None,
                            help="episodes per instance (default: the benchmark's)")  # fmt: skip
+        if name == "colgen":
+            p.add_argument("--exact-states", type=integer(0), default=0,
+                           help="price each group exactly (every DAG edge, at most m robots a tick) with up to this "
+                                "many states a tick, into colgen_exact_SCALE.json (default 0: the relaxation "
+                                "alone)")  # fmt: skip
         if name == "penalized":
             p.add_argument(
                 "--end-weight",

@@ -224,19 +224,23 @@ def colgen_set(
     model: ExecutionModel | None = None,
     count: int | None = None,
     progress: Callable[[str], None] = print,
+    exact_states: int = 0,
 ) -> Path:
     """The column-generation bound alone (no search) of the first ``count`` test instances of ``scale``,
-    noise-free, resuming ``out_dir/colgen_SCALE.json``: per instance ``upper`` (the best incumbent's average
-    completion, a schedule's) and its ``source``, and the bound's ``bound``, ``master``, ``rounds``,
-    ``converged`` and ``seconds``. Cheap beside the search, so it reaches scales the search cannot finish."""
+    noise-free, resuming ``out_dir/colgen_SCALE.json`` (``colgen_exact_SCALE.json`` with the exact pricing of up
+    to ``exact_states`` states a tick): per instance ``upper`` (the best incumbent's average completion, a
+    schedule's) and its ``source``, and the bound's ``bound``, ``master``, ``rounds``, ``converged`` and
+    ``seconds``. Cheap beside the search, so it reaches scales the search cannot finish."""
     from mrta.bounds.colgen import column_generation_bound
     from mrta.exact.solve import incumbents
 
     robots, groups = parse_scale(scale)
     model = (model if model is not None else ExecutionModel()).nominal()
     count = SETS.get(scale, 10) if count is None else count  # the exact benchmark's instances
-    path = Path(out_dir) / f"colgen_{scale}.json"
+    path = Path(out_dir) / (f"colgen_exact_{scale}.json" if exact_states else f"colgen_{scale}.json")
     options = {"rounds": settings.colgen_rounds, "rollout": settings.rollout, "model": model_to_dict(model)}
+    if exact_states:
+        options["exact_states"] = exact_states
     head = {"format": COLGEN_FORMAT, "version": VERSIONS[COLGEN_FORMAT], "scale": scale, "settings": options}
     data = _resume(path, head, COLGEN_FORMAT)
     done = {int(r["instance"]) for r in data["instances"]}
@@ -246,7 +250,8 @@ def colgen_set(
         found = incumbents(instance, model, settings.rollout)
         source = min(found, key=lambda n: found[n].average_completion)
         upper = found[source].average_completion
-        cg = column_generation_bound(instance, model, 0, upper, rounds=settings.colgen_rounds)
+        cg = column_generation_bound(instance, model, 0, upper, rounds=settings.colgen_rounds,
+                                     exact_states=exact_states)  # fmt: skip
         if cg is None:
             raise ValueError(f"{scale}: the column-generation bound needs periodic decisions and a bounded horizon")
         row = {"instance": index, "tasks": instance.num_tasks, "upper": upper, "source": source, "bound": cg.bound,

@@ -18,7 +18,7 @@ def compile_search() -> float:
     started = time.perf_counter()
     for depth_first in (1.0, 0.0):
         branch_and_bound(tiny_instance(), ExecutionModel().nominal(), depth_first=depth_first)
-    column_generation_bound(tiny_instance(), ExecutionModel().nominal())
+    column_generation_bound(tiny_instance(), ExecutionModel().nominal(), exact_states=1_000)
     brute_force(tiny_instance(), ExecutionModel().nominal())
     return time.perf_counter() - started
 
