@@ -82,10 +82,14 @@ EXACT_SCALES ?= 3x3 4x4 5x5 10x10
 HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 # The penalized search proves too few episodes beyond 3x3 for its bound to pass the plain one (results/penalized.md).
 PENALIZED_SCALES ?= 3x3
+# The column generation with exact group pricing costs minutes an instance at 3x3: the first instances only.
+COLGEN_EXACT_SCALES ?= 3x3
+COLGEN_EXACT_COUNT  ?= 8
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
 	$(BIN)/mrta exact sweep
 	$(BIN)/mrta exact colgen $(EXACT_SCALES)
+	$(BIN)/mrta exact colgen $(COLGEN_EXACT_SCALES) --exact-states 200000 --count $(COLGEN_EXACT_COUNT)
 	$(BIN)/mrta exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 	$(BIN)/mrta exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 	$(BIN)/mrta exact penalized $(PENALIZED_SCALES) --end-weight 0.5 $(if $(EXACT_NODES),--nodes $(EXACT_NODES))

@@ -134,6 +134,7 @@ ARTIFACTS: tuple[Artifact, ...] = (
     Artifact("exact/hindsight_{scale}.json", "make", "the hindsight benchmark: episodes searched knowing their draws"),
     Artifact("exact/penalized_{scale}.json", "make", "the hindsight episodes, each action charged for its luck"),
     Artifact("exact/colgen_{scale}.json", "make", "the column-generation bound of the test instances, noise-free"),
+    Artifact("exact/colgen_exact_{scale}.json", "make", "the column-generation bound with exact group pricing"),
     Artifact("exact/sweep.json", "make", "the exact search and its bounds checked against brute force"),
     Artifact("optimality_episodes.csv", "10_optimality", "every method's episodes on the exact benchmark"),
     *_table("optimality", "10_optimality", "every method's gap to the best known schedule without noise",
@@ -171,6 +172,7 @@ BY_TARGETS = {
     "exact/hindsight_{scale}.json": "make exact",
     "exact/penalized_{scale}.json": "make exact",
     "exact/colgen_{scale}.json": "make exact",
+    "exact/colgen_exact_{scale}.json": "make exact",
     "exact/sweep.json": "make exact",
 }
 """The files no notebook writes, with the target that does (``make reproduce`` reads them)."""
@@ -186,7 +188,7 @@ READS: dict[str, tuple[str, ...]] = {
     "09_dagger": ("noise_free_episodes.csv", "strong_episodes.csv", "figure4_strong_episodes.csv",
                   "search_samples_episodes.csv"),
     "10_optimality": ("exact/{scale}.json", "exact/hindsight_{scale}.json", "exact/penalized_{scale}.json",
-                      "exact/colgen_{scale}.json",
+                      "exact/colgen_{scale}.json", "exact/colgen_exact_{scale}.json",
                       "exact/sweep.json"),
     "12_self_improvement": ("exact/{scale}.json", "exact/colgen_{scale}.json", "strong_episodes.csv",
                             "searched_noise_free_episodes.csv", "searched_noisy_episodes.csv"),

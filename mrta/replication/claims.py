@@ -333,7 +333,10 @@ def claim_o7(optimality: list[dict], colgen: list[dict] = ()) -> Claim:
         "bound (criterion: the share proven, and the mean of `(best - bound) / best`)."
     )
     rows = {r["scale"]: r for r in optimality}
-    bounded = {r["scale"]: r for r in colgen if r["scale"] not in rows}
+    bounded: dict[str, dict] = {}  # per scale the search has not solved, the tightest column-generation row
+    for r in colgen:
+        if r["scale"] not in rows and (r["scale"] not in bounded or float(r["gap"]) < float(bounded[r["scale"]]["gap"])):
+            bounded[r["scale"]] = r
     if "3x3" not in rows or ("5x5" not in rows and "5x5" not in bounded):
         return Claim("O7", statement, False, f"the benchmark has {', '.join(rows) or 'no scale'} only")
     gap_5x5 = float(rows["5x5"]["bound_gap"]) if "5x5" in rows else float(bounded["5x5"]["gap"])

@@ -35,13 +35,16 @@ def limited(data: dict, instances: int) -> dict:
     return {**data, "instances": [r for r in data["instances"] if int(r["instance"]) < instances]}
 
 
-def shipped(read: Callable[[str], Path], scales: Sequence[str], kind: str, instances: int) -> dict[str, dict]:
+def shipped(read: Callable[[str], Path], scales: Sequence[str], kind: str, instances: int, prefix: str | None = None
+            ) -> dict[str, dict]:  # fmt: skip
     """The benchmark files of ``kind`` at ``scales`` that ``make exact`` wrote (``read``: a notebook's manifest
-    reader), each cut to its first ``instances`` instances; a scale with no file is left out, and said so."""
+    reader), each cut to its first ``instances`` instances; a scale with no file is left out, and said so.
+    ``prefix``: the files' names before the scale, where not the kind's own (``colgen_exact_``)."""
     from mrta.exact import protocol
 
-    prefix = {protocol.FORMAT: "", protocol.HINDSIGHT_FORMAT: "hindsight_", protocol.PENALIZED_FORMAT: "penalized_",
-              protocol.COLGEN_FORMAT: "colgen_"}[kind]  # fmt: skip
+    if prefix is None:
+        prefix = {protocol.FORMAT: "", protocol.HINDSIGHT_FORMAT: "hindsight_",
+                  protocol.PENALIZED_FORMAT: "penalized_", protocol.COLGEN_FORMAT: "colgen_"}[kind]  # fmt: skip
     out = {}
     for scale in scales:
         path = read(f"exact/{prefix}{scale}.json")
@@ -184,15 +187,17 @@ def hindsight_table(rows: Sequence[EpisodeRecord], benchmarks: Mapping[str, dict
     return out
 
 
-def colgen_table(bounds: Mapping[str, dict], benchmarks: Mapping[str, dict]) -> list[dict]:
-    """Per scale of the column-generation files: the mean gap ``(upper - bound) / upper`` of the best incumbent
-    (a rule's or the rollout search's schedule) to the column-generation bound (95% CI over the instances), and
-    where the exact benchmark has the scale, of its best schedule to the column-generation bound and to the
-    search's own bound; the pricing rounds, the share converged and the seconds."""
+def colgen_table(bounds: Mapping[str, dict], benchmarks: Mapping[str, dict], pricing: str = "relaxed") -> list[dict]:
+    """Per scale of the column-generation files (their ``pricing``: ``relaxed``, or ``exact`` for the files of
+    ``--exact-states``): the mean gap ``(upper - bound) / upper`` of the best incumbent (a rule's or the rollout
+    search's schedule) to the column-generation bound (95% CI over the instances), and where the exact benchmark
+    has the scale, of its best schedule to the column-generation bound and to the search's own bound; the pricing
+    rounds, the share converged and the seconds."""
     out = []
     for scale, data in bounds.items():
         records = data["instances"]
-        row: dict = {"scale": scale, "instances": len(records), "rounds": int(data["settings"]["rounds"])}
+        row: dict = {"scale": scale, "pricing": pricing, "instances": len(records),
+                     "rounds": int(data["settings"]["rounds"])}  # fmt: skip
         row["gap"], row["gap_ci95"] = mean_ci([(r["upper"] - r["bound"]) / r["upper"] for r in records])
         row["converged"] = sum(r["converged"] for r in records)
         row["rounds_mean"] = float(np.mean([r["rounds"] for r in records]))
@@ -215,7 +220,8 @@ def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> 
         return f"{100 * row[key]:.1f}% ± {100 * row[key + '_ci95']:.1f}" if key in row else "-"
 
     cells = [
-        [r["scale"], r["instances"], pct(r, "gap"), f"{r.get('solved', 0)}", pct(r, "best_gap"),
+        [r["scale"], r.get("pricing", "relaxed"), r["instances"], pct(r, "gap"), f"{r.get('solved', 0)}",
+         pct(r, "best_gap"),
          pct(r, "search_gap"), f"{r['converged']} of {r['instances']}",
          f"{r['rounds_mean']:.0f} (at most {r['rounds']})",
          f"{r['seconds_mean']:.0f} s (at most {r['seconds_max']:.0f})"]
@@ -228,7 +234,10 @@ def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> 
         "each DAG; the Lagrangian bound of every round is proven. `incumbent to bound` is the best incumbent's (a "
         "rule's or the rollout search's schedule) mean `(upper - bound) / upper`; where the exact benchmark has "
         "solved the instance, `best known to bound` is its best schedule's gap to this bound and `to the search's "
-        "bound` to the benchmark's own bound (the search's, the closed form's and this one's, whichever is larger)."
+        "bound` to the benchmark's own bound (the search's, the closed form's and this one's, whichever is larger). "
+        "`pricing`: `relaxed` prices each group over an in-forest of its DAG with no limit on the robots it engages "
+        "at a tick; `exact` (`mrta exact colgen SCALE --exact-states N`, `mrta.bounds.group_dp`) then prices every "
+        "edge with at most `m` robots a tick, on the first instances only (it costs minutes an instance)."
     )
     if sweep is not None:
         s = sweep["summary"]
@@ -237,7 +246,7 @@ def colgen_markdown(table: Sequence[dict], sweep: dict | None, command: str) -> 
             f"{s['cases']} tiny cases ({s['noisy']} of them noisy episodes in hindsight), {s['wrong_optimal']} "
             f"wrong optimality verdicts and {s['bound_above']} cases with a bound above the optimum."
         )
-    header = ["scale", "instances", "incumbent to bound", "solved by the search", "best known to bound",
+    header = ["scale", "pricing", "instances", "incumbent to bound", "solved by the search", "best known to bound",
               "to the search's bound", "converged", "pricing rounds", "seconds"]  # fmt: skip
     return markdown(header, cells) + f"\n\n{note}\n\nMade by: `{command}`\n"
 
