@@ -144,6 +144,8 @@ def _exact_tables(instance: Instance, g: int, grp: _Group, times, slowest, trave
     span = np.full(offset.shape, -1, np.int64)
     for index in zip(*np.nonzero(np.isfinite(offset)), strict=True):
         span[index] = ticks_at(float(offset[index]), interval)
+    if span.max() >= MAX_TICKS:  # a done tick must fit its 13 bits of a state's key, horizon and span together
+        return None
     least = np.min(offset, axis=(1, 2))  # over sizes and travel classes: a bound whatever the classes
     tail = np.zeros(n)
     for i in range(n - 1, -1, -1):  # a topological order: successors first

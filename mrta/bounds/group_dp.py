@@ -32,7 +32,7 @@ import mrta.core  # noqa: F401  (the compiled code's cache folder, set before nu
 MAX_TASKS = 16
 """Tasks of a group the program takes (a task is 4 bits of a state's key)."""
 MAX_RUNNING = 8
-"""Running tasks of a state the program takes (four to an int64 of its key)."""
+"""Running tasks of a state the program takes (so at most this many robots; two to an int64 of its key)."""
 _KEY = types.UniTuple(types.int64, 5)
 
 
