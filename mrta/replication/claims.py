@@ -335,7 +335,8 @@ def claim_o7(optimality: list[dict], colgen: list[dict] = ()) -> Claim:
     rows = {r["scale"]: r for r in optimality}
     bounded: dict[str, dict] = {}  # per scale the search has not solved, the tightest column-generation row
     for r in colgen:
-        if r["scale"] not in rows and (r["scale"] not in bounded or float(r["gap"]) < float(bounded[r["scale"]]["gap"])):
+        tighter = r["scale"] not in bounded or float(r["gap"]) < float(bounded[r["scale"]]["gap"])
+        if r["scale"] not in rows and tighter:
             bounded[r["scale"]] = r
     if "3x3" not in rows or ("5x5" not in rows and "5x5" not in bounded):
         return Claim("O7", statement, False, f"the benchmark has {', '.join(rows) or 'no scale'} only")
