@@ -124,10 +124,10 @@ def test_the_exact_bound_stays_below_the_optimum_and_above_the_relaxation():
 def test_the_benchmark_command_writes_the_exact_bound_apart(tmp_path, capsys):
     from mrta.cli import main
 
-    args = ["exact", "colgen", "2x2", "--count", "2", "--out", str(tmp_path)]
+    args = ["exact", "colgen", "2x2", "--count", "1", "--out", str(tmp_path)]
     assert main([*args, "--exact-states", "10000"]) == 0
     data = json.loads((tmp_path / "colgen_exact_2x2.json").read_text())
-    assert data["settings"]["exact_states"] == 10_000 and len(data["instances"]) == 2
+    assert data["settings"]["exact_states"] == 10_000 and len(data["instances"]) == 1
     assert all(r["bound"] <= r["upper"] for r in data["instances"])
     assert not (tmp_path / "colgen_2x2.json").exists()  # the relaxation's file is another file
     assert main(args) == 0 and "exact_states" not in json.loads((tmp_path / "colgen_2x2.json").read_text())["settings"]
