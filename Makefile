@@ -84,7 +84,7 @@ HINDSIGHT_SCALES ?= 3x3 4x4 5x5
 PENALIZED_SCALES ?= 3x3
 # The column generation with exact group pricing costs minutes an instance at 3x3: the first instances only.
 COLGEN_EXACT_SCALES ?= 3x3
-COLGEN_EXACT_COUNT  ?= 8
+COLGEN_EXACT_COUNT  ?= 6
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
 	$(BIN)/mrta exact sweep
