@@ -60,6 +60,7 @@ POLICIES: dict[str, tuple[str, str]] = {
     "dagger": ("dagger/{scale}-ppo", "the DAgger policy"),
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
+    "slim_search_2": ("slim/{scale}-search-2", "that policy after a second round of expert iteration"),
     "slim_exact": ("slim/{scale}-exact", "the self-labeled policy taught by the branch and bound (exact labels)"),
     "slim_own_ppo": ("slim/{scale}-own-ppo", "the DAgger policy after self-labeling, then PPO under noise"),
     "dagger_mc": ("dagger/{scale}-mc", "the DAgger policy taught again under noise by the Monte Carlo search"),
