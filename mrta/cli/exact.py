@@ -120,7 +120,8 @@ def add_solve(sub) -> None:
     p = sub.add_parser("solve", help="the exact search and its bounds on one instance (noise-free, or in hindsight)")
     p.add_argument("--instance", required=True, help="instance file (JSON)")
     p.add_argument("--nodes", type=integer(1), default=200_000,
-                   help="the search's budget of nodes (default %(default)s; the benchmark's: 2,000,000)")  # fmt: skip
+                   help="the search's budget of nodes (default %(default)s; the benchmark's: 8,000,000 at 3x3, "
+                        "else 2,000,000)")  # fmt: skip
     p.add_argument("--colgen-rounds", type=integer(0), default=300,
                    help="pricing rounds of the column-generation bound (0: none; default %(default)s)")  # fmt: skip
     p.add_argument("--no-rollout", action="store_true", help="leave the rollout search out of the incumbents")
@@ -135,9 +136,10 @@ def add_solve(sub) -> None:
     p.set_defaults(func=solve, kept=kept_nothing)
 
 
-def _each_scale(args: argparse.Namespace, solve_one) -> int:
-    """``solve_one(scale, settings) -> path`` for every scale, each checked first (one line if one is wrong)."""
-    from mrta.exact.protocol import settings_for
+def _each_scale(args: argparse.Namespace, solve_one, hindsight: bool = False) -> int:
+    """``solve_one(scale, settings) -> path`` for every scale, each checked first (one line if one is wrong);
+    ``hindsight``: under the hindsight benchmarks' budgets."""
+    from mrta.exact.protocol import HINDSIGHT_NODES, NODES, settings_for
     from mrta.generate import parse_scale
 
     for scale in args.scales:
@@ -147,7 +149,7 @@ def _each_scale(args: argparse.Namespace, solve_one) -> int:
             raise UsageError(str(exc)) from None
     for scale in args.scales:
         try:
-            path = solve_one(scale, settings_for(scale, args.nodes))
+            path = solve_one(scale, settings_for(scale, args.nodes, HINDSIGHT_NODES if hindsight else NODES))
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         print(f"wrote {path}")
@@ -170,6 +172,7 @@ def hindsight_benchmark(args: argparse.Namespace) -> int:
         lambda scale, settings: hindsight_set(
             scale, args.out, settings, count=args.count, seeds=args.seeds, workers=args.workers
         ),
+        hindsight=True,
     )
 
 
@@ -183,6 +186,7 @@ def penalized_benchmark(args: argparse.Namespace) -> int:
         lambda scale, settings: hindsight_set(
             scale, args.out, settings, count=args.count, seeds=args.seeds, workers=args.workers, weights=weights
         ),
+        hindsight=True,
     )
 
 

@@ -47,10 +47,11 @@ from mrta.generate import instance_set, parse_scale
 FORMAT, VERSION = "mrta-exact", 3
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
-NODES: dict[str, int] = {"10x10": 200_000}
-"""A scale's node budget where it is not :class:`SolverSettings`'s: a node at 10x10 costs many times one at 5x5
-(the bound's program runs over ``2^10`` subsets of groups), and the budget is cut to keep each instance to
-minutes (the wall times are in each file)."""
+NODES: dict[str, int] = {"3x3": 8_000_000, "10x10": 200_000}
+"""A scale's node budget where it is not :class:`SolverSettings`'s. At 3x3 a node is cheap (microseconds) and
+several instances left open by 2,000,000 nodes close by 4,000,000: the budget is raised there. A node at 10x10
+costs many times one at 5x5 (the bound's program runs over ``2^10`` subsets of groups), and the budget is cut to
+keep each instance to minutes (the wall times are in each file)."""
 
 HINDSIGHT_FORMAT = "mrta-hindsight"
 PENALIZED_FORMAT = "mrta-penalized"
@@ -61,9 +62,15 @@ HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
 
 
-def settings_for(scale: str, nodes: int | None = None) -> SolverSettings:
-    """The protocol's settings at ``scale``: ``nodes`` if given, else the scale's budget (:data:`NODES`)."""
-    return SolverSettings(nodes=nodes if nodes is not None else NODES.get(scale, SolverSettings().nodes))
+HINDSIGHT_NODES: dict[str, int] = {}
+"""A scale's node budget per episode of the hindsight and penalized benchmarks where it is not
+:class:`SolverSettings`'s (thirty episodes a scale: the noise-free budget of 3x3 would cost hours there)."""
+
+
+def settings_for(scale: str, nodes: int | None = None, budgets: dict[str, int] = NODES) -> SolverSettings:
+    """The protocol's settings at ``scale``: ``nodes`` if given, else the scale's budget in ``budgets``
+    (:data:`NODES`; the hindsight benchmarks' :data:`HINDSIGHT_NODES`)."""
+    return SolverSettings(nodes=nodes if nodes is not None else budgets.get(scale, SolverSettings().nodes))
 
 
 def record(index: int, tasks: int, result: ExactResult) -> dict:
