@@ -351,8 +351,9 @@ _RUNS: list[Run] = [
         note="the same with the policy's own episodes alone"),
     Run("slim/5x5-search", "slim", _expert_iteration("5x5", "slim/5x5-own"),
         note="expert iteration after it: the policy learns the search over itself"),
-    Run("slim/5x5-search-2", "slim", _expert_iteration("5x5", "slim/5x5-search"),
-        note="a second round of the same expert iteration from the first's policy: does the loop keep improving"),
+    *(Run(f"slim/5x5-search-{n}", "slim", _expert_iteration("5x5", "slim/5x5-search" + (f"-{n - 1}" if n > 2 else "")),
+          note=f"round {n} of the same expert iteration, from round {n - 1}'s policy: does the loop keep improving")
+      for n in (2, 3)),
     *(Run(f"slim/5x5-own-seed{seed}", "slim", _self_labelled("5x5", "dagger/5x5-ppo", self_label_teacher=0, seed=seed),
           note=f"slim/5x5-own with training seed {seed}") for seed in TRAINING_SEEDS),
     Run("slim/3x3-own", "slim", _self_labelled("3x3", "slim/5x5-own", self_label_teacher=0),

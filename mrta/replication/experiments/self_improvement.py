@@ -60,7 +60,10 @@ POLICIES: dict[str, tuple[str, str]] = {
     "dagger": ("dagger/{scale}-ppo", "the DAgger policy"),
     "slim_own": ("slim/{scale}-own", "the DAgger policy after self-labeling"),
     "slim_search": ("slim/{scale}-search", "that policy after expert iteration"),
-    "slim_search_2": ("slim/{scale}-search-2", "that policy after a second round of expert iteration"),
+    **{
+        f"slim_search_{n}": (f"slim/{{scale}}-search-{n}", f"that policy after {n} rounds of expert iteration")
+        for n in (2, 3)
+    },
     "slim_exact": ("slim/{scale}-exact", "the self-labeled policy taught by the branch and bound (exact labels)"),
     "slim_own_ppo": ("slim/{scale}-own-ppo", "the DAgger policy after self-labeling, then PPO under noise"),
     "dagger_mc": ("dagger/{scale}-mc", "the DAgger policy taught again under noise by the Monte Carlo search"),
