@@ -78,8 +78,11 @@ search-samples: $(STAMP) ## The Monte Carlo search by samples and candidates und
 searched-policies: $(STAMP) ## The searches over the learned policies, noise-free and under noise (results/searched_*_episodes.csv; 25 min on 2 cores, resumable)
 	$(BIN)/python -m mrta.replication.experiments.searched
 
-EXACT_SCALES ?= 3x3 4x4 5x5 10x10
-HINDSIGHT_SCALES ?= 3x3 4x4 5x5
+# The defaults make the shipped files (results/exact; each records its seconds); more scales are the same commands
+# (EXACT_SCALES="3x3 4x4 5x5 10x10", HINDSIGHT_SCALES="3x3 4x4 5x5"), hours each beyond 4x4.
+COLGEN_SCALES ?= 3x3 4x4 5x5 10x10
+EXACT_SCALES ?= 3x3 4x4
+HINDSIGHT_SCALES ?= 3x3
 # The penalized search proves too few episodes beyond 3x3 for its bound to pass the plain one (results/penalized.md).
 PENALIZED_SCALES ?= 3x3
 # The column generation with exact group pricing costs minutes an instance at 3x3: the first instances only.
@@ -88,7 +91,7 @@ COLGEN_EXACT_COUNT  ?= 6
 EXACT_NODES  ?=
 exact: $(STAMP) ## Exact schedules and bounds of the test sets (noise-free, and in hindsight under noise) into results/exact (hours; resumable)
 	$(BIN)/mrta exact sweep
-	$(BIN)/mrta exact colgen $(EXACT_SCALES)
+	$(BIN)/mrta exact colgen $(COLGEN_SCALES)
 	$(BIN)/mrta exact colgen $(COLGEN_EXACT_SCALES) --exact-states 200000 --count $(COLGEN_EXACT_COUNT)
 	$(BIN)/mrta exact solve $(EXACT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
 	$(BIN)/mrta exact hindsight $(HINDSIGHT_SCALES) $(if $(EXACT_NODES),--nodes $(EXACT_NODES))
