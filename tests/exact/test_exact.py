@@ -19,7 +19,15 @@ from mrta.exact import branch_and_bound, hindsight, play, solve
 from mrta.exact.cpsat.model import ticks_until
 from mrta.exact.cpsat.replay import assignments_of, replay
 from mrta.exact.cpsat.solve import CpSatSettings, solve_cp_sat
-from mrta.exact.protocol import HINDSIGHT_FORMAT, hindsight_set, load, result_of, settings_for, solve_set
+from mrta.exact.protocol import (
+    HINDSIGHT_FORMAT,
+    HINDSIGHT_NODES,
+    hindsight_set,
+    load,
+    result_of,
+    settings_for,
+    solve_set,
+)
 from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance
@@ -184,6 +192,7 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     # each scale its own stated budget, unless one is given
     assert settings_for("5x5") == SolverSettings() and settings_for("10x10").nodes == 200_000
     assert settings_for("10x10", 1000).nodes == 1000
+    assert settings_for("3x3").nodes == 8_000_000 and settings_for("3x3", budgets=HINDSIGHT_NODES) == SolverSettings()
 
 
 def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_path, monkeypatch):
