@@ -34,10 +34,15 @@ use, by dynamic programming over ticks, in two phases:
   schedule of each group is the program's first incumbent. It costs far more than the relaxation (what it gains
   and costs on the benchmark: ``mrta exact colgen SCALE --exact-states N``).
 
-Valid at every iteration: the Lagrangian bound ``sum_g price_g(pi) - m * sum_j pi_j`` holds for any ``pi >= 0``
+From any other state of an episode (:func:`bound_from_state`) the same master and relaxed pricing run over the
+tasks not yet started, with the state's releases, running tasks and engaged robots (its docstring says which):
+what the branch and bound could use at its nodes (:mod:`mrta.exact.node_colgen` measures whether that pays).
+
+Valid at every iteration: the Lagrangian bound ``sum_g price_g(pi) - sum_j pi_j m_j`` holds for any ``pi >= 0``
 (each group's cheapest priced column is at most its column in an optimal schedule, whose robot use at each tick
-sums to at most ``m``), so a run stopped early still returns a proven bound: the best over its iterations. The
-duals are smoothed (Wentges) towards the best Lagrangian point.
+sums to at most ``m_j``, the robots not engaged already: ``m`` from a reset), so a run stopped early still
+returns a proven bound: the best over its iterations. The duals are smoothed (Wentges) towards the best
+Lagrangian point.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linprog
 
+from mrta.bounds.from_state import state_terms
 from mrta.bounds.group_dp import MAX_RUNNING, MAX_TASKS, price_group
 from mrta.bounds.pricing import column_use, price_from, relaxed_schedule, task_times, ticks_at
 from mrta.core.state import PARAM
@@ -103,14 +109,15 @@ def _assignments(result: EpisodeResult, tasks: np.ndarray, interval: float) -> t
 class _Group:
     """One group's relaxed DAG in a topological order: each task's predecessors that kept it as their successor."""
 
-    def __init__(self, instance: Instance, g: int, slowest_min: np.ndarray):
+    def __init__(self, instance: Instance, g: int, slowest_min: np.ndarray, left: np.ndarray):
         group = instance.groups[g]
         offset = int(instance.group_offsets[g])
-        order = list(group.topological_order)
+        order = [t for t in group.topological_order if left[offset + t]]  # the tasks not yet started
         position = {t: i for i, t in enumerate(order)}
-        successors = [[] for _ in order]
+        successors = {t: [] for t in order}
         for u, v in group.edges:
-            successors[u].append(v)
+            if u in position and v in position:
+                successors[u].append(v)
         tail = {}
         for t in reversed(order):  # the longest path of fastest times to a sink, the task included
             tail[t] = slowest_min[offset + t] + max((tail[s] for s in successors[t]), default=0.0)
@@ -121,7 +128,7 @@ class _Group:
         self.rpreds_ptr[1:] = np.cumsum([len(p) for p in preds])
         self.rpreds = np.array([p for ps in preds for p in ps], dtype=np.int64)
         self.sinks = np.array([position[t] for t in order if not successors[t]], dtype=np.int64)
-        self.critical = max(tail.values())
+        self.critical = max(tail.values(), default=0.0)
 
 
 def _exact_tables(instance: Instance, g: int, grp: _Group, times, slowest, travels, interval: float):
@@ -175,41 +182,83 @@ def column_generation_bound(
     started = time.perf_counter()
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
-    _, static = env.core_state()
-    interval = float(static.params[PARAM.decision_interval])
-    if interval <= 0.0:
+    if env.core_state()[1].params[PARAM.decision_interval] <= 0.0:
         return None
     rule = _srpt_episode(instance, model, seed)
-    if upper is None:
-        upper = rule.average_completion
-    m, n_groups = instance.num_robots, instance.num_groups
+    return _bound(env, rule.average_completion if upper is None else upper, rule, rounds, seconds, smoothing,
+                  exact_states, started)  # fmt: skip
+
+
+def bound_from_state(env, upper: float, rounds: int = 300, seconds: float = math.inf, smoothing: float = 0.5
+                     ) -> ColumnGenerationBound | None:  # fmt: skip
+    """The relaxed bound from the state an ``MRTAEnv`` is in (which it leaves as it is), on the average over
+    every group of the episode's completions: the finished groups' own, and for the others one column each over
+    the tasks not yet started. A task is assigned no earlier than the current tick and the tick at or after each
+    running predecessor's end; a group completes no earlier than its running tasks; the robots still engaged
+    count against ``m`` at each tick until the tick at or after their parts end (their coalition's end under the
+    coalition rule); a group with a robot in it travels nothing, another's first tasks the least trip any robot
+    has to it (then the shorter of that and a transfer). Each is a consequence of the simulator's rules from that
+    state. ``upper``: an average completion some continuation reaches (the bound is then of every continuation
+    that beats it). ``None`` as :func:`column_generation_bound`."""
+    started = time.perf_counter()
+    if env.core_state()[1].params[PARAM.decision_interval] <= 0.0:
+        return None
+    return _bound(env, upper, None, rounds, seconds, smoothing, 0, started)
+
+
+def _bound(env, upper: float, rule: EpisodeResult | None, rounds: int, seconds: float, smoothing: float,
+           exact_states: int, started: float) -> ColumnGenerationBound | None:  # fmt: skip
+    """The column generation from ``env``'s state (``rule``: srpt's episode from a reset, whose groups seed the
+    columns and the exact pricing; ``None`` from any other state, which is priced relaxed)."""
+    instance = env.instance
+    s, static = env.core_state()
+    interval = float(static.params[PARAM.decision_interval])
+    m, n_all = instance.num_robots, instance.num_groups
     coalition = bool(static.params[PARAM.coalition_release] != 0.0)
-    depot, transfer = float(static.params[PARAM.depot_transfer_time]), float(static.params[PARAM.transfer_time])
+    depot, transfer_time = float(static.params[PARAM.depot_transfer_time]), float(static.params[PARAM.transfer_time])
     times, slowest = task_times(static, m)
     slowest_min = slowest.min(axis=1)
-    groups = [_Group(instance, g, slowest_min) for g in range(n_groups)]
-    total_upper = upper * n_groups * (1 + 1e-9)
-    criticals = np.array([g.critical + min(depot, transfer) for g in groups])
+    left, release, floor, finished, trip, inside, engaged, t0 = state_terms(s, static, interval, n_all)
+    done_sum = float(s.group_completion[finished].sum())
+    open_groups = [g for g in range(n_all) if not finished[g]]
+    groups = [_Group(instance, g, slowest_min, left) for g in open_groups]
+    n_groups = len(groups)
+    if n_groups == 0:
+        return ColumnGenerationBound(done_sum / n_all, done_sum / n_all, 0, 0, time.perf_counter() - started, True)
+    releases = [release[g.tasks] for g in groups]
+    floors = np.array([floor[g] for g in open_groups])
+    total_upper = upper * n_all * (1 + 1e-9) - done_sum
+    # a least completion per group: its critical path from its first tick (or its running tasks' end)
+    first_trip = np.where(inside[open_groups], 0.0, np.minimum(trip[open_groups], transfer_time))
+    criticals = np.array([max(fl, t0 * interval + g.critical + tr) for g, fl, tr in zip(groups, floors, first_trip,
+                                                                                      strict=True)])  # fmt: skip
     deadlines = total_upper - (criticals.sum() - criticals)
     horizons = [ticks_at(d, interval) + 1 for d in deadlines]
     ticks = max(horizons) + int(np.nanmax(np.where(np.isfinite(slowest), slowest, 0.0)) / interval) + 3
     if ticks > MAX_TICKS:
         return None
+    # the robots still engaged leave the rest of m at each tick
+    capacity = np.full(ticks, float(m))
+    for end in engaged:
+        capacity[t0 : min(end, ticks)] -= 1.0
     # where a group's schedule may start: its first tick, exactly, for the first few ticks (its tasks there
-    # travelling in from outside), then any tick from FIRST_TICKS on with no travel (which covers them all)
-    starts = [[(f, depot if f == 0 else min(depot, transfer)) for f in range(min(FIRST_TICKS, h))]
-              + ([(FIRST_TICKS, 0.0)] if h > FIRST_TICKS else []) for h in horizons]  # fmt: skip
+    # travelling in from outside), then any tick from FIRST_TICKS on with no travel (which covers them all); a
+    # group a robot is in travels nothing
+    starts = [[(t0, 0.0)] if inside[g] else
+              [(t0 + f, trip[g] if f == 0 else min(trip[g], transfer_time)) for f in range(min(FIRST_TICKS, h - t0))]
+              + ([(t0 + FIRST_TICKS, 0.0)] if h > t0 + FIRST_TICKS else []) for g, h in zip(open_groups, horizons,
+                                                                                           strict=True)]  # fmt: skip
     arg = [(np.full((g.tasks.size, ticks), -1, np.int64), np.full((g.tasks.size, ticks), -1, np.int64),
             np.empty((g.tasks.size, ticks))) for g in groups]  # fmt: skip
-    travels = np.array([0.0, depot, min(depot, transfer)])  # the exact program's travel classes
-    exact = [_exact_tables(instance, g, grp, times, slowest, travels, interval) if exact_states else None
-             for g, grp in enumerate(groups)]  # fmt: skip
+    travels = np.array([0.0, depot, min(depot, transfer_time)])  # the exact program's travel classes
+    exact = [_exact_tables(instance, g, grp, times, slowest, travels, interval) if exact_states and rule else None
+             for g, grp in zip(open_groups, groups, strict=True)]  # fmt: skip
     found: list[list[tuple[float, np.ndarray]]] = [[] for _ in groups]  # each group's exact columns
 
     def schedule(g: int, a_of: np.ndarray, k_of: np.ndarray) -> tuple[float, np.ndarray]:
         """The completion and robots engaged per tick of group ``g``'s schedule ``a_of``, ``k_of``."""
         tasks, first = groups[g].tasks, int(a_of.min())
-        travel = depot if first == 0 else min(depot, transfer)
+        travel = depot if first == 0 else min(depot, transfer_time)
         moved = np.where(a_of == first, travel, 0.0)
         completion = float(np.max(a_of * interval + moved + slowest[tasks, k_of - 1]))
         return completion, column_use(tasks, times, m, a_of, k_of, first, travel, interval, coalition, ticks)
@@ -218,6 +267,8 @@ def column_generation_bound(
         """Group ``g``'s cheapest column under ``pi``: its priced value (a lower bound on it, by the relaxation,
         unless ``exactly`` and the exact program applies), completion and use."""
         grp, (arg_a, arg_k, h) = groups[g], arg[g]
+        if grp.tasks.size == 0:  # only running tasks left: their end, engaging no robot beyond theirs
+            return floors[g], floors[g], np.zeros(ticks)
         prefix = np.concatenate(([0.0], np.cumsum(pi)))
         if exactly and exact[g] is not None:
             # the best exact column so far bounds the search: only a cheaper schedule is looked for
@@ -238,7 +289,7 @@ def column_generation_bound(
         for first, travel in starts[g]:
             value, _, _ = price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest, prefix, m,
                                      first, travel, interval, coalition, horizons[g], deadlines[g], arg_a, arg_k,
-                                     h)  # fmt: skip
+                                     h, releases[g], floors[g])  # fmt: skip
             if value < best:
                 best, best_start = value, (first, travel)
         best_first, travel = best_start
@@ -246,10 +297,10 @@ def column_generation_bound(
             return math.inf, math.inf, np.zeros(ticks)
         value, sink_a, sink_k = price_from(grp.tasks, grp.rpreds_ptr, grp.rpreds, grp.sinks, times, slowest,
                                            prefix, m, best_first, travel, interval, coalition, horizons[g],
-                                           deadlines[g], arg_a, arg_k, h)  # fmt: skip
+                                           deadlines[g], arg_a, arg_k, h, releases[g], floors[g])  # fmt: skip
         a_of, k_of = relaxed_schedule(grp.rpreds_ptr, grp.rpreds, grp.sinks, arg_a, arg_k, sink_a, sink_k)
-        completion = float(np.max(a_of * interval + np.where(a_of == best_first, travel, 0.0)
-                                  + slowest[grp.tasks, k_of - 1]))  # fmt: skip
+        completion = max(floors[g], float(np.max(a_of * interval + np.where(a_of == best_first, travel, 0.0)
+                                                 + slowest[grp.tasks, k_of - 1])))  # fmt: skip
         use = column_use(grp.tasks, times, m, a_of, k_of, best_first, travel, interval, coalition, ticks)
         return value, completion, use
 
@@ -267,21 +318,26 @@ def column_generation_bound(
         owner.append(g)
         relaxed.append(is_relaxed)
 
+    def held(pi: np.ndarray) -> float:
+        """The duals' weight of the robots the master may engage (``m`` a tick from a reset, as always summed)."""
+        return m * float(pi.sum()) if engaged.size == 0 else float(pi @ capacity)
+
     exact_phase = False
     for g in range(n_groups):
         add(g, big, np.zeros(ticks), False)
         add(g, *price(g, np.zeros(ticks), exact_phase)[1:], True)
-        # srpt's schedule of the group: a column the group runs in a real schedule, the exact pricing's first
-        # incumbent (the program's rules only ever round a schedule's times in its favour)
-        found[g].append(schedule(g, *_assignments(rule, groups[g].tasks, interval)))
-        add(g, *found[g][0], False)
+        if rule is not None:
+            # srpt's schedule of the group: a column the group runs in a real schedule, the exact pricing's first
+            # incumbent (the program's rules only ever round a schedule's times in its favour)
+            found[g].append(schedule(g, *_assignments(rule, groups[g].tasks, interval)))
+            add(g, *found[g][0], False)
     best_bound, best_pi = -math.inf, np.zeros(ticks)
     master, converged, done = math.inf, False, 0
     for done in range(1, rounds + 1):  # noqa: B007 (the count is returned)
         a_ub = np.array(use).T
         a_eq = np.zeros((n_groups, len(cost)))
         a_eq[owner, np.arange(len(cost))] = 1.0
-        lp = linprog(np.array(cost), A_ub=a_ub, b_ub=np.full(ticks, float(m)), A_eq=a_eq, b_eq=np.ones(n_groups),
+        lp = linprog(np.array(cost), A_ub=a_ub, b_ub=capacity, A_eq=a_eq, b_eq=np.ones(n_groups),
                      bounds=(0, None), method="highs")  # fmt: skip
         if lp.status != 0:
             break
@@ -297,7 +353,7 @@ def column_generation_bound(
         )
         for pi in points:
             priced = [price(g, pi, exact_phase) for g in range(n_groups)]
-            lagrangian = sum(p[0] for p in priced) - m * float(pi.sum())
+            lagrangian = sum(p[0] for p in priced) - held(pi)
             if lagrangian > best_bound:
                 best_bound, best_pi = lagrangian, pi.copy()
             for g, (_, completion, u) in enumerate(priced):
@@ -313,7 +369,7 @@ def column_generation_bound(
             keep = [j for j in range(len(cost)) if not (relaxed[j] and exact[owner[j]] is not None)]
             cost, use, owner, relaxed = ([x[j] for j in keep] for x in (cost, use, owner, relaxed))
             priced = [price(g, best_pi, True) for g in range(n_groups)]  # no cheaper than relaxed: the bound rises
-            best_bound = max(best_bound, sum(p[0] for p in priced) - m * float(best_pi.sum()))
+            best_bound = max(best_bound, sum(p[0] for p in priced) - held(best_pi))
             for g, (_, completion, u) in enumerate(priced):
                 if exact[g] is not None:
                     add(g, completion, u, False)
@@ -323,5 +379,5 @@ def column_generation_bound(
             break
         if time.perf_counter() - started > seconds:
             break
-    return ColumnGenerationBound(best_bound / n_groups, master / n_groups, done, len(cost) - n_groups,
-                                 time.perf_counter() - started, converged)  # fmt: skip
+    return ColumnGenerationBound((done_sum + best_bound) / n_all, (done_sum + master) / n_all, done,
+                                 len(cost) - n_groups, time.perf_counter() - started, converged)  # fmt: skip

@@ -95,7 +95,7 @@ def tables(instance: Instance, static) -> Tables:
 
 
 @njit(cache=True)
-def _task_end(s, u: int, now: float) -> float:
+def task_end(s, u: int, now: float) -> float:
     """When running task ``u`` completes: its last pending part's end (``now`` if none is pending)."""
     end = now
     for r in range(s.robot_task.size):
@@ -115,7 +115,7 @@ def _robots_reach(s, static, now: float, interval: float):
         if not s.free[r]:
             end = s.event_end[r]
             if end == math.inf:  # done with its part, held by its coalition: free when the task is
-                end = _task_end(s, s.robot_task[r], now)
+                end = task_end(s, s.robot_task[r], now)
             busy[r] = _tick(end, interval) - now
     to_work = np.empty((robots, groups))
     reach = np.full(groups, np.inf)
@@ -140,7 +140,7 @@ def _critical_paths(s, static, tb, reach, durations, now: float, interval: float
             continue
         g = static.task_group[u]
         if state == RUNNING:
-            finish[u] = _task_end(s, u, now)
+            finish[u] = task_end(s, u, now)
         else:
             ready = now
             for i in range(tb.preds_ptr[u], tb.preds_ptr[u + 1]):

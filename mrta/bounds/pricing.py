@@ -71,10 +71,12 @@ def _engaged(prefix, a: int, spans, k: int) -> float:
 
 @njit(cache=True)
 def price_from(tasks, rpreds_ptr, rpreds, sinks, times, slowest, prefix, robots, first, travel_first, interval,
-               coalition, horizon, deadline, arg_a, arg_k, h):  # fmt: skip
+               coalition, horizon, deadline, arg_a, arg_k, h, release, floor):  # fmt: skip
     """The least priced value of one group's relaxed schedules whose first assignment is at tick ``first`` (its
-    tasks there travelling ``travel_first``), ``inf`` if none; ``prefix``: the cumulative ``pi``. Fills the argmins
-    ``arg_a``, ``arg_k`` (per task and tick by which it must be done) and returns the chosen sinks' ``(a, k)``."""
+    tasks there travelling ``travel_first``), ``inf`` if none; ``prefix``: the cumulative ``pi``. Task ``i`` is
+    assigned no earlier than tick ``release[i]`` and the group completes no earlier than ``floor`` (its tasks
+    already running, from a state of an episode; zeros and 0 from its start). Fills the argmins ``arg_a``,
+    ``arg_k`` (per task and tick by which it must be done) and returns the chosen sinks' ``(a, k)``."""
     n = tasks.size
     ticks = h.shape[1]
     h[:, :] = np.inf
@@ -100,7 +102,7 @@ def price_from(tasks, rpreds_ptr, rpreds, sinks, times, slowest, prefix, robots,
         best_at = np.full(ticks, np.inf)
         best_a = np.full(ticks, -1, dtype=np.int64)
         best_k = np.full(ticks, -1, dtype=np.int64)
-        for a in range(first, horizon):
+        for a in range(max(first, release[i]), horizon):
             base = 0.0
             for j in range(rpreds_ptr[i], rpreds_ptr[i + 1]):
                 base += h[rpreds[j], a]
@@ -139,7 +141,7 @@ def price_from(tasks, rpreds_ptr, rpreds, sinks, times, slowest, prefix, robots,
         s = cand_s[idx]
         if cand_v[idx] < per_sink[s]:
             per_sink[s], per_a[s], per_k[s] = cand_v[idx], cand_a[idx], cand_k[idx]
-        total = cand_c[idx]
+        total = max(cand_c[idx], floor)
         for q in sinks:
             total += per_sink[q]
         if total < best:

@@ -1,20 +1,27 @@
 """The column-generation bound: below the brute-force optimum of the sweep's cases at every iteration, below
 every method's schedule on benchmark instances (noise-free and in hindsight), the same on every run, and above
-the search's root bound where groups compete for robots."""
+the search's root bound where groups compete for robots; from any state of small trees, below that state's own
+optimum."""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from mrta.bounds.colgen import column_generation_bound
+from mrta.bounds.colgen import bound_from_state, column_generation_bound
 from mrta.evaluate import run_episode
 from mrta.exact.brute import sweep_case
 from mrta.execution import ExecutionModel
-from mrta.generate import instance_set
+from mrta.generate import GeneratorConfig, generate_instance, instance_set
+from mrta.observation import Assign
 from mrta.schedulers import make_scheduler
+from mrta.sim import MRTAEnv
 
 pytestmark = pytest.mark.slow  # linear programs and pricing, seconds per instance
 
@@ -52,3 +59,57 @@ def test_below_every_methods_schedule_on_benchmark_instances(noisy):
 def test_event_driven_decisions_have_no_tick_grid():
     instance = instance_set("test", 2, 2, 1)[0]
     assert column_generation_bound(instance, ExecutionModel(decision_interval=0.0).nominal()) is None
+
+
+def _below_every_state_optimum(instance, model, seed: int) -> int:
+    """The bound from each state of the whole tree against that state's own optimum (a brute force); the states
+    checked."""
+    checked = 0
+
+    def search(env: MRTAEnv) -> float:
+        nonlocal checked
+        if env.done:
+            return float(np.sum(env.group_completion))
+        obs = env._observation()
+        best = math.inf
+        for task in obs.executable.tolist():
+            for k in range(1, obs.num_free + 1):
+                twin = env.copy()
+                twin.step(Assign(task, k))
+                best = min(best, search(twin))
+        for rounds in (1, 20):  # stopped early, a proven bound too
+            found = bound_from_state(env, best / instance.num_groups * (1 + 1e-9), rounds=rounds)
+            assert found.bound * instance.num_groups <= best * (1 + 1e-9), (rounds, env.core_state()[0].clock)
+        checked += 1
+        return best
+
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=seed)
+    search(env)
+    return checked
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    robots=st.integers(2, 3),
+    groups=st.integers(2, 3),
+    seed=st.integers(0, 10**6),
+    release=st.sampled_from(["robot", "coalition"]),
+    interval=st.sampled_from([972.0, 400.0, 3000.0]),
+    noise_free=st.booleans(),
+    episode=st.integers(0, 99),
+)
+def test_from_any_state_below_that_states_optimum(robots, groups, seed, release, interval, noise_free, episode):
+    instance = generate_instance(robots, groups, (13, seed), GeneratorConfig(min_tasks=1, max_tasks=5 - groups))
+    model = ExecutionModel(release=release, decision_interval=interval)
+    assert _below_every_state_optimum(instance, model.nominal() if noise_free else model, episode) > 0
+
+
+def test_from_a_reset_state_it_is_the_root_bound():
+    model = ExecutionModel().nominal()
+    instance = instance_set("test", 3, 3, 1)[0]
+    env = MRTAEnv(instance, model, record_schedule=False)
+    env.reset(seed=0)
+    root = column_generation_bound(instance, model)
+    found = bound_from_state(env, run_episode(instance, make_scheduler("srpt"), model)[0].average_completion)
+    assert found.converged and found.bound == pytest.approx(root.bound, rel=1e-9)
