@@ -41,8 +41,9 @@ class NodeCut:
     saved_nodes: int
     """The search's nodes below those (each searched with ``U`` as its incumbent until it proves it)."""
     saved_seconds: float
+    """Their CPU seconds."""
     colgen_seconds: float
-    """The column generation at every node of the depth."""
+    """The column generation's CPU seconds at every node of the depth."""
 
 
 def _nodes_at(env: MRTAEnv, depth: int) -> list[MRTAEnv]:
@@ -83,14 +84,14 @@ def measure(scale: str, path: str, count: int, depth: int, rounds: int = 300, bu
             if lower_bound(state, static, tb) >= upper * instance.num_groups * (1 - TOLERANCE):
                 by_search += 1
                 continue
-            started = time.perf_counter()
+            started = time.process_time()  # CPU seconds: the same whatever else the machine runs
             found = bound_from_state(node, upper, rounds=rounds)
-            colgen_seconds += time.perf_counter() - started
+            colgen_seconds += time.process_time() - started
             if found is not None and found.bound >= upper * (1 - TOLERANCE):
                 only += 1
-                below = search_from(node, (upper, ()), budget)
-                saved += below.nodes
-                saved_seconds += below.seconds
+                started = time.process_time()
+                saved += search_from(node, (upper, ()), budget).nodes
+                saved_seconds += time.process_time() - started
         out.append(NodeCut(row["instance"], len(nodes), by_search, only, saved, saved_seconds, colgen_seconds))
     return out
 

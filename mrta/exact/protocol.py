@@ -39,6 +39,7 @@ from pathlib import Path
 
 from mrta.evaluate import episode_seed
 from mrta.exact.penalty import PenaltyWeights
+from mrta.exact.search import DEPTH_FIRST_SHARE
 from mrta.exact.solve import ExactResult, RootBound, SolverSettings, hindsight, penalized_hindsight, solve
 from mrta.execution import ExecutionModel, model_to_dict
 from mrta.files import atomic_write_text, read_bounded
@@ -47,11 +48,13 @@ from mrta.generate import instance_set, parse_scale
 FORMAT, VERSION = "mrta-exact", 3
 SETS: dict[str, int] = {"3x3": 50, "4x4": 50, "5x5": 50, "10x10": 10}
 """Each scale of the benchmark and how many of its test instances it solves."""
-NODES: dict[str, int] = {"3x3": 8_000_000, "10x10": 200_000}
-"""A scale's node budget where it is not :class:`SolverSettings`'s. At 3x3 a node is cheap (microseconds) and
-several instances left open by 2,000,000 nodes close by 4,000,000: the budget is raised there. A node at 10x10
-costs many times one at 5x5 (the bound's program runs over ``2^10`` subsets of groups), and the budget is cut to
-keep each instance to minutes (the wall times are in each file)."""
+NODES: dict[str, tuple[int, float]] = {"3x3": (8_000_000, 0.875), "10x10": (200_000, DEPTH_FIRST_SHARE)}
+"""A scale's node budget and its share searched depth first where they are not :class:`SolverSettings`'s. At 3x3
+a node is cheap (microseconds) and several instances left open by 2,000,000 nodes close by 4,000,000: the budget
+is raised there, its best-first part kept at 1,000,000 nodes (best first keeps every node it expands: 4,000,000
+of them took more than 23 GB). A node at 10x10 costs many times one at 5x5 (the bound's program runs over
+``2^10`` subsets of groups), and the budget is cut to keep each instance to minutes (the wall times are in each
+file)."""
 
 HINDSIGHT_FORMAT = "mrta-hindsight"
 PENALIZED_FORMAT = "mrta-penalized"
@@ -62,15 +65,18 @@ HINDSIGHT_SETS: dict[str, tuple[int, int]] = {"3x3": (10, 3), "4x4": (10, 3), "5
 """Each scale of the hindsight benchmark: its first test instances, and the episodes (seeds ``0..``) of each."""
 
 
-HINDSIGHT_NODES: dict[str, int] = {}
+HINDSIGHT_NODES: dict[str, tuple[int, float]] = {}
 """A scale's node budget per episode of the hindsight and penalized benchmarks where it is not
 :class:`SolverSettings`'s (thirty episodes a scale: the noise-free budget of 3x3 would cost hours there)."""
 
 
-def settings_for(scale: str, nodes: int | None = None, budgets: dict[str, int] = NODES) -> SolverSettings:
-    """The protocol's settings at ``scale``: ``nodes`` if given, else the scale's budget in ``budgets``
-    (:data:`NODES`; the hindsight benchmarks' :data:`HINDSIGHT_NODES`)."""
-    return SolverSettings(nodes=nodes if nodes is not None else budgets.get(scale, SolverSettings().nodes))
+def settings_for(scale: str, nodes: int | None = None, budgets: dict[str, tuple[int, float]] = NODES
+                 ) -> SolverSettings:  # fmt: skip
+    """The protocol's settings at ``scale``: the scale's budget and depth-first share in ``budgets`` (:data:`NODES`;
+    the hindsight benchmarks' :data:`HINDSIGHT_NODES`), its budget ``nodes`` if given."""
+    default = SolverSettings()
+    budget, share = budgets.get(scale, (default.nodes, default.depth_first))
+    return SolverSettings(nodes=nodes if nodes is not None else budget, depth_first=share)
 
 
 def record(index: int, tasks: int, result: ExactResult) -> dict:

@@ -45,10 +45,12 @@ class SolverSettings:
     """Whether the rollout search's schedule is an incumbent (the compiled rules' always are)."""
     colgen_rounds: int = 300
     """The column-generation bound's budget of pricing rounds (0: not computed)."""
+    depth_first: float = DEPTH_FIRST_SHARE
+    """The share of the budget searched depth first (the rest best first, which keeps every node it expands in
+    memory: a large budget gives it a smaller share)."""
 
     def to_dict(self) -> dict:
-        # the search's own constant is recorded too: a file written by another search is refused, not mixed with
-        return {"nodes": self.nodes, "rollout": self.rollout, "depth_first_share": DEPTH_FIRST_SHARE,
+        return {"nodes": self.nodes, "rollout": self.rollout, "depth_first_share": self.depth_first,
                 "colgen_rounds": self.colgen_rounds}  # fmt: skip
 
 
@@ -151,7 +153,7 @@ def _search_from_incumbents(
         cg = column_generation_bound(instance, model, seed, upper, rounds=settings.colgen_rounds)
         if cg is not None:
             root = RootBound(cg.bound, cg.master, cg.rounds, cg.converged, cg.seconds)
-    result = branch_and_bound(instance, model, seed, (upper, actions_of(best)), settings.nodes)
+    result = branch_and_bound(instance, model, seed, (upper, actions_of(best)), settings.nodes, settings.depth_first)
     return result, "search" if result.objective < upper else name, upper, root
 
 
@@ -220,7 +222,7 @@ def penalized_hindsight(instance: Instance, model: ExecutionModel | None = None,
     model = model if model is not None else ExecutionModel()
     _, best = _best_incumbent(instance, model, settings, seed)
     upper = (best.average_completion, actions_of(best))
-    result = branch_and_bound(instance, model, seed, upper, settings.nodes, penalty=weights)
+    result = branch_and_bound(instance, model, seed, upper, settings.nodes, settings.depth_first, penalty=weights)
     return Hindsight(result.objective, result.bound, result.proven, result.nodes, time.perf_counter() - started,
                      None, result.actions)  # fmt: skip
 

@@ -192,7 +192,8 @@ def test_the_benchmark_file_resumes_and_refuses_other_settings(tmp_path):
     # each scale its own stated budget, unless one is given
     assert settings_for("5x5") == SolverSettings() and settings_for("10x10").nodes == 200_000
     assert settings_for("10x10", 1000).nodes == 1000
-    assert settings_for("3x3").nodes == 8_000_000 and settings_for("3x3", budgets=HINDSIGHT_NODES) == SolverSettings()
+    assert settings_for("3x3") == SolverSettings(nodes=8_000_000, depth_first=0.875)
+    assert settings_for("3x3", budgets=HINDSIGHT_NODES) == SolverSettings()
 
 
 def test_the_hindsight_benchmark_searches_the_episodes_every_method_plays(tmp_path, monkeypatch):
