@@ -70,7 +70,7 @@ def measure(scale: str, path: str, count: int, depth: int, rounds: int = 300, bu
     out = []
     warm = MRTAEnv(instances[0], model, record_schedule=False)
     warm.reset(seed=0)
-    search_from(warm, None, 1)  # compiled (or loaded) before anything is timed
+    search_from(warm, (float(proven[0]["objective"]), ()), 1)  # compiled (or loaded) before anything is timed
     for row in proven:
         instance, upper = instances[row["instance"]], float(row["objective"])
         env = MRTAEnv(instance, model, record_schedule=False)
