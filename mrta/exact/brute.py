@@ -36,7 +36,7 @@ from mrta.execution import ExecutionModel
 from mrta.files import atomic_write_text
 from mrta.generate import GeneratorConfig, generate_instance
 from mrta.instance import Instance
-from mrta.sim import MRTAEnv
+from mrta.sim import Assign, MRTAEnv
 
 
 @njit(cache=True)
@@ -163,6 +163,24 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalt
         charged = instance.num_tasks if charged is None else charged
         total += _best(state, static, penalty, charged, alone, heads, states, values, chain, limit)
     return total / instance.num_groups, len(states)
+
+
+def every_state(env: MRTAEnv, visit: Callable[[MRTAEnv, float], None] | None = None) -> float:
+    """The least sum of group completions from the state ``env`` is in over every action sequence, with no memo
+    (small trees only); ``visit(state, optimum)`` at every unfinished state of the tree, after its optimum, so a
+    test can hold any bound at a state against that state's own optimum."""
+    if env.done:
+        return float(np.sum(env.group_completion))
+    obs = env._observation()
+    best = math.inf
+    for task in obs.executable.tolist():
+        for k in range(1, obs.num_free + 1):
+            twin = env.copy()
+            twin.step(Assign(task, k))
+            best = min(best, every_state(twin, visit))
+    if visit is not None:
+        visit(env, best)
+    return best
 
 
 SWEEP_SEED = 40

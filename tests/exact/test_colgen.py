@@ -6,20 +6,17 @@ optimum."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mrta.bounds.colgen import bound_from_state, column_generation_bound
 from mrta.evaluate import run_episode
-from mrta.exact.brute import sweep_case
+from mrta.exact.brute import every_state, sweep_case
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance, instance_set
-from mrta.observation import Assign
 from mrta.schedulers import make_scheduler
 from mrta.sim import MRTAEnv
 
@@ -62,31 +59,19 @@ def test_event_driven_decisions_have_no_tick_grid():
 
 
 def _below_every_state_optimum(instance, model, seed: int) -> int:
-    """The bound from each state of the whole tree against that state's own optimum (a brute force); the states
-    checked."""
-    checked = 0
+    """The bound from each state of the whole tree against that state's own optimum; the states checked."""
+    checked = []
 
-    def search(env: MRTAEnv) -> float:
-        nonlocal checked
-        if env.done:
-            return float(np.sum(env.group_completion))
-        obs = env._observation()
-        best = math.inf
-        for task in obs.executable.tolist():
-            for k in range(1, obs.num_free + 1):
-                twin = env.copy()
-                twin.step(Assign(task, k))
-                best = min(best, search(twin))
+    def holds(state: MRTAEnv, best: float) -> None:
         for rounds in (1, 20):  # stopped early, a proven bound too
-            found = bound_from_state(env, best / instance.num_groups * (1 + 1e-9), rounds=rounds)
-            assert found.bound * instance.num_groups <= best * (1 + 1e-9), (rounds, env.core_state()[0].clock)
-        checked += 1
-        return best
+            found = bound_from_state(state, best / instance.num_groups * (1 + 1e-9), rounds=rounds)
+            assert found.bound * instance.num_groups <= best * (1 + 1e-9), (rounds, state.core_state()[0].clock)
+        checked.append(best)
 
     env = MRTAEnv(instance, model, record_schedule=False)
     env.reset(seed=seed)
-    search(env)
-    return checked
+    every_state(env, holds)
+    return len(checked)
 
 
 @settings(max_examples=12, deadline=None)

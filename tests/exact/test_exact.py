@@ -5,10 +5,8 @@ benchmark files, and the CP-SAT formulation against the same brute force."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -16,6 +14,7 @@ from hypothesis import strategies as st
 from mrta.bounds.node import lower_bound, tables
 from mrta.evaluate import episode_seed, run_episode
 from mrta.exact import branch_and_bound, hindsight, play, solve
+from mrta.exact.brute import every_state
 from mrta.exact.cpsat.model import ticks_until
 from mrta.exact.cpsat.replay import assignments_of, replay
 from mrta.exact.cpsat.solve import CpSatSettings, solve_cp_sat
@@ -32,7 +31,7 @@ from mrta.exact.solve import SolverSettings, actions_of
 from mrta.execution import ExecutionModel
 from mrta.generate import GeneratorConfig, generate_instance
 from mrta.schedulers import make_scheduler
-from mrta.sim import Assign, MRTAEnv
+from mrta.sim import MRTAEnv
 
 pytestmark = pytest.mark.slow  # exhaustive searches, a few seconds each
 
@@ -49,21 +48,10 @@ def brute_force(instance, model, seed: int = 0, check_bound: bool = False) -> fl
     env.reset(seed=seed)
     tb = tables(instance, env._static)
 
-    def search(env: MRTAEnv) -> float:
-        if env.done:
-            return float(np.sum(env.group_completion))
-        obs = env._observation()
-        best = math.inf
-        for task in obs.executable.tolist():
-            for k in range(1, obs.num_free + 1):
-                twin = env.copy()
-                twin.step(Assign(task, k))
-                best = min(best, search(twin))
-        if check_bound:
-            assert lower_bound(env._state, env._static, tb) <= best * (1 + 1e-12)
-        return best
+    def holds(state: MRTAEnv, best: float) -> None:
+        assert lower_bound(state._state, state._static, tb) <= best * (1 + 1e-12)
 
-    return search(env) / instance.num_groups
+    return every_state(env, holds if check_bound else None) / instance.num_groups
 
 
 def tiny(seed: int, robots: int = 2, groups: int = 2, max_tasks: int = 3):
