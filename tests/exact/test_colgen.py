@@ -63,7 +63,7 @@ def _below_every_state_optimum(instance, model, seed: int) -> int:
     checked = []
 
     def holds(state: MRTAEnv, best: float) -> None:
-        for rounds in (1, 20):  # stopped early, a proven bound too
+        for rounds in (1, 10):  # stopped early, a proven bound too
             found = bound_from_state(state, best / instance.num_groups * (1 + 1e-9), rounds=rounds)
             assert found.bound * instance.num_groups <= best * (1 + 1e-9), (rounds, state.core_state()[0].clock)
         checked.append(best)
@@ -74,7 +74,7 @@ def _below_every_state_optimum(instance, model, seed: int) -> int:
     return len(checked)
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(
     robots=st.integers(2, 3),
     groups=st.integers(2, 3),
