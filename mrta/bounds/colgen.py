@@ -241,13 +241,20 @@ def _bound(env, upper: float, rule: EpisodeResult | None, rounds: int, seconds: 
     capacity = np.full(ticks, float(m))
     for end in engaged:
         capacity[t0 : min(end, ticks)] -= 1.0
+
+    def first_travel(i: int, first: int) -> float:
+        """The trip of the tasks group ``open_groups[i]`` gets at its first tick ``first``: none with a robot in
+        it, else the least any robot has at the current tick, then the shorter of that and a transfer."""
+        g = open_groups[i]
+        return 0.0 if inside[g] else trip[g] if first == t0 else min(trip[g], transfer_time)
+
     # where a group's schedule may start: its first tick, exactly, for the first few ticks (its tasks there
     # travelling in from outside), then any tick from FIRST_TICKS on with no travel (which covers them all); a
     # group a robot is in travels nothing
-    starts = [[(t0, 0.0)] if inside[g] else
-              [(t0 + f, trip[g] if f == 0 else min(trip[g], transfer_time)) for f in range(min(FIRST_TICKS, h - t0))]
-              + ([(t0 + FIRST_TICKS, 0.0)] if h > t0 + FIRST_TICKS else []) for g, h in zip(open_groups, horizons,
-                                                                                           strict=True)]  # fmt: skip
+    starts = [[(t0, 0.0)] if inside[open_groups[i]] else
+              [(t0 + f, first_travel(i, t0 + f)) for f in range(min(FIRST_TICKS, h - t0))]
+              + ([(t0 + FIRST_TICKS, 0.0)] if h > t0 + FIRST_TICKS else [])
+              for i, h in enumerate(horizons)]  # fmt: skip
     arg = [(np.full((g.tasks.size, ticks), -1, np.int64), np.full((g.tasks.size, ticks), -1, np.int64),
             np.empty((g.tasks.size, ticks))) for g in groups]  # fmt: skip
     travels = np.array([0.0, depot, min(depot, transfer_time)])  # the exact program's travel classes
@@ -255,13 +262,18 @@ def _bound(env, upper: float, rule: EpisodeResult | None, rounds: int, seconds: 
              for g, grp in zip(open_groups, groups, strict=True)]  # fmt: skip
     found: list[list[tuple[float, np.ndarray]]] = [[] for _ in groups]  # each group's exact columns
 
-    def schedule(g: int, a_of: np.ndarray, k_of: np.ndarray) -> tuple[float, np.ndarray]:
-        """The completion and robots engaged per tick of group ``g``'s schedule ``a_of``, ``k_of``."""
-        tasks, first = groups[g].tasks, int(a_of.min())
-        travel = depot if first == 0 else min(depot, transfer_time)
+    def column(g: int, a_of: np.ndarray, k_of: np.ndarray, first: int, travel: float) -> tuple[float, np.ndarray]:
+        """The completion and robots engaged per tick of group ``g``'s tasks assigned at ``a_of`` with ``k_of``
+        robots, those at tick ``first`` travelling ``travel``."""
+        tasks = groups[g].tasks
         moved = np.where(a_of == first, travel, 0.0)
-        completion = float(np.max(a_of * interval + moved + slowest[tasks, k_of - 1]))
+        completion = max(floors[g], float(np.max(a_of * interval + moved + slowest[tasks, k_of - 1])))
         return completion, column_use(tasks, times, m, a_of, k_of, first, travel, interval, coalition, ticks)
+
+    def schedule(g: int, a_of: np.ndarray, k_of: np.ndarray) -> tuple[float, np.ndarray]:
+        """A schedule group ``g`` runs (``a_of``, ``k_of``): its column, its first tick's tasks travelling in."""
+        first = int(a_of.min())
+        return column(g, a_of, k_of, first, first_travel(g, first))
 
     def price(g: int, pi: np.ndarray, exactly: bool) -> tuple[float, float, np.ndarray]:
         """Group ``g``'s cheapest column under ``pi``: its priced value (a lower bound on it, by the relaxation,
@@ -299,10 +311,7 @@ def _bound(env, upper: float, rule: EpisodeResult | None, rounds: int, seconds: 
                                            prefix, m, best_first, travel, interval, coalition, horizons[g],
                                            deadlines[g], arg_a, arg_k, h, releases[g], floors[g])  # fmt: skip
         a_of, k_of = relaxed_schedule(grp.rpreds_ptr, grp.rpreds, grp.sinks, arg_a, arg_k, sink_a, sink_k)
-        completion = max(floors[g], float(np.max(a_of * interval + np.where(a_of == best_first, travel, 0.0)
-                                                 + slowest[grp.tasks, k_of - 1])))  # fmt: skip
-        use = column_use(grp.tasks, times, m, a_of, k_of, best_first, travel, interval, coalition, ticks)
-        return value, completion, use
+        return value, *column(g, a_of, k_of, best_first, travel)
 
     # first the relaxation's columns until they price out, then, where the exact program applies, its columns
     # alone: a relaxed column is no schedule the group could run, and would hold the master below the bound
