@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -165,19 +165,24 @@ def brute_force(instance, model, seed=0, limit: int = BRUTE_FORCE_STATES, penalt
     return total / instance.num_groups, len(states)
 
 
+def children(env: MRTAEnv) -> Iterator[MRTAEnv]:
+    """A copy of ``env`` after each action it accepts at its state (each executable task with ``1..free``
+    robots), ``env`` left as it is."""
+    obs = env._observation()
+    for task in obs.executable.tolist():
+        for k in range(1, obs.num_free + 1):
+            twin = env.copy()
+            twin.step(Assign(task, k))
+            yield twin
+
+
 def every_state(env: MRTAEnv, visit: Callable[[MRTAEnv, float], None] | None = None) -> float:
     """The least sum of group completions from the state ``env`` is in over every action sequence, with no memo
     (small trees only); ``visit(state, optimum)`` at every unfinished state of the tree, after its optimum, so a
     test can hold any bound at a state against that state's own optimum."""
     if env.done:
         return float(np.sum(env.group_completion))
-    obs = env._observation()
-    best = math.inf
-    for task in obs.executable.tolist():
-        for k in range(1, obs.num_free + 1):
-            twin = env.copy()
-            twin.step(Assign(task, k))
-            best = min(best, every_state(twin, visit))
+    best = min((every_state(twin, visit) for twin in children(env)), default=math.inf)
     if visit is not None:
         visit(env, best)
     return best

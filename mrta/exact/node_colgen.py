@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 from mrta.bounds.colgen import bound_from_state
 from mrta.bounds.node import lower_bound, tables
+from mrta.exact.brute import children
 from mrta.exact.protocol import load
 from mrta.exact.search import TOLERANCE, search_from
 from mrta.execution import model_from_dict
 from mrta.generate import instance_set, parse_scale
-from mrta.observation import Assign
 from mrta.sim import MRTAEnv
 
 
@@ -49,14 +49,7 @@ class NodeCut:
 def _nodes_at(env: MRTAEnv, depth: int) -> list[MRTAEnv]:
     if depth == 0 or env.done:
         return [env]
-    obs = env._observation()
-    out = []
-    for task in obs.executable.tolist():
-        for k in range(1, obs.num_free + 1):
-            twin = env.copy()
-            twin.step(Assign(task, k))
-            out += _nodes_at(twin, depth - 1)
-    return out
+    return [node for twin in children(env) for node in _nodes_at(twin, depth - 1)]
 
 
 def measure(scale: str, path: str, count: int, depth: int, rounds: int = 300, budget: int = 8_000_000
